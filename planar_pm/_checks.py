@@ -1,0 +1,46 @@
+"""Input conversion and validation shared by the public API (internal)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planar_pm.errors import InvalidInputError, NonFiniteInputError
+
+
+def as_vector(value: object, size: int, name: str) -> np.ndarray:
+    """Return ``value`` as a new finite float array of shape ``(size,)``.
+
+    Raises:
+        InvalidInputError: Wrong shape or not numeric.
+        NonFiniteInputError: NaN or infinite entries.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
+    if arr.shape != (size,):
+        raise InvalidInputError(name, value, f"expected shape ({size},), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(name, arr)
+    return arr
+
+
+def as_modes(modes: object) -> np.ndarray:
+    """Return working modes as an int array of three entries in {+1, -1}.
+
+    ``None`` means the paper's working mode (+1 for every leg, eq. 5).
+    """
+    if modes is None:
+        return np.ones(3)
+    try:
+        arr = np.array(modes, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if arr.shape != (3,) or not np.all((arr == 1.0) | (arr == -1.0)):
+        raise InvalidInputError(
+            "modes",
+            modes,
+            f"expected three of +1 (the paper's elbow branch, eq. 5) or -1 "
+            f"(the other branch), got {modes!r}",
+        )
+    return arr

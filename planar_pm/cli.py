@@ -1,0 +1,129 @@
+"""Command-line interface: ``planar-pm <command>``.
+
+Commands:
+    info   the robot's parameters, a kinematics round trip, and the loop-closure
+           residual along the paper's circle (eq. 62); what ``make demo`` runs.
+    urdf   write the URDF of the equivalent open chain (and its platform mesh).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from planar_pm.errors import PlanarPMError
+from planar_pm.params import RobotParams
+from planar_pm.robot import Robot
+
+
+def _paper_circle(t: np.ndarray) -> np.ndarray:
+    """Eq. 62: centre (0.49, 0.37) m, radius 0.03 m, omega = pi/3 rad/s, phi = pi/2."""
+    w = np.pi / 3.0
+    return np.column_stack(
+        (0.49 + 0.03 * np.cos(w * t), 0.37 + 0.03 * np.sin(w * t), np.full_like(t, np.pi / 2))
+    )
+
+
+def _robot(path: str | None) -> Robot:
+    return Robot.paper() if path is None else Robot.from_urdf(path)
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """Print parameters, an IK/FK round trip and closure residuals."""
+    robot = _robot(args.urdf)
+    print(f"planar_pm: {robot!r}  (URDF: {robot.urdf_path})")
+    print("\nParameters")
+    rows = robot.params.table()
+    w = [max(len(r[k]) for r in rows) for k in range(4)]
+    for r in rows:
+        print(f"  {r[0]:<{w[0]}}  {r[2]:>{w[2]}} {r[3]:<{w[3]}}  {r[1]}")
+
+    print("\nKinematics round trip (IK eq. 5 -> FK Newton on eq. 1)")
+    X = np.array([0.528, 0.368, np.pi / 2])
+    q_a = robot.inverse_kinematics(X)
+    X2 = robot.forward_kinematics(q_a, guess=X + 0.01)
+    q = robot.configuration(q_a, guess=X)
+    print(f"  A0 pose X       = {np.array2string(X, precision=6)}  [m, m, rad]")
+    print(f"  IK  q_a         = {np.array2string(q_a, precision=6)}  [rad]")
+    print(f"  FK  X           = {np.array2string(X2, precision=6)}")
+    print(f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}")
+    print(f"  passive q_p     = {np.array2string(q[3:6], precision=6)}  [rad]")
+    authors = robot.forward_kinematics([2.1636, 4.02, 0.5])
+    print(
+        f"  FK of the authors' initial angles (2.1636, 4.02, 0.5) = "
+        f"{np.array2string(authors, precision=4)}  (paper: A0 = (0.528, 0.368))"
+    )
+
+    print(f"\nLoop closure along the paper's circle (eq. 62), {args.samples} samples over 6 s")
+    t = np.linspace(0.0, 6.0, args.samples)
+    start = time.perf_counter()
+    res, serial, parallel = [], [], []
+    guess = None
+    for Xt in _paper_circle(t):
+        q = robot.configuration(robot.inverse_kinematics(Xt), guess=Xt if guess is None else guess)
+        guess = q[6:9]
+        res.append(np.abs(robot.loop_closure_residual(q)).max())
+        m = robot.singularity_measures(q)
+        serial.append(m.serial.min())
+        parallel.append(m.parallel)
+    elapsed = time.perf_counter() - start
+    print(f"  max |tip_i - C_i| (Pinocchio frames)  = {max(res):.2e} m")
+    print(f"  min |sin q_p| (serial margin)         = {min(serial):.3f}")
+    print(f"  min 1/cond(J_z1) (parallel margin)    = {min(parallel):.3f}")
+    print(f"  {1e6 * elapsed / len(t):.0f} us per sample (IK + FK + residual + measures)")
+    return 0
+
+
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """Write the paper's URDF (optionally with a platform payload)."""
+    from planar_pm.urdf import write_urdf
+
+    params = RobotParams.paper()
+    if args.payload:
+        params = params.with_payload(args.payload)
+    path = write_urdf(params, args.out)
+    print(f"wrote {path} and {path.parent / 'meshes' / 'platform.stl'}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``planar-pm``."""
+    from planar_pm.urdf import PAPER_URDF
+
+    parser = argparse.ArgumentParser(
+        prog="planar-pm",
+        description="3-RRR planar parallel manipulators on Pinocchio (planar_pm).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="parameters, kinematics round trip, loop closure on the circle")
+    p.add_argument("--urdf", help="URDF of the equivalent open chain (default: the paper's)")
+    p.add_argument(
+        "--samples", type=int, default=121, help="samples along the circle (default 121)"
+    )
+    p.set_defaults(func=cmd_info)
+    p = sub.add_parser("urdf", help="write the paper robot's URDF and platform mesh")
+    p.add_argument(
+        "--out", type=Path, default=PAPER_URDF, help=f"output file (default {PAPER_URDF})"
+    )
+    p.add_argument("--payload", type=float, default=0.0, help="payload mass at P [kg]")
+    p.set_defaults(func=cmd_urdf)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; library errors print one line and exit with status 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except PlanarPMError as exc:
+        print(f"planar-pm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

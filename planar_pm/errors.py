@@ -1,0 +1,209 @@
+"""Exceptions raised by planar_pm.
+
+Every error the library raises on purpose derives from :class:`PlanarPMError`,
+so ``except planar_pm.PlanarPMError`` catches them all. Each subclass carries,
+as attributes, the data needed to debug the failure (which leg, which pose, by
+how much), and its message says the same in words.
+
+Errors that come from bad *input* also derive from :class:`ValueError`, so
+code written against the usual Python convention keeps working.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def _fmt(x: object) -> str:
+    """Format a vector or scalar compactly for an error message."""
+    arr = np.asarray(x, dtype=float) if not isinstance(x, str) else None
+    if arr is None:
+        return str(x)
+    if arr.ndim == 0:
+        return f"{float(arr):.6g}"
+    return np.array2string(
+        arr,
+        separator=", ",
+        max_line_width=200,
+        formatter={"float_kind": lambda v: f"{v:.6g}"},
+    )
+
+
+class PlanarPMError(Exception):
+    """Root of every exception raised by planar_pm."""
+
+
+class InvalidParametersError(PlanarPMError, ValueError):
+    """Robot (or model) parameters that do not describe a valid robot.
+
+    Attributes:
+        field: Name of the offending parameter.
+        value: The value given.
+    """
+
+    def __init__(self, field: str, value: object, reason: str) -> None:
+        self.field = field
+        self.value = value
+        super().__init__(f"invalid parameter {field!r} = {value!r}: {reason}")
+
+
+class InvalidInputError(PlanarPMError, ValueError):
+    """An argument of the wrong shape, type or choice.
+
+    Attributes:
+        name: Name of the argument.
+        value: The value given (possibly converted to an array).
+    """
+
+    def __init__(self, name: str, value: object, reason: str) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"invalid {name}: {reason}")
+
+
+class NonFiniteInputError(InvalidInputError):
+    """An argument holding NaN or infinity.
+
+    Attributes:
+        name: Name of the argument.
+        value: The value given, as an array.
+        indices: Indices of the non-finite entries.
+    """
+
+    def __init__(self, name: str, value: np.ndarray) -> None:
+        self.indices = tuple(int(i) for i in np.flatnonzero(~np.isfinite(value)))
+        super().__init__(
+            name,
+            value,
+            f"non-finite entries at indices {list(self.indices)} in {_fmt(value)}",
+        )
+
+
+class UnreachablePoseError(PlanarPMError):
+    """A platform pose that at least one leg cannot reach.
+
+    Attributes:
+        pose: The platform pose ``(x_P, y_P, phi)`` [m, m, rad].
+        leg: Index (0, 1 or 2) of the first leg that cannot reach it.
+        distance: Distance ``|A_i C_i|`` of that leg [m].
+        reach: The reachable interval ``(|l1 - l2|, l1 + l2)`` of that leg [m].
+        excess: How far the distance lies outside the interval [m], > 0.
+        legs: Indices of all the legs that cannot reach it.
+    """
+
+    def __init__(
+        self,
+        pose: np.ndarray,
+        leg: int,
+        distance: float,
+        reach: tuple[float, float],
+        legs: Sequence[int],
+    ) -> None:
+        self.pose = np.array(pose, dtype=float)
+        self.leg = int(leg)
+        self.distance = float(distance)
+        self.reach = (float(reach[0]), float(reach[1]))
+        self.excess = float(max(reach[0] - distance, distance - reach[1]))
+        self.legs = tuple(int(i) for i in legs)
+        side = "too far" if distance > reach[1] else "too close"
+        super().__init__(
+            f"pose {_fmt(self.pose)} is unreachable: leg {self.leg + 1} "
+            f"(of legs {[i + 1 for i in self.legs]}) has |A C| = {distance:.6g} m, "
+            f"{side} by {self.excess:.3g} m for its reach "
+            f"[{reach[0]:.6g}, {reach[1]:.6g}] m"
+        )
+
+
+class SingularConfigurationError(PlanarPMError):
+    """A configuration at or too near a kinematic singularity.
+
+    Attributes:
+        kind: ``"serial"`` (a leg stretched or folded: ``J_o`` singular,
+            paper eq. 10) or ``"parallel"`` (``J_z1`` singular, eq. 9).
+        measure: The singularity measure found (see
+            :class:`planar_pm.SingularityMeasures`).
+        threshold: The threshold it fell below.
+        leg: For ``"serial"``, the index of the leg; ``None`` otherwise.
+        q: The 9 open-chain coordinates, paper order, if known.
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        measure: float,
+        threshold: float,
+        leg: int | None = None,
+        q: np.ndarray | None = None,
+    ) -> None:
+        self.kind = kind
+        self.measure = float(measure)
+        self.threshold = float(threshold)
+        self.leg = leg
+        self.q = None if q is None else np.array(q, dtype=float)
+        where = f" at leg {leg + 1}" if leg is not None else ""
+        at = f" (q = {_fmt(self.q)})" if self.q is not None else ""
+        super().__init__(
+            f"{kind} singularity{where}: measure {self.measure:.3g} is below "
+            f"the threshold {self.threshold:.3g}{at}"
+        )
+
+
+class AssemblyError(PlanarPMError):
+    """Forward kinematics that does not assemble the closed chain.
+
+    Attributes:
+        q_a: The active joint angles [rad].
+        guess: The initial platform pose of the Newton iteration.
+        pose: The last iterate of the platform pose.
+        residual: Max-norm of the loop-closure residual at the last iterate [m].
+        iterations: Newton iterations done.
+    """
+
+    def __init__(
+        self,
+        q_a: np.ndarray,
+        guess: np.ndarray,
+        pose: np.ndarray,
+        residual: float,
+        iterations: int,
+        reason: str,
+    ) -> None:
+        self.q_a = np.array(q_a, dtype=float)
+        self.guess = np.array(guess, dtype=float)
+        self.pose = np.array(pose, dtype=float)
+        self.residual = float(residual)
+        self.iterations = int(iterations)
+        super().__init__(
+            f"forward kinematics does not assemble for q_a = {_fmt(self.q_a)} "
+            f"from guess {_fmt(self.guess)}: {reason} after {iterations} "
+            f"iterations (residual {self.residual:.3g} m at {_fmt(self.pose)})"
+        )
+
+
+class UrdfError(PlanarPMError):
+    """A URDF that cannot be read or lacks what planar_pm needs.
+
+    Attributes:
+        path: The URDF file.
+        missing: Names expected but not found.
+        found: Names found (joints or frames, as the message says).
+    """
+
+    def __init__(
+        self,
+        path: str,
+        reason: str,
+        missing: Sequence[str] = (),
+        found: Sequence[str] = (),
+    ) -> None:
+        self.path = str(path)
+        self.missing = tuple(missing)
+        self.found = tuple(found)
+        msg = f"URDF {self.path}: {reason}"
+        if self.missing:
+            msg += f"; missing: {', '.join(self.missing)}"
+        if self.found:
+            msg += f"; found: {', '.join(self.found)}"
+        super().__init__(msg)

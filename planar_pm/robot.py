@@ -1,0 +1,523 @@
+"""The robot: a Pinocchio model of the equivalent open chain plus its loops.
+
+:class:`Robot` loads the URDF of :mod:`planar_pm.urdf` with Pinocchio, checks
+that it has the expected joints and frames, and holds the one explicit map
+between Pinocchio's coordinate order and the paper's ``q = [q_a, q_p, X]``.
+On top of it: closed-form inverse kinematics, Newton forward kinematics, the
+loop-closure residual and constraint Jacobian from Pinocchio frames, the
+paper's Jacobians from both Pinocchio and the printed formulas, singularity
+measures and a workspace check.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from planar_pm import analytic, kinematics
+from planar_pm._checks import as_modes, as_vector
+from planar_pm.analytic import KinematicJacobians
+from planar_pm.errors import (
+    AssemblyError,
+    InvalidInputError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+    UrdfError,
+)
+from planar_pm.params import RobotParams
+from planar_pm.urdf import (
+    PAPER_JOINT_ORDER,
+    PAPER_URDF,
+    PLATFORM_FRAMES,
+    TIP_FRAMES,
+    generate_platform_mesh_text,
+    generate_urdf_text,
+    read_params,
+)
+
+#: Default threshold on ``|sin q_p|`` below which a leg is serial-singular.
+SERIAL_THRESHOLD = 0.05
+#: Default threshold on the inverse condition number of the scaled ``J_z1``.
+PARALLEL_THRESHOLD = 0.05
+#: ``|sin q_p|`` below which ``J_oz = J_o^-1 J_z1`` is numerically meaningless:
+#: ``q_p`` from ``acos`` near +-1 is only accurate to ~sqrt(eps) = 1.5e-8.
+NUMERICAL_SINGULARITY = 1e-6
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class SingularityMeasures:
+    """How far a configuration is from the two kinds of singularity.
+
+    Attributes:
+        serial: ``|sin q_pi|`` per leg, (3,), in [0, 1]. ``J_o = diag(l1 sin
+            q_p)`` (eq. 10) is singular when a leg is stretched or folded
+            (``q_p = 0`` or ``pi``): there ``J_oz`` (eq. 13) blows up.
+        parallel: Inverse condition number of ``J_z1`` (eq. 9) with its
+            third column divided by the mean platform radius, so that all
+            columns are dimensionless; in [0, 1], 0 where the platform gains
+            a degree of freedom and forward kinematics (Newton on ``J_z1``)
+            fails.
+        det_J_o: ``det J_o`` [m^3].
+        det_J_z1: ``det J_z1`` [m].
+    """
+
+    serial: np.ndarray
+    parallel: float
+    det_J_o: float
+    det_J_z1: float
+
+    def is_singular(
+        self,
+        serial_threshold: float = SERIAL_THRESHOLD,
+        parallel_threshold: float = PARALLEL_THRESHOLD,
+    ) -> bool:
+        """Whether either measure is below its threshold."""
+        return bool(self.serial.min() < serial_threshold or self.parallel < parallel_threshold)
+
+
+class Robot:
+    """A 3-RRR planar parallel manipulator on a Pinocchio model.
+
+    Build one with :meth:`paper`, :meth:`from_urdf` or :meth:`from_params`.
+
+    Attributes:
+        model: The Pinocchio model of the equivalent open chain (9 DOF).
+        params: The parameters read from the same URDF.
+        geometry: The kinematic parameters as numpy arrays.
+        urdf_path: The URDF file, or ``None`` for :meth:`from_params`.
+        pinocchio_index: ``pinocchio_index[k]`` is the Pinocchio index (in
+            ``q`` and ``v``) of paper coordinate ``k`` of ``[q_a, q_p, X]``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        params: RobotParams,
+        *,
+        urdf_path: Path | None = None,
+        urdf_text: str | None = None,
+    ) -> None:
+        """Wrap a Pinocchio ``model`` built from the URDF of ``params``.
+
+        Prefer the constructors :meth:`paper`, :meth:`from_urdf`,
+        :meth:`from_params`; this one checks the model's structure.
+
+        Raises:
+            UrdfError: The model lacks the expected joints or frames.
+        """
+        source = str(urdf_path) if urdf_path is not None else "<generated>"
+        names = list(model.names)[1:]
+        missing = [n for n in PAPER_JOINT_ORDER if not model.existJointName(n)]
+        if missing or model.nq != 9 or model.nv != 9:
+            raise UrdfError(
+                source,
+                "expected exactly the 9 one-coordinate joints "
+                + ", ".join(PAPER_JOINT_ORDER)
+                + f" (Pinocchio found nq = {model.nq}, nv = {model.nv})",
+                missing=missing,
+                found=names,
+            )
+        index = []
+        for name in PAPER_JOINT_ORDER:
+            joint = model.joints[model.getJointId(name)]
+            if joint.nq != 1 or joint.nv != 1:
+                raise UrdfError(
+                    source,
+                    f"joint {name!r} must have one coordinate (a 'revolute' or "
+                    f"'prismatic' joint), Pinocchio gives {joint.shortname()} with "
+                    f"nq = {joint.nq}",
+                )
+            index.append(joint.idx_q)
+        frames = [f.name for f in model.frames]
+        missing = [f for f in TIP_FRAMES + PLATFORM_FRAMES if not model.existFrame(f)]
+        if missing:
+            raise UrdfError(source, "missing expected frames", missing=missing, found=frames)
+        self.model = model
+        self.params = params
+        self.geometry = kinematics.Geometry.of(params)
+        self.urdf_path = urdf_path
+        self._urdf_text = urdf_text
+        self.pinocchio_index = np.array(index, dtype=int)
+        self.pinocchio_index.setflags(write=False)
+        self._data = model.createData()
+        self._tip_ids = [model.getFrameId(f) for f in TIP_FRAMES]
+        self._c_ids = [model.getFrameId(f) for f in PLATFORM_FRAMES]
+        self._active_ids = [model.getJointId(n) for n in PAPER_JOINT_ORDER[:3]]
+        self._visual_model: pin.GeometryModel | None = None
+        self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
+        A = self.geometry.A
+        #: Default initial guess of :meth:`forward_kinematics`: the centroid of
+        #: the base points with ``phi = 0`` [m, m, rad].
+        self.home_pose = np.array([A[:, 0].mean(), A[:, 1].mean(), 0.0])
+
+    # -- construction ------------------------------------------------------
+
+    @classmethod
+    def paper(cls) -> Robot:
+        """The paper's robot, from the checked-in ``urdf/planar_3rrr.urdf``."""
+        return cls.from_urdf(PAPER_URDF)
+
+    @classmethod
+    def from_urdf(cls, path: str | Path) -> Robot:
+        """Load a URDF of the equivalent open chain (see :mod:`planar_pm.urdf`).
+
+        Raises:
+            UrdfError: Unreadable file, or expected joints or frames missing.
+            InvalidParametersError: The file's values make no valid robot.
+        """
+        path = Path(path).resolve()
+        params = read_params(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
+            raise UrdfError(str(path), f"Pinocchio cannot build a model: {exc}") from exc
+        return cls(model, params, urdf_path=path)
+
+    @classmethod
+    def from_params(cls, params: RobotParams) -> Robot:
+        """Build the robot of ``params`` without a file (URDF generated in memory).
+
+        Use it for model error: the plant's true robot and the controller's
+        nominal one are two parameter sets.
+        """
+        text = generate_urdf_text(params)
+        model = pin.buildModelFromXML(text)
+        return cls(model, params, urdf_text=text)
+
+    def __repr__(self) -> str:
+        src = self.urdf_path.name if self.urdf_path is not None else "generated"
+        return f"Robot({src}, mp={self.params.mp:g} kg, nq={self.model.nq})"
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's visual geometry (``pin.buildGeomFromUrdf``), built on first use."""
+        if self._visual_model is None:
+            if self.urdf_path is not None:
+                self._visual_model = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(self.urdf_path.parent)],
+                )
+            else:
+                self._tmpdir = tempfile.TemporaryDirectory(prefix="planar_pm_")
+                mesh = Path(self._tmpdir.name) / "meshes" / "platform.stl"
+                mesh.parent.mkdir()
+                mesh.write_text(generate_platform_mesh_text(self.params))
+                self._visual_model = pin.buildGeomFromUrdfString(
+                    self.model,
+                    self._urdf_text or generate_urdf_text(self.params),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[self._tmpdir.name],
+                )
+        return self._visual_model
+
+    # -- coordinate maps -----------------------------------------------------
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Paper order ``[q_a, q_p, X]`` (9,) to Pinocchio's ``q`` (or ``v``)."""
+        out = np.empty(9)
+        out[self.pinocchio_index] = q
+        return out
+
+    def from_pinocchio(self, q_pin: np.ndarray) -> np.ndarray:
+        """Pinocchio's ``q`` (or ``v``) to the paper order ``[q_a, q_p, X]``."""
+        return np.asarray(q_pin)[self.pinocchio_index]
+
+    # -- inverse kinematics ---------------------------------------------------
+
+    def _unreachable(self, X: np.ndarray, bad: np.ndarray) -> UnreachablePoseError:
+        r = kinematics.leg_distances(self.geometry, X)
+        inner, outer = self.geometry.reach
+        legs = [int(i) for i in np.flatnonzero(bad)]
+        leg = legs[0]
+        return UnreachablePoseError(X, leg, r[leg], (inner[leg], outer[leg]), legs)
+
+    def inverse_kinematics(self, X: object, modes: object = None) -> np.ndarray:
+        """Active joint angles for a platform pose (eq. 5, corrected).
+
+        Args:
+            X: Platform pose ``(x_P, y_P, phi)`` [m, m, rad].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1`` (the other branch).
+
+        Returns:
+            ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]``.
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach its attachment point.
+        """
+        q_a, _ = self._ik(as_vector(X, 3, "X"), as_modes(modes))
+        return q_a
+
+    def _ik(self, X: np.ndarray, modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q_a, q_p = kinematics.inverse_kinematics(self.geometry, X, modes)
+        bad = np.isnan(q_a)
+        if bad.any():
+            raise self._unreachable(X, bad)
+        return q_a, q_p
+
+    def configuration_from_pose(self, X: object, modes: object = None) -> np.ndarray:
+        """The 9 open-chain coordinates ``[q_a, q_p, X]`` of a platform pose.
+
+        ``q_p`` follows eq. 2, corrected: ``acos(...) - pi`` for the paper's
+        mode, ``pi - acos(...)`` (the printed eq. 2) for the other branch.
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach its attachment point.
+        """
+        Xv = as_vector(X, 3, "X")
+        q_a, q_p = self._ik(Xv, as_modes(modes))
+        return np.concatenate((q_a, q_p, Xv))
+
+    def passive_angles(self, q_a: object, X: object) -> np.ndarray:
+        """Elbow angles ``q_p`` (3,) [rad] of an assembled ``(q_a, X)``.
+
+        The general form of eq. 2, ``atan2(C_i - B_i) - q_ai`` wrapped to
+        ``[-pi, pi)``, valid on either branch.
+        """
+        return kinematics.passive_angles(
+            self.geometry, as_vector(q_a, 3, "q_a"), as_vector(X, 3, "X")
+        )
+
+    # -- forward kinematics ---------------------------------------------------
+
+    def forward_kinematics(
+        self, q_a: object, guess: object = None, *, tol: float = 1e-12, max_iter: int = 50
+    ) -> np.ndarray:
+        """Platform pose for given active angles: Newton on eq. 1.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            guess: Initial pose (3,); the assembly mode Newton converges to is
+                the one of ``guess``, so pass the previous pose when tracking
+                a motion. Default: :attr:`home_pose`.
+            tol: Loop-closure tolerance on ``| |C_i - B_i| - l2 |`` [m].
+            max_iter: Newton iteration limit.
+
+        Returns:
+            ``X`` (3,) [m, m, rad] with the loop closed to ``tol``.
+
+        Raises:
+            AssemblyError: Newton did not converge (no assembly near ``guess``,
+                or a parallel singularity).
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        result = kinematics.solve_forward_kinematics(self.geometry, qa, g, tol, max_iter)
+        if not result.converged:
+            raise AssemblyError(qa, g, result.X, result.residual, result.iterations, result.reason)
+        return result.X
+
+    def configuration(self, q_a: object, guess: object = None) -> np.ndarray:
+        """The 9 coordinates ``[q_a, q_p, X]`` of the chain assembled at ``q_a``.
+
+        ``X`` by :meth:`forward_kinematics` (from ``guess``), ``q_p`` by
+        :meth:`passive_angles`.
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        X = self.forward_kinematics(qa, guess)
+        return np.concatenate((qa, kinematics.passive_angles(self.geometry, qa, X), X))
+
+    # -- Pinocchio frames ------------------------------------------------------
+
+    def _pin_q(self, q: object) -> np.ndarray:
+        return self.to_pinocchio(as_vector(q, 9, "q"))
+
+    def frame_positions(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+        """Positions of the cut frames from Pinocchio's forward kinematics.
+
+        Returns:
+            ``(tips, attachments)``, each (3, 2) [m]: ``leg{i}_tip`` (the end of
+            leg ``i``) and ``platform_c{i}`` (``C_i`` on the platform).
+        """
+        pin.framesForwardKinematics(self.model, self._data, self._pin_q(q))
+        oMf = self._data.oMf
+        tips = np.array([oMf[f].translation[:2] for f in self._tip_ids])
+        cs = np.array([oMf[f].translation[:2] for f in self._c_ids])
+        return tips, cs
+
+    def loop_closure_residual(self, q: object) -> np.ndarray:
+        """The 6 loop-closure equations: ``tip_i - C_i`` in x, y, from Pinocchio.
+
+        Ordered ``[leg1 x, leg1 y, leg2 x, ...]`` [m]; zero when assembled.
+        """
+        tips, cs = self.frame_positions(q)
+        return (tips - cs).reshape(6)
+
+    def constraint_jacobian(self, q: object) -> np.ndarray:
+        """Jacobian (6, 9) of :meth:`loop_closure_residual` in the paper order.
+
+        Built from Pinocchio frame Jacobians (``LOCAL_WORLD_ALIGNED``, linear
+        x, y rows): ``d(tip_i - C_i)/dq``.
+        """
+        return self._frame_jacobians(self._pin_q(q))[2]
+
+    def _frame_jacobians(
+        self, q_pin: np.ndarray
+    ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+        model, data = self.model, self._data
+        pin.computeJointJacobians(model, data, q_pin)
+        pin.updateFramePlacements(model, data)
+        idx = self.pinocchio_index
+        tips = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._tip_ids]
+        cs = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._c_ids]
+        G = np.vstack([t - c for t, c in zip(tips, cs)])
+        return tips, cs, G
+
+    # -- Jacobians ---------------------------------------------------------------
+
+    def jacobians(
+        self, q: object, *, source: Literal["pinocchio", "analytic"] = "pinocchio"
+    ) -> KinematicJacobians:
+        """The paper's Jacobians ``J_z1, J_o, J_oz, J_z2, J_p, J_pz`` at ``q``.
+
+        ``source="analytic"``: the corrected formulas of eqs. 9-13 and 20-23
+        (:func:`planar_pm.analytic.kinematic_jacobians`). ``"pinocchio"``: the
+        same quantities from Pinocchio frame Jacobians, with no hand-derived
+        formula: with ``u_i`` the unit vector along link 2 (from the column
+        ``d tip_i / d q_pi`` turned by -90 deg) and ``r_i = tip_i - A_i``,
+
+        * ``J_o,ii = u_i . d tip_i/d q_ai``, ``J_z1[i] = u_i^T d C_i/dX``
+          (eliminating ``qd_p`` from the loop's velocity equation);
+        * ``J_p,ii = r_i . d tip_i/d q_pi``, ``J_z2[i] = r_i^T d C_i/dX``
+          (eliminating ``qd_a``: ``r_i . d tip_i/d q_ai = 0``).
+
+        Raises:
+            SingularConfigurationError: A leg is at a serial singularity
+                (``|sin q_p| <`` :data:`NUMERICAL_SINGULARITY`), where ``J_oz``
+                does not exist or is not accurate.
+            InvalidInputError: Unknown ``source``.
+        """
+        qv = as_vector(q, 9, "q")
+        if source == "analytic":
+            jac = analytic.kinematic_jacobians(self.geometry, qv)
+        elif source == "pinocchio":
+            jac = self._pinocchio_jacobians(qv)
+        else:
+            raise InvalidInputError("source", source, "expected 'pinocchio' or 'analytic'")
+        s = np.abs(np.sin(qv[3:6]))
+        leg = int(np.argmin(s))
+        if s[leg] < NUMERICAL_SINGULARITY:
+            raise SingularConfigurationError("serial", s[leg], NUMERICAL_SINGULARITY, leg=leg, q=qv)
+        return jac
+
+    def _pinocchio_jacobians(self, q: np.ndarray) -> KinematicJacobians:
+        q_pin = self.to_pinocchio(q)
+        tips, cs, _ = self._frame_jacobians(q_pin)
+        data = self._data
+        J_z1, J_z2 = np.empty((3, 3)), np.empty((3, 3))
+        d_o, d_p = np.empty(3), np.empty(3)
+        for i in range(3):
+            dtip_dqp = tips[i][:, 3 + i]
+            n = np.hypot(dtip_dqp[0], dtip_dqp[1])
+            u = np.array([dtip_dqp[1], -dtip_dqp[0]]) / n
+            r = (
+                data.oMf[self._tip_ids[i]].translation[:2]
+                - data.oMi[self._active_ids[i]].translation[:2]
+            )
+            d_o[i] = u @ tips[i][:, i]
+            J_z1[i] = u @ cs[i][:, 6:9]
+            d_p[i] = r @ dtip_dqp
+            J_z2[i] = r @ cs[i][:, 6:9]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            J_oz = J_z1 / d_o[:, None]
+            J_pz = J_z2 / d_p[:, None]
+        return KinematicJacobians(
+            J_z1=J_z1, J_o=np.diag(d_o), J_oz=J_oz, J_z2=J_z2, J_p=np.diag(d_p), J_pz=J_pz
+        )
+
+    def jacobian_oz_rate(self, q: object, Xdot: object) -> np.ndarray:
+        """``d J_oz / dt`` (3, 3) at ``q`` moving with platform velocity ``Xdot``.
+
+        See :func:`planar_pm.analytic.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
+        + Jdot_oz Xdot``.
+        """
+        qv = as_vector(q, 9, "q")
+        self.check_singularity(qv, parallel_threshold=0.0)
+        return analytic.jacobian_oz_rate(self.geometry, qv, as_vector(Xdot, 3, "Xdot"))
+
+    # -- singularities and workspace ---------------------------------------------
+
+    def singularity_measures(self, q: object) -> SingularityMeasures:
+        """Distances from serial and parallel singularity at ``q`` (9,)."""
+        qv = as_vector(q, 9, "q")
+        jac = analytic.kinematic_jacobians(self.geometry, qv)
+        scaled = jac.J_z1.copy()
+        scaled[:, 2] /= self.geometry.l3.mean()
+        s = np.linalg.svd(scaled, compute_uv=False)
+        return SingularityMeasures(
+            serial=np.abs(np.sin(qv[3:6])),
+            parallel=float(s[-1] / s[0]),
+            det_J_o=float(np.prod(np.diag(jac.J_o))),
+            det_J_z1=float(np.linalg.det(jac.J_z1)),
+        )
+
+    def check_singularity(
+        self,
+        q: object,
+        *,
+        serial_threshold: float = SERIAL_THRESHOLD,
+        parallel_threshold: float = PARALLEL_THRESHOLD,
+    ) -> SingularityMeasures:
+        """Raise if ``q`` is too near a singularity; else return the measures.
+
+        Raises:
+            SingularConfigurationError: ``|sin q_pi| < serial_threshold`` for a
+                leg, or the parallel measure ``< parallel_threshold``.
+        """
+        qv = as_vector(q, 9, "q")
+        m = self.singularity_measures(qv)
+        leg = int(np.argmin(m.serial))
+        if m.serial[leg] < serial_threshold or m.serial[leg] == 0.0:
+            raise SingularConfigurationError(
+                "serial", m.serial[leg], serial_threshold, leg=leg, q=qv
+            )
+        if m.parallel < parallel_threshold or m.parallel == 0.0:
+            raise SingularConfigurationError("parallel", m.parallel, parallel_threshold, q=qv)
+        return m
+
+    def reach_margin(self, X: object) -> np.ndarray:
+        """Per leg, how far ``|A_i C_i|`` lies inside ``[|l1 - l2|, l1 + l2]`` [m].
+
+        Negative for a leg that cannot reach.
+        """
+        return kinematics.reach_margin(self.geometry, as_vector(X, 3, "X"))
+
+    def check_pose(
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        serial_threshold: float = SERIAL_THRESHOLD,
+        parallel_threshold: float = PARALLEL_THRESHOLD,
+    ) -> np.ndarray:
+        """Workspace check: reachable and away from singularities.
+
+        Returns:
+            The configuration ``[q_a, q_p, X]`` (9,).
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach.
+            SingularConfigurationError: Too near a singularity.
+        """
+        q = self.configuration_from_pose(X, modes)
+        self.check_singularity(
+            q, serial_threshold=serial_threshold, parallel_threshold=parallel_threshold
+        )
+        return q
+
+    def in_workspace(self, X: object, modes: object = None, **thresholds: float) -> bool:
+        """Whether :meth:`check_pose` passes (no exception), as a bool."""
+        try:
+            self.check_pose(X, modes, **thresholds)
+        except (UnreachablePoseError, SingularConfigurationError):
+            return False
+        return True

@@ -1,0 +1,73 @@
+"""Public API, the README's quick start, and the CLI."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import planar_pm as pp
+from planar_pm import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_name_in_all_resolves():
+    assert pp.__all__ == sorted(pp.__all__)
+    for name in pp.__all__:
+        assert getattr(pp, name) is not None, name
+
+
+def test_readme_quick_start_runs(capsys):
+    text = (ROOT / "README.md").read_text()
+    m = re.search(r"## Quick start\s+```python\n(.*?)```", text, re.S)
+    assert m, "README has no quick start block"
+    code = m.group(1)
+    assert len(code.strip().splitlines()) <= 12
+    exec(compile(code, "README quick start", "exec"), {})
+    out = capsys.readouterr().out
+    assert "SingularityMeasures" in out
+
+
+def test_readme_parameter_table_matches_the_code():
+    text = (ROOT / "README.md").read_text()
+    for symbol, _, value, unit in pp.RobotParams.paper().table():
+        if symbol in ("A_i", "psi"):
+            continue
+        assert f"| {symbol} |" in text and f"| {value} | {unit} |" in text, symbol
+
+
+def test_cli_info(capsys):
+    assert cli.main(["info", "--samples", "13"]) == 0
+    out = capsys.readouterr().out
+    assert "Loop closure along the paper's circle" in out
+    residual = float(re.search(r"max \|tip_i - C_i\| .*= (\S+) m", out).group(1))
+    assert residual <= 1e-12
+
+
+def test_cli_urdf_and_error_exit(tmp_path, capsys):
+    out = tmp_path / "r.urdf"
+    assert cli.main(["urdf", "--out", str(out), "--payload", "1.0"]) == 0
+    assert pp.Robot.from_urdf(out).params.mp == pytest.approx(4.84)
+    assert cli.main(["info", "--urdf", str(tmp_path / "none.urdf")]) == 2
+    assert "planar-pm: error: URDF" in capsys.readouterr().err
+
+
+def test_cli_entry_point_help():
+    res = subprocess.run(
+        [sys.executable, "-m", "planar_pm.cli", "--help"], capture_output=True, text=True
+    )
+    assert res.returncode == 0 and "info" in res.stdout and "urdf" in res.stdout
+
+
+def test_not_a_3rrr_urdf_from_example_robot_data():
+    """example-robot-data's double pendulum: one leg alone, refused with the list."""
+    import importlib.metadata as md
+
+    files = [f for f in md.files("example-robot-data") if str(f).endswith("/double_pendulum.urdf")]
+    assert files, "example-robot-data ships double_pendulum.urdf"
+    with pytest.raises(pp.UrdfError, match=r"missing: leg1_active.*found: joint1, joint2"):
+        pp.Robot.from_urdf(files[0].locate())

@@ -195,6 +195,7 @@ class NewtonResult:
 
     Attributes:
         X: Last iterate of the platform pose (3,).
+        q_p: Elbow angles at ``X``, ``atan2(C_i - B_i) - q_ai`` in ``[-pi, pi)``.
         residual: Max-norm of :func:`closure_residual` at ``X`` [m].
         iterations: Newton steps taken.
         converged: Whether ``residual <= tol``.
@@ -202,6 +203,7 @@ class NewtonResult:
     """
 
     X: np.ndarray
+    q_p: np.ndarray
     residual: float
     iterations: int
     converged: bool
@@ -210,6 +212,85 @@ class NewtonResult:
 
 #: Reciprocal condition estimate of the Newton matrix below which FK gives up.
 _SINGULAR_NEWTON = 1e-12
+
+
+def newton_fk(
+    legs: tuple[tuple[float, float, float, float, float, float], ...],
+    q_a: list[float],
+    x: float,
+    y: float,
+    phi: float,
+    tol: float,
+    max_iter: int,
+) -> tuple[float, float, float, list[float], float, int, str]:
+    """Scalar core of :func:`solve_forward_kinematics`.
+
+    Returns:
+        ``(x, y, phi, q_p, residual, iterations, reason)``; ``reason`` is
+        ``"converged"`` on success.
+    """
+    B = [
+        (ax + l1 * math.cos(qa), ay + l1 * math.sin(qa))
+        for (ax, ay, l1, *_rest), qa in zip(legs, q_a)
+    ]
+    geo = [(bx, by, leg[3], leg[4], leg[5]) for (bx, by), leg in zip(B, legs)]
+
+    def evaluate(x: float, y: float, phi: float) -> tuple[float, list[float], list[float]]:
+        # residual g_i and rows (u_x, u_y, l3 (u_y cos a - u_x sin a)) of J_z1
+        g: list[float] = []
+        J: list[float] = []
+        V: list[float] = []
+        for bx, by, l2, l3, psi in geo:
+            a = phi + psi
+            ca, sa = math.cos(a), math.sin(a)
+            vx = x + l3 * ca - bx
+            vy = y + l3 * sa - by
+            n = math.hypot(vx, vy)
+            g.append(n - l2)
+            if n > 0.0:
+                ux, uy = vx / n, vy / n
+            else:
+                ux, uy = 1.0, 0.0
+            J += (ux, uy, l3 * (uy * ca - ux * sa))
+            V += (vx, vy)
+        return max(abs(g[0]), abs(g[1]), abs(g[2])), J + g, V
+
+    res, Jg, V = evaluate(x, y, phi)
+    reason = "iteration limit reached"
+    it = 0
+    while True:
+        if res <= tol:
+            reason = "converged"
+            break
+        if it == max_iter:
+            break
+        a, b, c, d, e, f, h, k, m, g0, g1, g2 = Jg
+        c0, c1, c2 = e * m - f * k, f * h - d * m, d * k - e * h
+        det = a * c0 + b * c1 + c * c2
+        scale = max(abs(a), abs(b), abs(c), abs(d), abs(e), abs(f), abs(h), abs(k), abs(m))
+        if not math.isfinite(det) or abs(det) <= _SINGULAR_NEWTON * scale**3:
+            reason = "singular Newton matrix J_z1"
+            break
+        # step = J^-1 g by the adjugate (Cramer's rule)
+        sx = (c0 * g0 + (c * k - b * m) * g1 + (b * f - c * e) * g2) / det
+        sy = (c1 * g0 + (a * m - c * h) * g1 + (c * d - a * f) * g2) / det
+        sp = (c2 * g0 + (b * h - a * k) * g1 + (a * e - b * d) * g2) / det
+        t = 1.0
+        for _ in range(30):
+            xn, yn, pn = x - t * sx, y - t * sy, phi - t * sp
+            res_n, Jg_n, V_n = evaluate(xn, yn, pn)
+            if res_n < res or res_n <= tol:
+                break
+            t *= 0.5
+        else:
+            reason = "no descent along the Newton step"
+            break
+        x, y, phi, res, Jg, V = xn, yn, pn, res_n, Jg_n, V_n
+        it += 1
+    q_p = [
+        (math.atan2(V[2 * i + 1], V[2 * i]) - q_a[i] + math.pi) % TWO_PI - math.pi for i in range(3)
+    ]
+    return x, y, phi, q_p, res, it, reason
 
 
 def solve_forward_kinematics(
@@ -228,58 +309,36 @@ def solve_forward_kinematics(
     residual decreases (at most 30 times), which keeps Newton on the assembly
     branch of ``guess`` and makes it globally safer. The 3x3 solve is written
     out (Cramer's rule) in scalars: on 3-vectors that is several times faster
-    than numpy.
+    than numpy. The elbow angles come with the solution, from its last
+    evaluation.
     """
-    legs = geom.legs
-    B = [
-        (ax + l1 * math.cos(float(q_a[i])), ay + l1 * math.sin(float(q_a[i])))
-        for i, (ax, ay, l1, *_rest) in enumerate(legs)
-    ]
-    x, y, phi = float(guess[0]), float(guess[1]), float(guess[2])
+    x, y, phi, q_p, res, it, reason = newton_fk(
+        geom.legs, q_a.tolist(), float(guess[0]), float(guess[1]), float(guess[2]), tol, max_iter
+    )
+    return NewtonResult(
+        np.array([x, y, phi]), np.array(q_p), res, it, reason == "converged", reason
+    )
 
-    def evaluate(x: float, y: float, phi: float) -> tuple[float, list[list[float]], list[float]]:
-        J: list[list[float]] = []
-        g: list[float] = []
-        for (bx, by), (_, _, _, l2, l3, psi) in zip(B, legs):
-            a = phi + psi
-            ca, sa = math.cos(a), math.sin(a)
-            vx = x + l3 * ca - bx
-            vy = y + l3 * sa - by
-            n = math.hypot(vx, vy)
-            g.append(n - l2)
-            ux, uy = (vx / n, vy / n) if n > 0.0 else (1.0, 0.0)
-            J.append([ux, uy, l3 * (uy * ca - ux * sa)])
-        return max(abs(g[0]), abs(g[1]), abs(g[2])), J, g
 
-    res, J, g = evaluate(x, y, phi)
-    for it in range(max_iter + 1):
-        if res <= tol:
-            return NewtonResult(np.array([x, y, phi]), res, it, True, "converged")
-        if it == max_iter:
-            break
-        (a, b, c), (d, e, f), (h, k, m) = J
-        c0, c1, c2 = e * m - f * k, f * h - d * m, d * k - e * h
-        det = a * c0 + b * c1 + c * c2
-        scale = max(abs(v) for row in J for v in row) ** 3
-        if not math.isfinite(det) or abs(det) <= _SINGULAR_NEWTON * scale:
-            return NewtonResult(
-                np.array([x, y, phi]), res, it, False, "singular Newton matrix J_z1"
-            )
-        g0, g1, g2 = g
-        # step = J^-1 g by the adjugate
-        sx = (c0 * g0 + (c * k - b * m) * g1 + (b * f - c * e) * g2) / det
-        sy = (c1 * g0 + (a * m - c * h) * g1 + (c * d - a * f) * g2) / det
-        sp = (c2 * g0 + (b * h - a * k) * g1 + (a * e - b * d) * g2) / det
-        t = 1.0
-        for _ in range(30):
-            xn, yn, pn = x - t * sx, y - t * sy, phi - t * sp
-            res_n, J_n, g_n = evaluate(xn, yn, pn)
-            if res_n < res or res_n <= tol:
-                break
-            t *= 0.5
-        else:
-            return NewtonResult(
-                np.array([x, y, phi]), res, it, False, "no descent along the Newton step"
-            )
-        x, y, phi, res, J, g = xn, yn, pn, res_n, J_n, g_n
-    return NewtonResult(np.array([x, y, phi]), res, max_iter, False, "iteration limit reached")
+def inverse_kinematics_batch(
+    geom: Geometry, X: np.ndarray, modes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`inverse_kinematics` vectorised over poses ``X`` (N, 3).
+
+    Returns:
+        ``(q_a, q_p)``, each (N, 3) [rad]; NaN where a leg cannot reach.
+    """
+    phi = X[:, 2:3] + geom.psi
+    dx = X[:, 0:1] + geom.l3 * np.cos(phi) - geom.A[:, 0]
+    dy = X[:, 1:2] + geom.l3 * np.sin(phi) - geom.A[:, 1]
+    r2 = dx * dx + dy * dy
+    l1, l2 = geom.l1, geom.l2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos_a = (l1 * l1 - l2 * l2 + r2) / (2.0 * l1 * np.sqrt(r2))
+        cos_b = (l1 * l1 + l2 * l2 - r2) / (2.0 * l1 * l2)
+    bad = (np.abs(cos_a) > 1.0 + 1e-12) | (np.abs(cos_b) > 1.0 + 1e-12) | (r2 == 0.0)
+    q_a = np.arctan2(dy, dx) + modes * np.arccos(np.clip(cos_a, -1.0, 1.0))
+    q_p = -modes * (np.pi - np.arccos(np.clip(cos_b, -1.0, 1.0)))
+    q_a[bad] = np.nan
+    q_p[bad] = np.nan
+    return q_a, q_p

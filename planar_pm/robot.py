@@ -19,9 +19,10 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from planar_pm import analytic, kinematics
+from planar_pm import kinematics
 from planar_pm._checks import as_modes, as_vector
-from planar_pm.analytic import KinematicJacobians
+from planar_pm.analytic import AnalyticModel, KinematicJacobians
+from planar_pm.dynamics import ActiveDynamics
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
@@ -30,6 +31,7 @@ from planar_pm.errors import (
     UrdfError,
 )
 from planar_pm.params import RobotParams
+from planar_pm.projection import LoopClosure
 from planar_pm.urdf import (
     PAPER_JOINT_ORDER,
     PAPER_URDF,
@@ -142,6 +144,8 @@ class Robot:
         self.model = model
         self.params = params
         self.geometry = kinematics.Geometry.of(params)
+        #: The paper's closed-form model of the same parameters (reference path).
+        self.analytic = AnalyticModel(params)
         self.urdf_path = urdf_path
         self._urdf_text = urdf_text
         self.pinocchio_index = np.array(index, dtype=int)
@@ -150,6 +154,14 @@ class Robot:
         self._tip_ids = [model.getFrameId(f) for f in TIP_FRAMES]
         self._c_ids = [model.getFrameId(f) for f in PLATFORM_FRAMES]
         self._active_ids = [model.getJointId(n) for n in PAPER_JOINT_ORDER[:3]]
+        #: inverse map: paper coordinate held at each Pinocchio index
+        self._paper_of_pin = [int(k) for k in np.argsort(self.pinocchio_index)]
+        self._ia = self.pinocchio_index[:3].copy()
+        self._iu = self.pinocchio_index[3:].copy()
+        self._closure = LoopClosure(model, self._tip_ids, self._c_ids, self._ia, self._iu)
+        self._dyn = model.createData()
+        self._v = np.zeros(9)
+        self._a = np.zeros(9)
         self._visual_model: pin.GeometryModel | None = None
         self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
         A = self.geometry.A
@@ -322,9 +334,8 @@ class Robot:
         ``X`` by :meth:`forward_kinematics` (from ``guess``), ``q_p`` by
         :meth:`passive_angles`.
         """
-        qa = as_vector(q_a, 3, "q_a")
-        X = self.forward_kinematics(qa, guess)
-        return np.concatenate((qa, kinematics.passive_angles(self.geometry, qa, X), X))
+        q_pin, _ = self._assemble_pin(as_vector(q_a, 3, "q_a"), guess)
+        return self.from_pinocchio(q_pin)
 
     # -- Pinocchio frames ------------------------------------------------------
 
@@ -380,7 +391,7 @@ class Robot:
         """The paper's Jacobians ``J_z1, J_o, J_oz, J_z2, J_p, J_pz`` at ``q``.
 
         ``source="analytic"``: the corrected formulas of eqs. 9-13 and 20-23
-        (:func:`planar_pm.analytic.kinematic_jacobians`). ``"pinocchio"``: the
+        (:meth:`planar_pm.analytic.AnalyticModel.kinematic_jacobians`). ``"pinocchio"``: the
         same quantities from Pinocchio frame Jacobians, with no hand-derived
         formula: with ``u_i`` the unit vector along link 2 (from the column
         ``d tip_i / d q_pi`` turned by -90 deg) and ``r_i = tip_i - A_i``,
@@ -398,7 +409,7 @@ class Robot:
         """
         qv = as_vector(q, 9, "q")
         if source == "analytic":
-            jac = analytic.kinematic_jacobians(self.geometry, qv)
+            jac = self.analytic.kinematic_jacobians(qv)
         elif source == "pinocchio":
             jac = self._pinocchio_jacobians(qv)
         else:
@@ -437,19 +448,19 @@ class Robot:
     def jacobian_oz_rate(self, q: object, Xdot: object) -> np.ndarray:
         """``d J_oz / dt`` (3, 3) at ``q`` moving with platform velocity ``Xdot``.
 
-        See :func:`planar_pm.analytic.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
+        See :meth:`planar_pm.analytic.AnalyticModel.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
         + Jdot_oz Xdot``.
         """
         qv = as_vector(q, 9, "q")
         self.check_singularity(qv, parallel_threshold=0.0)
-        return analytic.jacobian_oz_rate(self.geometry, qv, as_vector(Xdot, 3, "Xdot"))
+        return self.analytic.jacobian_oz_rate(qv, as_vector(Xdot, 3, "Xdot"))
 
     # -- singularities and workspace ---------------------------------------------
 
     def singularity_measures(self, q: object) -> SingularityMeasures:
         """Distances from serial and parallel singularity at ``q`` (9,)."""
         qv = as_vector(q, 9, "q")
-        jac = analytic.kinematic_jacobians(self.geometry, qv)
+        jac = self.analytic.kinematic_jacobians(qv)
         scaled = jac.J_z1.copy()
         scaled[:, 2] /= self.geometry.l3.mean()
         s = np.linalg.svd(scaled, compute_uv=False)
@@ -521,3 +532,232 @@ class Robot:
         except (UnreachablePoseError, SingularConfigurationError):
             return False
         return True
+
+    # -- closed-chain state ---------------------------------------------------------
+
+    def _assemble_pin(self, qa: np.ndarray, guess: object) -> tuple[np.ndarray, np.ndarray]:
+        """FK and passive angles; returns (q in Pinocchio order, X)."""
+        g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        qa_l = qa.tolist()
+        x, y, phi, q_p, res, it, reason = kinematics.newton_fk(
+            self.geometry.legs, qa_l, float(g[0]), float(g[1]), float(g[2]), 1e-12, 50
+        )
+        if reason != "converged":
+            raise AssemblyError(qa, g, np.array([x, y, phi]), res, it, reason)
+        paper = qa_l + q_p + [x, y, phi]
+        q_pin = np.array([paper[k] for k in self._paper_of_pin])
+        return q_pin, np.array([x, y, phi])
+
+    def assemble(
+        self, q_a: object, qd_a: object = None, guess: object = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The open-chain state ``(q, qd)`` (9,) each, paper order, of ``(q_a, qd_a)``.
+
+        ``q`` by :meth:`configuration` (FK from ``guess``), ``qd = W qd_a``
+        (eq. 25), zero when ``qd_a`` is None.
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        q_pin, _ = self._assemble_pin(qa, guess)
+        if qd_a is None:
+            return self.from_pinocchio(q_pin), np.zeros(9)
+        qda = as_vector(qd_a, 3, "qd_a")
+        f = self._closure.factor(self._closure.jacobian(q_pin))
+        v = self._v
+        v[self._ia] = qda
+        v[self._iu] = f.dependent_velocity(qda)
+        return self.from_pinocchio(q_pin), self.from_pinocchio(v)
+
+    def velocity_map(self, q: object) -> np.ndarray:
+        """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
+
+        The null-space map of the constraint Jacobian from Pinocchio frames:
+        ``G W = 0``; see :mod:`planar_pm.projection`.
+
+        Raises:
+            SingularConfigurationError: At a parallel singularity.
+        """
+        q_pin = self._pin_q(q)
+        f = self._closure.factor(self._closure.jacobian(q_pin))
+        return self._W_pin(f)[self.pinocchio_index]
+
+    def velocity_map_rate(self, q: object, qd_a: object) -> np.ndarray:
+        """``Wdot`` (9, 3) at an assembled ``q`` moving with ``qd_a``.
+
+        From ``d/dt (G W) = 0``: ``G_u Wdot_u = -Gdot W``.
+        """
+        q_pin = self._pin_q(q)
+        qda = as_vector(qd_a, 3, "qd_a")
+        f = self._closure.factor(self._closure.jacobian(q_pin))
+        W = self._W_pin(f)
+        return self._Wdot_pin(q_pin, W, W @ qda, f)[self.pinocchio_index]
+
+    def constraint_drift(self, q: object, qd: object) -> np.ndarray:
+        """``Gdot qd`` (6,) [m/s^2]: loop-closure acceleration at zero ``qdd``.
+
+        From Pinocchio frame classical accelerations; ``G qdd + Gdot qd = 0``
+        on the constraint manifold.
+        """
+        return self._closure.drift(self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd")))
+
+    def _W_pin(self, f: object) -> np.ndarray:
+        W = np.zeros((9, 3))
+        W[self._ia, (0, 1, 2)] = 1.0
+        W[self._iu] = f.W_dependent()  # type: ignore[attr-defined]
+        return W
+
+    def _Wdot_pin(self, q_pin: np.ndarray, W: np.ndarray, v: np.ndarray, f: object) -> np.ndarray:
+        Gd = self._closure.jacobian_rate(q_pin, v)
+        Wd = np.zeros((9, 3))
+        Wd[self._iu] = f.solve(-(Gd @ W))  # type: ignore[attr-defined]
+        return Wd
+
+    # -- dynamics ------------------------------------------------------------------
+
+    def open_chain_dynamics(self, q: object, qd: object) -> tuple[np.ndarray, np.ndarray]:
+        """``(M_o, C_o)`` (9, 9) each, paper order (eq. 14): CRBA and Coriolis matrix.
+
+        ``C_o`` is Pinocchio's ``computeCoriolisMatrix``, the Christoffel form
+        for which ``Mdot_o - 2 C_o`` is skew-symmetric.
+        """
+        q_pin = self._pin_q(q)
+        v = self.to_pinocchio(as_vector(qd, 9, "qd"))
+        M = pin.crba(self.model, self._dyn, q_pin)
+        C = pin.computeCoriolisMatrix(self.model, self._dyn, q_pin, v)
+        ix = np.ix_(self.pinocchio_index, self.pinocchio_index)
+        return M[ix].copy(), C[ix].copy()
+
+    def active_dynamics(self, q_a: object, qd_a: object, guess: object = None) -> ActiveDynamics:
+        """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27).
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            qd_a: Active joint rates (3,) [rad/s].
+            guess: Platform pose to start forward kinematics from (3,); pass
+                the previous pose to stay on one assembly mode.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        qda = as_vector(qd_a, 3, "qd_a")
+        q_pin, _ = self._assemble_pin(qa, guess)
+        return self._active_dynamics_pin(q_pin, qda)
+
+    def projected_dynamics(self, q: object, qd_a: object) -> ActiveDynamics:
+        """:meth:`active_dynamics` at an already assembled ``q`` (9,), paper order.
+
+        Skips forward kinematics; the loop closure of ``q`` is the caller's
+        responsibility (a plant integrating all 9 coordinates has it).
+        """
+        return self._active_dynamics_pin(self._pin_q(q), as_vector(qd_a, 3, "qd_a"))
+
+    def _active_dynamics_pin(self, q_pin: np.ndarray, qda: np.ndarray) -> ActiveDynamics:
+        model, data = self.model, self._dyn
+        f = self._closure.factor(self._closure.jacobian(q_pin))
+        W = self._W_pin(f)
+        v = W @ qda
+        Wd = self._Wdot_pin(q_pin, W, v, f)
+        M = pin.crba(model, data, q_pin)
+        C = pin.computeCoriolisMatrix(model, data, q_pin, v).copy()
+        MW = M @ W
+        M_a = W.T @ MW
+        C_a = MW.T @ Wd + W.T @ (C @ W)
+        idx = self.pinocchio_index
+        return ActiveDynamics(
+            q=q_pin[idx],
+            qd=v[idx],
+            qd_a=qda,
+            W=W[idx],
+            Wdot=Wd[idx],
+            M=M_a,
+            C=C_a,
+            _M_o=M.copy(),
+            _C_o=C,
+            _index=idx,
+        )
+
+    def inverse_dynamics(
+        self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
+    ) -> np.ndarray:
+        """Active torques ``tau_a = M_a qdd_a + C_a qd_a`` (3,) [N m], frictionless.
+
+        Computed without forming ``M_a`` or ``C_a``: with ``qd = W qd_a`` and
+        ``qdd = W qdd_a + Wdot qd_a`` (eqs. 25-26), ``tau_a = W^T rnea(q, qd,
+        qdd)`` (eqs. 18, 24). ``Wdot qd_a`` comes from the constraint drift and
+        ``W^T`` is applied as ``tau_a = tau_oa - G_a^T G_u^-T tau_ou``, so the
+        one LU factorisation of ``G_u`` serves all three solves.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        qda = as_vector(qd_a, 3, "qd_a")
+        qdda = as_vector(qdd_a, 3, "qdd_a")
+        q_pin, _ = self._assemble_pin(qa, guess)
+        return self._inverse_dynamics_pin(q_pin, qda, qdda)
+
+    def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
+        """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
+        return self._inverse_dynamics_pin(
+            self._pin_q(q), as_vector(qd_a, 3, "qd_a"), as_vector(qdd_a, 3, "qdd_a")
+        )
+
+    def _inverse_dynamics_pin(
+        self, q_pin: np.ndarray, qda: np.ndarray, qdda: np.ndarray
+    ) -> np.ndarray:
+        closure, ia, iu = self._closure, self._ia, self._iu
+        f = closure.factor(closure.jacobian(q_pin))
+        v, a = self._v, self._a
+        v[ia] = qda
+        v[iu] = f.dependent_velocity(qda)
+        gamma = closure.drift(q_pin, v)
+        a[ia] = qdda
+        a[iu] = f.solve(-(f.Ga @ qdda) - gamma)
+        tau = pin.rnea(self.model, self._dyn, q_pin, v, a)
+        lam = f.solve_transposed(tau.take(iu))
+        return tau.take(ia) - f.Ga.T @ lam
+
+    def forward_dynamics(
+        self, q_a: object, qd_a: object, tau_a: object, guess: object = None
+    ) -> np.ndarray:
+        """Active accelerations ``qdd_a = M_a^-1 (tau_a - C_a qd_a)`` (3,), frictionless.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity, or a serial
+                one where ``M_a`` is singular.
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        qda = as_vector(qd_a, 3, "qd_a")
+        tau = as_vector(tau_a, 3, "tau_a")
+        q_pin, _ = self._assemble_pin(qa, guess)
+        return self._forward_dynamics_pin(q_pin, qda, tau)
+
+    def _forward_dynamics_pin(
+        self, q_pin: np.ndarray, qda: np.ndarray, tau: np.ndarray
+    ) -> np.ndarray:
+        closure, ia, iu = self._closure, self._ia, self._iu
+        f = closure.factor(closure.jacobian(q_pin))
+        W = self._W_pin(f)
+        v = W @ qda
+        a = self._a
+        a[ia] = 0.0
+        a[iu] = f.solve(-closure.drift(q_pin, v))
+        b = W.T @ pin.rnea(self.model, self._dyn, q_pin, v, a)
+        M = pin.crba(self.model, self._dyn, q_pin)
+        M_a = W.T @ M @ W
+        return _solve_spd3(M_a, tau - b, q_pin[self.pinocchio_index])
+
+    def kinetic_energy(self, q_a: object, qd_a: object, guess: object = None) -> float:
+        """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""
+        return self.active_dynamics(q_a, qd_a, guess).kinetic_energy
+
+
+def _solve_spd3(M: np.ndarray, b: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Solve the 3x3 ``M x = b``; raise when ``M`` is numerically singular."""
+    ev = np.linalg.eigvalsh(M)
+    if ev[0] <= 1e-12 * ev[-1]:
+        raise SingularConfigurationError("serial", float(ev[0] / ev[-1]), 1e-12, q=q)
+    return np.linalg.solve(M, b)

@@ -96,7 +96,7 @@ def test_J_oz_rate_by_central_differences(robot, states):
 def test_erratum_E1_printed_cz1_fails_velocity_closure(robot, states):
     fails = 0
     for q in states:
-        printed = analytic.kinematic_jacobians(robot.geometry, q, printed=True)
+        printed = robot.analytic.kinematic_jacobians(q, printed={"E1"})
         fd = central(lambda X: robot.inverse_kinematics(X), q[6:9])
         if np.abs(printed.J_oz - fd).max() > 1e-3:
             fails += 1
@@ -106,7 +106,7 @@ def test_erratum_E1_printed_cz1_fails_velocity_closure(robot, states):
 def test_erratum_E5_printed_J_z2_fails(robot, states):
     fails = 0
     for q in states:
-        printed = analytic.kinematic_jacobians(robot.geometry, q, printed=True)
+        printed = robot.analytic.kinematic_jacobians(q, printed={"E5"})
         corrected = robot.jacobians(q)
         fd = central(lambda X: robot.configuration_from_pose(X)[3:6], q[6:9])
         np.testing.assert_allclose(corrected.J_pz, fd, atol=1e-6 * max(1, np.abs(fd).max()))

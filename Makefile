@@ -30,6 +30,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_kinematics.py
+	$(PY) benchmarks/bench_dynamics.py
 
 urdf: $(STAMP)
 	$(VENV)/bin/planar-pm urdf

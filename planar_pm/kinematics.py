@@ -212,6 +212,12 @@ class NewtonResult:
 
 #: Reciprocal condition estimate of the Newton matrix below which FK gives up.
 _SINGULAR_NEWTON = 1e-12
+#: Default loop-closure tolerance of forward kinematics [m]. Rounding puts the
+#: residual's floor near 2e-16 m; with Newton's quadratic convergence 1e-14
+#: costs at most one step more than 1e-12 and keeps the pose accurate to
+#: ~1e-13 even next to a parallel singularity (1e-12 there left pose errors of
+#: 3e-11 and relative errors of 1e-9 in qdd_a; benchmarks/bench_dynamics.py).
+FK_TOL = 1e-14
 
 
 def newton_fk(
@@ -297,7 +303,7 @@ def solve_forward_kinematics(
     geom: Geometry,
     q_a: np.ndarray,
     guess: np.ndarray,
-    tol: float = 1e-12,
+    tol: float = FK_TOL,
     max_iter: int = 50,
 ) -> NewtonResult:
     """Newton's method on eq. 1 with ``q_a`` fixed, from ``guess``.

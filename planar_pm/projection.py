@@ -78,10 +78,13 @@ class LoopClosure:
             np.subtract(Jt[:2], Jc[:2], out=G[2 * i : 2 * i + 2])
         return G.copy()
 
-    def drift(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``Gdot v`` (6,): classical accelerations of ``tip_i - C_i`` at zero ``qdd``."""
+    def drift(self, q: np.ndarray, v: np.ndarray, a: np.ndarray | None = None) -> np.ndarray:
+        """``G a + Gdot v`` (6,): classical accelerations of ``tip_i - C_i``.
+
+        With ``a = None`` (zero acceleration) this is the drift ``Gdot v``.
+        """
         model, data = self.model, self.data
-        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.forwardKinematics(model, data, q, v, self._zero if a is None else a)
         out = np.empty(6)
         for i in range(3):
             at = pin.getFrameClassicalAcceleration(model, data, self.tip_ids[i], _LWA).linear

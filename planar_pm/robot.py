@@ -302,7 +302,12 @@ class Robot:
     # -- forward kinematics ---------------------------------------------------
 
     def forward_kinematics(
-        self, q_a: object, guess: object = None, *, tol: float = 1e-12, max_iter: int = 50
+        self,
+        q_a: object,
+        guess: object = None,
+        *,
+        tol: float = kinematics.FK_TOL,
+        max_iter: int = 50,
     ) -> np.ndarray:
         """Platform pose for given active angles: Newton on eq. 1.
 
@@ -540,7 +545,7 @@ class Robot:
         g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
         qa_l = qa.tolist()
         x, y, phi, q_p, res, it, reason = kinematics.newton_fk(
-            self.geometry.legs, qa_l, float(g[0]), float(g[1]), float(g[2]), 1e-12, 50
+            self.geometry.legs, qa_l, float(g[0]), float(g[1]), float(g[2]), kinematics.FK_TOL, 50
         )
         if reason != "converged":
             raise AssemblyError(qa, g, np.array([x, y, phi]), res, it, reason)
@@ -712,9 +717,10 @@ class Robot:
         v, a = self._v, self._a
         v[ia] = qda
         v[iu] = f.dependent_velocity(qda)
-        gamma = closure.drift(q_pin, v)
+        # Constraint acceleration of a trial qdd = [qdd_a; 0]: G_a qdd_a + Gdot v.
         a[ia] = qdda
-        a[iu] = f.solve(-(f.Ga @ qdda) - gamma)
+        a[iu] = 0.0
+        a[iu] = f.solve(-closure.drift(q_pin, v, a))
         tau = pin.rnea(self.model, self._dyn, q_pin, v, a)
         lam = f.solve_transposed(tau.take(iu))
         return tau.take(ia) - f.Ga.T @ lam

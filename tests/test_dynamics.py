@@ -61,7 +61,7 @@ def constrained(robot):
     pin.initConstraintDynamics(m, data, cms, cds)
     # The z rows of the three 3-D constraints are redundant in the plane: the
     # proximal iterations (mu > 0) solve the rank-deficient KKT system exactly.
-    prox = pin.ProximalSettings(1e-14, 1e-10, 100)
+    prox = pin.ProximalSettings(1e-15, 1e-10, 100)
 
     def qdd(q, qd, tau_a):
         tau = np.zeros(9)

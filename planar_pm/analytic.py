@@ -402,6 +402,52 @@ class AnalyticModel:
             raise SingularConfigurationError("parallel", 0.0, 0.0)
         return AnalyticDynamics(M=M_a, C=C_a, W=W, Wdot=Wdot, bias=bias)
 
+    def joint_motion(
+        self, q: np.ndarray, Xd: np.ndarray, Xdd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Active-joint motion of a platform motion, vectorised.
+
+        ``qd_a = J_oz Xdot`` (eq. 12) and ``qdd_a = J_oz Xddot + Jdot_oz Xdot``
+        (see :meth:`jacobian_oz_rate`), at configurations ``q`` (N, 9).
+
+        Returns:
+            ``(q_a, qd_a, qdd_a)``, each (N, 3).
+        """
+        q = np.atleast_2d(q)
+        Xd, Xdd = np.atleast_2d(Xd), np.atleast_2d(Xdd)
+        g = self.geometry
+        J_z1, d_o, J_oz, _, _, J_pz = self._jacobians(q, frozenset())
+        qd_a = (J_oz @ Xd[..., None])[..., 0]
+        qd_p = (J_pz @ Xd[..., None])[..., 0]
+        q_a, q_p = q[:, 0:3], q[:, 3:6]
+        th = q_a + q_p
+        thd = qd_a + qd_p
+        phid = Xd[:, 2:3]
+        # (Jdot_z1 Xdot)_i and (Jdot_o qd_a)_i, then Jdot_oz Xdot = J_o^-1 (...)
+        jz1 = (
+            thd * (-np.sin(th) * Xd[:, 0:1] + np.cos(th) * Xd[:, 1:2])
+            + g.l3 * np.cos(th - q[:, 8:9] - g.psi) * (thd - phid) * phid
+        )
+        jo = g.l1 * np.cos(q_p) * qd_p * qd_a
+        qdd_a = (J_oz @ Xdd[..., None])[..., 0] + (jz1 - jo) / d_o
+        return q_a.copy(), qd_a, qdd_a
+
+    def parallel_measure(self, q: np.ndarray) -> np.ndarray:
+        """Inverse condition number of ``J_z1`` (third column over mean ``l3``), (N,).
+
+        The batched form of :attr:`planar_pm.SingularityMeasures.parallel`.
+        """
+        q = np.atleast_2d(q)
+        J_z1 = self._jacobians(q, frozenset())[0].copy()
+        J_z1[..., 2] /= self.geometry.l3.mean()
+        bad = ~np.isfinite(J_z1).all(axis=(1, 2))
+        J_z1[bad] = 0.0
+        s = np.linalg.svd(J_z1, compute_uv=False)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = s[:, -1] / s[:, 0]
+        out[bad] = np.nan
+        return out
+
     def configurations(self, X: np.ndarray, modes: np.ndarray | None = None) -> np.ndarray:
         """Open-chain configurations (N, 9) of platform poses (N, 3), vectorised IK.
 

@@ -207,3 +207,49 @@ class UrdfError(PlanarPMError):
         if self.found:
             msg += f"; found: {', '.join(self.found)}"
         super().__init__(msg)
+
+
+class ReferencePathError(PlanarPMError):
+    """A reference trajectory that leaves the workspace or nears a singularity.
+
+    Attributes:
+        t: The first time [s] at which the path fails.
+        pose: The platform pose there.
+        leg: The leg concerned (None for a parallel singularity).
+        cause: The underlying error (unreachable or singular).
+    """
+
+    def __init__(self, t: float, pose: np.ndarray, cause: PlanarPMError) -> None:
+        self.t = float(t)
+        self.pose = np.array(pose, dtype=float)
+        self.leg = getattr(cause, "leg", None)
+        self.cause = cause
+        where = f", leg {self.leg + 1}" if self.leg is not None else ""
+        super().__init__(f"reference path fails at t = {self.t:.6g} s{where}: {cause}")
+
+
+class SimulationError(PlanarPMError):
+    """A simulation that diverged or could not go on.
+
+    Attributes:
+        result: What was computed up to the failure (a
+            :class:`planar_pm.SimResult`), when raised by :func:`planar_pm.simulate`.
+        t: Time of the failure [s], if known.
+    """
+
+    def __init__(self, message: str, result: object = None, t: float | None = None) -> None:
+        self.result = result
+        self.t = t
+        super().__init__(message)
+
+
+class ResultFileError(PlanarPMError):
+    """A file that is not a readable :class:`planar_pm.SimResult`.
+
+    Attributes:
+        path: The file.
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = str(path)
+        super().__init__(f"{self.path}: not a planar_pm SimResult ({reason})")

@@ -62,14 +62,18 @@ class Friction:
         """No friction."""
         return cls(0.0, 0.0, 0.0)
 
+    def scalar(self, qd: float) -> float:
+        """Friction torque [N m] of one joint at rate ``qd`` [rad/s] (the law itself)."""
+        if self.smoothing > 0.0:
+            s = qd / self.smoothing
+            s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
+        else:
+            s = 1.0 if qd > 0.0 else (-1.0 if qd < 0.0 else 0.0)
+        return self.coulomb * s + self.viscous * qd
+
     def torque(self, qd_a: np.ndarray) -> np.ndarray:
         """Friction torque ``F_a`` (3,) [N m] at joint rates ``qd_a`` [rad/s]."""
-        qd = np.asarray(qd_a, dtype=float)
-        if self.smoothing > 0.0:
-            s = np.clip(qd / self.smoothing, -1.0, 1.0)
-        else:
-            s = np.sign(qd)
-        return self.coulomb * s + self.viscous * qd
+        return np.array([self.scalar(float(w)) for w in np.asarray(qd_a, dtype=float)])
 
     def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
         """``F_o`` of eq. 17 (9,), paper order: friction at the active joints only."""

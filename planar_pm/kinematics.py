@@ -348,3 +348,21 @@ def inverse_kinematics_batch(
     q_a[bad] = np.nan
     q_p[bad] = np.nan
     return q_a, q_p
+
+
+def loop_residual(geom: Geometry, q: np.ndarray) -> float:
+    """Max-norm of ``tip_i - C_i`` (6 closure equations) at ``q`` (9,), paper order [m].
+
+    Closed form, scalar (a few microseconds): ``tip_i = A_i + l1 e(q_ai) + l2
+    e(q_ai + q_pi)``, ``C_i = P + l3 e(phi + psi_i)``. The same quantity as
+    :meth:`planar_pm.Robot.loop_closure_residual` computes from Pinocchio frames.
+    """
+    v = q.tolist()
+    x, y, phi = v[6], v[7], v[8]
+    worst = 0.0
+    for i, (ax, ay, l1, l2, l3, psi) in enumerate(geom.legs):
+        qa, th = v[i], v[i] + v[3 + i]
+        ex = ax + l1 * math.cos(qa) + l2 * math.cos(th) - x - l3 * math.cos(phi + psi)
+        ey = ay + l1 * math.sin(qa) + l2 * math.sin(th) - y - l3 * math.sin(phi + psi)
+        worst = max(worst, abs(ex), abs(ey))
+    return worst

@@ -572,6 +572,21 @@ class Robot:
         v[self._iu] = f.dependent_velocity(qda)
         return self.from_pinocchio(q_pin), self.from_pinocchio(v)
 
+    def project_pinocchio_state(
+        self, q_pin: np.ndarray, v_pin: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Project a state (Pinocchio order) onto the constraint manifold.
+
+        Keeps ``q_a`` and ``qd_a``; ``X`` and ``q_p`` by forward kinematics from
+        the current ``X``, the dependent rates by ``W qd_a``. For integrators
+        (the plant) that let the loops drift by rounding.
+        """
+        q_new, _ = self._assemble_pin(q_pin.take(self._ia), q_pin.take(self.pinocchio_index[6:]))
+        f = self._closure.factor(self._closure.jacobian(q_new))
+        v = v_pin.copy()
+        v[self._iu] = f.dependent_velocity(v_pin.take(self._ia))
+        return q_new, v
+
     def velocity_map(self, q: object) -> np.ndarray:
         """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
 

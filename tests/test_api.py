@@ -27,7 +27,9 @@ def test_readme_quick_start_runs(capsys):
     assert m, "README has no quick start block"
     code = m.group(1)
     assert len(code.strip().splitlines()) <= 12
-    exec(compile(code, "README quick start", "exec"), {})
+    # the quick start, then every later python block of the README, in order
+    rest = re.findall(r"```python\n(.*?)```", text[m.end() :], re.S)
+    exec(compile(code + "".join(rest), "README python blocks", "exec"), {})
     out = capsys.readouterr().out
     assert "SingularityMeasures" in out
 

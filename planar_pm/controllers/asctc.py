@@ -1,0 +1,134 @@
+"""The adaptive synchronized computed torque controller (the paper's eqs. 37-55)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
+
+from planar_pm.controllers._computed_torque import positive
+from planar_pm.controllers.rbf import RBFBank
+from planar_pm.controllers.sctc import SCTC
+from planar_pm.errors import InvalidParametersError
+from planar_pm.robot import Robot
+from planar_pm.trajectory import ReferenceSample
+
+
+def lyapunov_P(kp: float, kv: float, Q: np.ndarray) -> np.ndarray:
+    """``P`` of eq. 55, ``A^T P + P A = -Q`` with ``A = [[0, 1], [-kp, -kv]]``.
+
+    Solved by ``scipy.linalg.solve_continuous_lyapunov`` (which solves
+    ``a X + X a^H = q``, so ``a = A^T``, ``q = -Q``).
+    """
+    A = np.array([[0.0, 1.0], [-kp, -kv]])
+    return solve_continuous_lyapunov(A.T, -Q)
+
+
+class ASCTC(SCTC):
+    r"""Adaptive SCTC with RBF networks and error compensators, eqs. 37-55.
+
+    .. math::
+
+        \tau_a = \hat M_a (\ddot q^r_{da} + K_v \dot e^* + K_p e^*) + \hat C_a \dot q_a
+                 + \tau_{cp} + \tau_{er} \ \text{(37)},\quad
+        \tau_{cp} = \hat M_a \hat\rho \ \text{(40)},\quad
+        \tau_{er} = \hat M_a \hat\vartheta \ \text{(51)},
+
+    ``rho_hat_i = W_i^T R_i(x_i)`` with ``x_i = [e*_i, e*dot_i]`` (eqs. 42, 45)
+    from an :class:`RBFBank`, and the adaptation laws (eqs. 48-49)
+
+    .. math::
+
+        \dot{\hat W}_i = \mu_i X_i^T P_i B_i R_i(x_i),\qquad
+        \dot{\hat\vartheta}_i = \eta_i X_i^T P_i B_i,
+
+    ``X_i = [e*_i, e*dot_i]^T``, ``B_i = [0, 1]^T``, ``P_i`` from the Lyapunov
+    equation (55). The weights and ``theta_hat`` advance once per period by
+    forward Euler, after the torque of the period is computed with the old
+    values. Since ``tau_cp + tau_er = M_a (rho_hat + theta_hat)``, the whole law
+    is one projected inverse dynamics call with ``u = qdd_r + Kv e*dot + Kp
+    e* + rho_hat + theta_hat``.
+
+    The stability proof holds for ``V = 1/2 sum X^T P X + ...`` (erratum E12:
+    with the printed ``V`` of eq. 56 the cross terms of eq. 58 carry a factor
+    2 that the laws do not cancel); the laws are unchanged.
+
+    Args:
+        robot: The controller's nominal robot.
+        Kp, Kv, sigma: As :class:`SCTC` (paper: 50, 25, 0.1).
+        mu: Learning rate of the weights (paper: 0.0015), a number or three.
+        eta: Learning rate of the error compensators (paper: 0.01).
+        w0: Initial weights (paper: 0.01).
+        width: RBF width ``m`` of eq. 41 (not in the paper; default 0.25,
+            the grid spacing).
+        centers: RBF centres (L, 2); default the paper's 5x5 grid.
+        Q: ``Q_i`` of eq. 55 (2, 2), positive definite (default identity).
+        dt: Sampling period [s].
+    """
+
+    name = "asctc"
+
+    def __init__(
+        self,
+        robot: Robot,
+        Kp: object = 50.0,
+        Kv: object = 25.0,
+        sigma: float = 0.1,
+        mu: object = 0.0015,
+        eta: object = 0.01,
+        w0: float = 0.01,
+        width: float = 0.25,
+        centers: np.ndarray | None = None,
+        Q: np.ndarray | None = None,
+        dt: float = 1e-3,
+    ) -> None:
+        self.rbf = RBFBank(centers=centers, width=width, n=3, w0=w0)
+        super().__init__(robot, Kp, Kv, sigma, dt)
+        self.mu = np.broadcast_to(np.asarray(mu, dtype=float), (3,)).copy()
+        self.eta = np.broadcast_to(np.asarray(eta, dtype=float), (3,)).copy()
+        for name, v in (("mu", self.mu), ("eta", self.eta)):
+            if not (np.isfinite(v).all() and (v >= 0).all()):
+                raise InvalidParametersError(name, v, "learning rates must be >= 0 and finite")
+        Qm = np.eye(2) if Q is None else np.asarray(Q, dtype=float)
+        if Qm.shape != (2, 2) or not np.allclose(Qm, Qm.T) or np.linalg.eigvalsh(Qm).min() <= 0:
+            raise InvalidParametersError("Q", Q, "expected a symmetric positive definite 2x2")
+        self.Q = Qm
+        self.P = np.array([lyapunov_P(self.Kp[i], self.Kv[i], Qm) for i in range(3)])
+        #: ``P_i B_i`` (3, 2): the second column of each ``P_i``.
+        self._PB = self.P[:, :, 1].copy()
+        positive("w0", abs(w0), allow_zero=True)
+
+    def reset(self) -> None:
+        """Integral, weights and compensators back to their initial values."""
+        super().reset()
+        self.rbf.reset()
+        self.theta_hat = np.zeros(3)
+        self.rho_hat = np.zeros(3)
+        self.s = np.zeros(3)
+
+    def step(
+        self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
+    ) -> np.ndarray:
+        """Eq. 37 at the measured state, then one Euler step of eqs. 48-49."""
+        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)  # type: ignore[arg-type]
+        x = np.column_stack((e_star, e_star_dot))
+        R = self.rbf.basis(x)
+        rho_hat = self.rbf.output(x, R)
+        u = qdd_r + self.Kv * e_star_dot + self.Kp * e_star + rho_hat + self.theta_hat
+        tau = self.torque(q_a, qd_a, u)
+        # X_i^T P_i B_i, the common factor of eqs. 48-49
+        s = np.einsum("nk,nk->n", x, self._PB)
+        self.rbf.weights = self.rbf.weights + self.dt * (self.mu * s)[:, None] * R
+        self.theta_hat = self.theta_hat + self.dt * self.eta * s
+        self.rho_hat, self.s = rho_hat, s
+        return tau
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """SCTC's, plus ``weights`` (3, L), ``rho_hat``, ``theta_hat``, ``XPB`` (3,)."""
+        out = super().signals()
+        out.update(
+            weights=self.rbf.weights,
+            rho_hat=self.rho_hat,
+            theta_hat=self.theta_hat,
+            XPB=self.s,
+        )
+        return out

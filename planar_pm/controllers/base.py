@@ -1,0 +1,80 @@
+"""The controller interface, and an open-loop controller."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+
+from planar_pm.errors import InvalidParametersError
+from planar_pm.trajectory import ReferenceSample
+
+
+class Controller(ABC):
+    """A discrete-time controller of the active joints.
+
+    :func:`planar_pm.simulate` calls :meth:`step` once per sampling period
+    ``dt`` with what a real controller would measure, ``q_a`` and ``qd_a``,
+    and holds the returned torque until the next call (zero-order hold).
+    Internal states (integrals, weights) advance once per call.
+
+    Args:
+        dt: Sampling period [s], > 0 (default 1 ms).
+    """
+
+    #: Short name used in results, tables and figures.
+    name = "controller"
+
+    def __init__(self, dt: float = 1e-3) -> None:
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise InvalidParametersError("dt", dt, "sampling period must be > 0 and finite")
+        self.dt = float(dt)
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget internal states before a new run."""
+
+    @abstractmethod
+    def step(
+        self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
+    ) -> np.ndarray:
+        """The torque ``tau_a`` (3,) [N m] for the next period.
+
+        Args:
+            t: Time [s].
+            q_a: Measured active joint angles (3,) [rad].
+            qd_a: Measured active joint rates (3,) [rad/s].
+            ref: The reference at ``t``, or ``None`` for open-loop runs.
+        """
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Internal signals after the last :meth:`step`, to be recorded (may be empty)."""
+        return {}
+
+
+class OpenLoop(Controller):
+    """Open-loop torques: a constant (3,) or a function of time ``tau(t)``.
+
+    Args:
+        torque: (3,) [N m] or a callable ``t -> (3,)``.
+        dt: Sampling period [s].
+    """
+
+    name = "open_loop"
+
+    def __init__(
+        self,
+        torque: Callable[[float], np.ndarray] | tuple[float, float, float] = (0.0, 0.0, 0.0),
+        dt: float = 1e-3,
+    ) -> None:
+        super().__init__(dt)
+        self.torque = torque
+
+    def step(
+        self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
+    ) -> np.ndarray:
+        """``tau(t)``."""
+        if callable(self.torque):
+            return np.asarray(self.torque(t), dtype=float)
+        return np.array(self.torque, dtype=float)

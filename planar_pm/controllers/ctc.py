@@ -1,0 +1,49 @@
+"""Conventional computed torque control (the paper's eq. 60)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planar_pm.controllers._computed_torque import ComputedTorque
+from planar_pm.errors import InvalidInputError
+from planar_pm.robot import Robot
+from planar_pm.trajectory import ReferenceSample
+
+
+class CTC(ComputedTorque):
+    r"""Computed torque control, eq. 60.
+
+    .. math::
+
+        \tau_a = \hat M_a (\ddot q_{da} + K_v \dot e + K_p e) + \hat C_a \dot q_a,
+        \qquad e = q_{da} - q_a \ \text{(eq. 31)}
+
+    with the nominal model's ``M_a``, ``C_a`` (eq. 27) at the measured state.
+
+    Args:
+        robot: The controller's nominal robot.
+        Kp: Proportional gain [1/s^2], a number or three (paper: 50).
+        Kv: Derivative gain [1/s], a number or three (paper: 25).
+        dt: Sampling period [s].
+    """
+
+    name = "ctc"
+
+    def __init__(self, robot: Robot, Kp: object = 50.0, Kv: object = 25.0, dt: float = 1e-3):
+        super().__init__(robot, Kp, Kv, dt)
+        self._e = np.zeros(3)
+
+    def step(
+        self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
+    ) -> np.ndarray:
+        """Eq. 60 at the measured ``(q_a, qd_a)``."""
+        if ref is None:
+            raise InvalidInputError("ref", ref, "CTC needs a reference")
+        e = ref.q - q_a
+        u = ref.qdd + self.Kv * (ref.qd - qd_a) + self.Kp * e
+        self._e = e
+        return self.torque(q_a, qd_a, u)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """``e``: the tracking error used (3,)."""
+        return {"e": self._e}

@@ -1,0 +1,103 @@
+"""Synchronized computed torque control (the paper's eqs. 31-36 and 61)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planar_pm.controllers._computed_torque import ComputedTorque, positive
+from planar_pm.errors import InvalidInputError
+from planar_pm.robot import Robot
+from planar_pm.trajectory import ReferenceSample
+
+
+def sync_errors(e: np.ndarray) -> np.ndarray:
+    """Synchronization errors, eq. 33: ``(e1 - e2, e2 - e3, e3 - e1)``."""
+    return e - np.roll(e, -1)
+
+
+def coupling(eps: np.ndarray) -> np.ndarray:
+    """``Delta epsilon`` of eqs. 34-36: ``(eps1 - eps3, eps2 - eps1, eps3 - eps2)``."""
+    return eps - np.roll(eps, 1)
+
+
+class SCTC(ComputedTorque):
+    r"""Synchronized computed torque control, eqs. 31-36 and 61.
+
+    With ``e = q_da - q_a`` (eq. 31), ``eps`` the synchronization errors
+    (eq. 33) and ``Delta eps = (eps1 - eps3, eps2 - eps1, eps3 - eps2)``:
+
+    .. math::
+
+        e^* = e + \sigma \int_0^t \Delta\varepsilon\, dw \ \text{(34)},\quad
+        \dot q^r_{da} = \dot q_{da} + \sigma \Delta\varepsilon \ \text{(35)},\quad
+        \ddot q^r_{da} = \ddot q_{da} + \sigma \Delta\dot\varepsilon \ \text{(36)},
+
+    .. math::
+
+        \tau_a = \hat M_a (\ddot q^r_{da} + K_v \dot e^* + K_p e^*) + \hat C_a \dot q_a
+        \ \text{(61)},\qquad \dot e^* = \dot e + \sigma \Delta\varepsilon.
+
+    Eq. 61 prints ``q'_da`` where the reference acceleration of eq. 36 is
+    meant (erratum E11). The integral of eq. 34 is a state advanced once per
+    period by forward Euler: ``e*`` at ``t_k`` uses the sum of ``Delta eps dt``
+    over the periods before ``t_k``.
+
+    Args:
+        robot: The controller's nominal robot.
+        Kp: Proportional gain (paper: 50).
+        Kv: Derivative gain (paper: 25).
+        sigma: Coupling gain ``sigma`` [1/s] (paper: 0.1), >= 0.
+        dt: Sampling period [s].
+    """
+
+    name = "sctc"
+
+    def __init__(
+        self,
+        robot: Robot,
+        Kp: object = 50.0,
+        Kv: object = 25.0,
+        sigma: float = 0.1,
+        dt: float = 1e-3,
+    ) -> None:
+        super().__init__(robot, Kp, Kv, dt)
+        self.sigma = positive("sigma", sigma, allow_zero=True)
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integral of eq. 34."""
+        super().reset()
+        self._integral = np.zeros(3)
+        self.e_star = np.zeros(3)
+        self.e_star_dot = np.zeros(3)
+        self.eps = np.zeros(3)
+
+    def coupled_errors(
+        self, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(e*, e*dot, qdd_r)`` at this period; advances the integral state."""
+        if ref is None:
+            raise InvalidInputError("ref", ref, f"{type(self).__name__} needs a reference")
+        e = ref.q - q_a
+        e_dot = ref.qd - qd_a
+        eps = sync_errors(e)
+        d_eps = coupling(eps)
+        d_eps_dot = coupling(sync_errors(e_dot))
+        s = self.sigma
+        e_star = e + s * self._integral
+        e_star_dot = e_dot + s * d_eps
+        qdd_r = ref.qdd + s * d_eps_dot
+        self._integral = self._integral + d_eps * self.dt
+        self.e_star, self.e_star_dot, self.eps = e_star, e_star_dot, eps
+        return e_star, e_star_dot, qdd_r
+
+    def step(
+        self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
+    ) -> np.ndarray:
+        """Eq. 61 at the measured ``(q_a, qd_a)``."""
+        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)  # type: ignore[arg-type]
+        return self.torque(q_a, qd_a, qdd_r + self.Kv * e_star_dot + self.Kp * e_star)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """``e_star``, ``e_star_dot`` (eq. 34) and ``eps`` (eq. 33), each (3,)."""
+        return {"e_star": self.e_star, "e_star_dot": self.e_star_dot, "eps": self.eps}

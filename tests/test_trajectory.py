@@ -1,0 +1,94 @@
+"""Task-space trajectories and the joint reference: derivatives by central differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planar_pm as pp
+
+H = 1e-5
+
+
+def check_derivatives(tr, times, tol=1e-8):
+    for t in times:
+        v_fd = (tr.position(t + H) - tr.position(t - H)) / (2 * H)
+        a_fd = (tr.velocity(t + H) - tr.velocity(t - H)) / (2 * H)
+        np.testing.assert_allclose(tr.velocity(t), v_fd, atol=tol)
+        np.testing.assert_allclose(tr.acceleration(t), a_fd, atol=tol)
+
+
+def test_circle_is_eq_62():
+    c = pp.Circle.paper()
+    for t in (0.0, 1.0, 4.5):
+        np.testing.assert_allclose(
+            c.position(t),
+            [0.49 + 0.03 * np.cos(np.pi * t / 3), 0.37 + 0.03 * np.sin(np.pi * t / 3), np.pi / 2],
+        )
+    check_derivatives(c, [0.0, 0.7, 3.3])
+    assert pp.Circle.authors().phi == pytest.approx(np.pi / 12)
+    assert c.position(np.array([0.0, 1.0])).shape == (2, 3)
+
+
+def test_line_and_quintic():
+    line = pp.Line((0.5, 0.3, 0.0), (0.55, 0.32, 0.1), 2.0, t0=1.0)
+    np.testing.assert_allclose(line.position(0.0), (0.5, 0.3, 0.0))
+    np.testing.assert_allclose(line.position(2.0), (0.525, 0.31, 0.05))
+    np.testing.assert_allclose(line.position(5.0), (0.55, 0.32, 0.1))
+    check_derivatives(line, [1.5, 2.5])
+    quintic = pp.Quintic((0.5, 0.3, 0.0), (0.55, 0.32, 0.1), 2.0)
+    check_derivatives(quintic, [0.1, 1.0, 1.9])
+    for t in (0.0, 2.0):
+        np.testing.assert_allclose(quintic.velocity(t), 0, atol=1e-15)
+        np.testing.assert_allclose(quintic.acceleration(t), 0, atol=1e-15)
+    np.testing.assert_allclose(quintic.position(2.0), (0.55, 0.32, 0.1))
+
+
+def test_trajectory_validation():
+    with pytest.raises(pp.InvalidParametersError, match="'radius'"):
+        pp.Circle(radius=-1.0)
+    with pytest.raises(pp.InvalidParametersError, match="'duration'"):
+        pp.Quintic((0, 0, 0), (1, 1, 1), 0.0)
+    with pytest.raises(pp.InvalidInputError, match="position\\(t\\), velocity\\(t\\)"):
+        pp.JointReference(pp.Robot.paper(), object())
+
+
+@pytest.mark.parametrize(
+    "tr",
+    [pp.Circle.paper(), pp.Circle.authors(), pp.Quintic((0.5, 0.3, 0.0), (0.55, 0.35, 0.3), 2.0)],
+)
+def test_joint_reference_derivatives(robot, tr):
+    ref = pp.JointReference(robot, tr)
+    for t in (0.3, 1.1, 1.7):
+        s = ref(t)
+        qd_fd = (ref(t + H).q - ref(t - H).q) / (2 * H)
+        qdd_fd = (ref(t + H).qd - ref(t - H).qd) / (2 * H)
+        np.testing.assert_allclose(s.qd, qd_fd, atol=1e-8)
+        np.testing.assert_allclose(s.qdd, qdd_fd, atol=1e-7)
+        np.testing.assert_allclose(s.q, robot.inverse_kinematics(tr.position(t)), atol=1e-14)
+        # qd = J_oz Xdot (eq. 12), through the Pinocchio Jacobians
+        q = robot.configuration_from_pose(tr.position(t))
+        np.testing.assert_allclose(s.qd, robot.jacobians(q).J_oz @ tr.velocity(t), atol=1e-12)
+
+
+def test_table_matches_single_samples(robot):
+    ref = pp.JointReference(robot, pp.Circle.paper())
+    times = np.linspace(0, 6, 13)
+    table = ref.tabulate(times, check=True)
+    for k, t in enumerate(times):
+        s = ref(t)
+        np.testing.assert_allclose(table.sample(k).qdd, s.qdd, atol=1e-14)
+
+
+def test_bad_path_names_time_and_leg(robot):
+    ref = pp.JointReference(robot, pp.Line((0.5, 0.3, 0.0), (2.0, 0.3, 0.0), 2.0))
+    with pytest.raises(
+        pp.ReferencePathError, match=r"fails at t = 0\.\d+ s, leg 2: serial"
+    ) as info:
+        ref.check(3.0)
+    assert info.value.leg == 1
+    assert 0.0 < info.value.t < 2.0
+    np.testing.assert_allclose(info.value.pose, ref.trajectory.position(info.value.t))
+    far = pp.JointReference(robot, pp.Circle(radius=2.0))
+    with pytest.raises(pp.ReferencePathError, match=r"at t = 0 s, leg 1: pose .* is unreachable"):
+        far.tabulate(np.linspace(0, 1.5, 151), check=True)

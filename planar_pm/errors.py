@@ -23,12 +23,13 @@ def _fmt(x: object) -> str:
         return str(x)
     if arr.ndim == 0:
         return f"{float(arr):.6g}"
-    return np.array2string(
+    text = np.array2string(
         arr,
         separator=", ",
         max_line_width=200,
         formatter={"float_kind": lambda v: f"{v:.6g}"},
     )
+    return text.replace("\n", "")
 
 
 class PlanarPMError(Exception):
@@ -46,7 +47,8 @@ class InvalidParametersError(PlanarPMError, ValueError):
     def __init__(self, field: str, value: object, reason: str) -> None:
         self.field = field
         self.value = value
-        super().__init__(f"invalid parameter {field!r} = {value!r}: {reason}")
+        shown = _fmt(value) if isinstance(value, np.ndarray) else repr(value)
+        super().__init__(f"invalid parameter {field!r} = {shown}: {reason}")
 
 
 class InvalidInputError(PlanarPMError, ValueError):

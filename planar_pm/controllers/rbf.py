@@ -51,6 +51,7 @@ class RBFBank:
         self.n = int(n)
         self.w0 = float(w0)
         self._k = 1.0 / (2.0 * self.width**2)
+        self._c2 = np.einsum("ld,ld->l", c, c)
         self.reset()
 
     @property
@@ -67,10 +68,11 @@ class RBFBank:
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n, self.centers.shape[1]):
             raise InvalidInputError("x", x, f"expected shape ({self.n}, {self.centers.shape[1]})")
-        d = x[:, None, :] - self.centers[None, :, :]
-        return np.exp(-self._k * np.einsum("nld,nld->nl", d, d))
+        # |x - c|^2 = |x|^2 - 2 x.c + |c|^2, one small matrix product
+        d2 = (x * x).sum(axis=1)[:, None] - 2.0 * (x @ self.centers.T) + self._c2
+        return np.exp(-self._k * np.maximum(d2, 0.0))
 
     def output(self, x: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
         """``rho_hat`` (n,) (eq. 46); pass ``R`` when already computed."""
         R = self.basis(x) if R is None else R
-        return np.einsum("nl,nl->n", self.weights, R)
+        return (self.weights * R).sum(axis=1)

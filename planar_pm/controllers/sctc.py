@@ -10,14 +10,18 @@ from planar_pm.robot import Robot
 from planar_pm.trajectory import ReferenceSample
 
 
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
 def sync_errors(e: np.ndarray) -> np.ndarray:
     """Synchronization errors, eq. 33: ``(e1 - e2, e2 - e3, e3 - e1)``."""
-    return e - np.roll(e, -1)
+    return e - e[..., _NEXT]
 
 
 def coupling(eps: np.ndarray) -> np.ndarray:
     """``Delta epsilon`` of eqs. 34-36: ``(eps1 - eps3, eps2 - eps1, eps3 - eps2)``."""
-    return eps - np.roll(eps, 1)
+    return eps - eps[..., _PREV]
 
 
 class SCTC(ComputedTorque):

@@ -9,7 +9,6 @@ from planar_pm.errors import InvalidInputError
 from planar_pm.robot import Robot
 from planar_pm.trajectory import ReferenceSample
 
-
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
 

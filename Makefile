@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/planar-pm info
+	$(VENV)/bin/planar-pm paper --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest

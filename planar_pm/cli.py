@@ -1,9 +1,12 @@
 """Command-line interface: ``planar-pm <command>``.
 
 Commands:
-    info   the robot's parameters, a kinematics round trip, and the loop-closure
-           residual along the paper's circle (eq. 62); what ``make demo`` runs.
-    urdf   write the URDF of the equivalent open chain (and its platform mesh).
+    paper     the paper's comparison (CTC, SCTC, ASCTC) for the named presets:
+              results, Figures 5-8, metrics tables; what ``make demo`` runs.
+    simulate  one run, every setting from a preset, a TOML file or ``--set``.
+    info      the robot's parameters, a kinematics round trip, and the
+              loop-closure residual along the paper's circle (eq. 62).
+    urdf      write the URDF of the equivalent open chain (and its mesh).
 """
 
 from __future__ import annotations
@@ -79,6 +82,80 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_outputs(results, p, out: Path, figures: bool) -> str:
+    """Results, figures and metrics of one preset in ``out``; returns the table."""
+    from planar_pm import experiments
+    from planar_pm._io import write_text
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name, res in results.items():
+        res.save(out / f"{name}.npz")
+    rows = experiments.all_metrics(results, p.period)
+    table = experiments.markdown_table(rows)
+    write_text(out / "metrics.md", f"# {p.name}: {p.description}\n\n{table}\n")
+    write_text(out / "metrics.csv", experiments.csv_text(rows))
+    if figures:
+        from planar_pm import figures as fig
+
+        fig.save_all(results, out, p.name)
+    return table
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    """The comparison of the paper for each preset asked."""
+    from planar_pm import experiments
+    from planar_pm._io import write_text
+
+    names = list(experiments.presets()) if "all" in args.preset else args.preset
+    out = Path(args.out)
+    summary = ["# planar_pm: the paper's comparison", ""]
+    for name in names:
+        p = experiments.preset(name)
+        if args.duration is not None:
+            from dataclasses import replace
+
+            p = replace(p, duration=args.duration)
+        print(f"\n== {p.name}: {p.description} ({p.duration:g} s) ==", flush=True)
+        t0 = time.perf_counter()
+        results = experiments.run(p, args.controllers, progress=args.progress)
+        wall = time.perf_counter() - t0
+        table = _write_outputs(results, p, out / p.name, not args.no_figures)
+        print(table)
+        print(
+            f"({wall:.1f} s wall, {len(results) * p.duration / wall:.1f}x real time; written to "
+            f"{out / p.name})",
+            flush=True,
+        )
+        summary += [f"## {p.name}: {p.description}", "", table, ""]
+    write_text(out / "summary.md", "\n".join(summary))
+    print(f"\nsummary: {out / 'summary.md'}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """One run from a preset, a TOML file and ``--set`` overrides."""
+    from planar_pm import config, experiments
+
+    settings: dict = {}
+    if args.preset:
+        settings["preset"] = args.preset
+    if args.config:
+        settings.update(config.load_toml(args.config))
+    for item in args.set:
+        key, value = config.parse_set(item)
+        settings[key] = value
+    if args.controller:
+        settings["controller"] = args.controller
+    if args.duration is not None:
+        settings["duration"] = config._check("duration", args.duration, "--duration")
+    p, controller = config.build(settings)
+    print(f"{controller.upper()} on preset {p.name!r} for {p.duration:g} s ...", flush=True)
+    results = experiments.run(p, [controller], progress=args.progress)
+    print(_write_outputs(results, p, Path(args.out), not args.no_figures))
+    print(f"written to {args.out}")
+    return 0
+
+
 def cmd_urdf(args: argparse.Namespace) -> int:
     """Write the paper's URDF (optionally with a platform payload)."""
     from planar_pm.urdf import write_urdf
@@ -100,6 +177,64 @@ def build_parser() -> argparse.ArgumentParser:
         description="3-RRR planar parallel manipulators on Pinocchio (planar_pm).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
+    from planar_pm.config import SCHEMA
+
+    p = sub.add_parser(
+        "paper",
+        help="the paper's comparison: results, Figures 5-8, metrics",
+        description="Simulate CTC, SCTC and ASCTC on each preset (paper: the text; "
+        "authors: the authors' Simulink settings; model_error: payload and heavier links, "
+        "where the adaptation matters) and write, per preset, one .npz per controller, "
+        "figure5-8.png, metrics.md and metrics.csv; then summary.md.",
+    )
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument(
+        "--preset",
+        nargs="+",
+        default=["all"],
+        choices=["all", "paper", "authors", "model_error"],
+        help="presets to run (default: all)",
+    )
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        default=["ctc", "sctc", "asctc"],
+        choices=["ctc", "sctc", "asctc"],
+        help="controllers (default: all three)",
+    )
+    p.add_argument("--duration", type=float, help="override the run length [s] (default 20)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--progress", action="store_true", default=None, help="show progress bars")
+    p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser(
+        "simulate",
+        help="one run, every setting from a preset, a TOML file or --set",
+        description="One controller on one preset, with overrides from a TOML file "
+        "(--config) and flags (--set KEY=VALUE, the value in TOML syntax). Writes the "
+        ".npz, figures and metrics to --out.",
+        epilog="configuration keys: " + ", ".join(SCHEMA),
+    )
+    p.add_argument("--controller", choices=["ctc", "sctc", "asctc"], help="default: asctc")
+    p.add_argument(
+        "--preset",
+        choices=["paper", "authors", "model_error"],
+        help="base settings (default: paper)",
+    )
+    p.add_argument("--config", help="TOML file of settings (see the keys below)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting, e.g. --set controller_params.Kp=80",
+    )
+    p.add_argument("--duration", type=float, help="run length [s]")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
+    p.set_defaults(func=cmd_simulate)
+
     p = sub.add_parser("info", help="parameters, kinematics round trip, loop closure on the circle")
     p.add_argument("--urdf", help="URDF of the equivalent open chain (default: the paper's)")
     p.add_argument(

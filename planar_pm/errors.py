@@ -255,3 +255,19 @@ class ResultFileError(PlanarPMError):
     def __init__(self, path: str, reason: str) -> None:
         self.path = str(path)
         super().__init__(f"{self.path}: not a planar_pm SimResult ({reason})")
+
+
+class ConfigError(PlanarPMError, ValueError):
+    """A run configuration (TOML file or ``--set`` flag) that cannot be used.
+
+    Attributes:
+        key: The dotted key concerned (empty when the whole file is bad).
+        source: The file or ``"--set"``.
+    """
+
+    def __init__(self, key: str, source: str, reason: str) -> None:
+        self.key = key
+        self.source = source
+        where = f"{source}: " if source else ""
+        what = f"key {key!r}: " if key else ""
+        super().__init__(f"{where}{what}{reason}")

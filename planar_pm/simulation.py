@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from planar_pm._checks import as_vector
+from planar_pm._io import atomic_path
 from planar_pm.controllers.base import Controller
 from planar_pm.errors import InvalidParametersError, PlanarPMError, ResultFileError, SimulationError
 from planar_pm.plant import Plant
@@ -111,7 +110,6 @@ class SimResult:
     def save(self, path: str | Path) -> Path:
         """Write to ``.npz``, atomically (temporary file, then rename)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({f"signal/{k}": v for k, v in self.signals.items()})
         header = {
@@ -121,15 +119,8 @@ class SimResult:
             "message": self.message,
         }
         arrays["header"] = np.array(json.dumps(header))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".npz")
-        os.close(fd)
-        try:
+        with atomic_path(path, suffix=".npz") as tmp:
             np.savez_compressed(tmp, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
         return path
 
     @classmethod

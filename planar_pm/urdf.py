@@ -34,14 +34,13 @@ this structure, so editing masses or lengths in the file drives everything.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yourdfpy
 
+from planar_pm._io import write_text
 from planar_pm.errors import UrdfError
 from planar_pm.params import RobotParams
 
@@ -305,20 +304,6 @@ def generate_urdf_text(params: RobotParams) -> str:
     return data.decode("utf-8")
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_urdf(params: RobotParams, path: str | Path) -> Path:
     """Write the URDF of ``params`` and its platform mesh, atomically.
 
@@ -328,8 +313,8 @@ def write_urdf(params: RobotParams, path: str | Path) -> Path:
         The path of the URDF written.
     """
     path = Path(path)
-    _atomic_write(path.parent / PLATFORM_MESH, generate_platform_mesh_text(params))
-    _atomic_write(path, generate_urdf_text(params))
+    write_text(path.parent / PLATFORM_MESH, generate_platform_mesh_text(params))
+    write_text(path, generate_urdf_text(params))
     return path
 
 

@@ -5,6 +5,7 @@ from planar_pm.controllers import ASCTC, CTC, SCTC, Controller, OpenLoop
 from planar_pm.dynamics import ActiveDynamics
 from planar_pm.errors import (
     AssemblyError,
+    ConfigError,
     InvalidInputError,
     InvalidParametersError,
     NonFiniteInputError,
@@ -41,6 +42,7 @@ __all__ = [
     "AssemblyError",
     "CTC",
     "Circle",
+    "ConfigError",
     "ConstantDisturbance",
     "Controller",
     "Friction",

@@ -73,3 +73,43 @@ def test_not_a_3rrr_urdf_from_example_robot_data():
     assert files, "example-robot-data ships double_pendulum.urdf"
     with pytest.raises(pp.UrdfError, match=r"missing: leg1_active.*found: joint1, joint2"):
         pp.Robot.from_urdf(files[0].locate())
+
+
+def test_cli_paper_writes_everything(tmp_path, capsys):
+    assert (
+        cli.main(["paper", "--out", str(tmp_path), "--preset", "paper", "--duration", "0.2"]) == 0
+    )
+    out = capsys.readouterr().out
+    assert "| CTC | all |" in out and "summary:" in out
+    d = tmp_path / "paper"
+    for name in ("ctc.npz", "sctc.npz", "asctc.npz", "metrics.md", "metrics.csv", "figure5.png"):
+        assert (d / name).is_file(), name
+    assert pp.SimResult.load(d / "asctc.npz").controller == "asctc"
+    assert (tmp_path / "summary.md").read_text().startswith("# planar_pm")
+
+
+def test_cli_simulate_and_config_errors(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('controller = "ctc"\nduration = 0.1\n')
+    args = ["simulate", "--config", str(cfg), "--set", "controller_params.Kp=60"]
+    assert cli.main([*args, "--out", str(tmp_path / "o"), "--no-figures"]) == 0
+    assert (tmp_path / "o" / "ctc.npz").is_file()
+    assert cli.main(["simulate", "--set", "plant.frction=1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "planar-pm: error: --set: key 'plant.frction': unknown key" in err
+
+
+def test_cli_help_lists_the_commands_and_keys():
+    for argv, words in (
+        (["--help"], ["paper", "simulate", "info", "urdf"]),
+        (
+            ["simulate", "--help"],
+            ["--config", "--set", "controller_params.Kp", "plant.payload_mass"],
+        ),
+    ):
+        res = subprocess.run(
+            [sys.executable, "-m", "planar_pm.cli", *argv], capture_output=True, text=True
+        )
+        assert res.returncode == 0
+        for w in words:
+            assert w in res.stdout, w

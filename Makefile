@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out
 
-.PHONY: install demo test lint bench urdf clean
+.PHONY: install browser demo test lint bench urdf clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,7 +20,18 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/planar-pm paper --out $(OUT)
 
-test: $(STAMP)
+# The browser test needs Chromium (Debian package): installed here when missing
+# and running as root (CI, the project's machines); elsewhere the test skips.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing chromium (apt-get) for the browser test"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "chromium not found and not root: the browser test will skip"; \
+	  fi; }
+
+test: $(STAMP) browser
 	$(PY) -m pytest
 
 lint: $(STAMP)
@@ -31,6 +42,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_kinematics.py
 	$(PY) benchmarks/bench_dynamics.py
+	$(PY) benchmarks/bench_simulation.py
 
 urdf: $(STAMP)
 	$(VENV)/bin/planar-pm urdf

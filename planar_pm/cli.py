@@ -2,8 +2,10 @@
 
 Commands:
     paper     the paper's comparison (CTC, SCTC, ASCTC) for the named presets:
-              results, Figures 5-8, metrics tables; what ``make demo`` runs.
+              results, Figures 5-8, metrics tables, an HTML replay; what
+              ``make demo`` runs.
     simulate  one run, every setting from a preset, a TOML file or ``--set``.
+    replay    replay results in meshcat: live (prints the URL) or ``--html``.
     info      the robot's parameters, a kinematics round trip, and the
               loop-closure residual along the paper's circle (eq. 62).
     urdf      write the URDF of the equivalent open chain (and its mesh).
@@ -101,6 +103,15 @@ def _write_outputs(results, p, out: Path, figures: bool) -> str:
     return table
 
 
+def _export_replay(results, path: Path) -> None:
+    """``results`` as a standalone HTML replay at ``path``."""
+    from planar_pm.robot import Robot
+    from planar_pm.visualization import Visualizer
+
+    with Visualizer(Robot.paper(), quiet=True) as viz:
+        viz.export_html(list(results), path)
+
+
 def cmd_paper(args: argparse.Namespace) -> int:
     """The comparison of the paper for each preset asked."""
     from planar_pm import experiments
@@ -120,6 +131,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
         results = experiments.run(p, args.controllers, progress=args.progress)
         wall = time.perf_counter() - t0
         table = _write_outputs(results, p, out / p.name, not args.no_figures)
+        if not args.no_replay:
+            _export_replay(results.values(), out / p.name / "replay.html")
         print(table)
         print(
             f"({wall:.1f} s wall, {len(results) * p.duration / wall:.1f}x real time; written to "
@@ -153,6 +166,29 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     results = experiments.run(p, [controller], progress=args.progress)
     print(_write_outputs(results, p, Path(args.out), not args.no_figures))
     print(f"written to {args.out}")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Replay result files live, or export them as one HTML file."""
+    from planar_pm.robot import Robot
+    from planar_pm.visualization import Visualizer, load_results
+
+    results = load_results(args.runs)
+    if args.html:
+        with Visualizer(Robot.paper(), quiet=True) as viz:
+            path = viz.export_html(results, args.html, speed=args.speed)
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in any browser")
+        return 0
+    with Visualizer(Robot.paper()) as viz:
+        print(f"meshcat: open {viz.url} (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                viz.replay(results, speed=args.speed)
+                if not args.loop:
+                    break
+        except KeyboardInterrupt:
+            pass
     return 0
 
 
@@ -204,8 +240,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=float, help="override the run length [s] (default 20)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
     p.add_argument("--progress", action="store_true", default=None, help="show progress bars")
     p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser(
+        "replay",
+        help="replay .npz results in meshcat (live, or --html for one offline file)",
+        description="Show the robot of the first run moving, and every run's end-effector "
+        "path as a coloured ghost (CTC green, SCTC blue, ASCTC red). Live in a local meshcat "
+        "server by default (the URL is printed); --html writes one standalone HTML file "
+        "with an animation and play controls.",
+    )
+    p.add_argument("runs", nargs="+", help="SimResult files (.npz) from paper or simulate")
+    p.add_argument("--html", help="write a standalone HTML replay here instead")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    p.add_argument("--loop", action="store_true", help="replay live until Ctrl-C")
+    p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser(
         "simulate",

@@ -13,6 +13,7 @@ import json
 import math
 import sys
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -133,6 +134,8 @@ class SimResult:
         path = Path(path)
         if not path.is_file():
             raise ResultFileError(str(path), "no such file")
+        if not zipfile.is_zipfile(path):
+            raise ResultFileError(str(path), "unreadable: not a .npz (zip) archive")
         try:
             with np.load(path, allow_pickle=False) as npz:
                 data = {k: npz[k] for k in npz.files}

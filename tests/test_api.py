@@ -21,7 +21,8 @@ def test_every_name_in_all_resolves():
         assert getattr(pp, name) is not None, name
 
 
-def test_readme_quick_start_runs(capsys):
+def test_readme_quick_start_runs(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the README saves a result file
     text = (ROOT / "README.md").read_text()
     m = re.search(r"## Quick start\s+```python\n(.*?)```", text, re.S)
     assert m, "README has no quick start block"
@@ -32,6 +33,7 @@ def test_readme_quick_start_runs(capsys):
     exec(compile(code + "".join(rest), "README python blocks", "exec"), {})
     out = capsys.readouterr().out
     assert "SingularityMeasures" in out
+    assert pp.SimResult.load(tmp_path / "asctc.npz").controller == "asctc"
 
 
 def test_readme_parameter_table_matches_the_code():

@@ -25,7 +25,6 @@ from itertools import cycle
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, markdown_table, median_us, write_json  # noqa: E402
@@ -48,36 +47,6 @@ def workspace_states(robot: pp.Robot, n: int, seed: int = 2026):
     return out
 
 
-def constraint_dynamics(robot: pp.Robot):
-    """``pin.constraintDynamics`` with three 3-D point constraints closing the loops."""
-    m = robot.model
-    cms = pin.StdVec_RigidConstraintModel()
-    for tip, c in zip(pp.urdf.TIP_FRAMES, pp.urdf.PLATFORM_FRAMES):
-        ft, fc = m.frames[m.getFrameId(tip)], m.frames[m.getFrameId(c)]
-        cms.append(
-            pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_3D,
-                m,
-                ft.parentJoint,
-                ft.placement,
-                fc.parentJoint,
-                fc.placement,
-                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-            )
-        )
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in cms:
-        cds.append(cm.createData())
-    data = m.createData()
-    pin.initConstraintDynamics(m, data, cms, cds)
-    prox = pin.ProximalSettings(1e-15, 1e-10, 100)
-
-    def run(q_pin, v_pin, tau_pin):
-        return pin.constraintDynamics(m, data, q_pin, v_pin, tau_pin, cms, cds, prox)
-
-    return run
-
-
 def rel(a, b) -> float:
     return float(np.abs(np.asarray(a) - np.asarray(b)).max() / max(1.0, np.abs(b).max()))
 
@@ -91,7 +60,7 @@ def main() -> None:
     robot = pp.Robot.paper()
     model = robot.analytic
     states = workspace_states(robot, args.states)
-    cd = constraint_dynamics(robot)
+    cd = pp.ConstrainedDynamics(robot)
     prep = []
     for q, qd_a, qdd_a, tau in states:
         _, qd = robot.assemble(q[:3], qd_a, guess=q[6:9])

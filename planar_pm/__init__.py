@@ -1,6 +1,7 @@
 """planar_pm: model-based control of 3-RRR planar parallel manipulators."""
 
 from planar_pm.analytic import AnalyticDynamics, AnalyticModel, KinematicJacobians
+from planar_pm.constrained import ConstrainedDynamics
 from planar_pm.controllers import ASCTC, CTC, SCTC, Controller, OpenLoop
 from planar_pm.dynamics import ActiveDynamics
 from planar_pm.errors import (
@@ -44,6 +45,7 @@ __all__ = [
     "Circle",
     "ConfigError",
     "ConstantDisturbance",
+    "ConstrainedDynamics",
     "Controller",
     "Friction",
     "InvalidInputError",

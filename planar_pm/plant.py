@@ -41,10 +41,10 @@ import pinocchio as pin
 
 from planar_pm import kinematics
 from planar_pm._checks import as_vector
+from planar_pm.constrained import ConstrainedDynamics
 from planar_pm.errors import AssemblyError, InvalidParametersError, SimulationError
 from planar_pm.friction import Friction
 from planar_pm.robot import Robot
-from planar_pm.urdf import PLATFORM_FRAMES, TIP_FRAMES
 
 Disturbance = Callable[[float], np.ndarray]
 
@@ -126,26 +126,8 @@ class Plant:
         self.projections = 0  # how many steps ended with a projection
         model = robot.model
         self._model = model
+        self._dynamics = ConstrainedDynamics(robot, baumgarte=(kp, kd))
         self._data = model.createData()
-        self._cms = pin.StdVec_RigidConstraintModel()
-        for tip, c in zip(TIP_FRAMES, PLATFORM_FRAMES):
-            ft, fc = model.frames[model.getFrameId(tip)], model.frames[model.getFrameId(c)]
-            cm = pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_3D,
-                model,
-                ft.parentJoint,
-                ft.placement,
-                fc.parentJoint,
-                fc.placement,
-                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-            )
-            cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(kp, kd))
-            self._cms.append(cm)
-        self._cds = pin.StdVec_RigidConstraintData()
-        for cm in self._cms:
-            self._cds.append(cm.createData())
-        pin.initConstraintDynamics(model, self._data, self._cms, self._cds)
-        self._prox = pin.ProximalSettings(1e-14, 1e-10, 20)
         self._ia = robot.pinocchio_index[:3].copy()
         self._ia_list = [int(j) for j in self._ia]
         self._iu = robot.pinocchio_index[3:].copy()
@@ -223,11 +205,7 @@ class Plant:
         for k, j in enumerate(self._ia_list):
             load = tau_a[k] - friction(v[j])
             tau[j] = load if d is None else load - d[k]
-        # constraintDynamics returns a view of data.ddq, overwritten by the next
-        # call: copy, or every RK4 stage would see the last one's acceleration.
-        return pin.constraintDynamics(
-            self._model, self._data, q, v, tau, self._cms, self._cds, self._prox
-        ).copy()
+        return self._dynamics(q, v, tau)
 
     def step(self, tau_a: object, dt: float) -> None:
         """Advance ``dt`` seconds by one RK4 step with ``tau_a`` held (ZOH).

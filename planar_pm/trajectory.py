@@ -134,7 +134,21 @@ def _pose_pair(start: object, end: object, duration: float) -> tuple[np.ndarray,
 
 
 @dataclass(frozen=True)
-class Line:
+class _Move:
+    """A move from ``start`` to ``end`` in ``duration`` seconds from ``t0``."""
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        _pose_pair(self.start, self.end, self.duration)
+
+
+@dataclass(frozen=True)
+class Line(_Move):
     """A straight line at constant velocity from ``start`` to ``end``, then rest.
 
     The velocity jumps at ``t0`` and ``t0 + duration`` (the acceleration is
@@ -146,15 +160,6 @@ class Line:
         duration: Travel time [s], > 0.
         t0: Start time [s].
     """
-
-    start: tuple[float, float, float]
-    end: tuple[float, float, float]
-    duration: float
-    t0: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate."""
-        _pose_pair(self.start, self.end, self.duration)
 
     def _s(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
         ts, scalar = _times(t)
@@ -183,7 +188,7 @@ class Line:
 
 
 @dataclass(frozen=True)
-class Quintic:
+class Quintic(_Move):
     """A point-to-point move with a quintic time law (rest to rest).
 
     ``X = start + (end - start) s(tau)``, ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``,
@@ -196,15 +201,6 @@ class Quintic:
         duration: Move time [s], > 0.
         t0: Start time [s].
     """
-
-    start: tuple[float, float, float]
-    end: tuple[float, float, float]
-    duration: float
-    t0: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate."""
-        _pose_pair(self.start, self.end, self.duration)
 
     def _law(self, t: float | np.ndarray, order: int) -> tuple[np.ndarray, bool]:
         ts, scalar = _times(t)

@@ -38,40 +38,8 @@ def states(robot, poses):
 
 @pytest.fixture(scope="module")
 def constrained(robot):
-    """Pinocchio's own closed-chain dynamics: three 3-D point constraints tip_i = C_i."""
-    m = robot.model
-    cms = pin.StdVec_RigidConstraintModel()
-    for tip, c in zip(pp.urdf.TIP_FRAMES, pp.urdf.PLATFORM_FRAMES):
-        ft, fc = m.frames[m.getFrameId(tip)], m.frames[m.getFrameId(c)]
-        cms.append(
-            pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_3D,
-                m,
-                ft.parentJoint,
-                ft.placement,
-                fc.parentJoint,
-                fc.placement,
-                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-            )
-        )
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in cms:
-        cds.append(cm.createData())
-    data = m.createData()
-    pin.initConstraintDynamics(m, data, cms, cds)
-    # The z rows of the three 3-D constraints are redundant in the plane: the
-    # proximal iterations (mu > 0) solve the rank-deficient KKT system exactly.
-    prox = pin.ProximalSettings(1e-15, 1e-10, 100)
-
-    def qdd(q, qd, tau_a):
-        tau = np.zeros(9)
-        tau[robot.pinocchio_index[:3]] = tau_a
-        a = pin.constraintDynamics(
-            m, data, robot.to_pinocchio(q), robot.to_pinocchio(qd), tau, cms, cds, prox
-        )
-        return robot.from_pinocchio(a)
-
-    return qdd
+    """Pinocchio's own closed-chain dynamics (three 3-D point constraints tip_i = C_i)."""
+    return pp.ConstrainedDynamics(robot).active
 
 
 def test_M_a_symmetric_positive_definite(robot, states):

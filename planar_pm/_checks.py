@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planar_pm.errors import InvalidInputError, NonFiniteInputError
@@ -14,13 +16,17 @@ def as_vector(value: object, size: int, name: str) -> np.ndarray:
         InvalidInputError: Wrong shape or not numeric.
         NonFiniteInputError: NaN or infinite entries.
     """
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
-    if arr.shape != (size,):
-        raise InvalidInputError(name, value, f"expected shape ({size},), got {arr.shape}")
-    if not np.isfinite(arr).all():
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,):
+        arr = value.copy()  # fast path: the common case in inner loops
+    else:
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(name, value, f"not numeric ({exc})") from None
+        if arr.shape != (size,):
+            raise InvalidInputError(name, value, f"expected shape ({size},), got {arr.shape}")
+    # A sum of finite floats is finite unless it overflows: a cheap first test.
+    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
         raise NonFiniteInputError(name, arr)
     return arr
 

@@ -289,7 +289,7 @@ def simulate(
             q_a, qd_a = plant.measure()
             ref = table.sample(k) if table is not None else None
             tau = np.asarray(controller.step(t, q_a, qd_a, ref), dtype=float)
-            if tau.shape != (3,) or not np.isfinite(tau).all():
+            if tau.shape != (3,) or not math.isfinite(sum(tau.tolist())):
                 raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
             rec.k = k
             a["t"][k] = t

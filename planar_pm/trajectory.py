@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -232,9 +232,8 @@ class Quintic(_Move):
         return out[0] if scalar else out
 
 
-@dataclass(frozen=True)
-class ReferenceSample:
-    """The reference at one time: active joints and platform.
+class ReferenceSample(NamedTuple):
+    """The reference at one time: active joints and platform (a named tuple: cheap).
 
     Attributes:
         t: Time [s].

@@ -116,7 +116,7 @@ class ASCTC(SCTC):
         u = qdd_r + self.Kv * e_star_dot + self.Kp * e_star + rho_hat + self.theta_hat
         tau = self.torque(q_a, qd_a, u)
         # X_i^T P_i B_i, the common factor of eqs. 48-49
-        s = np.einsum("nk,nk->n", x, self._PB)
+        s = (x * self._PB).sum(axis=1)
         self.rbf.weights = self.rbf.weights + self.dt * (self.mu * s)[:, None] * R
         self.theta_hat = self.theta_hat + self.dt * self.eta * s
         self.rho_hat, self.s = rho_hat, s

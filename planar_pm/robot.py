@@ -31,7 +31,7 @@ from planar_pm.errors import (
     UrdfError,
 )
 from planar_pm.params import RobotParams
-from planar_pm.projection import LoopClosure
+from planar_pm.projection import Factor, LoopClosure
 from planar_pm.urdf import (
     PAPER_JOINT_ORDER,
     PAPER_URDF,
@@ -619,16 +619,16 @@ class Robot:
         """
         return self._closure.drift(self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd")))
 
-    def _W_pin(self, f: object) -> np.ndarray:
+    def _W_pin(self, f: Factor) -> np.ndarray:
         W = np.zeros((9, 3))
         W[self._ia, (0, 1, 2)] = 1.0
-        W[self._iu] = f.W_dependent()  # type: ignore[attr-defined]
+        W[self._iu] = f.W_dependent()
         return W
 
-    def _Wdot_pin(self, q_pin: np.ndarray, W: np.ndarray, v: np.ndarray, f: object) -> np.ndarray:
+    def _Wdot_pin(self, q_pin: np.ndarray, W: np.ndarray, v: np.ndarray, f: Factor) -> np.ndarray:
         Gd = self._closure.jacobian_rate(q_pin, v)
         Wd = np.zeros((9, 3))
-        Wd[self._iu] = f.solve(-(Gd @ W))  # type: ignore[attr-defined]
+        Wd[self._iu] = f.solve(-(Gd @ W))
         return Wd
 
     # -- dynamics ------------------------------------------------------------------

@@ -109,7 +109,7 @@ class ASCTC(SCTC):
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
         """Eq. 37 at the measured state, then one Euler step of eqs. 48-49."""
-        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)  # type: ignore[arg-type]
+        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)
         x = np.column_stack((e_star, e_star_dot))
         R = self.rbf.basis(x)
         rho_hat = self.rbf.output(x, R)

@@ -32,7 +32,7 @@ class Controller(ABC):
             raise InvalidParametersError("dt", dt, "sampling period must be > 0 and finite")
         self.dt = float(dt)
 
-    def reset(self) -> None:  # noqa: B027 - optional hook
+    def reset(self) -> None:
         """Forget internal states before a new run."""
 
     @abstractmethod

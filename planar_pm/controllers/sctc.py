@@ -76,7 +76,7 @@ class SCTC(ComputedTorque):
         self.eps = np.zeros(3)
 
     def coupled_errors(
-        self, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample
+        self, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(e*, e*dot, qdd_r)`` at this period; advances the integral state."""
         if ref is None:
@@ -98,7 +98,7 @@ class SCTC(ComputedTorque):
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
         """Eq. 61 at the measured ``(q_a, qd_a)``."""
-        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)  # type: ignore[arg-type]
+        e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)
         return self.torque(q_a, qd_a, qdd_r + self.Kv * e_star_dot + self.Kp * e_star)
 
     def signals(self) -> dict[str, np.ndarray]:

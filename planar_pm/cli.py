@@ -21,7 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from planar_pm.errors import PlanarPMError
+from planar_pm.errors import (
+    ConfigError,
+    PlanarPMError,
+    ReferencePathError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+)
 from planar_pm.params import RobotParams
 from planar_pm.robot import Robot
 
@@ -163,7 +169,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         settings["duration"] = config._check("duration", args.duration, "--duration")
     p, controller = config.build(settings)
     print(f"{controller.upper()} on preset {p.name!r} for {p.duration:g} s ...", flush=True)
-    results = experiments.run(p, [controller], progress=args.progress)
+    try:
+        results = experiments.run(p, [controller], progress=args.progress)
+    except ReferencePathError as exc:
+        raise ConfigError(
+            "trajectory", "settings", f"the path leaves the workspace: {exc}"
+        ) from exc
+    except (UnreachablePoseError, SingularConfigurationError) as exc:
+        raise ConfigError("start.X0", "settings", f"cannot start there: {exc}") from exc
     print(_write_outputs(results, p, Path(args.out), not args.no_figures))
     print(f"written to {args.out}")
     return 0

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from planar_pm.errors import ConfigError
-from planar_pm.experiments import CONTROLLERS, Preset, _heavier, preset, presets
+from planar_pm.experiments import CONTROLLERS, Preset, preset, presets
 from planar_pm.friction import Friction
 from planar_pm.plant import StepDisturbance
 
@@ -166,7 +166,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
         )
     plant_params = base.plant_params
     if "plant.mass_scale" in settings:
-        plant_params = _heavier(plant_params, settings["plant.mass_scale"])
+        plant_params = plant_params.with_scaled_links(settings["plant.mass_scale"])
     if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:
         plant_params = plant_params.with_payload(
             settings.get("plant.payload_mass", 0.0), settings.get("plant.payload_inertia", 0.0)

@@ -92,15 +92,6 @@ class Preset:
         return 2.0 * math.pi / abs(self.trajectory.omega)
 
 
-def _heavier(params: RobotParams, scale: float) -> RobotParams:
-    return params.replace(
-        m1=tuple(scale * m for m in params.m1),
-        m2=tuple(scale * m for m in params.m2),
-        I1=tuple(scale * i for i in params.I1),
-        I2=tuple(scale * i for i in params.I2),
-    )
-
-
 def presets() -> dict[str, Preset]:
     """The named presets (see the module docstring)."""
     paper = Preset("paper", "the paper's text: eq. 62, friction eq. 63", Circle.paper())
@@ -115,7 +106,7 @@ def presets() -> dict[str, Preset]:
         "model_error",
         "model error: +2 kg payload, links +20 %, friction eq. 63; ASCTC mu = eta = 2000",
         Circle.paper(),
-        plant_params=_heavier(RobotParams.paper(), 1.2).with_payload(2.0, 0.02),
+        plant_params=RobotParams.paper().with_scaled_links(1.2).with_payload(2.0, 0.02),
         controller_kwargs={"asctc": {"mu": 2000.0, "eta": 2000.0}},
     )
     return {p.name: p for p in (paper, authors, model_error)}

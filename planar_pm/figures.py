@@ -82,7 +82,7 @@ def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
         ax.set_ylabel(f"e{i + 1} [mrad]")
         ax.grid(alpha=0.3)
         ax.set_title(f"({'abc'[i]}) error of active joint {i + 1}", fontsize=9)
-    axes[0].legend(loc="upper right", ncol=3)
+    axes[0].legend(loc="upper right", ncol=3, fontsize=8)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title or "Figure 6: tracking errors in active joint space")
     fig.tight_layout()
@@ -93,14 +93,15 @@ def figure7(results: Mapping[str, SimResult], title: str = "") -> Figure:
     """Platform errors: x, y [mm], phi [mrad]."""
     plt = _plt()
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.0, 7.0))
-    labels = ("(a) error in x [mm]", "(b) error in y [mm]", "(c) error of phi [mrad]")
+    titles = ("(a) error in the x direction", "(b) error in the y direction", "(c) error of phi")
+    ylabels = ("e_x [mm]", "e_y [mm]", "e_phi [mrad]")
     for i, ax in enumerate(axes):
         for name, r in results.items():
             ax.plot(r.t, 1e3 * r.X_error[:, i], **_style(name))
-        ax.set_ylabel(labels[i].split(" ", 1)[1].replace("error ", ""))
-        ax.set_title(labels[i], fontsize=9)
+        ax.set_ylabel(ylabels[i])
+        ax.set_title(titles[i], fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", ncol=3)
+    axes[0].legend(loc="lower right", ncol=3, fontsize=8)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(title or "Figure 7: tracking errors of the end-effector")
     fig.tight_layout()

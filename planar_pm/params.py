@@ -191,6 +191,21 @@ class RobotParams:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
+    def with_scaled_links(self, factor: float) -> RobotParams:
+        """Return a copy with every link's mass and inertia times ``factor`` (> 0).
+
+        A simple model error: the plant's links heavier (or lighter) than the
+        controller's model.
+        """
+        if not (math.isfinite(factor) and factor > 0.0):
+            raise InvalidParametersError("factor", factor, "must be > 0 and finite")
+        return self.replace(
+            m1=tuple(factor * m for m in self.m1),
+            m2=tuple(factor * m for m in self.m2),
+            I1=tuple(factor * i for i in self.I1),
+            I2=tuple(factor * i for i in self.I2),
+        )
+
     # -- numpy views used by the kinematics (computed once) ---------------
 
     @cached_property

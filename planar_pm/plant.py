@@ -28,6 +28,12 @@ set to ``W qd_a``). Measured on the paper's robot: over 2 s of free motion the
 residual stays at 2e-15 m and the kinetic energy is conserved to 2e-14
 relative (``tests/test_plant.py``); the projection, which costs as much as
 half a step, is then never triggered.
+
+Step size: the default 1 ms matches the 1 kHz controllers. Against a 10x
+finer step (CTC, 2 s, ``benchmarks/bench_simulation.py``) the joint angles
+differ by 9e-9 rad with the smoothed friction of the authors' model, and by
+1e-5 rad with the exact sign of eq. 63, whose discontinuity at zero velocity
+makes any fixed step first order there.
 """
 
 from __future__ import annotations

@@ -115,3 +115,29 @@ def test_cli_help_lists_the_commands_and_keys():
         assert res.returncode == 0
         for w in words:
             assert w in res.stdout, w
+
+
+def test_cli_simulate_bad_path_names_the_key(tmp_path, capsys):
+    argv = [
+        "simulate",
+        "--set",
+        "trajectory.radius=2.0",
+        "--duration",
+        "0.1",
+        "--out",
+        str(tmp_path),
+    ]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "key 'trajectory': the path leaves the workspace" in err and "unreachable" in err
+    argv = [
+        "simulate",
+        "--set",
+        "start.X0=[3.0, 3.0, 0.0]",
+        "--duration",
+        "0.1",
+        "--out",
+        str(tmp_path),
+    ]
+    assert cli.main(argv) == 2
+    assert "key 'start.X0': cannot start there" in capsys.readouterr().err

@@ -81,3 +81,11 @@ def test_table_rows():
 def test_array_rejects_unknown_name():
     with pytest.raises(pp.InvalidParametersError, match="not a per-leg parameter. Available: l1"):
         pp.RobotParams.paper().array("mass")
+
+
+def test_with_scaled_links():
+    p = pp.RobotParams.paper().with_scaled_links(1.5)
+    assert p.m1[0] == pytest.approx(7.68) and p.I2[2] == pytest.approx(0.4005)
+    assert p.mp == 3.84
+    with pytest.raises(pp.InvalidParametersError, match="'factor' = 0.0: must be > 0"):
+        pp.RobotParams.paper().with_scaled_links(0.0)

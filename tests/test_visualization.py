@@ -148,3 +148,34 @@ def test_browser_shows_the_robot(tmp_path, replay_html):
     assert orange(empty_img) < 20, "the empty scene has no robot colours"
     assert orange(robot_img) > 2000, f"only {orange(robot_img)} link pixels in the screenshot"
     assert changed > 0.02, f"only {changed:.1%} of the pixels differ from an empty scene"
+
+
+def test_live_replay_plays_every_frame_in_time(viz, runs, monkeypatch):
+    """0.5 s of record at 10x speed and 30 fps: 2 frames, the last at the runs' end."""
+    placed = []
+    original = viz._place
+
+    def spy(viewer, results, names, k):
+        placed.append(list(k))
+        original(viewer, results, names, k)
+
+    monkeypatch.setattr(viz, "_place", spy)
+    import time
+
+    t0 = time.perf_counter()
+    viz.replay(runs, speed=10.0, fps=30.0)
+    assert time.perf_counter() - t0 >= 1.5 / 30  # paced, not dumped
+    assert len(placed) == int(0.5 / 10.0 * 30) + 1
+    assert placed[0] == [0, 0, 0]
+    assert placed[-1][0] < len(runs[0]) and placed[-1][0] > 0
+    with pytest.raises(pp.InvalidInputError, match="nothing to replay"):
+        viz.replay([])
+    with pytest.raises(pp.InvalidInputError, match="expected planar_pm.SimResult"):
+        viz.replay(["not a result"])
+
+
+def test_progress_bar_runs(robot, capsys):
+    res = pp.simulate(
+        pp.Plant(robot), pp.OpenLoop(), None, 0.3, X0=[0.528, 0.368, 1.0], progress=True
+    )
+    assert res.status == "completed"

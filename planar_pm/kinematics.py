@@ -1,6 +1,8 @@
 """Closed-form kinematics of the 3-RRR manipulator (paper eqs. 1-7).
 
-Pure numpy, on the geometry of :class:`planar_pm.RobotParams`; the
+Scalar ``math`` for the three legs (numpy's per-call overhead dominates on
+3-vectors; these run inside every controller step) and numpy for batches, on
+the geometry of :class:`planar_pm.RobotParams`; the
 :class:`planar_pm.Robot` methods wrap these with input checks and add the
 Pinocchio side. Conventions (``shared/design.md``):
 

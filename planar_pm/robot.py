@@ -3,10 +3,16 @@
 :class:`Robot` loads the URDF of :mod:`planar_pm.urdf` with Pinocchio, checks
 that it has the expected joints and frames, and holds the one explicit map
 between Pinocchio's coordinate order and the paper's ``q = [q_a, q_p, X]``.
-On top of it: closed-form inverse kinematics, Newton forward kinematics, the
-loop-closure residual and constraint Jacobian from Pinocchio frames, the
-paper's Jacobians from both Pinocchio and the printed formulas, singularity
-measures and a workspace check.
+On top of it:
+
+* kinematics: closed-form inverse kinematics, Newton forward kinematics, the
+  loop-closure residual and constraint Jacobian from Pinocchio frames, the
+  paper's Jacobians from both Pinocchio and the formulas, singularity
+  measures and a workspace check;
+* dynamics in the active joints (eqs. 14-27): ``W`` and ``Wdot`` from the
+  constraint Jacobian (:mod:`planar_pm.projection`), ``M_a`` and ``C_a`` from
+  Pinocchio's CRBA and Coriolis matrix, and the projected inverse and forward
+  dynamics (:class:`planar_pm.ActiveDynamics`).
 """
 
 from __future__ import annotations

@@ -11,12 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import umsgpack
 
 import planar_pm as pp
 from planar_pm import cli
 from planar_pm.visualization import Visualizer
-
-umsgpack = pytest.importorskip("umsgpack")
 
 
 @pytest.fixture(scope="module")

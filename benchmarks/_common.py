@@ -12,7 +12,10 @@ from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+#: Where results go; ``PLANAR_PM_BENCH_RESULTS`` overrides (the smoke test).
+RESULTS = Path(
+    os.environ.get("PLANAR_PM_BENCH_RESULTS", Path(__file__).resolve().parent / "results")
+)
 
 
 def median_us(fn: Callable[[], object], repeat: int = 7, number: int | None = None) -> float:

@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, markdown_table, median_us, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
-from planar_pm import analytic, kinematics  # noqa: E402
+from planar_pm import kinematics  # noqa: E402
 
 
 def main() -> None:
@@ -29,6 +29,7 @@ def main() -> None:
     data = robot.model.createData()
     guess = X + 1e-4  # a simulation step away
     g = robot.geometry
+    model = robot.analytic
     cases = [
         (
             "pin.framesForwardKinematics (reference)",
@@ -45,7 +46,7 @@ def main() -> None:
         ("constraint_jacobian (Pinocchio)", lambda: robot.constraint_jacobian(q)),
         ("jacobians(source='pinocchio')", lambda: robot.jacobians(q)),
         ("jacobians(source='analytic')", lambda: robot.jacobians(q, source="analytic")),
-        ("analytic.kinematic_jacobians (unchecked)", lambda: analytic.kinematic_jacobians(g, q)),
+        ("AnalyticModel.kinematic_jacobians (unchecked)", lambda: model.kinematic_jacobians(q)),
         ("singularity_measures", lambda: robot.singularity_measures(q)),
     ]
     ref = None

@@ -224,9 +224,9 @@ def simulate(
             else the plant's), or ``None`` for open loop. The whole path is
             checked for reachability and singularity margins before the run.
         duration: Run length [s]; ``round(duration / dt)`` periods.
-        X0: Initial platform pose, assembled at rest by default; default the
-            reference's pose at ``t = 0``.
-        Xdot0: Initial platform velocity.
+        X0: Initial platform pose (default: the reference's pose at ``t = 0``);
+            the plant starts assembled there.
+        Xdot0: Initial platform velocity (default: at rest).
         sim_dt: Plant step [s]; must divide ``controller.dt`` (default: equal).
         progress: Show a progress bar (tqdm) on runs longer than a second;
             ``None``: when stderr is a terminal.

@@ -1,0 +1,35 @@
+"""The benchmark scripts run (smoke test: tiny sizes, results to a temporary folder).
+
+They measure time and assert nothing about it; this only keeps them working.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+@pytest.mark.parametrize(
+    ("script", "args", "result"),
+    [
+        ("bench_kinematics.py", [], "kinematics.json"),
+        ("bench_dynamics.py", ["--states", "4", "--no-readme"], "dynamics.json"),
+        ("bench_simulation.py", ["--duration", "0.2"], "simulation.json"),
+    ],
+)
+def test_benchmark_runs(tmp_path, script, args, result):
+    env = {**os.environ, "PLANAR_PM_BENCH_RESULTS": str(tmp_path)}
+    res = subprocess.run(
+        [sys.executable, str(BENCH / script), *args], capture_output=True, text=True, env=env
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "| " in res.stdout  # printed its table
+    data = json.loads((tmp_path / result).read_text())
+    assert data["machine"]["pin"].startswith("4.")

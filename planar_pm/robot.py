@@ -179,7 +179,13 @@ class Robot:
 
     @classmethod
     def paper(cls) -> Robot:
-        """The paper's robot, from the checked-in ``urdf/planar_3rrr.urdf``."""
+        """The paper's robot, from the checked-in ``urdf/planar_3rrr.urdf``.
+
+        Outside a source checkout (a wheel does not carry ``urdf/``) the same
+        URDF is generated in memory from :meth:`RobotParams.paper`.
+        """
+        if not PAPER_URDF.is_file():
+            return cls.from_params(RobotParams.paper())
         return cls.from_urdf(PAPER_URDF)
 
     @classmethod

@@ -190,3 +190,15 @@ def test_pinocchio_model_check(robot):
         pp.UrdfError, match=r"exactly the 9 one-coordinate joints .* nq = 10.*found: .*extra"
     ):
         pp.Robot(model, robot.params)
+
+
+def test_paper_robot_without_the_checked_in_file(monkeypatch, tmp_path):
+    """A wheel has no urdf/ folder: Robot.paper() generates the same model."""
+    monkeypatch.setattr(pp.robot, "PAPER_URDF", tmp_path / "absent.urdf")
+    robot = pp.Robot.paper()
+    assert robot.urdf_path is None
+    q = robot.configuration_from_pose([0.5, 0.3, 0.1])
+    ref = pp.Robot.from_urdf(urdf.PAPER_URDF)
+    np.testing.assert_allclose(
+        robot.loop_closure_residual(q), ref.loop_closure_residual(q), atol=1e-15
+    )

@@ -30,14 +30,7 @@ from planar_pm.errors import (
 )
 from planar_pm.params import RobotParams
 from planar_pm.robot import Robot
-
-
-def _paper_circle(t: np.ndarray) -> np.ndarray:
-    """Eq. 62: centre (0.49, 0.37) m, radius 0.03 m, omega = pi/3 rad/s, phi = pi/2."""
-    w = np.pi / 3.0
-    return np.column_stack(
-        (0.49 + 0.03 * np.cos(w * t), 0.37 + 0.03 * np.sin(w * t), np.full_like(t, np.pi / 2))
-    )
+from planar_pm.trajectory import Circle
 
 
 def _robot(path: str | None) -> Robot:
@@ -75,7 +68,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     res, serial, parallel = [], [], []
     guess = None
-    for Xt in _paper_circle(t):
+    for Xt in Circle.paper().position(t):
         q = robot.configuration(robot.inverse_kinematics(Xt), guess=Xt if guess is None else guess)
         guess = q[6:9]
         res.append(np.abs(robot.loop_closure_residual(q)).max())
@@ -111,7 +104,6 @@ def _write_outputs(results, p, out: Path, figures: bool) -> str:
 
 def _export_replay(results, path: Path) -> None:
     """``results`` as a standalone HTML replay at ``path``."""
-    from planar_pm.robot import Robot
     from planar_pm.visualization import Visualizer
 
     with Visualizer(Robot.paper(), quiet=True) as viz:
@@ -184,7 +176,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """Replay result files live, or export them as one HTML file."""
-    from planar_pm.robot import Robot
     from planar_pm.visualization import Visualizer, load_results
 
     results = load_results(args.runs)

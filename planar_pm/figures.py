@@ -10,9 +10,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from planar_pm._io import atomic_path
 from planar_pm.errors import InvalidInputError
@@ -72,40 +74,56 @@ def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
     return fig
 
 
-def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """Joint errors of the three active joints [mrad]."""
+def _three_errors(
+    results: Mapping[str, SimResult],
+    signal: Callable[[SimResult], np.ndarray],
+    titles: tuple[str, str, str],
+    ylabels: tuple[str, str, str],
+    suptitle: str,
+    legend: str,
+) -> Figure:
+    """Three stacked panels of ``1e3 * signal(result)[:, i]`` against time."""
     plt = _plt()
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.0, 7.0))
     for i, ax in enumerate(axes):
         for name, r in results.items():
-            ax.plot(r.t, 1e3 * r.e[:, i], **_style(name))
-        ax.set_ylabel(f"e{i + 1} [mrad]")
+            ax.plot(r.t, 1e3 * signal(r)[:, i], **_style(name))
+        ax.set_ylabel(ylabels[i])
+        ax.set_title(titles[i], fontsize=9)
         ax.grid(alpha=0.3)
-        ax.set_title(f"({'abc'[i]}) error of active joint {i + 1}", fontsize=9)
-    axes[0].legend(loc="upper right", ncol=3, fontsize=8)
+    axes[0].legend(loc=legend, ncol=3, fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title or "Figure 6: tracking errors in active joint space")
+    fig.suptitle(suptitle)
     fig.tight_layout()
     return fig
+
+
+def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
+    """Joint errors of the three active joints [mrad]."""
+    return _three_errors(
+        results,
+        lambda r: r.e,
+        (
+            "(a) error of active joint 1",
+            "(b) error of active joint 2",
+            "(c) error of active joint 3",
+        ),
+        ("e1 [mrad]", "e2 [mrad]", "e3 [mrad]"),
+        title or "Figure 6: tracking errors in active joint space",
+        "upper right",
+    )
 
 
 def figure7(results: Mapping[str, SimResult], title: str = "") -> Figure:
     """Platform errors: x, y [mm], phi [mrad]."""
-    plt = _plt()
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.0, 7.0))
-    titles = ("(a) error in the x direction", "(b) error in the y direction", "(c) error of phi")
-    ylabels = ("e_x [mm]", "e_y [mm]", "e_phi [mrad]")
-    for i, ax in enumerate(axes):
-        for name, r in results.items():
-            ax.plot(r.t, 1e3 * r.X_error[:, i], **_style(name))
-        ax.set_ylabel(ylabels[i])
-        ax.set_title(titles[i], fontsize=9)
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="lower right", ncol=3, fontsize=8)
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(title or "Figure 7: tracking errors of the end-effector")
-    fig.tight_layout()
-    return fig
+    return _three_errors(
+        results,
+        lambda r: r.X_error,
+        ("(a) error in the x direction", "(b) error in the y direction", "(c) error of phi"),
+        ("e_x [mm]", "e_y [mm]", "e_phi [mrad]"),
+        title or "Figure 7: tracking errors of the end-effector",
+        "lower right",
+    )
 
 
 def figure8(result: SimResult, title: str = "") -> Figure:

@@ -730,6 +730,23 @@ class Robot:
         q_pin, _ = self._assemble_pin(qa, guess)
         return self._inverse_dynamics_pin(q_pin, qda, qdda)
 
+    def inverse_dynamics_and_pose(
+        self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inverse_dynamics`, also returning the platform pose it assembled.
+
+        For loops that track the assembly mode: pass the returned ``X`` (or an
+        extrapolation of it) as the next ``guess``.
+
+        Returns:
+            ``(tau_a, X)``, (3,) [N m] and (3,) [m, m, rad].
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        qda = as_vector(qd_a, 3, "qd_a")
+        qdda = as_vector(qdd_a, 3, "qdd_a")
+        q_pin, X = self._assemble_pin(qa, guess)
+        return self._inverse_dynamics_pin(q_pin, qda, qdda), X
+
     def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
         """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
         return self._inverse_dynamics_pin(

@@ -100,6 +100,14 @@ def test_inverse_dynamics_fast_path(robot, states):
         np.testing.assert_allclose(ad.bias, ad.C @ qd_a)
 
 
+def test_inverse_dynamics_and_pose(robot, states):
+    q, qd_a, tau = states[3]
+    g = q[6:9] + 1e-4
+    t1, X = robot.inverse_dynamics_and_pose(q[:3], qd_a, tau, guess=g)
+    np.testing.assert_array_equal(t1, robot.inverse_dynamics(q[:3], qd_a, tau, guess=g))
+    np.testing.assert_allclose(X, q[6:9], atol=1e-13)
+
+
 def test_W_and_Wdot(robot, states):
     h = 1e-6
     for q, qd_a, _ in states[:30]:

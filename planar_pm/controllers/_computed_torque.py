@@ -63,18 +63,16 @@ class ComputedTorque(Controller):
         """Forget the tracked poses."""
         self._X1 = self._X2 = None
 
-    def configuration(self, q_a: np.ndarray) -> np.ndarray:
-        """The nominal robot's configuration (9,) at the measured ``q_a``."""
+    def guess(self) -> np.ndarray | None:
+        """Where forward kinematics starts: the last pose, extrapolated one period."""
         if self._X1 is None:
-            guess = None
-        elif self._X2 is None:
-            guess = self._X1
-        else:
-            guess = 2.0 * self._X1 - self._X2
-        q = self.robot.configuration(q_a, guess)
-        self._X2, self._X1 = self._X1, q[6:9]
-        return q
+            return None
+        if self._X2 is None:
+            return self._X1
+        return 2.0 * self._X1 - self._X2
 
     def torque(self, q_a: np.ndarray, qd_a: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``M_a u + C_a qd_a`` of the nominal model at the measured state."""
-        return self.robot.projected_inverse_dynamics(self.configuration(q_a), qd_a, u)
+        tau, X = self.robot.inverse_dynamics_and_pose(q_a, qd_a, u, self.guess())
+        self._X2, self._X1 = self._X1, X
+        return tau

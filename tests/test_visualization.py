@@ -113,11 +113,13 @@ def screenshot(browser: str, html: Path, png: Path, profile: Path) -> np.ndarray
         "--disable-sync",
         f"--user-data-dir={profile}",
         "--window-size=1000,700",
-        "--virtual-time-budget=3000",
+        # wait in real time before the screenshot: with --virtual-time-budget
+        # the animated WebGL page stalled Chromium in about one run of six here
+        "--timeout=3000",
         f"--screenshot={png}",
         html.as_uri(),
     ]
-    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    subprocess.run(cmd, capture_output=True, timeout=60, check=False)
     assert png.is_file(), f"no screenshot from {browser}"
     return np.asarray(Image.open(png).convert("RGB")).astype(int)
 

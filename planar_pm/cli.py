@@ -158,7 +158,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.controller:
         settings["controller"] = args.controller
     if args.duration is not None:
-        settings["duration"] = config._check("duration", args.duration, "--duration")
+        settings["duration"] = config.check_value("duration", args.duration, "--duration")
     p, controller = config.build(settings)
     print(f"{controller.upper()} on preset {p.name!r} for {p.duration:g} s ...", flush=True)
     try:

@@ -87,7 +87,8 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _check(key: str, value: Any, source: str) -> Any:
+def check_value(key: str, value: Any, source: str) -> Any:
+    """``value`` checked against :data:`SCHEMA` for ``key`` (lists of numbers as floats)."""
     if key not in SCHEMA:
         raise ConfigError(key, source, f"unknown key. Known keys: {', '.join(SCHEMA)}")
     kind = SCHEMA[key]
@@ -118,7 +119,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError("", str(path), "no such file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("", str(path), f"not valid TOML: {exc}") from None
-    return {k: _check(k, v, str(path)) for k, v in _flatten(data).items()}
+    return {k: check_value(k, v, str(path)) for k, v in _flatten(data).items()}
 
 
 def parse_set(item: str) -> tuple[str, Any]:
@@ -130,7 +131,7 @@ def parse_set(item: str) -> tuple[str, Any]:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         value = text  # a bare word is a string: --set controller=ctc
-    return key, _check(key, value, "--set")
+    return key, check_value(key, value, "--set")
 
 
 def build(settings: dict[str, Any]) -> tuple[Preset, str]:
@@ -201,4 +202,4 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
     return p, controller
 
 
-__all__ = ["SCHEMA", "build", "load_toml", "parse_set", "presets"]
+__all__ = ["SCHEMA", "build", "check_value", "load_toml", "parse_set", "presets"]

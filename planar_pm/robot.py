@@ -724,11 +724,7 @@ class Robot:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
-        qa = as_vector(q_a, 3, "q_a")
-        qda = as_vector(qd_a, 3, "qd_a")
-        qdda = as_vector(qdd_a, 3, "qdd_a")
-        q_pin, _ = self._assemble_pin(qa, guess)
-        return self._inverse_dynamics_pin(q_pin, qda, qdda)
+        return self.inverse_dynamics_and_pose(q_a, qd_a, qdd_a, guess)[0]
 
     def inverse_dynamics_and_pose(
         self, q_a: object, qd_a: object, qdd_a: object, guess: object = None

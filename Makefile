@@ -35,8 +35,8 @@ test: $(STAMP) browser
 	$(PY) -m pytest
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check planar_pm tests benchmarks
-	$(VENV)/bin/ruff format --check planar_pm tests benchmarks
+	$(VENV)/bin/ruff check planar_pm tests benchmarks studies
+	$(VENV)/bin/ruff format --check planar_pm tests benchmarks studies
 	$(VENV)/bin/mypy
 
 bench: $(STAMP)

@@ -84,38 +84,46 @@ class NonFiniteInputError(InvalidInputError):
 
 
 class UnreachablePoseError(PlanarPMError):
-    """A platform pose that at least one leg cannot reach.
+    """A task pose that the robot cannot reach.
+
+    For the 3-RRR (closed-form inverse kinematics) the error names the leg and
+    its reach; for a robot solved by Newton's method it says why the solve
+    failed and ``leg`` is ``None``.
 
     Attributes:
-        pose: The platform pose ``(x_P, y_P, phi)`` [m, m, rad].
-        leg: Index (0, 1 or 2) of the first leg that cannot reach it.
-        distance: Distance ``|A_i C_i|`` of that leg [m].
-        reach: The reachable interval ``(|l1 - l2|, l1 + l2)`` of that leg [m].
-        excess: How far the distance lies outside the interval [m], > 0.
+        pose: The task pose (3-RRR: ``(x_P, y_P, phi)`` [m, m, rad]).
+        leg: Index (0-based) of the first leg that cannot reach it, or ``None``.
+        distance: Distance ``|A_i C_i|`` of that leg [m] (NaN when unknown).
+        reach: The reachable interval of that leg [m] (NaN when unknown).
+        excess: How far the distance lies outside the interval [m] (NaN when unknown).
         legs: Indices of all the legs that cannot reach it.
+        reason: The failure in words.
     """
 
     def __init__(
         self,
         pose: np.ndarray,
-        leg: int,
-        distance: float,
-        reach: tuple[float, float],
-        legs: Sequence[int],
+        leg: int | None,
+        distance: float = float("nan"),
+        reach: tuple[float, float] = (float("nan"), float("nan")),
+        legs: Sequence[int] = (),
+        reason: str | None = None,
     ) -> None:
         self.pose = np.array(pose, dtype=float)
-        self.leg = int(leg)
+        self.leg = None if leg is None else int(leg)
         self.distance = float(distance)
         self.reach = (float(reach[0]), float(reach[1]))
         self.excess = float(max(reach[0] - distance, distance - reach[1]))
         self.legs = tuple(int(i) for i in legs)
-        side = "too far" if distance > reach[1] else "too close"
-        super().__init__(
-            f"pose {_fmt(self.pose)} is unreachable: leg {self.leg + 1} "
-            f"(of legs {[i + 1 for i in self.legs]}) has |A C| = {distance:.6g} m, "
-            f"{side} by {self.excess:.3g} m for its reach "
-            f"[{reach[0]:.6g}, {reach[1]:.6g}] m"
-        )
+        if reason is None and self.leg is not None:
+            side = "too far" if distance > reach[1] else "too close"
+            reason = (
+                f"leg {self.leg + 1} (of legs {[i + 1 for i in self.legs]}) has "
+                f"|A C| = {distance:.6g} m, {side} by {self.excess:.3g} m for its reach "
+                f"[{reach[0]:.6g}, {reach[1]:.6g}] m"
+            )
+        self.reason = reason or "no inverse kinematic solution"
+        super().__init__(f"pose {_fmt(self.pose)} is unreachable: {self.reason}")
 
 
 class SingularConfigurationError(PlanarPMError):
@@ -128,7 +136,8 @@ class SingularConfigurationError(PlanarPMError):
             :class:`planar_pm.SingularityMeasures`).
         threshold: The threshold it fell below.
         leg: For ``"serial"``, the index of the leg; ``None`` otherwise.
-        q: The 9 open-chain coordinates, paper order, if known.
+        q: The configuration, if known: for the 3-RRR's paper-order helpers
+            ``[q_a, q_p, X]``; from the generic core, Pinocchio's order.
     """
 
     def __init__(
@@ -208,6 +217,44 @@ class UrdfError(PlanarPMError):
             msg += f"; missing: {', '.join(self.missing)}"
         if self.found:
             msg += f"; found: {', '.join(self.found)}"
+        super().__init__(msg)
+
+
+class MechanismError(PlanarPMError, ValueError):
+    """A URDF plus loop declaration that does not make a usable closed chain.
+
+    Raised when the robot is loaded, never later: a frame or joint the
+    declaration names that the model lacks, a mobility (``nv`` minus the rank
+    of the loop-closure constraints) that differs from the number of actuated
+    joints, a malformed loop file.
+
+    Attributes:
+        source: The loop declaration (file path or ``"<memory>"``).
+        missing: Names declared but not found in the model.
+        found: Names available in the model (for the message).
+        mobility: ``nv - rank`` of the closure constraints, when computed.
+        n_actuated: The number of declared actuated joints, when known.
+    """
+
+    def __init__(
+        self,
+        source: str,
+        reason: str,
+        missing: Sequence[str] = (),
+        found: Sequence[str] = (),
+        mobility: int | None = None,
+        n_actuated: int | None = None,
+    ) -> None:
+        self.source = str(source)
+        self.missing = tuple(missing)
+        self.found = tuple(found)
+        self.mobility = mobility
+        self.n_actuated = n_actuated
+        msg = f"{self.source}: {reason}"
+        if self.missing:
+            msg += f"; missing: {', '.join(self.missing)}"
+        if self.found:
+            msg += f". Available: {', '.join(self.found)}"
         super().__init__(msg)
 
 

@@ -254,6 +254,6 @@ class Plant:
     def _project(self) -> None:
         """Back onto the constraint manifold: keep ``q_a``, ``qd_a``; re-solve the rest."""
         try:
-            self.q, self.v = self.robot.project_pinocchio_state(self.q, self.v)
+            self.q, self.v = self.robot.project_state(self.q, self.v)
         except AssemblyError as exc:
             raise SimulationError(f"plant does not assemble at t = {self.t:.6g} s: {exc}") from exc

@@ -1,26 +1,30 @@
-"""The robot: a Pinocchio model of the equivalent open chain plus its loops.
+"""The paper's 3-RRR: a robot kind over the generic core, with the paper-order API.
 
-:class:`Robot` loads the URDF of :mod:`planar_pm.urdf` with Pinocchio, checks
-that it has the expected joints and frames, and holds the one explicit map
-between Pinocchio's coordinate order and the paper's ``q = [q_a, q_p, X]``.
-On top of it:
+:class:`Robot` is :class:`planar_pm.core.ParallelRobot` for the URDF of
+:mod:`planar_pm.urdf` with its three loops (``leg{i}_tip`` = ``platform_c{i}``,
+3d) and task frame ``platform`` (``X = (x_P, y_P, phi)``). The generic core
+does the closure, the W-projection and the dynamics; this kind adds
 
-* kinematics: closed-form inverse kinematics, Newton forward kinematics, the
-  loop-closure residual and constraint Jacobian from Pinocchio frames, the
-  paper's Jacobians from both Pinocchio and the formulas, singularity
-  measures and a workspace check;
-* dynamics in the active joints (eqs. 14-27): ``W`` and ``Wdot`` from the
-  constraint Jacobian (:mod:`planar_pm.projection`), ``M_a`` and ``C_a`` from
-  Pinocchio's CRBA and Coriolis matrix, and the projected inverse and forward
-  dynamics (:class:`planar_pm.ActiveDynamics`).
+* closed-form fast paths: inverse kinematics (eq. 5, both elbow branches),
+  the scalar Newton forward kinematics on eq. 1, and the reference motion
+  from the corrected formulas (:class:`planar_pm.AnalyticModel`);
+* the paper's order ``q = [q_a, q_p, X]`` for its helpers (one explicit map,
+  :attr:`Robot.pinocchio_index`, built from joint names), the paper's
+  Jacobians (from Pinocchio frames and from the formulas), its singularity
+  measures and workspace check.
+
+Helpers that take or return 9-vectors use the paper's order; the generic
+methods inherited from the core (``state``, ``full_configuration``,
+``pose_configuration``, ``task_pose``, ``loop_residual``, ...) use
+Pinocchio's order, and take a full configuration only as ``q_guess=``/``q``.
 """
 
 from __future__ import annotations
 
-import tempfile
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -28,17 +32,21 @@ import pinocchio as pin
 from planar_pm import kinematics
 from planar_pm._checks import as_modes, as_vector
 from planar_pm.analytic import AnalyticModel, KinematicJacobians
+from planar_pm.core.loops import Loop, LoopDeclaration
+from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
 from planar_pm.dynamics import ActiveDynamics
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
+    MechanismError,
+    ReferencePathError,
     SingularConfigurationError,
     UnreachablePoseError,
     UrdfError,
 )
 from planar_pm.params import RobotParams
-from planar_pm.projection import Factor, LoopClosure
 from planar_pm.urdf import (
+    ACTIVE_JOINTS,
     PAPER_JOINT_ORDER,
     PAPER_URDF,
     PLATFORM_FRAMES,
@@ -81,19 +89,22 @@ class SingularityMeasures:
     det_J_o: float
     det_J_z1: float
 
-    def is_singular(
-        self,
-        serial_threshold: float = SERIAL_THRESHOLD,
-        parallel_threshold: float = PARALLEL_THRESHOLD,
-    ) -> bool:
-        """Whether either measure is below its threshold."""
-        return bool(self.serial.min() < serial_threshold or self.parallel < parallel_threshold)
+
+#: The 3-RRR's loop declaration (``urdf/planar_3rrr.yaml`` is its file).
+LOOPS = LoopDeclaration(
+    loops=tuple(Loop(t, c, "3d") for t, c in zip(TIP_FRAMES, PLATFORM_FRAMES)),
+    actuated=ACTIVE_JOINTS,
+    task_frame="platform",
+    task_coordinates=("x", "y", "phi"),
+    kind="3-RRR",
+)
 
 
-class Robot:
-    """A 3-RRR planar parallel manipulator on a Pinocchio model.
+class Robot(ParallelRobot):
+    """The paper's 3-RRR planar parallel manipulator (robot kind ``"3-RRR"``).
 
-    Build one with :meth:`paper`, :meth:`from_urdf` or :meth:`from_params`.
+    Build one with :meth:`paper`, :meth:`from_urdf`, :meth:`from_params` or
+    ``planar_pm.load_robot("3-RRR")``.
 
     Attributes:
         model: The Pinocchio model of the equivalent open chain (9 DOF).
@@ -103,6 +114,8 @@ class Robot:
         pinocchio_index: ``pinocchio_index[k]`` is the Pinocchio index (in
             ``q`` and ``v``) of paper coordinate ``k`` of ``[q_a, q_p, X]``.
     """
+
+    kind = "3-RRR"
 
     def __init__(
         self,
@@ -147,33 +160,33 @@ class Robot:
         missing = [f for f in TIP_FRAMES + PLATFORM_FRAMES if not model.existFrame(f)]
         if missing:
             raise UrdfError(source, "missing expected frames", missing=missing, found=frames)
-        self.model = model
+        if urdf_text is None and urdf_path is not None:
+            urdf_text = Path(urdf_path).read_text(encoding="utf-8")
+        try:
+            super().__init__(
+                model,
+                dataclasses.replace(LOOPS, source=source),
+                name="planar_3rrr",
+                urdf_text=urdf_text,
+                urdf_path=urdf_path,
+            )
+        except MechanismError as exc:  # pragma: no cover - the structure checks above
+            raise UrdfError(source, str(exc)) from exc
         self.params = params
         self.geometry = kinematics.Geometry.of(params)
         #: The paper's closed-form model of the same parameters (reference path).
         self.analytic = AnalyticModel(params)
-        self.urdf_path = urdf_path
-        self._urdf_text = urdf_text
         self.pinocchio_index = np.array(index, dtype=int)
         self.pinocchio_index.setflags(write=False)
-        self._data = model.createData()
+        self._pdata = model.createData()
         self._tip_ids = [model.getFrameId(f) for f in TIP_FRAMES]
         self._c_ids = [model.getFrameId(f) for f in PLATFORM_FRAMES]
         self._active_ids = [model.getJointId(n) for n in PAPER_JOINT_ORDER[:3]]
         #: inverse map: paper coordinate held at each Pinocchio index
         self._paper_of_pin = [int(k) for k in np.argsort(self.pinocchio_index)]
-        self._ia = self.pinocchio_index[:3].copy()
-        self._iu = self.pinocchio_index[3:].copy()
-        self._closure = LoopClosure(model, self._tip_ids, self._c_ids, self._ia, self._iu)
-        self._dyn = model.createData()
-        self._v = np.zeros(9)
-        self._a = np.zeros(9)
-        self._visual_model: pin.GeometryModel | None = None
-        self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
+        self._ix = self.pinocchio_index[6:].copy()
         A = self.geometry.A
-        #: Default initial guess of :meth:`forward_kinematics`: the centroid of
-        #: the base points with ``phi = 0`` [m, m, rad].
-        self.home_pose = np.array([A[:, 0].mean(), A[:, 1].mean(), 0.0])
+        self._home_pose = np.array([A[:, 0].mean(), A[:, 1].mean(), 0.0])
 
     # -- construction ------------------------------------------------------
 
@@ -189,13 +202,20 @@ class Robot:
         return cls.from_urdf(PAPER_URDF)
 
     @classmethod
-    def from_urdf(cls, path: str | Path) -> Robot:
+    def from_urdf(cls, path: str | Path, loops: object = None) -> Robot:
         """Load a URDF of the equivalent open chain (see :mod:`planar_pm.urdf`).
+
+        The loops are the 3-RRR's own (``loops`` must be ``None``; for other
+        robots use :func:`planar_pm.load_robot` with a loop file).
 
         Raises:
             UrdfError: Unreadable file, or expected joints or frames missing.
             InvalidParametersError: The file's values make no valid robot.
         """
+        if loops is not None:
+            raise InvalidInputError(
+                "loops", loops, "the 3-RRR declares its own loops; use planar_pm.load_robot"
+            )
         path = Path(path).resolve()
         params = read_params(path)
         try:
@@ -219,29 +239,38 @@ class Robot:
         src = self.urdf_path.name if self.urdf_path is not None else "generated"
         return f"Robot({src}, mp={self.params.mp:g} kg, nq={self.model.nq})"
 
+    def spec(self) -> dict[str, Any]:
+        """The record of :func:`planar_pm.robot_from_spec`: kind and parameters."""
+        return {"kind": self.kind, "params": dataclasses.asdict(self.params)}
+
+    def _write_assets(self, directory: Path) -> None:
+        mesh = directory / "meshes" / "platform.stl"
+        mesh.parent.mkdir(parents=True, exist_ok=True)
+        mesh.write_text(generate_platform_mesh_text(self.params))
+
     @property
-    def visual_model(self) -> pin.GeometryModel:
-        """The URDF's visual geometry (``pin.buildGeomFromUrdf``), built on first use."""
-        if self._visual_model is None:
-            if self.urdf_path is not None:
-                self._visual_model = pin.buildGeomFromUrdf(
-                    self.model,
-                    str(self.urdf_path),
-                    pin.GeometryType.VISUAL,
-                    package_dirs=[str(self.urdf_path.parent)],
-                )
-            else:
-                self._tmpdir = tempfile.TemporaryDirectory(prefix="planar_pm_")
-                mesh = Path(self._tmpdir.name) / "meshes" / "platform.stl"
-                mesh.parent.mkdir()
-                mesh.write_text(generate_platform_mesh_text(self.params))
-                self._visual_model = pin.buildGeomFromUrdfString(
-                    self.model,
-                    self._urdf_text or generate_urdf_text(self.params),
-                    pin.GeometryType.VISUAL,
-                    package_dirs=[self._tmpdir.name],
-                )
-        return self._visual_model
+    def defaults(self) -> KindDefaults:
+        """The paper's settings: Kp = 50, Kv = 25, sigma = 0.1, ..., friction of eq. 63."""
+        from planar_pm.trajectory import Circle
+
+        return KindDefaults(
+            friction=(0.5, 0.4, 0.0),
+            start=(0.528, 0.368, float(np.pi / 2)),
+            demo=Circle.paper(),
+            demo_duration=20.0,
+        )
+
+    @property
+    def home_pose(self) -> np.ndarray:
+        """Default guess of :meth:`forward_kinematics`: the base centroid, ``phi = 0``."""
+        return self._home_pose
+
+    @property
+    def home_configuration(self) -> np.ndarray:
+        """:attr:`home_pose` in the platform coordinates, zero elsewhere (nq,)."""
+        q = np.zeros(9)
+        q[self._ix] = self._home_pose
+        return q
 
     # -- coordinate maps -----------------------------------------------------
 
@@ -255,6 +284,70 @@ class Robot:
         """Pinocchio's ``q`` (or ``v``) to the paper order ``[q_a, q_p, X]``."""
         return np.asarray(q_pin)[self.pinocchio_index]
 
+    # -- closed-form fast paths of the generic core ----------------------------
+
+    def _start(self, guess: object, q_guess: object) -> np.ndarray:
+        if q_guess is None and guess is not None:
+            q = np.zeros(9)
+            q[self._ix] = as_vector(guess, 3, "guess")
+            return q
+        return super()._start(guess, q_guess)
+
+    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`) from ``q_guess``'s X."""
+        return self._assemble_pin(q_a, q_guess.take(self._ix))[0]
+
+    def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
+        q_a, q_p = self._ik(X, as_modes(modes))
+        return self.to_pinocchio(np.concatenate((q_a, q_p, X)))
+
+    def joint_motion(
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        Xd: np.ndarray,
+        Xdd: np.ndarray,
+        modes: object = None,
+        *,
+        check: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference motion by the corrected formulas, vectorised.
+
+        ``q_da`` by eq. 5, ``qd_da = J_oz Xdot`` (eq. 12), ``qdd_da = J_oz
+        Xddot + Jdot_oz Xdot`` (:meth:`planar_pm.AnalyticModel.joint_motion`);
+        the path checks use :attr:`SingularityMeasures` thresholds.
+        """
+        m = as_modes(modes)
+        q = self.analytic.configurations(X, m)
+        if check:
+            self._check_path(times, X, q, m)
+        return self.analytic.joint_motion(q, Xd, Xdd)
+
+    def _check_path(
+        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray
+    ) -> None:
+        bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
+        serial = np.abs(np.sin(q[:, 3:6]))
+        with np.errstate(invalid="ignore"):
+            parallel = self.analytic.parallel_measure(q)
+            singular = np.flatnonzero(
+                (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
+            )
+        first = min(
+            bad_rows[0] if bad_rows.size else len(times),
+            singular[0] if singular.size else len(times),
+        )
+        if first == len(times):
+            return
+        k = int(first)
+        try:
+            self.check_pose(X[k], modes)
+        except (UnreachablePoseError, SingularConfigurationError) as exc:
+            raise ReferencePathError(times[k], X[k], exc) from exc
+        raise ReferencePathError(  # pragma: no cover - the two checks agree
+            times[k], X[k], SingularConfigurationError("parallel", float(parallel[k]), 0.0)
+        )
+
     # -- inverse kinematics ---------------------------------------------------
 
     def _unreachable(self, X: np.ndarray, bad: np.ndarray) -> UnreachablePoseError:
@@ -264,13 +357,17 @@ class Robot:
         leg = legs[0]
         return UnreachablePoseError(X, leg, r[leg], (inner[leg], outer[leg]), legs)
 
-    def inverse_kinematics(self, X: object, modes: object = None) -> np.ndarray:
+    def inverse_kinematics(
+        self, X: object, modes: object = None, *, q_guess: object = None
+    ) -> np.ndarray:
         """Active joint angles for a platform pose (eq. 5, corrected).
 
         Args:
             X: Platform pose ``(x_P, y_P, phi)`` [m, m, rad].
             modes: Elbow branch per leg, three of ``+1`` (the paper's working
                 mode, eq. 5, the default) or ``-1`` (the other branch).
+            q_guess: Instead of ``modes``: Newton's method from this full
+                configuration (Pinocchio order), the generic path.
 
         Returns:
             ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]``.
@@ -278,6 +375,8 @@ class Robot:
         Raises:
             UnreachablePoseError: A leg cannot reach its attachment point.
         """
+        if q_guess is not None:
+            return super().inverse_kinematics(X, modes, q_guess=q_guess)
         q_a, _ = self._ik(as_vector(X, 3, "X"), as_modes(modes))
         return q_a
 
@@ -318,6 +417,7 @@ class Robot:
         q_a: object,
         guess: object = None,
         *,
+        q_guess: object = None,
         tol: float = kinematics.FK_TOL,
         max_iter: int = 50,
     ) -> np.ndarray:
@@ -325,9 +425,11 @@ class Robot:
 
         Args:
             q_a: Active joint angles (3,) [rad].
-            guess: Initial pose (3,); the assembly mode Newton converges to is
-                the one of ``guess``, so pass the previous pose when tracking
+            guess: Platform pose to start from (3,); Newton converges to the
+                assembly mode nearest to it, so pass the previous pose to follow
                 a motion. Default: :attr:`home_pose`.
+            q_guess: Instead of ``guess``: a full configuration (Pinocchio
+                order) whose platform coordinates are the start.
             tol: Loop-closure tolerance on ``| |C_i - B_i| - l2 |`` [m].
             max_iter: Newton iteration limit.
 
@@ -339,7 +441,12 @@ class Robot:
                 or a parallel singularity).
         """
         qa = as_vector(q_a, 3, "q_a")
-        g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        if q_guess is not None:
+            if guess is not None:
+                raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")
+            g = as_vector(q_guess, 9, "q_guess").take(self._ix)
+        else:
+            g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
         result = kinematics.solve_forward_kinematics(self.geometry, qa, g, tol, max_iter)
         if not result.converged:
             raise AssemblyError(qa, g, result.X, result.residual, result.iterations, result.reason)
@@ -349,7 +456,8 @@ class Robot:
         """The 9 coordinates ``[q_a, q_p, X]`` of the chain assembled at ``q_a``.
 
         ``X`` by :meth:`forward_kinematics` (from ``guess``), ``q_p`` by
-        :meth:`passive_angles`.
+        :meth:`passive_angles`. (:meth:`full_configuration`: the same in
+        Pinocchio's order.)
         """
         q_pin, _ = self._assemble_pin(as_vector(q_a, 3, "q_a"), guess)
         return self.from_pinocchio(q_pin)
@@ -366,8 +474,8 @@ class Robot:
             ``(tips, attachments)``, each (3, 2) [m]: ``leg{i}_tip`` (the end of
             leg ``i``) and ``platform_c{i}`` (``C_i`` on the platform).
         """
-        pin.framesForwardKinematics(self.model, self._data, self._pin_q(q))
-        oMf = self._data.oMf
+        pin.framesForwardKinematics(self.model, self._pdata, self._pin_q(q))
+        oMf = self._pdata.oMf
         tips = np.array([oMf[f].translation[:2] for f in self._tip_ids])
         cs = np.array([oMf[f].translation[:2] for f in self._c_ids])
         return tips, cs
@@ -376,6 +484,7 @@ class Robot:
         """The 6 loop-closure equations: ``tip_i - C_i`` in x, y, from Pinocchio.
 
         Ordered ``[leg1 x, leg1 y, leg2 x, ...]`` [m]; zero when assembled.
+        (:meth:`loop_residual`: all 9 rows, z included, in Pinocchio's order.)
         """
         tips, cs = self.frame_positions(q)
         return (tips - cs).reshape(6)
@@ -383,22 +492,20 @@ class Robot:
     def constraint_jacobian(self, q: object) -> np.ndarray:
         """Jacobian (6, 9) of :meth:`loop_closure_residual` in the paper order.
 
-        Built from Pinocchio frame Jacobians (``LOCAL_WORLD_ALIGNED``, linear
-        x, y rows): ``d(tip_i - C_i)/dq``.
+        The generic core's independent closure rows (:meth:`closure_jacobian`:
+        ``d(tip_i - C_i)/dq`` in x and y from Pinocchio frame Jacobians), with
+        the columns in the paper's order.
         """
-        return self._frame_jacobians(self._pin_q(q))[2]
+        return self.closure_jacobian(self._pin_q(q))[:, self.pinocchio_index]
 
-    def _frame_jacobians(
-        self, q_pin: np.ndarray
-    ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
-        model, data = self.model, self._data
+    def _frame_jacobians(self, q_pin: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        model, data = self.model, self._pdata
         pin.computeJointJacobians(model, data, q_pin)
         pin.updateFramePlacements(model, data)
         idx = self.pinocchio_index
         tips = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._tip_ids]
         cs = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._c_ids]
-        G = np.vstack([t - c for t, c in zip(tips, cs)])
-        return tips, cs, G
+        return tips, cs
 
     # -- Jacobians ---------------------------------------------------------------
 
@@ -439,8 +546,8 @@ class Robot:
 
     def _pinocchio_jacobians(self, q: np.ndarray) -> KinematicJacobians:
         q_pin = self.to_pinocchio(q)
-        tips, cs, _ = self._frame_jacobians(q_pin)
-        data = self._data
+        tips, cs = self._frame_jacobians(q_pin)
+        data = self._pdata
         J_z1, J_z2 = np.empty((3, 3)), np.empty((3, 3))
         d_o, d_p = np.empty(3), np.empty(3)
         for i in range(3):
@@ -550,7 +657,7 @@ class Robot:
             return False
         return True
 
-    # -- closed-chain state ---------------------------------------------------------
+    # -- closed-chain state (paper order) ----------------------------------------
 
     def _assemble_pin(self, qa: np.ndarray, guess: object) -> tuple[np.ndarray, np.ndarray]:
         """FK and passive angles; returns (q in Pinocchio order, X)."""
@@ -571,57 +678,47 @@ class Robot:
         """The open-chain state ``(q, qd)`` (9,) each, paper order, of ``(q_a, qd_a)``.
 
         ``q`` by :meth:`configuration` (FK from ``guess``), ``qd = W qd_a``
-        (eq. 25), zero when ``qd_a`` is None.
+        (eq. 25), zero when ``qd_a`` is None. (:meth:`state`: the same as a
+        :class:`planar_pm.core.State`, Pinocchio's order.)
         """
         qa = as_vector(q_a, 3, "q_a")
-        q_pin, _ = self._assemble_pin(qa, guess)
         if qd_a is None:
+            q_pin, _ = self._assemble_pin(qa, guess)
             return self.from_pinocchio(q_pin), np.zeros(9)
-        qda = as_vector(qd_a, 3, "qd_a")
-        f = self._closure.factor(self._closure.jacobian(q_pin))
-        v = self._v
-        v[self._ia] = qda
-        v[self._iu] = f.dependent_velocity(qda)
-        return self.from_pinocchio(q_pin), self.from_pinocchio(v)
+        st = self.state(qa, qd_a, guess)
+        assert st.v is not None
+        return self.from_pinocchio(st.q), self.from_pinocchio(st.v)
 
     def project_pinocchio_state(
         self, q_pin: np.ndarray, v_pin: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Project a state (Pinocchio order) onto the constraint manifold.
+        """Deprecated alias of :meth:`project_state` (same arguments and result)."""
+        import warnings
 
-        Keeps ``q_a`` and ``qd_a``; ``X`` and ``q_p`` by forward kinematics from
-        the current ``X``, the dependent rates by ``W qd_a``. For integrators
-        (the plant) that let the loops drift by rounding.
-        """
-        q_new, _ = self._assemble_pin(q_pin.take(self._ia), q_pin.take(self.pinocchio_index[6:]))
-        f = self._closure.factor(self._closure.jacobian(q_new))
-        v = v_pin.copy()
-        v[self._iu] = f.dependent_velocity(v_pin.take(self._ia))
-        return q_new, v
+        warnings.warn(
+            "Robot.project_pinocchio_state is deprecated; use Robot.project_state",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.project_state(q_pin, v_pin)
 
     def velocity_map(self, q: object) -> np.ndarray:
         """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
 
         The null-space map of the constraint Jacobian from Pinocchio frames:
-        ``G W = 0``; see :mod:`planar_pm.projection`.
+        ``G W = 0`` (:attr:`planar_pm.core.State.W`), rows in the paper order.
 
         Raises:
             SingularConfigurationError: At a parallel singularity.
         """
-        q_pin = self._pin_q(q)
-        f = self._closure.factor(self._closure.jacobian(q_pin))
-        return self._W_pin(f)[self.pinocchio_index]
+        return self._state_paper(q).W[self.pinocchio_index]
 
     def velocity_map_rate(self, q: object, qd_a: object) -> np.ndarray:
         """``Wdot`` (9, 3) at an assembled ``q`` moving with ``qd_a``.
 
         From ``d/dt (G W) = 0``: ``G_u Wdot_u = -Gdot W``.
         """
-        q_pin = self._pin_q(q)
-        qda = as_vector(qd_a, 3, "qd_a")
-        f = self._closure.factor(self._closure.jacobian(q_pin))
-        W = self._W_pin(f)
-        return self._Wdot_pin(q_pin, W, W @ qda, f)[self.pinocchio_index]
+        return self._state_paper(q, qd_a).Wdot[self.pinocchio_index]
 
     def constraint_drift(self, q: object, qd: object) -> np.ndarray:
         """``Gdot qd`` (6,) [m/s^2]: loop-closure acceleration at zero ``qdd``.
@@ -629,19 +726,19 @@ class Robot:
         From Pinocchio frame classical accelerations; ``G qdd + Gdot qd = 0``
         on the constraint manifold.
         """
-        return self._closure.drift(self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd")))
+        return self.closure.drift(
+            self._data.pin, self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd"))
+        )
 
-    def _W_pin(self, f: Factor) -> np.ndarray:
-        W = np.zeros((9, 3))
-        W[self._ia, (0, 1, 2)] = 1.0
-        W[self._iu] = f.W_dependent()
-        return W
+    def _state_paper(self, q: object, qd_a: object = None, data: RobotData | None = None):  # noqa: ANN202
+        """The generic state at a paper-order configuration (not re-checked for closure)."""
+        from planar_pm.core.robot import State
 
-    def _Wdot_pin(self, q_pin: np.ndarray, W: np.ndarray, v: np.ndarray, f: Factor) -> np.ndarray:
-        Gd = self._closure.jacobian_rate(q_pin, v)
-        Wd = np.zeros((9, 3))
-        Wd[self._iu] = f.solve(-(Gd @ W))
-        return Wd
+        data = data or self._data
+        q_pin = self._pin_q(q)
+        qda = None if qd_a is None else as_vector(qd_a, 3, "qd_a")
+        f = self.closure.factor(self.closure.jacobian(data.pin, q_pin))
+        return State(self, data, q_pin, qda, f)
 
     # -- dynamics ------------------------------------------------------------------
 
@@ -653,13 +750,14 @@ class Robot:
         """
         q_pin = self._pin_q(q)
         v = self.to_pinocchio(as_vector(qd, 9, "qd"))
-        M = pin.crba(self.model, self._dyn, q_pin)
-        C = pin.computeCoriolisMatrix(self.model, self._dyn, q_pin, v)
+        data = self._data.pin
+        M = pin.crba(self.model, data, q_pin)
+        C = pin.computeCoriolisMatrix(self.model, data, q_pin, v)
         ix = np.ix_(self.pinocchio_index, self.pinocchio_index)
         return M[ix].copy(), C[ix].copy()
 
     def active_dynamics(self, q_a: object, qd_a: object, guess: object = None) -> ActiveDynamics:
-        """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27).
+        """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27), paper order.
 
         Args:
             q_a: Active joint angles (3,) [rad].
@@ -671,10 +769,8 @@ class Robot:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
-        qa = as_vector(q_a, 3, "q_a")
-        qda = as_vector(qd_a, 3, "qd_a")
-        q_pin, _ = self._assemble_pin(qa, guess)
-        return self._active_dynamics_pin(q_pin, qda)
+        st = self.state(q_a, qd_a, guess)
+        return ActiveDynamics.of(st, self.pinocchio_index)
 
     def projected_dynamics(self, q: object, qd_a: object) -> ActiveDynamics:
         """:meth:`active_dynamics` at an already assembled ``q`` (9,), paper order.
@@ -682,49 +778,7 @@ class Robot:
         Skips forward kinematics; the loop closure of ``q`` is the caller's
         responsibility (a plant integrating all 9 coordinates has it).
         """
-        return self._active_dynamics_pin(self._pin_q(q), as_vector(qd_a, 3, "qd_a"))
-
-    def _active_dynamics_pin(self, q_pin: np.ndarray, qda: np.ndarray) -> ActiveDynamics:
-        model, data = self.model, self._dyn
-        f = self._closure.factor(self._closure.jacobian(q_pin))
-        W = self._W_pin(f)
-        v = W @ qda
-        Wd = self._Wdot_pin(q_pin, W, v, f)
-        M = pin.crba(model, data, q_pin)
-        C = pin.computeCoriolisMatrix(model, data, q_pin, v).copy()
-        MW = M @ W
-        M_a = W.T @ MW
-        C_a = MW.T @ Wd + W.T @ (C @ W)
-        idx = self.pinocchio_index
-        return ActiveDynamics(
-            q=q_pin[idx],
-            qd=v[idx],
-            qd_a=qda,
-            W=W[idx],
-            Wdot=Wd[idx],
-            M=M_a,
-            C=C_a,
-            _M_o=M.copy(),
-            _C_o=C,
-            _index=idx,
-        )
-
-    def inverse_dynamics(
-        self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
-    ) -> np.ndarray:
-        """Active torques ``tau_a = M_a qdd_a + C_a qd_a`` (3,) [N m], frictionless.
-
-        Computed without forming ``M_a`` or ``C_a``: with ``qd = W qd_a`` and
-        ``qdd = W qdd_a + Wdot qd_a`` (eqs. 25-26), ``tau_a = W^T rnea(q, qd,
-        qdd)`` (eqs. 18, 24). ``Wdot qd_a`` comes from the constraint drift and
-        ``W^T`` is applied as ``tau_a = tau_oa - G_a^T G_u^-T tau_ou``, so the
-        one LU factorisation of ``G_u`` serves all three solves.
-
-        Raises:
-            AssemblyError: The chain does not close at ``q_a``.
-            SingularConfigurationError: At a parallel singularity.
-        """
-        return self.inverse_dynamics_and_pose(q_a, qd_a, qdd_a, guess)[0]
+        return ActiveDynamics.of(self._state_paper(q, qd_a), self.pinocchio_index)
 
     def inverse_dynamics_and_pose(
         self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
@@ -737,73 +791,14 @@ class Robot:
         Returns:
             ``(tau_a, X)``, (3,) [N m] and (3,) [m, m, rad].
         """
-        qa = as_vector(q_a, 3, "q_a")
-        qda = as_vector(qd_a, 3, "qd_a")
-        qdda = as_vector(qdd_a, 3, "qdd_a")
-        q_pin, X = self._assemble_pin(qa, guess)
-        return self._inverse_dynamics_pin(q_pin, qda, qdda), X
+        tau, q = self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess)
+        return tau, q.take(self._ix)
 
     def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
         """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
-        return self._inverse_dynamics_pin(
-            self._pin_q(q), as_vector(qd_a, 3, "qd_a"), as_vector(qdd_a, 3, "qdd_a")
-        )
-
-    def _inverse_dynamics_pin(
-        self, q_pin: np.ndarray, qda: np.ndarray, qdda: np.ndarray
-    ) -> np.ndarray:
-        closure, ia, iu = self._closure, self._ia, self._iu
-        f = closure.factor(closure.jacobian(q_pin))
-        v, a = self._v, self._a
-        v[ia] = qda
-        v[iu] = f.dependent_velocity(qda)
-        # Constraint acceleration of a trial qdd = [qdd_a; 0]: G_a qdd_a + Gdot v.
-        a[ia] = qdda
-        a[iu] = 0.0
-        a[iu] = f.solve(-closure.drift(q_pin, v, a))
-        tau = pin.rnea(self.model, self._dyn, q_pin, v, a)
-        lam = f.solve_transposed(tau.take(iu))
-        return tau.take(ia) - f.Ga.T @ lam
-
-    def forward_dynamics(
-        self, q_a: object, qd_a: object, tau_a: object, guess: object = None
-    ) -> np.ndarray:
-        """Active accelerations ``qdd_a = M_a^-1 (tau_a - C_a qd_a)`` (3,), frictionless.
-
-        Raises:
-            AssemblyError: The chain does not close at ``q_a``.
-            SingularConfigurationError: At a parallel singularity, or a serial
-                one where ``M_a`` is singular.
-        """
-        qa = as_vector(q_a, 3, "q_a")
-        qda = as_vector(qd_a, 3, "qd_a")
-        tau = as_vector(tau_a, 3, "tau_a")
-        q_pin, _ = self._assemble_pin(qa, guess)
-        return self._forward_dynamics_pin(q_pin, qda, tau)
-
-    def _forward_dynamics_pin(
-        self, q_pin: np.ndarray, qda: np.ndarray, tau: np.ndarray
-    ) -> np.ndarray:
-        closure, ia, iu = self._closure, self._ia, self._iu
-        f = closure.factor(closure.jacobian(q_pin))
-        W = self._W_pin(f)
-        v = W @ qda
-        a = self._a
-        a[ia] = 0.0
-        a[iu] = f.solve(-closure.drift(q_pin, v))
-        b = W.T @ pin.rnea(self.model, self._dyn, q_pin, v, a)
-        M = pin.crba(self.model, self._dyn, q_pin)
-        M_a = W.T @ M @ W
-        return _solve_spd3(M_a, tau - b, q_pin[self.pinocchio_index])
+        st = self._state_paper(q, qd_a)
+        return st.inverse_dynamics(as_vector(qdd_a, 3, "qdd_a"))
 
     def kinetic_energy(self, q_a: object, qd_a: object, guess: object = None) -> float:
         """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""
         return self.active_dynamics(q_a, qd_a, guess).kinetic_energy
-
-
-def _solve_spd3(M: np.ndarray, b: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Solve the 3x3 ``M x = b``; raise when ``M`` is numerically singular."""
-    ev = np.linalg.eigvalsh(M)
-    if ev[0] <= 1e-12 * ev[-1]:
-        raise SingularConfigurationError("serial", float(ev[0] / ev[-1]), 1e-12, q=q)
-    return np.linalg.solve(M, b)

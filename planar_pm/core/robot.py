@@ -1,0 +1,1093 @@
+r"""A closed-chain robot: the Pinocchio model of its open chain plus its loops.
+
+:class:`ParallelRobot` is the generic core. It holds the immutable
+mechanism: the ``pin.Model`` of the equivalent open chain (from a URDF), the
+loop declaration (:class:`planar_pm.core.LoopDeclaration`), the actuated and
+dependent index sets, the independent closure rows and the task frame.
+Everything a computation scribbles on lives in a :class:`RobotData` (the
+``pin.Data`` and buffers), one per user: a controller and a plant of the same
+robot never share one. Methods that take ``data=None`` use the robot's own.
+
+One step of a controller or a plant goes through one :class:`State`: the
+configuration assembled once (forward kinematics), the closure factored once
+(LU of ``G_u``), and from it ``W``, ``Wdot``, ``M_a``, ``C_a``, ``g_a``, the
+inverse and forward dynamics (paper eqs. 14-27, generic):
+
+.. math::
+
+    M_a = W^T M_o W,\quad C_a = W^T M_o \dot W + W^T C_o W,\quad g_a = W^T g_o,
+    \qquad M_a \ddot q_a + C_a \dot q_a + g_a = \tau_a .
+
+Coordinates: full configurations are in Pinocchio's order (``nq`` entries;
+every joint has one coordinate, so ``nq == nv``), ``q_a`` in the order of
+the declared motors, task poses in the declared task coordinates. Every
+function that takes a guess accepts ``guess=`` a task pose or ``q_guess=`` a
+full configuration (the only way for robots with no task frame).
+
+A robot kind (:mod:`planar_pm.robots`) subclasses this class and may supply
+closed-form fast paths (:meth:`ParallelRobot._fk_closed_form`,
+:meth:`ParallelRobot._ik_closed_form`, :meth:`ParallelRobot.joint_motion`)
+and defaults (:attr:`ParallelRobot.defaults`).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from planar_pm._checks import as_vector
+from planar_pm.core.closure import Closure, Factor, LoopFrames, independent_rows
+from planar_pm.core.loops import LoopDeclaration
+from planar_pm.dynamics import ActiveDynamics
+from planar_pm.errors import (
+    AssemblyError,
+    InvalidInputError,
+    MechanismError,
+    ReferencePathError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+    UrdfError,
+)
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Default closure tolerance of the Newton solves [m, rad] (max-norm of all rows).
+FK_TOL = 1e-14
+#: Residual accepted when Newton stalls at the rounding floor [m, rad].
+FLOOR_TOL = 1e-11
+#: Default thresholds of :meth:`ParallelRobot.check_singularity_margins`.
+SINGULAR_THRESHOLD = 1e-3
+_TASK_ROW = {"x": 0, "y": 1, "phi": 5}
+
+
+@dataclass(frozen=True)
+class SingularityMargins:
+    """How far a configuration is from the two kinds of singularity (generic).
+
+    Attributes:
+        parallel: Inverse condition number of ``G_u`` (the closure Jacobian's
+            dependent block, columns scaled to unit norm), in [0, 1]; 0 where
+            the dependent joints gain a motion with the actuators locked
+            (Type 2: ``W`` does not exist).
+        serial: For robots with a task frame, the inverse condition number of
+            ``[G; J_X]`` (columns scaled to unit norm), 0 where the chain can
+            move with the task pose fixed (Type 1: inverse kinematics
+            degenerates); ``None`` without a task frame.
+    """
+
+    parallel: float
+    serial: float | None
+
+
+@dataclass(frozen=True)
+class KindDefaults:
+    """Settings that fit a robot kind: gains, friction, RBF centres, a demo path.
+
+    Attributes:
+        Kp, Kv: Computed-torque gains [1/s^2], [1/s].
+        sigma: SCTC coupling gain [1/s].
+        mu, eta: ASCTC learning rates.
+        w0: ASCTC initial weights.
+        rbf_width: RBF width ``m`` of eq. 41, in the actuated coordinates' units.
+        rbf_grid: Centre coordinates of the ``L = len^2`` RBF centres (eq. 41).
+        friction: ``(coulomb, viscous, smoothing)`` per actuated joint [N m or N, ...].
+        start: A start task pose of the demo, or ``None``.
+        demo: A task trajectory inside the workspace (an object of
+            :mod:`planar_pm.trajectory`), or ``None``.
+        demo_duration: Length of the demo run [s].
+    """
+
+    Kp: float = 50.0
+    Kv: float = 25.0
+    sigma: float = 0.1
+    mu: float = 0.0015
+    eta: float = 0.01
+    w0: float = 0.01
+    rbf_width: float = 0.25
+    rbf_grid: tuple[float, ...] = (-0.5, -0.25, 0.0, 0.25, 0.5)
+    friction: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start: tuple[float, ...] | None = None
+    demo: Any = None
+    demo_duration: float = 10.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class RobotData:
+    """Per-user scratch of a :class:`ParallelRobot`: ``pin.Data`` and buffers.
+
+    Never share one between two users (a controller and a plant, two threads).
+    """
+
+    __slots__ = ("pin", "v", "a", "tau")
+
+    def __init__(self, model: pin.Model) -> None:
+        self.pin = model.createData()
+        self.v = np.zeros(model.nv)
+        self.a = np.zeros(model.nv)
+        self.tau = np.zeros(model.nv)
+
+
+class State:
+    """The closed chain at one instant, assembled and factored once.
+
+    Build it with :meth:`ParallelRobot.state` (from ``q_a``) or
+    :meth:`ParallelRobot.state_at` (from a full configuration). Everything
+    else is computed on demand from the same factors.
+
+    Attributes:
+        robot: The robot.
+        data: The scratch it computes on.
+        q: Full configuration (nq,), Pinocchio order, loops closed.
+        qd_a: Actuated rates (n_a,), or ``None`` for a configuration only.
+        v: Full velocity ``W qd_a`` (nv,), or ``None``.
+        factor: LU factors of ``G_u`` at ``q``.
+    """
+
+    __slots__ = ("robot", "data", "q", "qd_a", "v", "factor", "_W", "_Wdot", "_M")
+
+    def __init__(
+        self,
+        robot: ParallelRobot,
+        data: RobotData,
+        q: np.ndarray,
+        qd_a: np.ndarray | None,
+        factor: Factor,
+    ) -> None:
+        self.robot, self.data, self.q, self.qd_a, self.factor = robot, data, q, qd_a, factor
+        self._W: np.ndarray | None = None
+        self._Wdot: np.ndarray | None = None
+        self._M: np.ndarray | None = None
+        if qd_a is None:
+            self.v = None
+        else:
+            v = np.empty(robot.nv)
+            v[robot.active_index] = qd_a
+            v[robot.dependent_index] = factor.dependent_velocity(qd_a)
+            self.v = v
+
+    def _need_v(self) -> np.ndarray:
+        if self.v is None:
+            raise InvalidInputError("qd_a", None, "this state has no velocity (give qd_a)")
+        return self.v
+
+    @property
+    def q_a(self) -> np.ndarray:
+        """Actuated coordinates (n_a,)."""
+        return self.q.take(self.robot.active_index)
+
+    @property
+    def X(self) -> np.ndarray:
+        """Task pose (robots with a task frame)."""
+        return self.robot.task_pose(self.q)
+
+    @property
+    def W(self) -> np.ndarray:
+        """``W = dq/dq_a`` (nv, n_a): ``v = W qd_a`` (eq. 19, generic)."""
+        if self._W is None:
+            r = self.robot
+            W = np.zeros((r.nv, r.n_active))
+            W[r.active_index, np.arange(r.n_active)] = 1.0
+            W[r.dependent_index] = self.factor.W_dependent()
+            self._W = W
+        return self._W
+
+    @property
+    def Wdot(self) -> np.ndarray:
+        """``dW/dt`` (nv, n_a) along ``v``: ``G_u Wdot_u = -Gdot W`` column by column.
+
+        Column ``j`` of ``Gdot W`` is the closure drift along ``W e_j`` at ``v``
+        (``d/dt (G W) = 0``); it comes from Pinocchio's frame Jacobian time
+        variations.
+        """
+        if self._Wdot is None:
+            r = self.robot
+            v = self._need_v()
+            GdW = r.closure.jacobian_rate_times(self.data.pin, self.q, v, self.W)
+            Wd = np.zeros((r.nv, r.n_active))
+            Wd[r.dependent_index] = self.factor.solve(-GdW)
+            self._Wdot = Wd
+        return self._Wdot
+
+    @property
+    def M_o(self) -> np.ndarray:
+        """Open-chain inertia matrix (nv, nv) by CRBA (eq. 15)."""
+        if self._M is None:
+            r = self.robot
+            self._M = pin.crba(r.model, self.data.pin, self.q).copy()
+        return self._M
+
+    @property
+    def M(self) -> np.ndarray:
+        """``M_a = W^T M_o W`` (n_a, n_a) (eq. 27)."""
+        W = self.W
+        return W.T @ self.M_o @ W
+
+    @property
+    def C(self) -> np.ndarray:
+        """``C_a = W^T M_o Wdot + W^T C_o W`` (n_a, n_a) (eq. 27), ``Mdot_a - 2 C_a`` skew.
+
+        ``C_o`` is Pinocchio's ``computeCoriolisMatrix`` (Christoffel form).
+        """
+        r, W = self.robot, self.W
+        C_o = pin.computeCoriolisMatrix(r.model, self.data.pin, self.q, self._need_v())
+        return (self.M_o @ W).T @ self.Wdot + W.T @ (C_o @ W)
+
+    @property
+    def g(self) -> np.ndarray:
+        """``g_a = W^T g_o`` (n_a,): the holding effort at rest [N m or N]."""
+        r = self.robot
+        return self.W.T @ pin.computeGeneralizedGravity(r.model, self.data.pin, self.q)
+
+    def inverse_dynamics(self, qdd_a: np.ndarray) -> np.ndarray:
+        """``tau_a = M_a qdd_a + C_a qd_a + g_a`` (n_a,), without forming ``M_a``.
+
+        ``qdd = W qdd_a + Wdot qd_a`` (eqs. 25-26) comes from the closure
+        drift of a trial ``[qdd_a; 0]`` and ``tau_a = W^T rnea(q, v, qdd)``
+        (eqs. 18, 24), ``W^T`` applied as ``tau_oa - G_a^T G_u^-T tau_ou``: the
+        one LU factorisation serves every solve.
+        """
+        r, f, data = self.robot, self.factor, self.data
+        ia, iu = r.active_index, r.dependent_index
+        v = self._need_v()
+        a = data.a
+        a[ia] = qdd_a
+        a[iu] = 0.0
+        a[iu] = f.solve(-r.closure.drift(data.pin, self.q, v, a))
+        tau = pin.rnea(r.model, data.pin, self.q, v, a)
+        lam = f.solve_transposed(tau.take(iu))
+        return tau.take(ia) - f.Ga.T @ lam
+
+    def bias(self) -> np.ndarray:
+        """``C_a qd_a + g_a`` (n_a,): the effort at zero actuated acceleration."""
+        r, f, data = self.robot, self.factor, self.data
+        v = self._need_v()
+        a = data.a
+        a[r.active_index] = 0.0
+        a[r.dependent_index] = 0.0
+        a[r.dependent_index] = f.solve(-r.closure.drift(data.pin, self.q, v))
+        tau = pin.rnea(r.model, data.pin, self.q, v, a)
+        return self.W.T @ tau
+
+    def forward_dynamics(self, tau_a: np.ndarray) -> np.ndarray:
+        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,), frictionless.
+
+        Raises:
+            SingularConfigurationError: ``M_a`` numerically singular.
+        """
+        M = self.M
+        ev = np.linalg.eigvalsh(M)
+        if ev[0] <= 1e-12 * ev[-1]:
+            raise SingularConfigurationError("serial", float(ev[0] / ev[-1]), 1e-12, q=self.q)
+        return np.linalg.solve(M, np.asarray(tau_a, dtype=float) - self.bias())
+
+    def kinetic_energy(self) -> float:
+        """``T = v^T M_o v / 2`` [J]."""
+        v = self._need_v()
+        return 0.5 * float(v @ self.M_o @ v)
+
+    def potential_energy(self) -> float:
+        """Gravitational potential energy of the open chain [J] (Pinocchio's)."""
+        r = self.robot
+        return float(pin.computePotentialEnergy(r.model, self.data.pin, self.q))
+
+    def dynamics(self) -> ActiveDynamics:
+        """``M_a``, ``C_a``, ``g_a``, ``W``, ``Wdot`` as one :class:`planar_pm.ActiveDynamics`."""
+        return ActiveDynamics.of(self)
+
+    def singularity_margins(self) -> SingularityMargins:
+        """:class:`SingularityMargins` at this configuration."""
+        return self.robot.singularity_margins(self.q, data=self.data)
+
+
+class ParallelRobot:
+    """A planar closed-chain robot on a Pinocchio model (the generic core).
+
+    Build one with :func:`planar_pm.load_robot` (a shipped kind, or a URDF
+    plus a loop file), :meth:`from_urdf` or :meth:`from_urdf_text`.
+
+    Args:
+        model: Pinocchio model of the equivalent open chain (its gravity is
+            set from ``loops.gravity`` when given).
+        loops: The loop declaration.
+        name: A name for messages and records.
+        urdf_text: The URDF's text (recorded in results, used for visuals).
+        urdf_path: The URDF file, if any (meshes are found beside it).
+
+    Raises:
+        MechanismError: A declared frame or joint is missing, a joint has more
+            than one coordinate, or the mobility differs from the number of
+            actuated joints.
+
+    Attributes:
+        model: The open chain's ``pin.Model``.
+        declaration: The :class:`LoopDeclaration`.
+        n_active: Number of actuated joints.
+        active_joints: Their names, in ``q_a`` order.
+        active_index: Their Pinocchio ``v`` (and ``q``) indices.
+        dependent_index: The other indices, ascending.
+        task_coordinates: The task's coordinate names (empty without a task).
+        closure: The :class:`planar_pm.core.closure.Closure` (independent rows).
+    """
+
+    #: Name of the robot kind (``"urdf"`` for a robot loaded from files).
+    kind = "urdf"
+
+    def __init__(
+        self,
+        model: pin.Model,
+        loops: LoopDeclaration,
+        *,
+        name: str | None = None,
+        urdf_text: str | None = None,
+        urdf_path: Path | None = None,
+    ) -> None:
+        src = loops.source
+        self.model = model
+        self.declaration = loops
+        self.name = name or model.name or "robot"
+        self.urdf_text = urdf_text
+        self.urdf_path = urdf_path
+        if loops.gravity is not None:
+            model.gravity = pin.Motion(np.array(loops.gravity), np.zeros(3))
+        joints = list(model.names)[1:]
+        for jid in range(1, model.njoints):
+            j = model.joints[jid]
+            if j.nq != 1 or j.nv != 1:
+                raise MechanismError(
+                    src,
+                    f"joint {model.names[jid]!r} has nq = {j.nq}, nv = {j.nv} ({j.shortname()}); "
+                    "every joint must have one coordinate ('revolute' or 'prismatic', not "
+                    "'continuous', 'planar' or 'floating')",
+                )
+        missing = [n for n in loops.actuated if not model.existJointName(n)]
+        if missing:
+            raise MechanismError(src, "name_mot: joints not in the model", missing, joints)
+        frames = [f.name for f in model.frames]
+        needed = [f for loop in loops.loops for f in (loop.frame_a, loop.frame_b)]
+        if loops.task_frame is not None:
+            needed.append(loops.task_frame)
+        missing = [f for f in dict.fromkeys(needed) if not model.existFrame(f)]
+        if missing:
+            raise MechanismError(src, "frames not in the model", missing, frames)
+        self.n_active = len(loops.actuated)
+        self.active_joints = tuple(loops.actuated)
+        ia = [model.joints[model.getJointId(n)].idx_v for n in loops.actuated]
+        self.active_index = np.array(ia, dtype=int)
+        self.dependent_index = np.array([k for k in range(model.nv) if k not in set(ia)], dtype=int)
+        for arr in (self.active_index, self.dependent_index):
+            arr.setflags(write=False)
+        loop_frames = [
+            LoopFrames(model.getFrameId(lp.frame_a), model.getFrameId(lp.frame_b), lp.type, ())
+            for lp in loops.loops
+        ]
+        rows, rank = independent_rows(model, loop_frames)
+        self.mobility = model.nv - rank
+        if self.mobility != self.n_active:
+            raise MechanismError(
+                src,
+                f"the closed chain has {self.mobility} degrees of freedom (nv = {model.nv} "
+                f"minus {rank} independent closure rows of {len(loops.loops)} loops) but "
+                f"{self.n_active} actuated joints ({', '.join(loops.actuated)}): "
+                + (
+                    "declare more actuated joints or close more loops"
+                    if self.mobility > self.n_active
+                    else "declare fewer actuated joints, or check the loops (one too many?)"
+                ),
+                mobility=self.mobility,
+                n_actuated=self.n_active,
+            )
+        self.loop_frames = [LoopFrames(lf.a, lf.b, lf.type, r) for lf, r in zip(loop_frames, rows)]
+        self.closure = Closure(model, self.loop_frames, self.active_index, self.dependent_index)
+        self.task_coordinates = tuple(loops.task_coordinates)
+        self.task_dim = len(self.task_coordinates)
+        self._task_id = model.getFrameId(loops.task_frame) if loops.task_frame else None
+        self._task_rows = [_TASK_ROW[c] for c in self.task_coordinates]
+        self._data = RobotData(model)
+        self._visual_model: pin.GeometryModel | None = None
+        self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
+        q0 = np.zeros(model.nq)
+        for jname, value in loops.home_configuration.items():
+            if not model.existJointName(jname):
+                raise MechanismError(
+                    src, "planar_pm.home_configuration: joint not in the model", [jname], joints
+                )
+            q0[model.joints[model.getJointId(jname)].idx_q] = value
+        self._q_home = q0
+        prismatic = []
+        for n in self.active_joints:
+            short = model.joints[model.getJointId(n)].shortname()
+            prismatic.append(
+                "Prismatic" in short or "PX" in short or "PY" in short or "PZ" in short
+            )
+        #: Per actuated joint, whether it is prismatic (units m and N) or revolute.
+        self.prismatic = tuple(prismatic)
+
+    # -- construction ------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(cls, urdf: str | Path, loops: str | Path | LoopDeclaration) -> ParallelRobot:
+        """Load a URDF of the open chain and its loop file (YAML).
+
+        Raises:
+            UrdfError: The URDF cannot be read by Pinocchio.
+            MechanismError: The loop file is bad or does not fit the model.
+        """
+        path = Path(urdf).resolve()
+        if not path.is_file():
+            raise UrdfError(str(path), "no such file")
+        decl = loops if isinstance(loops, LoopDeclaration) else LoopDeclaration.from_yaml(loops)
+        text = path.read_text(encoding="utf-8")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
+            raise UrdfError(str(path), f"Pinocchio cannot build a model: {exc}") from exc
+        return cls(model, decl, urdf_text=text, urdf_path=path)
+
+    @classmethod
+    def from_urdf_text(
+        cls, text: str, loops: LoopDeclaration | str, *, name: str | None = None
+    ) -> ParallelRobot:
+        """Build from URDF text and a loop declaration (object or YAML text)."""
+        decl = (
+            loops if isinstance(loops, LoopDeclaration) else LoopDeclaration.from_yaml_text(loops)
+        )
+        try:
+            model = pin.buildModelFromXML(text)
+        except Exception as exc:
+            raise UrdfError("<text>", f"Pinocchio cannot build a model: {exc}") from exc
+        return cls(model, decl, name=name, urdf_text=text)
+
+    def __repr__(self) -> str:
+        task = ", ".join(self.task_coordinates) or "none"
+        return (
+            f"{type(self).__name__}({self.name!r}, kind={self.kind!r}, nq={self.model.nq}, "
+            f"actuated={list(self.active_joints)}, task=({task}))"
+        )
+
+    # -- sizes, data, records ------------------------------------------------------
+
+    @property
+    def nq(self) -> int:
+        """Number of configuration coordinates of the open chain."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of velocity coordinates (equal to ``nq``)."""
+        return int(self.model.nv)
+
+    @property
+    def has_task(self) -> bool:
+        """Whether the robot declares a task frame."""
+        return self._task_id is not None
+
+    @property
+    def defaults(self) -> KindDefaults:
+        """Settings that fit this robot (gains, friction, RBF centres, demo)."""
+        return KindDefaults()
+
+    @property
+    def home_pose(self) -> np.ndarray:
+        """A task pose inside the workspace (the declaration's ``home``)."""
+        if self.declaration.home is None:
+            if not self.has_task:
+                raise InvalidInputError("home_pose", None, f"{self.name} has no task frame")
+            return self.task_pose(self.home_configuration)
+        return np.array(self.declaration.home, dtype=float)
+
+    @property
+    def home_configuration(self) -> np.ndarray:
+        """Start of Newton's methods (nq,): the declaration's, or zero."""
+        return self._q_home.copy()
+
+    def create_data(self) -> RobotData:
+        """New scratch for one user (a controller, a plant, a thread)."""
+        return RobotData(self.model)
+
+    def spec(self) -> dict[str, Any]:
+        """A JSON-serialisable record from which :func:`planar_pm.robot_from_spec` rebuilds it."""
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "urdf": self.urdf_text,
+            "loops": self.declaration.to_yaml(),
+        }
+
+    @property
+    def actuated_units(self) -> tuple[str, ...]:
+        """Unit of each actuated coordinate: ``"m"`` (prismatic) or ``"rad"``."""
+        return tuple("m" if p else "rad" for p in self.prismatic)
+
+    @property
+    def effort_units(self) -> tuple[str, ...]:
+        """Unit of each actuated effort: ``"N"`` (prismatic) or ``"N m"``."""
+        return tuple("N" if p else "N m" for p in self.prismatic)
+
+    def active_coordinates(self, q: np.ndarray) -> np.ndarray:
+        """``q_a`` (n_a,) of a full configuration or velocity (Pinocchio order)."""
+        return np.asarray(q, dtype=float).take(self.active_index)
+
+    def actuated_vector(self, tau_a: np.ndarray) -> np.ndarray:
+        """A full (nv,) vector with ``tau_a`` at the actuated joints, zero elsewhere."""
+        out = np.zeros(self.nv)
+        out[self.active_index] = tau_a
+        return out
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's visual geometry (``pin.buildGeomFromUrdf``), built on first use."""
+        if self._visual_model is None:
+            if self.urdf_path is not None:
+                self._visual_model = pin.buildGeomFromUrdf(
+                    self.model,
+                    str(self.urdf_path),
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[str(self.urdf_path.parent)],
+                )
+            else:
+                self._tmpdir = tempfile.TemporaryDirectory(prefix="planar_pm_")
+                self._write_assets(Path(self._tmpdir.name))
+                self._visual_model = pin.buildGeomFromUrdfString(
+                    self.model,
+                    self.urdf_text or "",
+                    pin.GeometryType.VISUAL,
+                    package_dirs=[self._tmpdir.name],
+                )
+        return self._visual_model
+
+    def _write_assets(self, directory: Path) -> None:
+        """Write the meshes a generated URDF refers to (kinds that have some)."""
+
+    # -- task frame ---------------------------------------------------------------
+
+    def _need_task(self) -> None:
+        if self._task_id is None:
+            raise InvalidInputError(
+                "task", None, f"{self.name} declares no task frame (planar_pm.task_frame)"
+            )
+
+    def task_pose(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+        """The task pose (task_dim,) of a full configuration ``q`` (Pinocchio order).
+
+        ``x``, ``y``: the task frame's origin in world coordinates [m];
+        ``phi``: its rotation about the world z axis, ``atan2(R_10, R_00)`` [rad].
+        """
+        self._need_task()
+        d = (data or self._data).pin
+        qv = as_vector(q, self.nq, "q")
+        pin.framesForwardKinematics(self.model, d, qv)
+        return self._task_from_data(d)
+
+    def _task_from_data(self, d: pin.Data) -> np.ndarray:
+        M = d.oMf[self._task_id]
+        out = []
+        for c in self.task_coordinates:
+            if c == "x":
+                out.append(M.translation[0])
+            elif c == "y":
+                out.append(M.translation[1])
+            else:
+                out.append(math.atan2(M.rotation[1, 0], M.rotation[0, 0]))
+        return np.array(out, dtype=float)
+
+    def _task_jacobian_from_data(self, d: pin.Data) -> np.ndarray:
+        """Rows of the task frame's LWA Jacobian; needs computeJointJacobians."""
+        J = pin.getFrameJacobian(self.model, d, self._task_id, _LWA)
+        return J[self._task_rows]
+
+    def task_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+        """``dX/dq`` (task_dim, nv) of the open chain at ``q`` (no closure applied)."""
+        self._need_task()
+        d = (data or self._data).pin
+        pin.computeJointJacobians(self.model, d, as_vector(q, self.nq, "q"))
+        return self._task_jacobian_from_data(d)
+
+    # -- closure --------------------------------------------------------------------
+
+    def loop_residual(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+        """All rows of the closure residual at ``q`` (Pinocchio order) [m, rad].
+
+        3 rows per 3d loop (``p_A - p_B``), 6 per 6d loop (``log6``); zero when
+        assembled.
+        """
+        d = (data or self._data).pin
+        return self.closure.residual(d, as_vector(q, self.nq, "q"))
+
+    def closure_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+        """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``."""
+        d = (data or self._data).pin
+        return self.closure.jacobian(d, as_vector(q, self.nq, "q"))
+
+    # -- forward kinematics -----------------------------------------------------------
+
+    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray | None:
+        """A kind's closed-form forward kinematics: full q near ``q_guess``, or None."""
+        return None
+
+    def _start(self, guess: object, q_guess: object) -> np.ndarray:
+        """A full configuration to start Newton from (``guess`` a task pose)."""
+        if q_guess is not None:
+            if guess is not None:
+                raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")
+            return as_vector(q_guess, self.nq, "q_guess")
+        if guess is None:
+            return self.home_configuration
+        self._need_task()
+        X = as_vector(guess, self.task_dim, "guess")
+        try:
+            return self.pose_configuration(X, check=False)
+        except UnreachablePoseError:
+            return self.home_configuration
+
+    def full_configuration(
+        self,
+        q_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        tol: float = FK_TOL,
+        max_iter: int = 50,
+        data: RobotData | None = None,
+    ) -> np.ndarray:
+        """The assembled configuration (nq,), Pinocchio order, at ``q_a``.
+
+        Newton's method on the independent closure rows with ``q_a`` fixed
+        (unknowns: the dependent coordinates), from ``q_guess`` or from the
+        configuration of the task pose ``guess``, each step halved until the
+        residual falls: it converges to the assembly mode of the guess. A
+        kind's closed form is used when it has one.
+
+        Raises:
+            AssemblyError: No convergence (no assembly near the guess, or a
+                parallel singularity); also when the full residual (every row,
+                the removed ones too) is not closed.
+        """
+        qa = as_vector(q_a, self.n_active, "q_a")
+        q0 = self._start(guess, q_guess)
+        q0[self.active_index] = qa
+        q = self._fk_closed_form(qa, q0)
+        if q is not None:
+            return q
+        return self._newton_fk(qa, q0, tol, max_iter, data or self._data)
+
+    def _newton_fk(
+        self, qa: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
+    ) -> np.ndarray:
+        model, d, closure = self.model, data.pin, self.closure
+        iu = self.dependent_index
+
+        def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
+            pin.framesForwardKinematics(model, d, qq)
+            full = self.closure.residual_from_data(d)
+            return (float(np.abs(full).max()) if full.size else 0.0), closure.selected_residual(d)
+
+        res, r = evaluate(q)
+        it, reason = 0, "iteration limit reached"
+        while True:
+            if res <= tol:
+                reason = "converged"
+                break
+            if it == max_iter:
+                break
+            G = closure.jacobian(d, q)
+            try:
+                step = np.linalg.solve(G[:, iu], r)
+            except np.linalg.LinAlgError:
+                reason = "singular closure Jacobian G_u"
+                break
+            t = 1.0
+            for _ in range(30):
+                qn = q.copy()
+                qn[iu] -= t * step
+                res_n, r_n = evaluate(qn)
+                if res_n < res or res_n <= tol:
+                    break
+                t *= 0.5
+            else:
+                reason = "no descent along the Newton step"
+                break
+            q, res, r = qn, res_n, r_n
+            it += 1
+        if reason != "converged" and res <= FLOOR_TOL and reason != "singular closure Jacobian G_u":
+            reason = "converged"
+        if reason != "converged":
+            X = self._task_from_data(d) if self.has_task else q
+            raise AssemblyError(qa, q, X, res, it, reason)
+        return q
+
+    def forward_kinematics(
+        self,
+        q_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        tol: float = FK_TOL,
+        max_iter: int = 50,
+    ) -> np.ndarray:
+        """The task pose (task_dim,) of the chain assembled at ``q_a``.
+
+        See :meth:`full_configuration` for the guesses and the errors.
+        """
+        self._need_task()
+        q = self.full_configuration(q_a, guess, q_guess=q_guess, tol=tol, max_iter=max_iter)
+        return self.task_pose(q)
+
+    # -- inverse kinematics ---------------------------------------------------------
+
+    def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray | None:
+        """A kind's closed-form inverse kinematics: full q, or None (no closed form).
+
+        Raises:
+            UnreachablePoseError: ``X`` is out of reach.
+        """
+        return None
+
+    def pose_configuration(
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        q_guess: object = None,
+        check: bool = True,
+        tol: float = FK_TOL,
+        max_iter: int = 50,
+        data: RobotData | None = None,
+    ) -> np.ndarray:
+        """The full configuration (nq,), Pinocchio order, at task pose ``X``.
+
+        The kind's closed form in working mode ``modes`` when it has one and
+        no ``q_guess`` is given; else Newton's method on ``[closure; task(q) -
+        X] = 0`` over all coordinates from ``q_guess`` (default the home
+        configuration), which converges to the working mode of the guess.
+
+        Args:
+            X: Task pose (task_dim,).
+            modes: Working mode, as the kind defines it (closed form only).
+            q_guess: Start of Newton's method (nq,), Pinocchio order.
+            check: Raise when the result is too near a singularity
+                (:meth:`check_singularity_margins` thresholds).
+            tol: Closure and task tolerance of Newton's method [m, rad].
+            max_iter: Newton iteration limit.
+            data: Scratch to compute on (default: the robot's).
+
+        Raises:
+            UnreachablePoseError: No solution (closed form), or Newton failed.
+            SingularConfigurationError: ``check`` and too near a singularity.
+        """
+        self._need_task()
+        Xv = as_vector(X, self.task_dim, "X")
+        q = None
+        if q_guess is None:
+            q = self._ik_closed_form(Xv, modes)
+        elif modes is not None:
+            raise InvalidInputError("modes", modes, "give modes= or q_guess=, not both")
+        if q is None:
+            q0 = (
+                self.home_configuration
+                if q_guess is None
+                else as_vector(q_guess, self.nq, "q_guess")
+            )
+            q = self._newton_ik(Xv, q0, tol, max_iter, data or self._data)
+        if check:
+            self.check_singularity_margins(q)
+        return q
+
+    def _newton_ik(
+        self, X: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
+    ) -> np.ndarray:
+        model, d, closure = self.model, data.pin, self.closure
+        phi = [k for k, c in enumerate(self.task_coordinates) if c == "phi"]
+
+        def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
+            pin.framesForwardKinematics(model, d, qq)
+            full = closure.residual_from_data(d)
+            e = self._task_from_data(d) - X
+            for k in phi:
+                e[k] = (e[k] + math.pi) % (2.0 * math.pi) - math.pi
+            both = np.concatenate((full, e))
+            return float(np.abs(both).max()), np.concatenate((closure.selected_residual(d), e))
+
+        res, r = evaluate(q)
+        it, reason = 0, "iteration limit reached"
+        while res > tol and it < max_iter:
+            G = closure.jacobian(d, q)
+            J = np.vstack((G, self._task_jacobian_from_data(d)))
+            try:
+                step = np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                reason = "singular Jacobian [G; J_X] (a serial singularity)"
+                break
+            t = 1.0
+            for _ in range(30):
+                qn = q - t * step
+                res_n, r_n = evaluate(qn)
+                if res_n < res:
+                    break
+                t *= 0.5
+            else:
+                reason = "no descent along the Newton step"
+                break
+            q, res, r = qn, res_n, r_n
+            it += 1
+        if res > FLOOR_TOL:
+            raise UnreachablePoseError(
+                X,
+                None,
+                reason=f"inverse kinematics (Newton) failed: {reason} after {it} iterations, "
+                f"residual {res:.3g}",
+            )
+        return q
+
+    def inverse_kinematics(
+        self, X: object, modes: object = None, *, q_guess: object = None
+    ) -> np.ndarray:
+        """Actuated coordinates (n_a,) at task pose ``X``.
+
+        See :meth:`pose_configuration` (no singularity check here).
+        """
+        q = self.pose_configuration(X, modes, q_guess=q_guess, check=False)
+        return q.take(self.active_index)
+
+    # -- velocities and motion ----------------------------------------------------------
+
+    def task_velocity_map(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+        """``dX/dq_a`` (task_dim, n_a) of the closed chain at an assembled ``q``: ``J_X W``."""
+        st = self.state_at(q, data=data)
+        return self._task_jacobian_from_data(st.data.pin) @ st.W
+
+    def joint_motion(
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        Xd: np.ndarray,
+        Xdd: np.ndarray,
+        modes: object = None,
+        *,
+        check: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Actuated motion ``(q_a, qd_a, qdd_a)`` (N, n_a) of a task motion (N, task_dim).
+
+        Per sample: the configuration by :meth:`pose_configuration` (closed
+        form, or Newton from the previous sample so that the working mode is
+        kept), then ``[G; J_X] v = [0; Xdot]`` and ``[G; J_X] a = [-Gdot v;
+        Xddot - Jdot_X v]``, whose actuated rows are ``qd_a`` and ``qdd_a``.
+
+        Args:
+            times: Sample times (N,) [s] (for the error messages).
+            X: Task poses (N, task_dim).
+            Xd: Task velocities (N, task_dim).
+            Xdd: Task accelerations (N, task_dim).
+            modes: Working mode of the first sample (closed form); later
+                samples start Newton from the previous configuration.
+            check: Raise :class:`planar_pm.ReferencePathError` at the first time
+                the path is out of reach or too near a singularity.
+        """
+        self._need_task()
+        n = len(times)
+        out = [np.empty((n, self.n_active)) for _ in range(3)]
+        data = self._data
+        d = data.pin
+        model = self.model
+        q_prev = None
+        ia = self.active_index
+        for k in range(n):
+            try:
+                if q_prev is None:
+                    q = self.pose_configuration(X[k], modes, check=check)
+                else:
+                    q = self.pose_configuration(X[k], q_guess=q_prev, check=check)
+            except (UnreachablePoseError, SingularConfigurationError) as exc:
+                if check:
+                    raise ReferencePathError(float(times[k]), X[k], exc) from exc
+                for o in out:
+                    o[k] = np.nan
+                continue
+            q_prev = q
+            G = self.closure.jacobian(d, q)
+            J = np.vstack((G, self._task_jacobian_from_data(d)))
+            v = np.linalg.solve(J, np.concatenate((np.zeros(G.shape[0]), Xd[k])))
+            drift = self.closure.drift(d, q, v)
+            pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
+            acc = pin.getFrameClassicalAcceleration(model, d, self._task_id, _LWA)
+            jd = np.concatenate((acc.linear, acc.angular))[self._task_rows]
+            a = np.linalg.solve(J, np.concatenate((-drift, Xdd[k] - jd)))
+            out[0][k], out[1][k], out[2][k] = q.take(ia), v.take(ia), a.take(ia)
+        return out[0], out[1], out[2]
+
+    # -- singularities ----------------------------------------------------------------------
+
+    def singularity_margins(
+        self, q: np.ndarray, *, data: RobotData | None = None
+    ) -> SingularityMargins:
+        """:class:`SingularityMargins` at a full configuration ``q`` (Pinocchio order)."""
+        d = (data or self._data).pin
+        qv = as_vector(q, self.nq, "q")
+        G = self.closure.jacobian(d, qv)
+        par = _inverse_condition(G[:, self.dependent_index])
+        ser = None
+        if self.has_task:
+            ser = _inverse_condition(np.vstack((G, self._task_jacobian_from_data(d))))
+        return SingularityMargins(par, ser)
+
+    def check_singularity_margins(
+        self,
+        q: np.ndarray,
+        *,
+        serial_threshold: float = SINGULAR_THRESHOLD,
+        parallel_threshold: float = SINGULAR_THRESHOLD,
+    ) -> SingularityMargins:
+        """Raise if ``q`` is too near a singularity; else return the margins.
+
+        Raises:
+            SingularConfigurationError: A margin below its threshold.
+        """
+        m = self.singularity_margins(q)
+        if m.serial is not None and (m.serial < serial_threshold or m.serial == 0.0):
+            raise SingularConfigurationError("serial", m.serial, serial_threshold, q=q)
+        if m.parallel < parallel_threshold or m.parallel == 0.0:
+            raise SingularConfigurationError("parallel", m.parallel, parallel_threshold, q=q)
+        return m
+
+    def in_workspace(self, X: object, modes: object = None, **thresholds: float) -> bool:
+        """Whether ``X`` is reachable (in ``modes``) and clear of singularities."""
+        try:
+            q = self.pose_configuration(X, modes, check=False)
+            self.check_singularity_margins(q, **thresholds)
+        except (UnreachablePoseError, SingularConfigurationError):
+            return False
+        return True
+
+    # -- states and dynamics ------------------------------------------------------------------
+
+    def state(
+        self,
+        q_a: object,
+        qd_a: object = None,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> State:
+        """The :class:`State` at ``(q_a, qd_a)``: assembled from the guess, factored once.
+
+        Raises:
+            AssemblyError: The chain does not close near the guess.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        data = data or self._data
+        q = self.full_configuration(q_a, guess, q_guess=q_guess, data=data)
+        qda = None if qd_a is None else as_vector(qd_a, self.n_active, "qd_a")
+        G = self.closure.jacobian(data.pin, q)
+        return State(self, data, q, qda, self.closure.factor(G))
+
+    def state_at(
+        self,
+        q: object,
+        qd_a: object = None,
+        *,
+        data: RobotData | None = None,
+        tol: float = 1e-9,
+    ) -> State:
+        """The :class:`State` at an assembled full configuration ``q`` (Pinocchio order).
+
+        Raises:
+            AssemblyError: ``q`` does not close the loops to ``tol``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        data = data or self._data
+        qv = as_vector(q, self.nq, "q")
+        res = self.closure.residual(data.pin, qv)
+        worst = float(np.abs(res).max()) if res.size else 0.0
+        if worst > tol:
+            raise AssemblyError(
+                qv.take(self.active_index), qv, qv, worst, 0, f"q is not assembled (> {tol:g})"
+            )
+        qda = None if qd_a is None else as_vector(qd_a, self.n_active, "qd_a")
+        return State(self, data, qv, qda, self.closure.factor(self.closure.jacobian(data.pin, qv)))
+
+    def inverse_dynamics(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+    ) -> np.ndarray:
+        """``tau_a = M_a qdd_a + C_a qd_a + g_a`` (n_a,) [N m or N], frictionless.
+
+        See :meth:`State.inverse_dynamics`.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        return self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess, q_guess=q_guess)[0]
+
+    def inverse_dynamics_and_configuration(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inverse_dynamics` and the full configuration it assembled.
+
+        For loops that track the assembly mode: pass the configuration (or an
+        extrapolation of it) as the next ``q_guess``.
+        """
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
+        tau = st.inverse_dynamics(as_vector(qdd_a, self.n_active, "qdd_a"))
+        return tau, st.q
+
+    def forward_dynamics(
+        self,
+        q_a: object,
+        qd_a: object,
+        tau_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+    ) -> np.ndarray:
+        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,), frictionless.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity, or where
+                ``M_a`` is singular.
+        """
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess)
+        return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
+
+    def project_state(
+        self, q: np.ndarray, v: np.ndarray, *, data: RobotData | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Project a state (Pinocchio order) onto the constraint manifold.
+
+        Keeps ``q_a`` and ``qd_a``; the dependent coordinates by forward
+        kinematics from ``q``, their rates by ``W qd_a``. For integrators
+        (the plant) that let the loops drift by rounding.
+        """
+        data = data or self._data
+        st = self.state(q.take(self.active_index), v.take(self.active_index), q_guess=q, data=data)
+        assert st.v is not None
+        return st.q, st.v
+
+
+def _inverse_condition(A: np.ndarray) -> float:
+    """Inverse condition number of ``A`` with its columns scaled to unit norm."""
+    if A.size == 0:
+        return 1.0
+    n = np.linalg.norm(A, axis=0)
+    if not np.all(n > 0):
+        return 0.0
+    s = np.linalg.svd(A / n, compute_uv=False)
+    return float(s[-1] / s[0]) if s[0] > 0 else 0.0

@@ -1,12 +1,14 @@
 """Pinocchio's own closed-chain dynamics: ``pin.constraintDynamics`` on the open chain.
 
 The independent reference of the library: the plant integrates it, and the
-tests and benchmarks compare the W-projection with it. Each loop is closed
-by a 3-D point constraint ``tip_i = C_i`` between the frames ``leg{i}_tip``
-and ``platform_c{i}`` (a revolute joint about z leaves the rotation free).
-In the plane the three z rows are redundant; the proximal iterations of
+tests and benchmarks compare the W-projection with it. The constraint models
+are built from the robot's loop declaration, the same one the projection
+uses: a ``3d`` loop is a ``CONTACT_3D`` between its two frames
+(``LOCAL_WORLD_ALIGNED``: the origins coincide, rotation free), a ``6d`` loop
+a ``CONTACT_6D`` (``LOCAL``). A planar loop written as a 3-D or 6-D
+constraint has redundant rows; the proximal iterations of
 ``constraintDynamics`` (``mu > 0``) solve the rank-deficient KKT system
-exactly (agreement with the projection: 5e-15 relative).
+exactly (agreement with the projection: about 1e-14 relative).
 """
 
 from __future__ import annotations
@@ -14,24 +16,23 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from planar_pm.robot import Robot
-from planar_pm.urdf import PLATFORM_FRAMES, TIP_FRAMES
+from planar_pm.core.robot import ParallelRobot
 
 
 class ConstrainedDynamics:
     """``qdd = constraintDynamics(q, v, tau)`` of ``robot``'s closed chain.
 
     Args:
-        robot: The robot (its Pinocchio model and cut frames).
+        robot: The robot (its Pinocchio model and loop declaration).
         baumgarte: ``(Kp, Kd)`` drift stabilisation [1/s^2, 1/s].
         accuracy: Proximal solver accuracy.
-        mu: Proximal regularisation, > 0 for the redundant z rows.
+        mu: Proximal regularisation, > 0 for the redundant rows.
         max_iter: Proximal iterations at most.
     """
 
     def __init__(
         self,
-        robot: Robot,
+        robot: ParallelRobot,
         baumgarte: tuple[float, float] = (0.0, 0.0),
         accuracy: float = 1e-15,
         mu: float = 1e-10,
@@ -42,16 +43,15 @@ class ConstrainedDynamics:
         self.model = model
         self.data = model.createData()
         self.models = pin.StdVec_RigidConstraintModel()
-        for tip, c in zip(TIP_FRAMES, PLATFORM_FRAMES):
-            ft, fc = model.frames[model.getFrameId(tip)], model.frames[model.getFrameId(c)]
+        for loop in robot.declaration.loops:
+            fa = model.frames[model.getFrameId(loop.frame_a)]
+            fb = model.frames[model.getFrameId(loop.frame_b)]
+            if loop.type == "3d":
+                kind, ref = pin.ContactType.CONTACT_3D, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            else:
+                kind, ref = pin.ContactType.CONTACT_6D, pin.ReferenceFrame.LOCAL
             cm = pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_3D,
-                model,
-                ft.parentJoint,
-                ft.placement,
-                fc.parentJoint,
-                fc.placement,
-                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+                kind, model, fa.parentJoint, fa.placement, fb.parentJoint, fb.placement, ref
             )
             cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*baumgarte))
             self.models.append(cm)
@@ -70,8 +70,15 @@ class ConstrainedDynamics:
         ).copy()
 
     def active(self, q: np.ndarray, qd: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
-        """``qdd`` (9,), paper order, for a paper-order state and active torques (3,)."""
+        """``qdd`` for a state and actuated efforts ``tau_a`` (n_a,).
+
+        For the 3-RRR :class:`planar_pm.Robot` the state and the result are in
+        the paper's order ``[q_a, q_p, X]`` (as before the generic core); for
+        any other robot in Pinocchio's order.
+        """
         robot = self.robot
-        tau = np.zeros(self.model.nv)
-        tau[robot.pinocchio_index[:3]] = tau_a
-        return robot.from_pinocchio(self(robot.to_pinocchio(q), robot.to_pinocchio(qd), tau))
+        tau = robot.actuated_vector(tau_a)
+        to_pin = getattr(robot, "to_pinocchio", None)
+        if to_pin is None:
+            return self(np.asarray(q, dtype=float), np.asarray(qd, dtype=float), tau)
+        return robot.from_pinocchio(self(to_pin(q), to_pin(qd), tau))  # type: ignore[attr-defined]

@@ -1,0 +1,131 @@
+"""Robot kinds: a short definition each over the generic core (:mod:`planar_pm.core`).
+
+Shipped kinds, by the names :func:`load_robot` takes:
+
+* ``"3-RRR"``: the paper's robot (:class:`planar_pm.Robot`, modules
+  ``params``, ``urdf``, ``kinematics``, ``analytic`` and ``robot``);
+* ``"3-RPR"``: prismatic actuators (:mod:`planar_pm.robots.rpr3`);
+* ``"five-bar"``: RR-RR, 2 DOF, in a vertical plane (:mod:`planar_pm.robots.five_bar`).
+
+Adding a kind is one new module: a frozen parameter dataclass with
+``default()``, ``generate_urdf_text(params)`` and ``loops_yaml_text(params)``
+(the URDF of the open chain and its loop file), optionally closed-form
+kinematics, and a :class:`planar_pm.robots._kind.KindRobot` subclass naming
+them (``kind``, ``params_type``, and the hooks ``_ik_closed_form``,
+``_fk_closed_form``, ``defaults``); then one line in :data:`KINDS` below.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.errors import InvalidInputError, MechanismError
+
+
+def _rrr3(params: Any = None) -> ParallelRobot:
+    from planar_pm.params import RobotParams
+    from planar_pm.robot import Robot
+
+    if params is None:
+        return Robot.paper()
+    if isinstance(params, dict):
+        params = RobotParams(**params)
+    return Robot.from_params(params)
+
+
+def _rpr3(params: Any = None) -> ParallelRobot:
+    from planar_pm.robots.rpr3 import RPR3Params, RPR3Robot
+
+    if isinstance(params, dict):
+        params = RPR3Params(**params)
+    return RPR3Robot(params)
+
+
+def _five_bar(params: Any = None) -> ParallelRobot:
+    from planar_pm.robots.five_bar import FiveBarParams, FiveBarRobot
+
+    if isinstance(params, dict):
+        params = FiveBarParams(**params)
+    return FiveBarRobot(params)
+
+
+#: Constructors of the shipped kinds by name: ``KINDS[name](params=None)``.
+KINDS: dict[str, Callable[..., ParallelRobot]] = {
+    "3-RRR": _rrr3,
+    "3-RPR": _rpr3,
+    "five-bar": _five_bar,
+}
+
+
+def load_robot(
+    name: str | Path, loops: str | Path | None = None, *, params: Any = None
+) -> ParallelRobot:
+    """A shipped robot kind by name, or any robot from a URDF and its loop file.
+
+    Args:
+        name: ``"3-RRR"``, ``"3-RPR"``, ``"five-bar"``, or the path of a URDF
+            of the open chain.
+        loops: The loop file (YAML) of a URDF; default: the ``.yaml`` of the
+            same name beside it. Not for shipped kinds.
+        params: A kind's parameters (its dataclass, or a dict of its fields);
+            default: the kind's ``default()`` (the paper's for the 3-RRR).
+
+    A URDF whose loop file says ``kind: 3-RRR`` is loaded as
+    :class:`planar_pm.Robot` (its parameters read from the file, the paper's
+    fast paths on); any other as the generic :class:`planar_pm.ParallelRobot`.
+
+    Raises:
+        InvalidInputError: Unknown kind, or ``loops``/``params`` where they do not apply.
+        UrdfError: The URDF cannot be read.
+        MechanismError: The loop file is missing, bad, or does not fit the model.
+    """
+    key = str(name)
+    if key in KINDS:
+        if loops is not None:
+            raise InvalidInputError("loops", loops, f"the kind {key!r} declares its own loops")
+        return KINDS[key](params)
+    path = Path(key)
+    if path.suffix.lower() != ".urdf" and not path.is_file():
+        raise InvalidInputError(
+            "robot", key, f"unknown robot kind. Available: {', '.join(KINDS)}, or a .urdf file"
+        )
+    if params is not None:
+        raise InvalidInputError("params", params, "parameters apply to shipped kinds only")
+    loop_path = Path(loops) if loops is not None else path.with_suffix(".yaml")
+    if loops is None and not loop_path.is_file():
+        raise MechanismError(
+            str(loop_path),
+            f"no loop file given for {path} and none beside it (pass loops=PATH.yaml)",
+        )
+    decl = LoopDeclaration.from_yaml(loop_path)
+    if decl.kind == "3-RRR":
+        from planar_pm.robot import Robot
+
+        return Robot.from_urdf(path)
+    return ParallelRobot.from_urdf(path, decl)
+
+
+def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
+    """Rebuild a robot from :meth:`planar_pm.ParallelRobot.spec` (e.g. a result's record).
+
+    Raises:
+        InvalidInputError: A spec that names no known kind and carries no URDF.
+    """
+    if not isinstance(spec, dict):
+        raise InvalidInputError("spec", spec, "expected a robot record (a dict)")
+    kind = spec.get("kind")
+    if kind in KINDS and "params" in spec:
+        return KINDS[kind](spec["params"])
+    if spec.get("urdf") and spec.get("loops"):
+        decl = LoopDeclaration.from_yaml_text(spec["loops"], source="<recorded loops>")
+        return ParallelRobot.from_urdf_text(spec["urdf"], decl, name=spec.get("name"))
+    raise InvalidInputError(
+        "spec", spec, "a robot record needs a known kind with params, or urdf and loops texts"
+    )
+
+
+__all__ = ["KINDS", "load_robot", "robot_from_spec"]

@@ -1,0 +1,92 @@
+"""What the shipped robot kinds share: a robot built from a parameter object.
+
+A kind is a short module: a frozen parameter dataclass, a URDF and loop-file
+writer, optional closed-form kinematics, and a :class:`KindRobot` subclass
+naming them. :class:`KindRobot` turns the parameters into the URDF text and
+the loop declaration, hands both to the generic core, and maps the kind's
+closed forms (joint values by name) onto full configurations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.errors import InvalidParametersError
+
+TWO_PI = 2.0 * np.pi
+
+
+class KindRobot(ParallelRobot):
+    """A shipped kind's robot, from its parameters (a frozen dataclass).
+
+    Subclasses set :attr:`kind`, :attr:`params_type` and implement
+    :meth:`generate_urdf_text` and :meth:`loops_yaml_text` (the module's
+    writers), and optionally the closed-form hooks of the core.
+
+    Args:
+        params: The kind's parameters (default: its ``default()``).
+    """
+
+    params_type: ClassVar[type]
+    robot_name: ClassVar[str] = "robot"
+
+    def __init__(self, params: Any = None) -> None:
+        p = self.params_type.default() if params is None else params
+        if not isinstance(p, self.params_type):
+            raise InvalidParametersError(
+                "params", params, f"expected {self.params_type.__name__} for a {self.kind} robot"
+            )
+        text = self.generate_urdf_text(p)
+        decl = LoopDeclaration.from_yaml_text(self.loops_yaml_text(p), source=f"<{self.kind}>")
+        super().__init__(pin.buildModelFromXML(text), decl, name=self.robot_name, urdf_text=text)
+        self.params = p
+        m = self.model
+        self._joint_q = {m.names[j]: m.joints[j].idx_q for j in range(1, m.njoints)}
+        self._revolute_q = [
+            m.joints[j].idx_q
+            for j in range(1, m.njoints)
+            if "R" in m.joints[j].shortname().replace("JointModel", "")[:2]
+        ]
+
+    # -- the module's writers ------------------------------------------------------
+
+    @staticmethod
+    def generate_urdf_text(params: Any) -> str:  # pragma: no cover - abstract
+        """The URDF text of ``params``."""
+        raise NotImplementedError
+
+    @staticmethod
+    def loops_yaml_text(params: Any) -> str:  # pragma: no cover - abstract
+        """The loop file's text of ``params``."""
+        raise NotImplementedError
+
+    # -- records --------------------------------------------------------------------
+
+    def spec(self) -> dict[str, Any]:
+        """Kind and parameters (:func:`planar_pm.robot_from_spec` rebuilds the robot)."""
+        return {"kind": self.kind, "params": dataclasses.asdict(self.params)}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.kind!r}, nq={self.nq}, n_active={self.n_active})"
+
+    # -- helpers for the closed forms ---------------------------------------------------
+
+    def configuration_from_values(self, values: dict[str, float]) -> np.ndarray:
+        """A full configuration (nq,) from joint values by name (missing: 0)."""
+        q = np.zeros(self.nq)
+        for name, v in values.items():
+            q[self._joint_q[name]] = v
+        return q
+
+    def _near(self, q: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """``q`` with every revolute coordinate shifted by 2 pi k nearest to ``q_guess``."""
+        out = q.copy()
+        for idx in self._revolute_q:
+            out[idx] += TWO_PI * np.round((q_guess[idx] - q[idx]) / TWO_PI)
+        return out

@@ -1,0 +1,709 @@
+"""The "five-bar" kind: an RR-RR linkage, 2 DOF, standing in a vertical plane.
+
+Data and conventions follow ``shared/robots.md``. Two actuated revolutes at the
+base points ``A_1``, ``A_2`` turn the proximal links ``A_i B_i`` (absolute
+angles ``theta_i`` from +x); passive revolutes at the elbows ``B_i`` carry the
+distal links ``B_i E``, which meet at the end point ``E``, a passive revolute.
+Gravity acts along the mechanism plane's -y axis.
+
+The closed chain is cut at ``E``; what is left is a tree of two serial legs:
+
+=========================  ==========  ===========================================
+name                       kind        what
+=========================  ==========  ===========================================
+``leg{i}_active``          joint       actuated revolute at ``A_i``, absolute
+                                       angle ``theta_i`` from +x
+``leg{i}_proximal``        link        ``A_i B_i``, x axis along it
+``leg{i}_passive``         joint       passive revolute at ``B_i``, angle
+                                       ``beta_i`` relative to the proximal link
+``leg{i}_distal``          link        ``B_i E``, x axis along it
+``leg{i}_tip``             frame       end of the distal link, leg ``i``'s ``E``
+=========================  ==========  ===========================================
+
+The mechanism stays in the URDF's xy plane; its gravity ``(0, -9.81, 0)``
+m/s^2 is declared in the loop YAML (key ``planar_pm: gravity:``), from which
+the model's gravity must be set (Pinocchio's default is -9.81 along z, which
+does no work here). The checked-in ``urdf/five_bar.urdf`` and
+``urdf/five_bar.yaml`` must equal what :func:`generate_urdf_text` and
+:func:`loops_yaml_text` give for :meth:`FiveBarParams.default` (a test checks
+it).
+
+Modes. The working mode of leg ``i`` is ``+1`` for the elbow *out*: ``B_1``
+left of the line ``A_1 -> E`` (``cross(E - A_1, B_1 - A_1) > 0``), ``B_2``
+right of ``A_2 -> E`` (``cross(E - A_2, B_2 - A_2) < 0``); ``-1`` is the elbow
+*in*, on the other side of that line. ``(+1, +1)`` is robots.md's "elbows
+out". The assembly mode is ``+1`` for ``E`` left of the directed line
+``B_1 -> B_2`` (``cross(E - B_1, E - B_2) > 0``: ``E`` above ``B_1 B_2`` when
+``B_1`` is left of ``B_2``), ``-1`` for the mirror image.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yourdfpy
+
+from planar_pm._io import write_text
+from planar_pm.core.robot import KindDefaults
+from planar_pm.errors import (
+    InvalidInputError,
+    InvalidParametersError,
+    NonFiniteInputError,
+    UnreachablePoseError,
+)
+from planar_pm.robots._kind import KindRobot
+from planar_pm.urdf import (
+    _BASE_RADIUS,
+    _JOINT_RADIUS,
+    _LINK_RADIUS,
+    URDF_DIR,
+    _fixed,
+    _origin,
+    _planar_inertial,
+    _revolute,
+)
+
+#: Name of the kind, as written in the YAML (``planar_pm: kind:``).
+KIND = "five-bar"
+ROBOT_NAME = "five_bar"
+BASE_LINK = "base"
+#: The checked-in URDF of the default five-bar, and its loop file beside it.
+URDF_PATH = URDF_DIR / "five_bar.urdf"
+YAML_PATH = URDF_PATH.with_suffix(".yaml")
+
+#: Actuated joints, in ``q_a = (theta_1, theta_2)`` order.
+ACTIVE_JOINTS = ("leg1_active", "leg2_active")
+#: Passive elbow revolutes, angles ``beta_i`` (see :func:`passive_coordinates`).
+PASSIVE_JOINTS = ("leg1_passive", "leg2_passive")
+#: Every movable joint of the URDF, in the file's order.
+JOINT_NAMES = ("leg1_active", "leg1_passive", "leg2_active", "leg2_passive")
+#: The two frames that close the loop at ``E``.
+TIP_FRAMES = ("leg1_tip", "leg2_tip")
+LOOPS = (TIP_FRAMES,)
+#: Constraint type of the loop (Gepetto's ``type``): position only, the
+#: revolute at ``E`` leaves the rotation free.
+LOOP_TYPE = "3d"
+TASK_FRAME = "leg1_tip"
+TASK_COORDINATES = ("x", "y")
+#: Home pose ``E = (x_E, y_E)`` [m].
+HOME = (0.125, 0.30)
+#: Gravity of the default robot [m/s^2], in the mechanism (URDF xy) plane.
+GRAVITY = (0.0, -9.81, 0.0)
+#: Working modes ``(+1, +1)``: both elbows out.
+ELBOWS_OUT = (1, 1)
+
+_EFFECTOR_RADIUS = 0.02  # [m], visual only
+_COLORS = {
+    "base": (0.35, 0.35, 0.38, 1.0),
+    "proximal": (0.85, 0.45, 0.10, 1.0),  # the actuated links
+    "distal": (0.20, 0.45, 0.80, 1.0),
+    "effector": (0.25, 0.65, 0.30, 1.0),
+}
+
+
+def _number(name: str, value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InvalidParametersError(name, value, "expected a number") from None
+
+
+def _points(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(1, np.nan)
+    if arr.shape != shape:
+        raise InvalidParametersError(name, value, f"expected shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InvalidParametersError(name, value, "must be finite")
+    return arr
+
+
+@dataclass(frozen=True)
+class FiveBarParams:
+    """Geometry, inertia and gravity of an RR-RR five-bar linkage.
+
+    Both legs share the link values (scalars); the base points differ.
+    Centres of mass lie on the link axes; inertias are about the centre of
+    mass, normal to the plane. Validated on construction.
+
+    Attributes:
+        base: Base joints ``A_1``, ``A_2`` [m], two ``(x, y)`` pairs.
+        l1: Length of the proximal links ``A_i B_i`` [m].
+        l2: Length of the distal links ``B_i E`` [m].
+        lc1: Distance from ``A_i`` to the proximal link's centre of mass [m].
+        lc2: Distance from ``B_i`` to the distal link's centre of mass [m].
+        m1: Mass of each proximal link [kg].
+        m2: Mass of each distal link [kg].
+        I1: Moment of inertia of a proximal link about its centre of mass
+            [kg m^2].
+        I2: Moment of inertia of a distal link about its centre of mass
+            [kg m^2].
+        gravity: Gravity vector in the URDF frame [m/s^2], three values; the
+            mechanism plane is xy, so ``(0, -9.81, 0)`` stands it upright.
+        home: Home pose ``E = (x_E, y_E)`` [m].
+    """
+
+    base: tuple[tuple[float, float], tuple[float, float]]
+    l1: float
+    l2: float
+    lc1: float
+    lc2: float
+    m1: float
+    m2: float
+    I1: float
+    I2: float
+    gravity: tuple[float, float, float]
+    home: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        """Convert to floats and tuples, and validate every field."""
+        base = _points("base", self.base, (2, 2))
+        object.__setattr__(self, "base", tuple((float(x), float(y)) for x, y in base))
+        for name, size in (("gravity", 3), ("home", 2)):
+            value = _points(name, getattr(self, name), (size,))
+            object.__setattr__(self, name, tuple(float(v) for v in value))
+        positive = ("l1", "l2", "m1", "m2", "I1", "I2")
+        for name in positive + ("lc1", "lc2"):
+            object.__setattr__(self, name, _number(name, getattr(self, name)))
+        for name in positive:
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise InvalidParametersError(name, v, f"must be positive and finite, got {v}")
+        for lc, link in (("lc1", "l1"), ("lc2", "l2")):
+            c, length = getattr(self, lc), getattr(self, link)
+            if not (math.isfinite(c) and 0.0 <= c <= length):
+                raise InvalidParametersError(
+                    lc, c, f"must satisfy 0 <= {lc} <= {link} = {length}, got {c}"
+                )
+        if self.base[0] == self.base[1]:
+            raise InvalidParametersError("base", self.base, "the two base points coincide")
+
+    @classmethod
+    def default(cls) -> FiveBarParams:
+        """The five-bar of ``shared/robots.md``.
+
+        A1 = (0, 0), A2 = (0.25, 0) m; proximal links 0.20 m, centre of mass
+        0.10 m from A_i, 0.40 kg, 0.002 kg m^2; distal links 0.30 m, centre
+        of mass 0.15 m from B_i, 0.30 kg, 0.003 kg m^2; gravity 9.81 m/s^2
+        along -y; home E = (0.125, 0.30) m.
+        """
+        return cls(
+            base=((0.0, 0.0), (0.25, 0.0)),
+            l1=0.20,
+            l2=0.30,
+            lc1=0.10,
+            lc2=0.15,
+            m1=0.40,
+            m2=0.30,
+            I1=0.002,
+            I2=0.003,
+            gravity=GRAVITY,
+            home=HOME,
+        )
+
+    def replace(self, **changes: Any) -> FiveBarParams:
+        """Return a copy with some fields changed (validated again)."""
+        try:
+            return dataclasses.replace(self, **changes)
+        except TypeError as exc:
+            names = ", ".join(f.name for f in dataclasses.fields(self))
+            raise InvalidParametersError(
+                "changes", sorted(changes), f"{exc}. Available: {names}"
+            ) from None
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole linkage [kg]."""
+        return 2.0 * (self.m1 + self.m2)
+
+
+# -- kinematics ----------------------------------------------------------------
+
+
+def _as_array(value: object, name: str) -> np.ndarray:
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
+
+
+def _rows(value: object, name: str) -> np.ndarray:
+    """``value`` as a finite (N, 2) float array."""
+    arr = _as_array(value, name)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise InvalidInputError(name, value, f"expected shape (N, 2), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(name, arr)
+    return arr
+
+
+def _row(value: object, name: str) -> np.ndarray:
+    """``value`` as a finite (1, 2) float array."""
+    arr = _as_array(value, name)
+    if arr.shape != (2,):
+        raise InvalidInputError(name, value, f"expected shape (2,), got {arr.shape}")
+    return _rows(arr[None, :], name)
+
+
+def _modes(modes: object) -> np.ndarray:
+    """Working modes as a (2,) float array of +1 / -1; ``None`` is elbows out."""
+    if modes is None:
+        return np.array(ELBOWS_OUT, dtype=float)
+    try:
+        arr = np.array(modes, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if arr.shape != (2,) or not np.all((arr == 1.0) | (arr == -1.0)):
+        raise InvalidInputError(
+            "modes",
+            modes,
+            f"expected two of +1 (elbow out) or -1 (elbow in), got {modes!r}",
+        )
+    return arr
+
+
+def _assembly(assembly: int) -> float:
+    if isinstance(assembly, bool) or assembly not in (1, -1):
+        raise InvalidInputError(
+            "assembly",
+            assembly,
+            f"expected +1 (E left of B1 -> B2) or -1 (the mirror), got {assembly!r}",
+        )
+    return float(assembly)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles in ``(-pi, pi]``."""
+    return math.pi - np.mod(math.pi - angle, 2.0 * math.pi)
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def elbow_points_batch(params: FiveBarParams, q_a: object) -> np.ndarray:
+    """Elbows ``B_i = A_i + l1 (cos theta_i, sin theta_i)`` [m], shape (N, 2, 2).
+
+    Args:
+        params: The linkage.
+        q_a: Actuated angles ``(theta_1, theta_2)`` [rad], shape (N, 2).
+    """
+    q_a = _rows(q_a, "q_a")
+    return np.array(params.base)[None, :, :] + params.l1 * np.stack(
+        [np.cos(q_a), np.sin(q_a)], axis=-1
+    )
+
+
+def elbow_points(params: FiveBarParams, q_a: object) -> np.ndarray:
+    """Elbows ``B_i`` [m], shape (2, 2), for ``q_a`` (2,) [rad]."""
+    return elbow_points_batch(params, _row(q_a, "q_a"))[0]
+
+
+def inverse_kinematics_batch(params: FiveBarParams, X: object, modes: object = None) -> np.ndarray:
+    """Actuated angles for N end points (closed form).
+
+    Args:
+        params: The linkage.
+        X: End points ``E = (x_E, y_E)`` [m], shape (N, 2).
+        modes: Working modes, two of +1 (elbow out) / -1 (elbow in);
+            ``None`` is elbows out ``(+1, +1)``.
+
+    Returns:
+        ``q_a = (theta_1, theta_2)`` [rad] in ``(-pi, pi]``, shape (N, 2);
+        NaN for a leg that cannot reach ``E`` (the caller raises).
+    """
+    E = _rows(X, "X")
+    # Leg 1's elbow turns counter-clockwise from A_1 -> E for "out", leg 2's clockwise.
+    side = _modes(modes) * np.array([1.0, -1.0])
+    d = E[:, None, :] - np.array(params.base)[None, :, :]
+    r = np.hypot(d[..., 0], d[..., 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = (params.l1**2 + r**2 - params.l2**2) / (2.0 * params.l1 * r)
+    reach = (r > 0.0) & (np.abs(c) <= 1.0)
+    gamma = np.arccos(np.where(reach, c, 1.0))
+    theta = _wrap(np.arctan2(d[..., 1], d[..., 0]) + side[None, :] * gamma)
+    return np.where(reach, theta, np.nan)
+
+
+def inverse_kinematics(params: FiveBarParams, X: object, modes: object = None) -> np.ndarray:
+    """Actuated angles ``q_a = (theta_1, theta_2)`` [rad] for the end point ``X``.
+
+    Args:
+        params: The linkage.
+        X: End point ``E = (x_E, y_E)`` [m], shape (2,).
+        modes: Working modes (see :func:`inverse_kinematics_batch`).
+
+    Returns:
+        Shape (2,); NaN for a leg that cannot reach ``E``.
+    """
+    return inverse_kinematics_batch(params, _row(X, "X"), modes)[0]
+
+
+def forward_kinematics_batch(params: FiveBarParams, q_a: object, assembly: int = 1) -> np.ndarray:
+    """End points for N actuated configurations (closed form, circle intersection).
+
+    Args:
+        params: The linkage.
+        q_a: Actuated angles ``(theta_1, theta_2)`` [rad], shape (N, 2).
+        assembly: +1 for ``E`` left of the directed line ``B_1 -> B_2``
+            (``cross(E - B_1, E - B_2) > 0``, ``E`` above ``B_1 B_2`` with the
+            elbows out), -1 for the mirror solution.
+
+    Returns:
+        ``E`` [m], shape (N, 2); NaN where the chain does not assemble
+        (``|B_1 B_2| > 2 l2`` or ``B_1 = B_2``).
+    """
+    sign = _assembly(assembly)
+    B = elbow_points_batch(params, q_a)
+    u = B[:, 1] - B[:, 0]
+    d = np.hypot(u[:, 0], u[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h2 = params.l2**2 - (d / 2.0) ** 2
+        ok = (d > 0.0) & (h2 >= 0.0)
+        h_over_d = np.sqrt(np.where(ok, h2, 0.0)) / np.where(ok, d, 1.0)
+    normal = np.stack([-u[:, 1], u[:, 0]], axis=-1)
+    E = B[:, 0] + 0.5 * u + sign * h_over_d[:, None] * normal
+    return np.where(ok[:, None], E, np.nan)
+
+
+def forward_kinematics(params: FiveBarParams, q_a: object, assembly: int = 1) -> np.ndarray:
+    """End point ``E`` [m], shape (2,), for ``q_a`` (2,) [rad].
+
+    See :func:`forward_kinematics_batch`; NaN if the chain does not assemble.
+    """
+    return forward_kinematics_batch(params, _row(q_a, "q_a"), assembly)[0]
+
+
+def working_modes(params: FiveBarParams, X: object, q_a: object) -> np.ndarray:
+    """Working modes (2,) of an assembled configuration: +1 out, -1 in, 0 on the line.
+
+    Args:
+        params: The linkage.
+        X: End point ``E`` [m], shape (2,).
+        q_a: Actuated angles [rad], shape (2,).
+    """
+    E = _row(X, "X")[0]
+    A, B = np.array(params.base), elbow_points(params, q_a)
+    cross = _cross(E[None, :] - A, B - A) * np.array([1.0, -1.0])
+    return np.sign(cross)
+
+
+def assembly_mode(params: FiveBarParams, X: object, q_a: object) -> int:
+    """Assembly mode of a configuration: sign of ``cross(E - B_1, E - B_2)`` (0 if flat).
+
+    Args:
+        params: The linkage.
+        X: End point ``E`` [m], shape (2,).
+        q_a: Actuated angles [rad], shape (2,).
+    """
+    E = _row(X, "X")[0]
+    B = elbow_points(params, q_a)
+    return int(np.sign(_cross(E - B[0], E - B[1])))
+
+
+def passive_coordinates_batch(params: FiveBarParams, X: object, modes: object = None) -> np.ndarray:
+    """Elbow angles ``beta_i`` for N end points, with the legs in ``modes``.
+
+    Args:
+        params: The linkage.
+        X: End points ``E`` [m], shape (N, 2).
+        modes: Working modes (see :func:`inverse_kinematics_batch`).
+
+    Returns:
+        ``beta_i`` [rad] in ``(-pi, pi]``, the angle of ``B_i E`` relative to
+        ``A_i B_i``, shape (N, 2), in :data:`PASSIVE_JOINTS` order; NaN for a
+        leg that cannot reach.
+    """
+    E = _rows(X, "X")
+    theta = inverse_kinematics_batch(params, E, modes)
+    B = elbow_points_batch(params, np.nan_to_num(theta))
+    d = E[:, None, :] - B
+    beta = _wrap(np.arctan2(d[..., 1], d[..., 0]) - theta)
+    return np.where(np.isnan(theta), np.nan, beta)
+
+
+def passive_coordinates(params: FiveBarParams, X: object, modes: object = None) -> np.ndarray:
+    """Elbow angles ``beta_i`` [rad], shape (2,), at the end point ``X`` (2,).
+
+    See :func:`passive_coordinates_batch`.
+    """
+    return passive_coordinates_batch(params, _row(X, "X"), modes)[0]
+
+
+def joint_configuration(params: FiveBarParams, X: object, modes: object = None) -> dict[str, float]:
+    """Value of every movable joint of the URDF at the end point ``X``.
+
+    Args:
+        params: The linkage.
+        X: End point ``E = (x_E, y_E)`` [m], shape (2,).
+        modes: Working modes (see :func:`inverse_kinematics_batch`).
+
+    Returns:
+        ``{joint name: angle [rad]}`` for :data:`JOINT_NAMES`:
+        ``leg{i}_active`` = ``theta_i``, ``leg{i}_passive`` = ``beta_i``; NaN
+        for the joints of a leg that cannot reach.
+    """
+    E = _row(X, "X")
+    theta = inverse_kinematics_batch(params, E, modes)[0]
+    beta = passive_coordinates_batch(params, E, modes)[0]
+    values = {ACTIVE_JOINTS[i]: float(theta[i]) for i in range(2)}
+    values.update({PASSIVE_JOINTS[i]: float(beta[i]) for i in range(2)})
+    return {name: values[name] for name in JOINT_NAMES}
+
+
+# -- URDF ----------------------------------------------------------------------
+
+
+def _material(name: str) -> yourdfpy.Material:
+    return yourdfpy.Material(name=name, color=yourdfpy.Color(rgba=np.array(_COLORS[name])))
+
+
+def _disc(
+    name: str, xyz: tuple[float, float, float], radius: float, length: float, material: str
+) -> yourdfpy.Visual:
+    """A cylinder along z (a disc in the plane) centred at ``xyz``."""
+    return yourdfpy.Visual(
+        name=name,
+        origin=_origin(xyz),
+        geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)),
+        material=_material(material),
+    )
+
+
+def _rod(name: str, length: float, material: str) -> list[yourdfpy.Visual]:
+    """A cylinder along the link's x axis from its origin, and a disc marking its joint."""
+    return [
+        yourdfpy.Visual(
+            name=f"{name}_rod",
+            origin=_origin((length / 2.0, 0.0, 0.0), (0.0, math.pi / 2.0, 0.0)),
+            geometry=yourdfpy.Geometry(
+                cylinder=yourdfpy.Cylinder(radius=_LINK_RADIUS, length=length)
+            ),
+            material=_material(material),
+        ),
+        _disc(f"{name}_joint", (0.0, 0.0, 0.0), _JOINT_RADIUS, 0.02, material),
+    ]
+
+
+def build_urdf(params: FiveBarParams) -> yourdfpy.URDF:
+    """The equivalent open chain of ``params`` as a yourdfpy URDF object."""
+    links = [
+        yourdfpy.Link(
+            name=BASE_LINK,
+            visuals=[
+                _disc(f"base_a{i + 1}", (x, y, -0.02), _BASE_RADIUS, 0.02, "base")
+                for i, (x, y) in enumerate(params.base)
+            ],
+        )
+    ]
+    joints = []
+    for i in range(2):
+        leg = f"leg{i + 1}"
+        proximal, distal, tip = f"{leg}_proximal", f"{leg}_distal", TIP_FRAMES[i]
+        ax, ay = params.base[i]
+        distal_visuals = _rod(distal, params.l2, "distal")
+        if i == 0:  # the end point E, drawn once
+            distal_visuals.append(
+                _disc(
+                    f"{distal}_effector", (params.l2, 0.0, 0.0), _EFFECTOR_RADIUS, 0.03, "effector"
+                )
+            )
+        links += [
+            yourdfpy.Link(
+                name=proximal,
+                inertial=_planar_inertial(params.m1, params.I1, params.lc1),
+                visuals=_rod(proximal, params.l1, "proximal"),
+            ),
+            yourdfpy.Link(
+                name=distal,
+                inertial=_planar_inertial(params.m2, params.I2, params.lc2),
+                visuals=distal_visuals,
+            ),
+            yourdfpy.Link(name=tip),
+        ]
+        joints += [
+            _revolute(ACTIVE_JOINTS[i], BASE_LINK, proximal, (ax, ay, 0.0)),
+            _revolute(PASSIVE_JOINTS[i], proximal, distal, (params.l1, 0.0, 0.0)),
+            _fixed(f"{tip}_joint", distal, tip, (params.l2, 0.0, 0.0)),
+        ]
+    robot = yourdfpy.Robot(
+        name=ROBOT_NAME,
+        links=links,
+        joints=joints,
+        materials=[_material(name) for name in _COLORS],
+    )
+    return yourdfpy.URDF(
+        robot=robot,
+        build_scene_graph=False,
+        load_meshes=False,
+        filename_handler=lambda name: name,
+    )
+
+
+def generate_urdf_text(params: FiveBarParams) -> str:
+    """The URDF text for ``params``, as :func:`write_files` writes it."""
+    from lxml import etree
+
+    tree = build_urdf(params).write_xml()
+    gx, gy, gz = params.gravity
+    header = (
+        " Generated by planar_pm.robots.five_bar.write_files from "
+        "planar_pm.robots.five_bar.FiveBarParams. The equivalent open chain of an "
+        "RR-RR five-bar linkage in the xy plane: loop cut at E (frames leg1_tip and "
+        "leg2_tip), closed in the YAML file of the same name, which also declares the "
+        f"gravity ({gx:g}, {gy:g}, {gz:g}) m/s^2. "
+    )
+    tree.getroot().addprevious(etree.Comment(header))
+    data = etree.tostring(tree, xml_declaration=True, encoding="utf-8", pretty_print=True)
+    return data.decode("utf-8")
+
+
+def _yaml_float(x: float) -> str:
+    """A float as YAML 1.1 reads it back exactly (``1e-05`` needs a dot)."""
+    text = repr(float(x))
+    if "e" in text and "." not in text:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}.0e{exponent}"
+    return text
+
+
+def _yaml_list(items: Any) -> str:
+    return "[" + ", ".join(items) + "]"
+
+
+def loops_yaml_text(params: FiveBarParams) -> str:
+    """The loop-closure YAML for ``params``, as :func:`write_files` writes it.
+
+    Gepetto's example-parallel-robots keys (``closed_loop``, ``type``,
+    ``name_mot``, and the empty ``joint_name`` / ``joint_type`` its loader
+    reads), then planar_pm's own under ``planar_pm:``: ``kind``,
+    ``task_frame``, ``task_coordinates``, ``home`` and ``gravity`` [m/s^2].
+    """
+    lines = [
+        "# Generated by planar_pm.robots.five_bar.write_files: the loop closure and gravity "
+        f"of the {KIND} URDF of the same name",
+        "# (format of Gepetto's example-parallel-robots; planar_pm's own keys under planar_pm).",
+        "closed_loop: " + _yaml_list(_yaml_list(pair) for pair in LOOPS),
+        "type: " + _yaml_list([LOOP_TYPE] * len(LOOPS)),
+        "name_mot: " + _yaml_list(ACTIVE_JOINTS),
+        "joint_name: []",
+        "joint_type: []",
+        "planar_pm:",
+        f"  kind: {KIND}",
+        f"  task_frame: {TASK_FRAME}",
+        "  task_coordinates: " + _yaml_list(TASK_COORDINATES),
+        "  home: " + _yaml_list(_yaml_float(v) for v in params.home),
+        "  gravity: " + _yaml_list(_yaml_float(v) for v in params.gravity),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_files(params: FiveBarParams, urdf_path: str | Path) -> tuple[Path, Path]:
+    """Write the URDF of ``params`` and its loop YAML beside it, atomically.
+
+    Args:
+        params: The linkage.
+        urdf_path: Where the URDF goes; the YAML gets the same stem, ``.yaml``.
+
+    Returns:
+        The paths of the URDF and of the YAML written.
+    """
+    urdf_path = Path(urdf_path)
+    yaml_path = urdf_path.with_suffix(".yaml")
+    write_text(urdf_path, generate_urdf_text(params))
+    write_text(yaml_path, loops_yaml_text(params))
+    return urdf_path, yaml_path
+
+
+# -- the robot kind --------------------------------------------------------------
+
+
+class FiveBarRobot(KindRobot):
+    """The five-bar on the generic core, with closed-form inverse and forward kinematics.
+
+    Vertical plane: gravity ``(0, -9.81, 0)`` from the loop file. Forward
+    kinematics (circle intersection) gives both assembly modes and keeps the
+    one nearest to the guess, so that it follows a motion as Newton would.
+
+    Args:
+        params: :class:`FiveBarParams` (default: ``FiveBarParams.default()``).
+    """
+
+    kind = KIND
+    params_type = FiveBarParams
+    robot_name = ROBOT_NAME
+
+    @staticmethod
+    def generate_urdf_text(params: Any) -> str:
+        """:func:`generate_urdf_text` of the module."""
+        return generate_urdf_text(params)
+
+    @staticmethod
+    def loops_yaml_text(params: Any) -> str:
+        """:func:`loops_yaml_text` of the module."""
+        return loops_yaml_text(params)
+
+    @property
+    def home_configuration(self) -> np.ndarray:
+        """The configuration at :attr:`FiveBarParams.home`, elbows out (nq,)."""
+        return self.configuration_from_values(joint_configuration(self.params, self.params.home))
+
+    @property
+    def defaults(self) -> KindDefaults:
+        """The paper's gains; friction 0.1 N m + 0.05 N m s/rad; a circle about home."""
+        from planar_pm.trajectory import Circle
+
+        x, y = self.params.home
+        return KindDefaults(
+            friction=(0.1, 0.05, 0.0),
+            start=(x + 0.04 + 0.002, y - 0.002),
+            demo=Circle(center=(x, y), radius=0.04, omega=math.pi / 2.0, phi=None),
+            demo_duration=8.0,
+        )
+
+    def _configuration(self, q_a: np.ndarray, E: np.ndarray) -> np.ndarray:
+        B = elbow_points(self.params, q_a)
+        d = E[None, :] - B
+        beta = np.arctan2(d[:, 1], d[:, 0]) - q_a
+        values = {ACTIVE_JOINTS[i]: float(q_a[i]) for i in range(2)}
+        values.update({PASSIVE_JOINTS[i]: float(beta[i]) for i in range(2)})
+        return self.configuration_from_values(values)
+
+    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        from planar_pm.errors import AssemblyError
+
+        best = None
+        for assembly in (1, -1):
+            E = forward_kinematics(self.params, q_a, assembly)
+            if np.isnan(E).any():
+                continue
+            q = self._near(self._configuration(q_a, E), q_guess)
+            dist = float(np.abs(q - q_guess).max())
+            if best is None or dist < best[0]:
+                best = (dist, q)
+        if best is None:
+            B = elbow_points(self.params, q_a)
+            gap = float(np.hypot(*(B[1] - B[0])) - 2.0 * self.params.l2)
+            raise AssemblyError(
+                q_a, q_guess, q_guess, gap, 0, "the elbows are farther apart than 2 l2"
+            )
+        return best[1]
+
+    def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
+        values = joint_configuration(self.params, X, modes)
+        theta = np.array([values[n] for n in ACTIVE_JOINTS])
+        bad = np.isnan(theta)
+        if bad.any():
+            d = X[None, :] - np.array(self.params.base)
+            dist = np.hypot(d[:, 0], d[:, 1])
+            legs = [int(i) for i in np.flatnonzero(bad)]
+            reach = (abs(self.params.l1 - self.params.l2), self.params.l1 + self.params.l2)
+            raise UnreachablePoseError(X, legs[0], dist[legs[0]], reach, legs)
+        return self.configuration_from_values(values)

@@ -23,7 +23,13 @@ import numpy as np
 from planar_pm._checks import as_vector
 from planar_pm._io import atomic_path
 from planar_pm.controllers.base import Controller
-from planar_pm.errors import InvalidParametersError, PlanarPMError, ResultFileError, SimulationError
+from planar_pm.errors import (
+    InvalidInputError,
+    InvalidParametersError,
+    PlanarPMError,
+    ResultFileError,
+    SimulationError,
+)
 from planar_pm.plant import Plant
 from planar_pm.trajectory import JointReference, Trajectory
 
@@ -49,16 +55,17 @@ class SimResult:
 
     Attributes:
         t: Times [s] (N,).
-        q_a: Measured active angles (N, 3) [rad].
-        qd_a: Measured active rates (N, 3) [rad/s].
-        X: True platform pose (N, 3) [m, m, rad].
-        tau: Commanded torque held over ``[t_k, t_k+1)`` (N, 3) [N m].
-        tau_applied: After the plant's torque limits (N, 3) [N m].
-        q_ref, qd_ref, qdd_ref: Joint reference (N, 3); NaN in open loop.
-        X_ref: Platform reference (N, 3); NaN in open loop.
+        q_a: Measured actuated coordinates (N, n_a) [rad or m].
+        qd_a: Measured actuated rates (N, n_a).
+        X: True task pose (N, task_dim) (3-RRR: ``(x_P, y_P, phi)``).
+        tau: Commanded effort held over ``[t_k, t_k+1)`` (N, n_a) [N m or N].
+        tau_applied: After the plant's effort limits (N, n_a).
+        q_ref, qd_ref, qdd_ref: Joint reference (N, n_a); NaN in open loop.
+        X_ref: Task reference (N, task_dim); NaN in open loop.
         residual: Loop-closure residual of the plant (N,) [m].
         signals: Controller signals by name, arrays with N rows.
-        meta: Run description (controller, dt, sim_dt, ...), JSON-serialisable.
+        meta: Run description (controller, dt, sim_dt, the plant's robot as
+            ``meta["robot"]``, ...), JSON-serialisable.
         status: ``"completed"``, ``"interrupted"`` (Ctrl-C) or ``"failed"``.
         message: Why a run stopped early.
     """
@@ -94,9 +101,28 @@ class SimResult:
 
     @property
     def sync(self) -> np.ndarray:
-        """Synchronization errors (eq. 33): ``e1 - e2, e2 - e3, e3 - e1``, (N, 3)."""
+        """Synchronization errors (eq. 33) on the ring: ``e_i - e_{i+1}``, (N, n_a)."""
         e = self.e
         return e - np.roll(e, -1, axis=1)
+
+    @property
+    def robot_spec(self) -> dict[str, Any] | None:
+        """The plant's robot as recorded (:func:`planar_pm.robot_from_spec`), or ``None``."""
+        spec = self.meta.get("robot")
+        return spec if isinstance(spec, dict) else None
+
+    def robot(self) -> Any:
+        """The plant's robot rebuilt from :attr:`robot_spec`.
+
+        Raises:
+            ResultFileError: The result records no robot (written before 0.2).
+        """
+        from planar_pm.robots import robot_from_spec
+
+        spec = self.robot_spec
+        if spec is None:
+            raise ResultFileError("<result>", "it records no robot")
+        return robot_from_spec(spec)
 
     @property
     def X_error(self) -> np.ndarray:
@@ -173,11 +199,14 @@ class SimResult:
 class _Recorder:
     """Preallocated arrays for ``n`` rows; truncated to what was filled."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, n_active: int = 3, task_dim: int = 3) -> None:
         self.n = n
         self.k = 0
+        width = {"X": task_dim, "X_ref": task_dim}
         self.a: dict[str, np.ndarray] = {
-            k: np.full((n, 3), np.nan) for k in _ARRAYS if k not in ("t", "residual")
+            k: np.full((n, width.get(k, n_active)), np.nan)
+            for k in _ARRAYS
+            if k not in ("t", "residual")
         }
         self.a["t"] = np.full(n, np.nan)
         self.a["residual"] = np.full(n, np.nan)
@@ -208,7 +237,7 @@ def simulate(
     reference: JointReference | Trajectory | None,
     duration: float,
     X0: object = None,
-    Xdot0: object = (0.0, 0.0, 0.0),
+    Xdot0: object = None,
     sim_dt: float | None = None,
     *,
     progress: bool | None = None,
@@ -219,14 +248,16 @@ def simulate(
     Args:
         plant: The closed-chain plant (its own, true robot).
         controller: Sampled every ``controller.dt``; torque held in between.
-        reference: A :class:`JointReference`, or a task-space trajectory (then
-            mapped to joints with the controller's ``robot`` if it has one,
-            else the plant's), or ``None`` for open loop. The whole path is
-            checked for reachability and singularity margins before the run.
+        reference: A :class:`JointReference`, or a task-space trajectory (an
+            object with ``position/velocity/acceleration`` or a callable ``t ->
+            X``; then mapped to joints with the controller's ``robot`` if it
+            has one, else the plant's), or ``None`` for open loop. The whole
+            path is checked for reachability and singularity margins before
+            the run. The plant starts in the reference's working mode.
         duration: Run length [s]; ``round(duration / dt)`` periods.
-        X0: Initial platform pose (default: the reference's pose at ``t = 0``);
+        X0: Initial task pose (default: the reference's pose at ``t = 0``);
             the plant starts assembled there.
-        Xdot0: Initial platform velocity (default: at rest).
+        Xdot0: Initial task velocity (default: at rest).
         sim_dt: Plant step [s]; must divide ``controller.dt`` (default: equal).
         progress: Show a progress bar (tqdm) on runs longer than a second;
             ``None``: when stderr is a terminal.
@@ -241,7 +272,14 @@ def simulate(
         SimulationError: The run diverged or the plant came apart; its
             ``result`` holds what was computed up to there.
     """
+    if not isinstance(plant, Plant):
+        raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
+    if not isinstance(controller, Controller):
+        raise InvalidInputError("controller", controller, "expected a planar_pm.Controller")
     dt = controller.dt
+    robot = plant.robot
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+        raise InvalidParametersError("duration", duration, "expected a number of seconds")
     if not (math.isfinite(duration) and duration > 0):
         raise InvalidParametersError("duration", duration, "must be > 0 and finite")
     h = dt if sim_dt is None else float(sim_dt)
@@ -249,19 +287,25 @@ def simulate(
     if sub < 1 or abs(sub * h - dt) > 1e-9 * dt:
         raise InvalidParametersError("sim_dt", sim_dt, f"must divide the controller period {dt}")
     n = int(round(duration / dt))
+    if n < 1:
+        raise InvalidParametersError(
+            "duration", duration, f"shorter than one controller period ({dt} s): nothing to run"
+        )
     times = dt * np.arange(n + 1)
 
     table = None
+    modes = None
     if reference is not None:
         if not isinstance(reference, JointReference):
-            robot = getattr(controller, "robot", plant.robot)
-            reference = JointReference(robot, reference)
+            ref_robot = getattr(controller, "robot", robot)
+            reference = JointReference(ref_robot, reference)
+        modes = reference.modes
         table = reference.tabulate(times, check=True)
         if X0 is None:
             X0 = table.X[0]
     if X0 is None:
         raise InvalidParametersError("X0", X0, "give an initial pose for an open-loop run")
-    plant.reset(as_vector(X0, 3, "X0"), Xdot0)
+    plant.reset(as_vector(X0, robot.task_dim, "X0"), Xdot0, modes)
     controller.reset()
     info: dict[str, Any] = {
         "controller": controller.name,
@@ -274,11 +318,17 @@ def simulate(
             "viscous": plant.friction.viscous,
             "smoothing": plant.friction.smoothing,
         },
-        "plant_mp": plant.robot.params.mp,
+        "robot": json.loads(json.dumps(robot.spec())),
+        "robot_kind": robot.kind,
+        "task_coordinates": list(robot.task_coordinates),
+        "actuated_joints": list(robot.active_joints),
     }
+    if hasattr(robot, "params") and hasattr(robot.params, "mp"):
+        info["plant_mp"] = robot.params.mp
     info.update(meta or {})
 
-    rec = _Recorder(n + 1)
+    rec = _Recorder(n + 1, robot.n_active, robot.task_dim)
+    n_a = robot.n_active
     a = rec.a
     bar = _progress(progress, n)
     start = time.perf_counter()
@@ -289,7 +339,7 @@ def simulate(
             q_a, qd_a = plant.measure()
             ref = table.sample(k) if table is not None else None
             tau = np.asarray(controller.step(t, q_a, qd_a, ref), dtype=float)
-            if tau.shape != (3,) or not math.isfinite(sum(tau.tolist())):
+            if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
                 raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
             rec.k = k
             a["t"][k] = t

@@ -4,13 +4,14 @@ Every law of the paper has the form ``tau_a = M_a u + C_a qd_a`` with the
 controller's *nominal* model: CTC (eq. 60) with ``u = qdd_da + Kv edot + Kp
 e``, SCTC (eq. 61) and ASCTC (eq. 37, where ``tau_cp + tau_er = M_a (rho_hat
 + theta_hat)``) with their own ``u``. So one call of the projected inverse
-dynamics, ``robot.projected_inverse_dynamics(q, qd_a, u)``, gives the
-torque, without forming ``M_a`` or ``C_a``.
+dynamics of the nominal robot (:meth:`planar_pm.core.State.inverse_dynamics`)
+gives the effort, without forming ``M_a`` or ``C_a``, for any robot.
 
 The controller measures ``q_a`` only; it closes the loops itself by forward
 kinematics of the nominal robot, starting from a linear extrapolation of its
-last two poses (one control period ahead), which keeps Newton to one or two
-steps and on the assembly mode of the start.
+last two full configurations (one control period ahead), which keeps Newton
+to one or two steps and on the assembly mode of the start. It computes on
+its own :class:`planar_pm.core.RobotData`, never the plant's.
 """
 
 from __future__ import annotations
@@ -20,16 +21,18 @@ import math
 import numpy as np
 
 from planar_pm.controllers.base import Controller
+from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
-from planar_pm.robot import Robot
 
 
-def gain(name: str, value: object) -> np.ndarray:
-    """A positive diagonal gain: a number or three, as a (3,) array."""
+def gain(name: str, value: object, n: int = 3) -> np.ndarray:
+    """A positive diagonal gain: a number or ``n``, as an (n,) array."""
+    if isinstance(value, bool):
+        raise InvalidParametersError(name, value, f"expected a number or {n} numbers")
     try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number or three numbers") from None
+        raise InvalidParametersError(name, value, f"expected a number or {n} numbers") from None
     if not (np.isfinite(arr).all() and (arr > 0).all()):
         raise InvalidParametersError(name, value, "gains must be > 0 and finite")
     return arr
@@ -37,6 +40,8 @@ def gain(name: str, value: object) -> np.ndarray:
 
 def positive(name: str, value: float, allow_zero: bool = False) -> float:
     """A positive (or non-negative) finite scalar."""
+    if isinstance(value, bool):
+        raise InvalidParametersError(name, value, "expected a number")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -47,32 +52,44 @@ def positive(name: str, value: float, allow_zero: bool = False) -> float:
 
 
 class ComputedTorque(Controller):
-    """Base of CTC, SCTC and ASCTC: the nominal robot, gains, pose tracking."""
+    """Base of CTC, SCTC and ASCTC: the nominal robot, gains, configuration tracking.
 
-    def __init__(self, robot: Robot, Kp: object, Kv: object, dt: float) -> None:
+    Args:
+        robot: The controller's nominal robot (any :class:`planar_pm.ParallelRobot`).
+        Kp, Kv: Gains, a number or one per actuated joint; ``None``: the
+            robot kind's default (:attr:`planar_pm.ParallelRobot.defaults`).
+        dt: Sampling period [s].
+    """
+
+    def __init__(self, robot: ParallelRobot, Kp: object, Kv: object, dt: float) -> None:
         super().__init__(dt)
-        if not isinstance(robot, Robot):
-            raise InvalidParametersError("robot", robot, "expected a planar_pm.Robot")
+        if not isinstance(robot, ParallelRobot):
+            raise InvalidParametersError("robot", robot, "expected a planar_pm robot")
         self.robot = robot
-        self.Kp = gain("Kp", Kp)
-        self.Kv = gain("Kv", Kv)
-        self._X1: np.ndarray | None = None
-        self._X2: np.ndarray | None = None
+        self.n = robot.n_active
+        d = robot.defaults
+        self.Kp = gain("Kp", d.Kp if Kp is None else Kp, self.n)
+        self.Kv = gain("Kv", d.Kv if Kv is None else Kv, self.n)
+        self._data = robot.create_data()
+        self._q1: np.ndarray | None = None
+        self._q2: np.ndarray | None = None
 
     def reset(self) -> None:
-        """Forget the tracked poses."""
-        self._X1 = self._X2 = None
+        """Forget the tracked configurations."""
+        self._q1 = self._q2 = None
 
     def guess(self) -> np.ndarray | None:
-        """Where forward kinematics starts: the last pose, extrapolated one period."""
-        if self._X1 is None:
+        """Where forward kinematics starts: the last configuration, extrapolated one period."""
+        if self._q1 is None:
             return None
-        if self._X2 is None:
-            return self._X1
-        return 2.0 * self._X1 - self._X2
+        if self._q2 is None:
+            return self._q1
+        return 2.0 * self._q1 - self._q2
 
     def torque(self, q_a: np.ndarray, qd_a: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``M_a u + C_a qd_a`` of the nominal model at the measured state."""
-        tau, X = self.robot.inverse_dynamics_and_pose(q_a, qd_a, u, self.guess())
-        self._X2, self._X1 = self._X1, X
+        """``M_a u + C_a qd_a + g_a`` of the nominal model at the measured state."""
+        tau, q = self.robot.inverse_dynamics_and_configuration(
+            q_a, qd_a, u, q_guess=self.guess(), data=self._data
+        )
+        self._q2, self._q1 = self._q1, q
         return tau

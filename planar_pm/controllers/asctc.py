@@ -6,10 +6,10 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from planar_pm.controllers._computed_torque import positive
-from planar_pm.controllers.rbf import RBFBank
+from planar_pm.controllers.rbf import RBFBank, grid_centers
 from planar_pm.controllers.sctc import SCTC
+from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
-from planar_pm.robot import Robot
 from planar_pm.trajectory import ReferenceSample
 
 
@@ -53,14 +53,18 @@ class ASCTC(SCTC):
     2 that the laws do not cancel); the laws are unchanged.
 
     Args:
-        robot: The controller's nominal robot.
+        robot: The controller's nominal robot. One network and one error
+            compensator per actuated joint, as the paper has per joint.
         Kp, Kv, sigma: As :class:`SCTC` (paper: 50, 25, 0.1).
-        mu: Learning rate of the weights (paper: 0.0015), a number or three.
+        mu: Learning rate of the weights, a number or one per joint
+            (default: the kind's; the paper's 0.0015).
         eta: Learning rate of the error compensators (paper: 0.01).
         w0: Initial weights (paper: 0.01).
-        width: RBF width ``m`` of eq. 41 (not in the paper; default 0.25,
-            the grid spacing).
-        centers: RBF centres (L, 2); default the paper's 5x5 grid.
+        width: RBF width ``m`` of eq. 41, in the actuated coordinates' units
+            (not in the paper; default the kind's: 0.25, the grid spacing,
+            for the paper's robot).
+        centers: RBF centres (L, 2); default the kind's 5x5 grid (the
+            paper's for the 3-RRR).
         Q: ``Q_i`` of eq. 55 (2, 2), positive definite (default identity).
         dt: Sampling period [s].
     """
@@ -69,22 +73,39 @@ class ASCTC(SCTC):
 
     def __init__(
         self,
-        robot: Robot,
-        Kp: object = 50.0,
-        Kv: object = 25.0,
-        sigma: float = 0.1,
-        mu: object = 0.0015,
-        eta: object = 0.01,
-        w0: float = 0.01,
-        width: float = 0.25,
+        robot: ParallelRobot,
+        Kp: object = None,
+        Kv: object = None,
+        sigma: float | None = None,
+        mu: object = None,
+        eta: object = None,
+        w0: float | None = None,
+        width: float | None = None,
         centers: np.ndarray | None = None,
         Q: np.ndarray | None = None,
         dt: float = 1e-3,
     ) -> None:
-        self.rbf = RBFBank(centers=centers, width=width, n=3, w0=w0)
+        if not isinstance(robot, ParallelRobot):
+            raise InvalidParametersError("robot", robot, "expected a planar_pm robot")
+        d = robot.defaults
+        n = robot.n_active
+        self.rbf = RBFBank(
+            centers=grid_centers(d.rbf_grid) if centers is None else centers,
+            width=d.rbf_width if width is None else width,
+            n=n,
+            w0=d.w0 if w0 is None else w0,
+        )
+        w0 = self.rbf.w0
         super().__init__(robot, Kp, Kv, sigma, dt)
-        self.mu = np.broadcast_to(np.asarray(mu, dtype=float), (3,)).copy()
-        self.eta = np.broadcast_to(np.asarray(eta, dtype=float), (3,)).copy()
+        mu = d.mu if mu is None else mu
+        eta = d.eta if eta is None else eta
+        try:
+            self.mu = np.broadcast_to(np.asarray(mu, dtype=float), (n,)).copy()
+            self.eta = np.broadcast_to(np.asarray(eta, dtype=float), (n,)).copy()
+        except (TypeError, ValueError):
+            raise InvalidParametersError(
+                "mu/eta", (mu, eta), f"expected a number or {n} numbers"
+            ) from None
         for name, v in (("mu", self.mu), ("eta", self.eta)):
             if not (np.isfinite(v).all() and (v >= 0).all()):
                 raise InvalidParametersError(name, v, "learning rates must be >= 0 and finite")
@@ -92,8 +113,8 @@ class ASCTC(SCTC):
         if Qm.shape != (2, 2) or not np.allclose(Qm, Qm.T) or np.linalg.eigvalsh(Qm).min() <= 0:
             raise InvalidParametersError("Q", Q, "expected a symmetric positive definite 2x2")
         self.Q = Qm
-        self.P = np.array([lyapunov_P(self.Kp[i], self.Kv[i], Qm) for i in range(3)])
-        #: ``P_i B_i`` (3, 2): the second column of each ``P_i``.
+        self.P = np.array([lyapunov_P(self.Kp[i], self.Kv[i], Qm) for i in range(n)])
+        #: ``P_i B_i`` (n, 2): the second column of each ``P_i``.
         self._PB = self.P[:, :, 1].copy()
         positive("w0", abs(w0), allow_zero=True)
 
@@ -101,9 +122,9 @@ class ASCTC(SCTC):
         """Integral, weights and compensators back to their initial values."""
         super().reset()
         self.rbf.reset()
-        self.theta_hat = np.zeros(3)
-        self.rho_hat = np.zeros(3)
-        self.s = np.zeros(3)
+        self.theta_hat = np.zeros(self.n)
+        self.rho_hat = np.zeros(self.n)
+        self.s = np.zeros(self.n)
 
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
@@ -123,7 +144,7 @@ class ASCTC(SCTC):
         return tau
 
     def signals(self) -> dict[str, np.ndarray]:
-        """SCTC's, plus ``weights`` (3, L), ``rho_hat``, ``theta_hat``, ``XPB`` (3,)."""
+        """SCTC's, plus ``weights`` (n, L), ``rho_hat``, ``theta_hat``, ``XPB`` (n,)."""
         out = super().signals()
         out.update(
             weights=self.rbf.weights,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from planar_pm.controllers._computed_torque import ComputedTorque
+from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
-from planar_pm.robot import Robot
 from planar_pm.trajectory import ReferenceSample
 
 
@@ -22,16 +22,19 @@ class CTC(ComputedTorque):
 
     Args:
         robot: The controller's nominal robot.
-        Kp: Proportional gain [1/s^2], a number or three (paper: 50).
-        Kv: Derivative gain [1/s], a number or three (paper: 25).
+        Kp: Proportional gain [1/s^2], a number or one per actuated joint
+            (default: the robot kind's; the paper's 50).
+        Kv: Derivative gain [1/s] (default: the kind's; the paper's 25).
         dt: Sampling period [s].
     """
 
     name = "ctc"
 
-    def __init__(self, robot: Robot, Kp: object = 50.0, Kv: object = 25.0, dt: float = 1e-3):
+    def __init__(
+        self, robot: ParallelRobot, Kp: object = None, Kv: object = None, dt: float = 1e-3
+    ) -> None:
         super().__init__(robot, Kp, Kv, dt)
-        self._e = np.zeros(3)
+        self._e = np.zeros(self.n)
 
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
@@ -45,5 +48,5 @@ class CTC(ComputedTorque):
         return self.torque(q_a, qd_a, u)
 
     def signals(self) -> dict[str, np.ndarray]:
-        """``e``: the tracking error used (3,)."""
+        """``e``: the tracking error used (n_a,)."""
         return {"e": self._e}

@@ -32,7 +32,7 @@ class RBFBank:
     Args:
         centers: Centre vectors (L, d); default the paper's 5x5 grid.
         width: ``m`` of eq. 41 (the paper does not give it), > 0.
-        n: Number of networks (3, one per active joint).
+        n: Number of networks (one per actuated joint).
         w0: Initial weights, all entries (the paper: 0.01).
     """
 

@@ -5,22 +5,36 @@ from __future__ import annotations
 import numpy as np
 
 from planar_pm.controllers._computed_torque import ComputedTorque, positive
+from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
-from planar_pm.robot import Robot
 from planar_pm.trajectory import ReferenceSample
 
-_NEXT = np.array([1, 2, 0])
-_PREV = np.array([2, 0, 1])
+_RING: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _ring(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the next and previous joint on the ring of ``n`` joints."""
+    if n not in _RING:
+        k = np.arange(n)
+        _RING[n] = ((k + 1) % n, (k - 1) % n)
+    return _RING[n]
 
 
 def sync_errors(e: np.ndarray) -> np.ndarray:
-    """Synchronization errors, eq. 33: ``(e1 - e2, e2 - e3, e3 - e1)``."""
-    return e - e[..., _NEXT]
+    """Synchronization errors, eq. 33, on the ring of the n joints: ``eps_i = e_i - e_{i+1}``.
+
+    For three joints ``(e1 - e2, e2 - e3, e3 - e1)`` as printed; for two,
+    ``(e1 - e2, e2 - e1)``; the last joint's successor is the first.
+    """
+    return e - e[..., _ring(e.shape[-1])[0]]
 
 
 def coupling(eps: np.ndarray) -> np.ndarray:
-    """``Delta epsilon`` of eqs. 34-36: ``(eps1 - eps3, eps2 - eps1, eps3 - eps2)``."""
-    return eps - eps[..., _PREV]
+    """``Delta epsilon`` of eqs. 34-36 on the ring: ``eps_i - eps_{i-1}``.
+
+    For three joints ``(eps1 - eps3, eps2 - eps1, eps3 - eps2)`` as printed.
+    """
+    return eps - eps[..., _ring(eps.shape[-1])[1]]
 
 
 class SCTC(ComputedTorque):
@@ -47,9 +61,9 @@ class SCTC(ComputedTorque):
 
     Args:
         robot: The controller's nominal robot.
-        Kp: Proportional gain (paper: 50).
-        Kv: Derivative gain (paper: 25).
-        sigma: Coupling gain ``sigma`` [1/s] (paper: 0.1), >= 0.
+        Kp: Proportional gain (default: the robot kind's; the paper's 50).
+        Kv: Derivative gain (default: the kind's; the paper's 25).
+        sigma: Coupling gain ``sigma`` [1/s], >= 0 (default: the kind's; the paper's 0.1).
         dt: Sampling period [s].
     """
 
@@ -57,23 +71,23 @@ class SCTC(ComputedTorque):
 
     def __init__(
         self,
-        robot: Robot,
-        Kp: object = 50.0,
-        Kv: object = 25.0,
-        sigma: float = 0.1,
+        robot: ParallelRobot,
+        Kp: object = None,
+        Kv: object = None,
+        sigma: float | None = None,
         dt: float = 1e-3,
     ) -> None:
         super().__init__(robot, Kp, Kv, dt)
-        self.sigma = positive("sigma", sigma, allow_zero=True)
+        self.sigma = positive("sigma", robot.defaults.sigma if sigma is None else sigma, True)
         self.reset()
 
     def reset(self) -> None:
         """Zero the integral of eq. 34."""
         super().reset()
-        self._integral = np.zeros(3)
-        self.e_star = np.zeros(3)
-        self.e_star_dot = np.zeros(3)
-        self.eps = np.zeros(3)
+        self._integral = np.zeros(self.n)
+        self.e_star = np.zeros(self.n)
+        self.e_star_dot = np.zeros(self.n)
+        self.eps = np.zeros(self.n)
 
     def coupled_errors(
         self, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
@@ -102,5 +116,5 @@ class SCTC(ComputedTorque):
         return self.torque(q_a, qd_a, qdd_r + self.Kv * e_star_dot + self.Kp * e_star)
 
     def signals(self) -> dict[str, np.ndarray]:
-        """``e_star``, ``e_star_dot`` (eq. 34) and ``eps`` (eq. 33), each (3,)."""
+        """``e_star``, ``e_star_dot`` (eq. 34) and ``eps`` (eq. 33), each (n_a,)."""
         return {"e_star": self.e_star, "e_star_dot": self.e_star_dot, "eps": self.eps}

@@ -33,7 +33,8 @@ class KindRobot(ParallelRobot):
         params: The kind's parameters (default: its ``default()``).
     """
 
-    params_type: ClassVar[type]
+    params_type: ClassVar[Any]
+    params: Any
     robot_name: ClassVar[str] = "robot"
 
     def __init__(self, params: Any = None) -> None:

@@ -657,12 +657,17 @@ class FiveBarRobot(KindRobot):
 
     @property
     def defaults(self) -> KindDefaults:
-        """The paper's gains; friction 0.1 N m + 0.05 N m s/rad; a circle about home."""
+        """The paper's gains and RBF grid; friction 5 mN m + 4 mN m s/rad; a circle about home.
+
+        The friction keeps the paper's ratio of friction to actuated inertia
+        (0.5 N m against ``M_a`` of about 2.3 kg m^2 on the 3-RRR; ``M_a`` is
+        about 0.025 kg m^2 here).
+        """
         from planar_pm.trajectory import Circle
 
         x, y = self.params.home
         return KindDefaults(
-            friction=(0.1, 0.05, 0.0),
+            friction=(0.005, 0.004, 0.0),
             start=(x + 0.04 + 0.002, y - 0.002),
             demo=Circle(center=(x, y), radius=0.04, omega=math.pi / 2.0, phi=None),
             demo_duration=8.0,

@@ -675,7 +675,13 @@ class RPR3Robot(KindRobot):
 
     @property
     def defaults(self) -> KindDefaults:
-        """Gains as the paper's; friction 2 N + 5 N s/m per leg; RBF centres in metres."""
+        """The paper's gains; friction 0.75 N + 0.6 N s/m per leg; RBF centres in metres.
+
+        The friction keeps the paper's ratio of friction to actuated inertia
+        (0.5 N m, 0.4 N m s/rad against ``M_a`` of about 2.3 kg m^2 on the
+        3-RRR; ``M_a`` is about 3.4 kg here). The RBF grid spans +-5 mm and
+        +-5 mm/s (the joint errors are millimetres), width 2.5 mm.
+        """
         from planar_pm.trajectory import Circle
 
         x, y, phi = self.params.home
@@ -688,7 +694,7 @@ class RPR3Robot(KindRobot):
             w0=0.01,
             rbf_width=0.0025,
             rbf_grid=(-0.005, -0.0025, 0.0, 0.0025, 0.005),
-            friction=(2.0, 5.0, 0.0),
+            friction=(0.75, 0.6, 0.0),
             start=(x + 0.05 + 0.002, y - 0.002, phi),
             demo=Circle(center=(x, y), radius=0.05, omega=math.pi / 3.0, phi=phi),
             demo_duration=8.0,

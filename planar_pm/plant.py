@@ -16,8 +16,8 @@ the open chain of its own robot with Pinocchio's constrained dynamics,
 declaration, :class:`planar_pm.ConstrainedDynamics`; for the 3-RRR three 3-D
 point constraints ``tip_i = C_i``, the redundant z rows handled by its
 proximal solver), plus friction and a disturbance at the actuated joints
-(the paper's eqs. 28, 63), and optional effort limits. Integration is fixed-step RK4 with the torque held over the
-step.
+(the paper's eqs. 28, 63), and optional effort limits. Integration is
+fixed-step RK4 with the torque held over the step.
 
 Drift control: the acceleration-level constraint ``G qdd = -Gdot qd`` is
 exact, so RK4 keeps the loops closed to its truncation error; Baumgarte

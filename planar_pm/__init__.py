@@ -1,8 +1,6 @@
 """planar_pm: model-based control of planar parallel manipulators on Pinocchio."""
 
-from planar_pm.analytic import AnalyticDynamics, AnalyticModel, KinematicJacobians
-from planar_pm.constrained import ConstrainedDynamics
-from planar_pm.controllers import ASCTC, CTC, SCTC, Controller, OpenLoop
+from planar_pm.control import ASCTC, CTC, SCTC, Controller, OpenLoop
 from planar_pm.core import (
     KindDefaults,
     LoopDeclaration,
@@ -11,7 +9,8 @@ from planar_pm.core import (
     SingularityMargins,
     State,
 )
-from planar_pm.dynamics import ActiveDynamics
+from planar_pm.core.constrained import ConstrainedDynamics
+from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.errors import (
     AssemblyError,
     ConfigError,
@@ -27,13 +26,14 @@ from planar_pm.errors import (
     UnreachablePoseError,
     UrdfError,
 )
-from planar_pm.friction import Friction
-from planar_pm.params import RobotParams
-from planar_pm.plant import ConstantDisturbance, Plant, StepDisturbance
-from planar_pm.robot import Robot, SingularityMeasures
 from planar_pm.robots import load_robot, robot_from_spec
-from planar_pm.simulation import SimResult, simulate
-from planar_pm.trajectory import (
+from planar_pm.robots.rrr3.analytic import AnalyticDynamics, AnalyticModel, KinematicJacobians
+from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots.rrr3.robot import Robot, SingularityMeasures
+from planar_pm.sim.friction import Friction
+from planar_pm.sim.plant import ConstantDisturbance, Plant, StepDisturbance
+from planar_pm.sim.simulation import SimResult, simulate
+from planar_pm.sim.trajectory import (
     Circle,
     FunctionTrajectory,
     JointReference,
@@ -45,6 +45,39 @@ from planar_pm.trajectory import (
 )
 
 __version__ = "0.2.0.dev0"
+
+#: Module names from before the package was split into core/robots/control/
+#: sim/viz/app: ``planar_pm.robot`` etc. still import (each file is an alias),
+#: and ``planar_pm.<name>`` resolves on first use.
+_MOVED = (
+    "analytic",
+    "cli",
+    "config",
+    "constrained",
+    "controllers",
+    "dynamics",
+    "experiments",
+    "figures",
+    "friction",
+    "kinematics",
+    "params",
+    "plant",
+    "robot",
+    "simulation",
+    "trajectory",
+    "urdf",
+    "visualization",
+)
+
+
+def __getattr__(name: str) -> object:
+    """Resolve the moved module names (PEP 562)."""
+    if name in _MOVED:
+        import importlib
+
+        return importlib.import_module(f"planar_pm.{name}")
+    raise AttributeError(f"module 'planar_pm' has no attribute {name!r}")
+
 
 __all__ = [
     "ASCTC",

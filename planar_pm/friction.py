@@ -1,87 +1,9 @@
-"""Joint friction: Coulomb plus viscous, as the paper's eq. 63.
+"""Alias of :mod:`planar_pm.sim.friction`.
 
-The paper puts friction at the active joints only (eq. 63, in the plant);
-``F_o`` of eq. 17 then has zeros in its passive and platform entries and
-``F_a = W^T F_o`` (eq. 27) is the active-joint friction itself. The rigid
-model of :meth:`planar_pm.Robot.inverse_dynamics` is frictionless; friction is
-this separate, named model that the caller or the plant adds.
+The module moved there; this name keeps working.
 """
 
-from __future__ import annotations
+import importlib
+import sys
 
-import math
-from dataclasses import dataclass
-
-import numpy as np
-
-from planar_pm.errors import InvalidParametersError
-
-
-@dataclass(frozen=True)
-class Friction:
-    r"""Coulomb + viscous friction torque at the active joints (eq. 63).
-
-    .. math::
-
-        F_{ai} = f_c \, \mathrm{sgn}(\dot q_{ai}) + f_v \, \dot q_{ai}
-
-    ``sgn`` is the exact sign when ``smoothing == 0`` (the text), else the
-    saturation ``clip(qd / smoothing, -1, 1)`` (the authors' Simulink model,
-    width 0.01 rad/s), which keeps a fixed-step integrator from chattering.
-
-    Attributes:
-        coulomb: Coulomb level ``f_c`` [N m], >= 0.
-        viscous: Viscous coefficient ``f_v`` [N m s/rad], >= 0.
-        smoothing: Width of the saturation replacing ``sgn`` [rad/s], >= 0.
-    """
-
-    coulomb: float = 0.5
-    viscous: float = 0.4
-    smoothing: float = 0.0
-
-    def __post_init__(self) -> None:
-        """Validate the coefficients."""
-        for name in ("coulomb", "viscous", "smoothing"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise InvalidParametersError(name, v, "must be a finite number >= 0")
-            object.__setattr__(self, name, float(v))
-
-    @classmethod
-    def paper(cls) -> Friction:
-        """Eq. 63 as printed: ``0.5 sgn(qd) + 0.4 qd``, exact sign."""
-        return cls(0.5, 0.4, 0.0)
-
-    @classmethod
-    def authors(cls) -> Friction:
-        """The authors' model (paper-notes.md): ``0.4 sat(qd / 0.01) + 0.5 qd``."""
-        return cls(0.4, 0.5, 0.01)
-
-    @classmethod
-    def none(cls) -> Friction:
-        """No friction."""
-        return cls(0.0, 0.0, 0.0)
-
-    def scalar(self, qd: float) -> float:
-        """Friction torque [N m] of one joint at rate ``qd`` [rad/s] (the law itself)."""
-        if self.smoothing > 0.0:
-            s = qd / self.smoothing
-            s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
-        else:
-            s = 1.0 if qd > 0.0 else (-1.0 if qd < 0.0 else 0.0)
-        return self.coulomb * s + self.viscous * qd
-
-    def torque(self, qd_a: np.ndarray) -> np.ndarray:
-        """Friction torque ``F_a`` (3,) [N m] at joint rates ``qd_a`` [rad/s]."""
-        return np.array([self.scalar(float(w)) for w in np.asarray(qd_a, dtype=float)])
-
-    def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
-        """``F_o`` of eq. 17 (9,), paper order: friction at the active joints only."""
-        out = np.zeros(9)
-        out[:3] = self.torque(qd_a)
-        return out
-
-    def power(self, qd_a: np.ndarray) -> float:
-        """Power dissipated, ``F_a . qd_a`` [W], >= 0."""
-        qd = np.asarray(qd_a, dtype=float)
-        return float(self.torque(qd) @ qd)
+sys.modules[__name__] = importlib.import_module("planar_pm.sim.friction")

@@ -1,8 +1,8 @@
 """Deprecated: the loop closure moved to :mod:`planar_pm.core.closure` (generic).
 
 ``LU_PIVOT_RATIO`` and ``Factor`` are re-exported; the 3-RRR-only
-``LoopClosure`` is gone (its replacement, :class:`planar_pm.core.closure.Closure`,
-works for any declared loops on a caller-owned ``pin.Data``).
+``LoopClosure`` is gone: :class:`planar_pm.core.closure.Closure` works for any
+declared loops, on a caller-owned ``pin.Data``.
 """
 
 from __future__ import annotations

@@ -43,8 +43,8 @@ import pinocchio as pin
 
 from planar_pm._checks import as_vector
 from planar_pm.core.closure import Closure, Factor, LoopFrames, independent_rows
+from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
-from planar_pm.dynamics import ActiveDynamics
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,

@@ -27,8 +27,8 @@ from planar_pm.errors import InvalidInputError, MechanismError
 
 
 def _rrr3(params: Any = None) -> ParallelRobot:
-    from planar_pm.params import RobotParams
-    from planar_pm.robot import Robot
+    from planar_pm.robots.rrr3.params import RobotParams
+    from planar_pm.robots.rrr3.robot import Robot
 
     if params is None:
         return Robot.paper()
@@ -103,7 +103,7 @@ def load_robot(
         )
     decl = LoopDeclaration.from_yaml(loop_path)
     if decl.kind == "3-RRR":
-        from planar_pm.robot import Robot
+        from planar_pm.robots.rrr3.robot import Robot
 
         return Robot.from_urdf(path)
     return ParallelRobot.from_urdf(path, decl)

@@ -57,7 +57,7 @@ from planar_pm.errors import (
     UnreachablePoseError,
 )
 from planar_pm.robots._kind import KindRobot
-from planar_pm.urdf import (
+from planar_pm.robots.rrr3.urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
     _LINK_RADIUS,
@@ -663,7 +663,7 @@ class FiveBarRobot(KindRobot):
         (0.5 N m against ``M_a`` of about 2.3 kg m^2 on the 3-RRR; ``M_a`` is
         about 0.025 kg m^2 here).
         """
-        from planar_pm.trajectory import Circle
+        from planar_pm.sim.trajectory import Circle
 
         x, y = self.params.home
         return KindDefaults(

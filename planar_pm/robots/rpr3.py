@@ -54,7 +54,7 @@ from planar_pm.errors import (
     UnreachablePoseError,
 )
 from planar_pm.robots._kind import KindRobot
-from planar_pm.urdf import (
+from planar_pm.robots.rrr3.urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
     _PLATE_THICKNESS,
@@ -682,7 +682,7 @@ class RPR3Robot(KindRobot):
         3-RRR; ``M_a`` is about 3.4 kg here). The RBF grid spans +-5 mm and
         +-5 mm/s (the joint errors are millimetres), width 2.5 mm.
         """
-        from planar_pm.trajectory import Circle
+        from planar_pm.sim.trajectory import Circle
 
         x, y, phi = self.params.home
         return KindDefaults(

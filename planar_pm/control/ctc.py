@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from planar_pm.controllers._computed_torque import ComputedTorque
+from planar_pm.control._computed_torque import ComputedTorque
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
-from planar_pm.trajectory import ReferenceSample
+from planar_pm.sim.trajectory import ReferenceSample
 
 
 class CTC(ComputedTorque):

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from planar_pm.controllers._computed_torque import positive
-from planar_pm.controllers.rbf import RBFBank, grid_centers
-from planar_pm.controllers.sctc import SCTC
+from planar_pm.control._computed_torque import positive
+from planar_pm.control.rbf import RBFBank, grid_centers
+from planar_pm.control.sctc import SCTC
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
-from planar_pm.trajectory import ReferenceSample
+from planar_pm.sim.trajectory import ReferenceSample
 
 
 def lyapunov_P(kp: float, kv: float, Q: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ from collections.abc import Callable
 import numpy as np
 
 from planar_pm.errors import InvalidParametersError
-from planar_pm.trajectory import ReferenceSample
+from planar_pm.sim.trajectory import ReferenceSample
 
 
 class Controller(ABC):

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from planar_pm.controllers.base import Controller
+from planar_pm.control.base import Controller
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
 

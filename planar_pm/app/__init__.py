@@ -1,0 +1,1 @@
+"""The paper's reproduction app: presets and metrics, run configuration, command line."""

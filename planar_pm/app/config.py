@@ -1,0 +1,205 @@
+"""Run configuration: a preset, overridden by a TOML file and ``--set`` flags.
+
+Every setting has a dotted key; a TOML file uses the same keys as tables::
+
+    preset = "paper"          # the base: paper, authors, model_error
+    controller = "asctc"      # ctc, sctc, asctc (planar-pm simulate)
+    duration = 20.0           # [s]
+    dt = 0.001                # controller period [s]
+    sim_dt = 0.001            # plant step [s]
+
+    [trajectory]              # the circle of eq. 62
+    center = [0.49, 0.37]     # [m]
+    radius = 0.03             # [m]
+    omega = 1.0471975512      # [rad/s]
+    phi = 1.5707963268        # [rad]
+
+    [start]
+    X0 = [0.528, 0.368, 1.5707963268]   # [m, m, rad]; default A0 at phi
+
+    [plant]
+    payload_mass = 0.0        # [kg] on the platform, true robot only
+    payload_inertia = 0.0     # [kg m^2]
+    mass_scale = 1.0          # links' masses and inertias, true robot only
+    torque_limit = 0.0        # [N m], 0 = none
+    friction = {coulomb = 0.5, viscous = 0.4, smoothing = 0.0}
+    disturbance = {t0 = 0.5, torque = [0.001, 0.001, 0.001]}   # step, [s], [N m]
+
+    [controller_params]       # any of Kp, Kv, sigma, mu, eta, w0, width
+    Kp = 50.0
+
+Unknown keys and wrong types raise :class:`planar_pm.ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from planar_pm.app.experiments import CONTROLLERS, Preset, preset, presets
+from planar_pm.errors import ConfigError
+from planar_pm.sim.friction import Friction
+from planar_pm.sim.plant import StepDisturbance
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+FLOAT, VEC2, VEC3, STR = "number", "two numbers", "three numbers", "string"
+
+#: Every key a configuration may hold, with its type.
+SCHEMA: dict[str, str] = {
+    "preset": STR,
+    "controller": STR,
+    "duration": FLOAT,
+    "dt": FLOAT,
+    "sim_dt": FLOAT,
+    "trajectory.center": VEC2,
+    "trajectory.radius": FLOAT,
+    "trajectory.omega": FLOAT,
+    "trajectory.phi": FLOAT,
+    "start.X0": VEC3,
+    "plant.payload_mass": FLOAT,
+    "plant.payload_inertia": FLOAT,
+    "plant.mass_scale": FLOAT,
+    "plant.torque_limit": FLOAT,
+    "plant.friction.coulomb": FLOAT,
+    "plant.friction.viscous": FLOAT,
+    "plant.friction.smoothing": FLOAT,
+    "plant.disturbance.t0": FLOAT,
+    "plant.disturbance.torque": VEC3,
+    **{f"controller_params.{k}": FLOAT for k in ("Kp", "Kv", "sigma", "mu", "eta", "w0", "width")},
+}
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and key not in SCHEMA:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def check_value(key: str, value: Any, source: str) -> Any:
+    """``value`` checked against :data:`SCHEMA` for ``key`` (lists of numbers as floats)."""
+    if key not in SCHEMA:
+        raise ConfigError(key, source, f"unknown key. Known keys: {', '.join(SCHEMA)}")
+    kind = SCHEMA[key]
+
+    def number(v: Any) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(key, source, f"expected {kind}, got {v!r}")
+        return float(v)
+
+    if kind == STR:
+        if not isinstance(value, str):
+            raise ConfigError(key, source, f"expected a string, got {value!r}")
+        return value
+    if kind == FLOAT:
+        return number(value)
+    n = 2 if kind == VEC2 else 3
+    if not isinstance(value, list) or len(value) != n:
+        raise ConfigError(key, source, f"expected {kind}, got {value!r}")
+    return [number(v) for v in value]
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read and check a TOML configuration (flat dotted keys)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("", str(path), "no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("", str(path), f"not valid TOML: {exc}") from None
+    return {k: check_value(k, v, str(path)) for k, v in _flatten(data).items()}
+
+
+def parse_set(item: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` of ``--set``, the value in TOML syntax (``x=1.5``, ``v=[1, 2]``)."""
+    if "=" not in item:
+        raise ConfigError(item, "--set", "expected KEY=VALUE")
+    key, text = (s.strip() for s in item.split("=", 1))
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text  # a bare word is a string: --set controller=ctc
+    return key, check_value(key, value, "--set")
+
+
+def build(settings: dict[str, Any]) -> tuple[Preset, str]:
+    """The :class:`Preset` and controller name of checked ``settings``."""
+    base = preset(settings.get("preset", "paper"))
+    controller = settings.get("controller", "asctc")
+    if controller not in CONTROLLERS:
+        raise ConfigError(
+            "controller",
+            "settings",
+            f"unknown controller {controller!r}. Available: " + ", ".join(CONTROLLERS),
+        )
+    tr = base.trajectory
+    traj = {
+        k: settings[f"trajectory.{k}"]
+        for k in ("radius", "omega", "phi")
+        if f"trajectory.{k}" in settings
+    }
+    if "trajectory.center" in settings:
+        traj["center"] = tuple(settings["trajectory.center"])
+    trajectory = replace(tr, **traj) if traj else tr
+    fr = base.friction
+    friction = Friction(
+        settings.get("plant.friction.coulomb", fr.coulomb),
+        settings.get("plant.friction.viscous", fr.viscous),
+        settings.get("plant.friction.smoothing", fr.smoothing),
+    )
+    disturbance = base.disturbance
+    if "plant.disturbance.t0" in settings or "plant.disturbance.torque" in settings:
+        disturbance = StepDisturbance(
+            settings.get("plant.disturbance.t0", 0.0),
+            tuple(settings.get("plant.disturbance.torque", (0.0, 0.0, 0.0))),
+        )
+    plant_params = base.plant_params
+    if "plant.mass_scale" in settings:
+        plant_params = plant_params.with_scaled_links(settings["plant.mass_scale"])
+    if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:
+        plant_params = plant_params.with_payload(
+            settings.get("plant.payload_mass", 0.0), settings.get("plant.payload_inertia", 0.0)
+        )
+    kwargs = {k: dict(v) for k, v in base.controller_kwargs.items()}
+    own = {k.split(".", 1)[1]: v for k, v in settings.items() if k.startswith("controller_params.")}
+    if own:
+        kwargs[controller] = {**kwargs.get(controller, {}), **own}
+        allowed = {"ctc": {"Kp", "Kv"}, "sctc": {"Kp", "Kv", "sigma"}}.get(controller)
+        if allowed is not None:
+            extra = sorted(set(own) - allowed)
+            if extra:
+                raise ConfigError(
+                    "controller_params." + extra[0],
+                    "settings",
+                    f"not a parameter of {controller}. Available: {', '.join(sorted(allowed))}",
+                )
+    p = replace(
+        base,
+        name=settings.get("preset", base.name),
+        trajectory=trajectory,
+        duration=settings.get("duration", base.duration),
+        dt=settings.get("dt", base.dt),
+        sim_dt=settings.get("sim_dt", settings.get("dt", base.sim_dt)),
+        friction=friction,
+        disturbance=disturbance,
+        plant_params=plant_params,
+        controller_kwargs=kwargs,
+        torque_limit=settings.get("plant.torque_limit", base.torque_limit) or None,
+        start=tuple(settings["start.X0"]) if "start.X0" in settings else base.start,
+    )
+    return p, controller
+
+
+__all__ = ["SCHEMA", "build", "check_value", "load_toml", "parse_set", "presets"]

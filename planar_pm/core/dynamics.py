@@ -1,0 +1,118 @@
+r"""Active-joint dynamics of the closed chain: the result object.
+
+The computation lives in the generic core (:class:`planar_pm.core.State`:
+``W``, ``Wdot``, ``M_a``, ``C_a``, ``g_a``, inverse and forward dynamics);
+this module holds what :meth:`planar_pm.Robot.active_dynamics` and
+:meth:`planar_pm.core.State.dynamics` return. The model is the paper's eq.
+27, with gravity,
+
+.. math::
+
+    M_a \ddot q_a + C_a \dot q_a + g_a + F_a = \tau_a,\qquad
+    M_a = W^T M_o W,\quad C_a = W^T M_o \dot W + W^T C_o W,\quad g_a = W^T g_o,
+
+with ``M_o`` from Pinocchio's CRBA, ``C_o`` from ``computeCoriolisMatrix``
+(the Christoffel form, so that ``Mdot_o - 2 C_o`` is skew and hence
+``Mdot_a - 2 C_a`` too: property 2 of the paper), ``g_o`` from
+``computeGeneralizedGravity`` and ``W``, ``Wdot`` from the loop-closure
+constraints (:mod:`planar_pm.core.closure`). Friction ``F_a`` is a separate
+model, :class:`planar_pm.Friction`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from planar_pm.core.robot import State
+
+
+@dataclass(frozen=True)
+class ActiveDynamics:
+    """The closed chain's dynamics projected onto the active joints, at one state.
+
+    Attributes:
+        q: Open-chain configuration (nq,), loop closed: the 3-RRR's
+            :meth:`planar_pm.Robot.active_dynamics` gives the paper order
+            ``[q_a, q_p, X]``, :meth:`planar_pm.core.State.dynamics` Pinocchio's.
+        qd: Open-chain velocity ``W qd_a`` (nv,), same order.
+        qd_a: Active joint rates (n_a,) [rad/s or m/s].
+        W: ``dq/dq_a`` (nv, n_a), eq. 19 (corrected) for the 3-RRR.
+        Wdot: Its time derivative (nv, n_a) along ``qd``.
+        M: ``M_a = W^T M_o W`` (n_a, n_a) [kg m^2 or kg], eq. 27.
+        C: ``C_a = W^T M_o Wdot + W^T C_o W`` (n_a, n_a), eq. 27.
+        g: ``g_a = W^T g_o`` (n_a,) [N m or N]; zero for a horizontal robot.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qd_a: np.ndarray
+    W: np.ndarray
+    Wdot: np.ndarray
+    M: np.ndarray
+    C: np.ndarray
+    _M_o: np.ndarray = field(repr=False)
+    _C_o: np.ndarray = field(repr=False)
+    _index: np.ndarray = field(repr=False)
+    g: np.ndarray | None = None
+
+    @classmethod
+    def of(cls, state: State, index: np.ndarray | None = None) -> ActiveDynamics:
+        """The dynamics at a :class:`planar_pm.core.State`; ``index`` reorders rows.
+
+        ``index[k]`` is the Pinocchio index of output coordinate ``k`` (the
+        3-RRR's :attr:`planar_pm.Robot.pinocchio_index` for the paper order).
+        """
+        r = state.robot
+        idx = np.arange(r.nv) if index is None else np.asarray(index)
+        W, Wd = state.W, state.Wdot
+        v = state._need_v()
+        M = state.M_o
+        C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
+        MW = M @ W
+        M_a = W.T @ MW
+        C_a = MW.T @ Wd + W.T @ (C @ W)
+        g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
+        assert state.qd_a is not None
+        return cls(
+            q=state.q[idx],
+            qd=v[idx],
+            qd_a=state.qd_a,
+            W=W[idx],
+            Wdot=Wd[idx],
+            M=M_a,
+            C=C_a,
+            _M_o=M.copy(),
+            _C_o=C,
+            _index=idx,
+            g=g,
+        )
+
+    @property
+    def bias(self) -> np.ndarray:
+        """``C_a qd_a`` (n_a,): Coriolis and centrifugal efforts."""
+        return self.C @ self.qd_a
+
+    @property
+    def M_o(self) -> np.ndarray:
+        """Open-chain inertia matrix (nv, nv), in the order of ``q`` (eq. 15, CRBA)."""
+        return self._M_o[np.ix_(self._index, self._index)]
+
+    @property
+    def C_o(self) -> np.ndarray:
+        """Open-chain Coriolis matrix (nv, nv), in the order of ``q`` (eq. 16, Christoffel)."""
+        return self._C_o[np.ix_(self._index, self._index)]
+
+    @property
+    def kinetic_energy(self) -> float:
+        """``T = qd_a^T M_a qd_a / 2`` [J]."""
+        return 0.5 * float(self.qd_a @ self.M @ self.qd_a)
+
+    def torque(self, qdd_a: np.ndarray) -> np.ndarray:
+        """``M_a qdd_a + C_a qd_a + g_a`` (n_a,) (frictionless eq. 27 with gravity)."""
+        tau = self.M @ np.asarray(qdd_a, dtype=float) + self.bias
+        return tau if self.g is None else tau + self.g

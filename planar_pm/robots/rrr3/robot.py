@@ -1,0 +1,804 @@
+"""The paper's 3-RRR: a robot kind over the generic core, with the paper-order API.
+
+:class:`Robot` is :class:`planar_pm.core.ParallelRobot` for the URDF of
+:mod:`planar_pm.urdf` with its three loops (``leg{i}_tip`` = ``platform_c{i}``,
+3d) and task frame ``platform`` (``X = (x_P, y_P, phi)``). The generic core
+does the closure, the W-projection and the dynamics; this kind adds
+
+* closed-form fast paths: inverse kinematics (eq. 5, both elbow branches),
+  the scalar Newton forward kinematics on eq. 1, and the reference motion
+  from the corrected formulas (:class:`planar_pm.AnalyticModel`);
+* the paper's order ``q = [q_a, q_p, X]`` for its helpers (one explicit map,
+  :attr:`Robot.pinocchio_index`, built from joint names), the paper's
+  Jacobians (from Pinocchio frames and from the formulas), its singularity
+  measures and workspace check.
+
+Helpers that take or return 9-vectors use the paper's order; the generic
+methods inherited from the core (``state``, ``full_configuration``,
+``pose_configuration``, ``task_pose``, ``loop_residual``, ...) use
+Pinocchio's order, and take a full configuration only as ``q_guess=``/``q``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from planar_pm._checks import as_modes, as_vector
+from planar_pm.core.dynamics import ActiveDynamics
+from planar_pm.core.loops import Loop, LoopDeclaration
+from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
+from planar_pm.errors import (
+    AssemblyError,
+    InvalidInputError,
+    MechanismError,
+    ReferencePathError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+    UrdfError,
+)
+from planar_pm.robots.rrr3 import kinematics
+from planar_pm.robots.rrr3.analytic import AnalyticModel, KinematicJacobians
+from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots.rrr3.urdf import (
+    ACTIVE_JOINTS,
+    PAPER_JOINT_ORDER,
+    PAPER_URDF,
+    PLATFORM_FRAMES,
+    TIP_FRAMES,
+    generate_platform_mesh_text,
+    generate_urdf_text,
+    read_params,
+)
+
+#: Default threshold on ``|sin q_p|`` below which a leg is serial-singular.
+SERIAL_THRESHOLD = 0.05
+#: Default threshold on the inverse condition number of the scaled ``J_z1``.
+PARALLEL_THRESHOLD = 0.05
+#: ``|sin q_p|`` below which ``J_oz = J_o^-1 J_z1`` is numerically meaningless:
+#: ``q_p`` from ``acos`` near +-1 is only accurate to ~sqrt(eps) = 1.5e-8.
+NUMERICAL_SINGULARITY = 1e-6
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class SingularityMeasures:
+    """How far a configuration is from the two kinds of singularity.
+
+    Attributes:
+        serial: ``|sin q_pi|`` per leg, (3,), in [0, 1]. ``J_o = diag(l1 sin
+            q_p)`` (eq. 10) is singular when a leg is stretched or folded
+            (``q_p = 0`` or ``pi``): there ``J_oz`` (eq. 13) blows up.
+        parallel: Inverse condition number of ``J_z1`` (eq. 9) with its
+            third column divided by the mean platform radius, so that all
+            columns are dimensionless; in [0, 1], 0 where the platform gains
+            a degree of freedom and forward kinematics (Newton on ``J_z1``)
+            fails.
+        det_J_o: ``det J_o`` [m^3].
+        det_J_z1: ``det J_z1`` [m].
+    """
+
+    serial: np.ndarray
+    parallel: float
+    det_J_o: float
+    det_J_z1: float
+
+
+#: The 3-RRR's loop declaration (``urdf/planar_3rrr.yaml`` is its file).
+LOOPS = LoopDeclaration(
+    loops=tuple(Loop(t, c, "3d") for t, c in zip(TIP_FRAMES, PLATFORM_FRAMES)),
+    actuated=ACTIVE_JOINTS,
+    task_frame="platform",
+    task_coordinates=("x", "y", "phi"),
+    kind="3-RRR",
+)
+
+
+class Robot(ParallelRobot):
+    """The paper's 3-RRR planar parallel manipulator (robot kind ``"3-RRR"``).
+
+    Build one with :meth:`paper`, :meth:`from_urdf`, :meth:`from_params` or
+    ``planar_pm.load_robot("3-RRR")``.
+
+    Attributes:
+        model: The Pinocchio model of the equivalent open chain (9 DOF).
+        params: The parameters read from the same URDF.
+        geometry: The kinematic parameters as numpy arrays.
+        urdf_path: The URDF file, or ``None`` for :meth:`from_params`.
+        pinocchio_index: ``pinocchio_index[k]`` is the Pinocchio index (in
+            ``q`` and ``v``) of paper coordinate ``k`` of ``[q_a, q_p, X]``.
+    """
+
+    kind = "3-RRR"
+
+    def __init__(
+        self,
+        model: pin.Model,
+        params: RobotParams,
+        *,
+        urdf_path: Path | None = None,
+        urdf_text: str | None = None,
+    ) -> None:
+        """Wrap a Pinocchio ``model`` built from the URDF of ``params``.
+
+        Prefer the constructors :meth:`paper`, :meth:`from_urdf`,
+        :meth:`from_params`; this one checks the model's structure.
+
+        Raises:
+            UrdfError: The model lacks the expected joints or frames.
+        """
+        source = str(urdf_path) if urdf_path is not None else "<generated>"
+        names = list(model.names)[1:]
+        missing = [n for n in PAPER_JOINT_ORDER if not model.existJointName(n)]
+        if missing or model.nq != 9 or model.nv != 9:
+            raise UrdfError(
+                source,
+                "expected exactly the 9 one-coordinate joints "
+                + ", ".join(PAPER_JOINT_ORDER)
+                + f" (Pinocchio found nq = {model.nq}, nv = {model.nv})",
+                missing=missing,
+                found=names,
+            )
+        index = []
+        for name in PAPER_JOINT_ORDER:
+            joint = model.joints[model.getJointId(name)]
+            if joint.nq != 1 or joint.nv != 1:
+                raise UrdfError(
+                    source,
+                    f"joint {name!r} must have one coordinate (a 'revolute' or "
+                    f"'prismatic' joint), Pinocchio gives {joint.shortname()} with "
+                    f"nq = {joint.nq}",
+                )
+            index.append(joint.idx_q)
+        frames = [f.name for f in model.frames]
+        missing = [f for f in TIP_FRAMES + PLATFORM_FRAMES if not model.existFrame(f)]
+        if missing:
+            raise UrdfError(source, "missing expected frames", missing=missing, found=frames)
+        if urdf_text is None and urdf_path is not None:
+            urdf_text = Path(urdf_path).read_text(encoding="utf-8")
+        try:
+            super().__init__(
+                model,
+                dataclasses.replace(LOOPS, source=source),
+                name="planar_3rrr",
+                urdf_text=urdf_text,
+                urdf_path=urdf_path,
+            )
+        except MechanismError as exc:  # pragma: no cover - the structure checks above
+            raise UrdfError(source, str(exc)) from exc
+        self.params = params
+        self.geometry = kinematics.Geometry.of(params)
+        #: The paper's closed-form model of the same parameters (reference path).
+        self.analytic = AnalyticModel(params)
+        self.pinocchio_index = np.array(index, dtype=int)
+        self.pinocchio_index.setflags(write=False)
+        self._pdata = model.createData()
+        self._tip_ids = [model.getFrameId(f) for f in TIP_FRAMES]
+        self._c_ids = [model.getFrameId(f) for f in PLATFORM_FRAMES]
+        self._active_ids = [model.getJointId(n) for n in PAPER_JOINT_ORDER[:3]]
+        #: inverse map: paper coordinate held at each Pinocchio index
+        self._paper_of_pin = [int(k) for k in np.argsort(self.pinocchio_index)]
+        self._ix = self.pinocchio_index[6:].copy()
+        A = self.geometry.A
+        self._home_pose = np.array([A[:, 0].mean(), A[:, 1].mean(), 0.0])
+
+    # -- construction ------------------------------------------------------
+
+    @classmethod
+    def paper(cls) -> Robot:
+        """The paper's robot, from the checked-in ``urdf/planar_3rrr.urdf``.
+
+        Outside a source checkout (a wheel does not carry ``urdf/``) the same
+        URDF is generated in memory from :meth:`RobotParams.paper`.
+        """
+        if not PAPER_URDF.is_file():
+            return cls.from_params(RobotParams.paper())
+        return cls.from_urdf(PAPER_URDF)
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, loops: object = None) -> Robot:
+        """Load a URDF of the equivalent open chain (see :mod:`planar_pm.urdf`).
+
+        The loops are the 3-RRR's own (``loops`` must be ``None``; for other
+        robots use :func:`planar_pm.load_robot` with a loop file).
+
+        Raises:
+            UrdfError: Unreadable file, or expected joints or frames missing.
+            InvalidParametersError: The file's values make no valid robot.
+        """
+        if loops is not None:
+            raise InvalidInputError(
+                "loops", loops, "the 3-RRR declares its own loops; use planar_pm.load_robot"
+            )
+        path = Path(path).resolve()
+        params = read_params(path)
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
+            raise UrdfError(str(path), f"Pinocchio cannot build a model: {exc}") from exc
+        return cls(model, params, urdf_path=path)
+
+    @classmethod
+    def from_params(cls, params: RobotParams) -> Robot:
+        """Build the robot of ``params`` without a file (URDF generated in memory).
+
+        Use it for model error: the plant's true robot and the controller's
+        nominal one are two parameter sets.
+        """
+        text = generate_urdf_text(params)
+        model = pin.buildModelFromXML(text)
+        return cls(model, params, urdf_text=text)
+
+    def __repr__(self) -> str:
+        src = self.urdf_path.name if self.urdf_path is not None else "generated"
+        return f"Robot({src}, mp={self.params.mp:g} kg, nq={self.model.nq})"
+
+    def spec(self) -> dict[str, Any]:
+        """The record of :func:`planar_pm.robot_from_spec`: kind and parameters."""
+        return {"kind": self.kind, "params": dataclasses.asdict(self.params)}
+
+    def _write_assets(self, directory: Path) -> None:
+        mesh = directory / "meshes" / "platform.stl"
+        mesh.parent.mkdir(parents=True, exist_ok=True)
+        mesh.write_text(generate_platform_mesh_text(self.params))
+
+    @property
+    def defaults(self) -> KindDefaults:
+        """The paper's settings: Kp = 50, Kv = 25, sigma = 0.1, ..., friction of eq. 63."""
+        from planar_pm.sim.trajectory import Circle
+
+        return KindDefaults(
+            friction=(0.5, 0.4, 0.0),
+            start=(0.528, 0.368, float(np.pi / 2)),
+            demo=Circle.paper(),
+            demo_duration=20.0,
+        )
+
+    @property
+    def home_pose(self) -> np.ndarray:
+        """Default guess of :meth:`forward_kinematics`: the base centroid, ``phi = 0``."""
+        return self._home_pose
+
+    @property
+    def home_configuration(self) -> np.ndarray:
+        """:attr:`home_pose` in the platform coordinates, zero elsewhere (nq,)."""
+        q = np.zeros(9)
+        q[self._ix] = self._home_pose
+        return q
+
+    # -- coordinate maps -----------------------------------------------------
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Paper order ``[q_a, q_p, X]`` (9,) to Pinocchio's ``q`` (or ``v``)."""
+        out = np.empty(9)
+        out[self.pinocchio_index] = q
+        return out
+
+    def from_pinocchio(self, q_pin: np.ndarray) -> np.ndarray:
+        """Pinocchio's ``q`` (or ``v``) to the paper order ``[q_a, q_p, X]``."""
+        return np.asarray(q_pin)[self.pinocchio_index]
+
+    # -- closed-form fast paths of the generic core ----------------------------
+
+    def _start(self, guess: object, q_guess: object) -> np.ndarray:
+        if q_guess is None and guess is not None:
+            q = np.zeros(9)
+            q[self._ix] = as_vector(guess, 3, "guess")
+            return q
+        return super()._start(guess, q_guess)
+
+    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`) from ``q_guess``'s X."""
+        return self._assemble_pin(q_a, q_guess.take(self._ix))[0]
+
+    def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
+        q_a, q_p = self._ik(X, as_modes(modes))
+        return self.to_pinocchio(np.concatenate((q_a, q_p, X)))
+
+    def joint_motion(
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        Xd: np.ndarray,
+        Xdd: np.ndarray,
+        modes: object = None,
+        *,
+        check: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference motion by the corrected formulas, vectorised.
+
+        ``q_da`` by eq. 5, ``qd_da = J_oz Xdot`` (eq. 12), ``qdd_da = J_oz
+        Xddot + Jdot_oz Xdot`` (:meth:`planar_pm.AnalyticModel.joint_motion`);
+        the path checks use :attr:`SingularityMeasures` thresholds.
+        """
+        m = as_modes(modes)
+        q = self.analytic.configurations(X, m)
+        if check:
+            self._check_path(times, X, q, m)
+        return self.analytic.joint_motion(q, Xd, Xdd)
+
+    def _check_path(
+        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray
+    ) -> None:
+        bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
+        serial = np.abs(np.sin(q[:, 3:6]))
+        with np.errstate(invalid="ignore"):
+            parallel = self.analytic.parallel_measure(q)
+            singular = np.flatnonzero(
+                (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
+            )
+        first = min(
+            bad_rows[0] if bad_rows.size else len(times),
+            singular[0] if singular.size else len(times),
+        )
+        if first == len(times):
+            return
+        k = int(first)
+        try:
+            self.check_pose(X[k], modes)
+        except (UnreachablePoseError, SingularConfigurationError) as exc:
+            raise ReferencePathError(times[k], X[k], exc) from exc
+        raise ReferencePathError(  # pragma: no cover - the two checks agree
+            times[k], X[k], SingularConfigurationError("parallel", float(parallel[k]), 0.0)
+        )
+
+    # -- inverse kinematics ---------------------------------------------------
+
+    def _unreachable(self, X: np.ndarray, bad: np.ndarray) -> UnreachablePoseError:
+        r = kinematics.leg_distances(self.geometry, X)
+        inner, outer = self.geometry.reach
+        legs = [int(i) for i in np.flatnonzero(bad)]
+        leg = legs[0]
+        return UnreachablePoseError(X, leg, r[leg], (inner[leg], outer[leg]), legs)
+
+    def inverse_kinematics(
+        self, X: object, modes: object = None, *, q_guess: object = None
+    ) -> np.ndarray:
+        """Active joint angles for a platform pose (eq. 5, corrected).
+
+        Args:
+            X: Platform pose ``(x_P, y_P, phi)`` [m, m, rad].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1`` (the other branch).
+            q_guess: Instead of ``modes``: Newton's method from this full
+                configuration (Pinocchio order), the generic path.
+
+        Returns:
+            ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]``.
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach its attachment point.
+        """
+        if q_guess is not None:
+            return super().inverse_kinematics(X, modes, q_guess=q_guess)
+        q_a, _ = self._ik(as_vector(X, 3, "X"), as_modes(modes))
+        return q_a
+
+    def _ik(self, X: np.ndarray, modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q_a, q_p = kinematics.inverse_kinematics(self.geometry, X, modes)
+        bad = np.isnan(q_a)
+        if bad.any():
+            raise self._unreachable(X, bad)
+        return q_a, q_p
+
+    def configuration_from_pose(self, X: object, modes: object = None) -> np.ndarray:
+        """The 9 open-chain coordinates ``[q_a, q_p, X]`` of a platform pose.
+
+        ``q_p`` follows eq. 2, corrected: ``acos(...) - pi`` for the paper's
+        mode, ``pi - acos(...)`` (the printed eq. 2) for the other branch.
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach its attachment point.
+        """
+        Xv = as_vector(X, 3, "X")
+        q_a, q_p = self._ik(Xv, as_modes(modes))
+        return np.concatenate((q_a, q_p, Xv))
+
+    def passive_angles(self, q_a: object, X: object) -> np.ndarray:
+        """Elbow angles ``q_p`` (3,) [rad] of an assembled ``(q_a, X)``.
+
+        The general form of eq. 2, ``atan2(C_i - B_i) - q_ai`` wrapped to
+        ``[-pi, pi)``, valid on either branch.
+        """
+        return kinematics.passive_angles(
+            self.geometry, as_vector(q_a, 3, "q_a"), as_vector(X, 3, "X")
+        )
+
+    # -- forward kinematics ---------------------------------------------------
+
+    def forward_kinematics(
+        self,
+        q_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        tol: float = kinematics.FK_TOL,
+        max_iter: int = 50,
+    ) -> np.ndarray:
+        """Platform pose for given active angles: Newton on eq. 1.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            guess: Platform pose to start from (3,); Newton converges to the
+                assembly mode nearest to it, so pass the previous pose to follow
+                a motion. Default: :attr:`home_pose`.
+            q_guess: Instead of ``guess``: a full configuration (Pinocchio
+                order) whose platform coordinates are the start.
+            tol: Loop-closure tolerance on ``| |C_i - B_i| - l2 |`` [m].
+            max_iter: Newton iteration limit.
+
+        Returns:
+            ``X`` (3,) [m, m, rad] with the loop closed to ``tol``.
+
+        Raises:
+            AssemblyError: Newton did not converge (no assembly near ``guess``,
+                or a parallel singularity).
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        if q_guess is not None:
+            if guess is not None:
+                raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")
+            g = as_vector(q_guess, 9, "q_guess").take(self._ix)
+        else:
+            g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        result = kinematics.solve_forward_kinematics(self.geometry, qa, g, tol, max_iter)
+        if not result.converged:
+            raise AssemblyError(qa, g, result.X, result.residual, result.iterations, result.reason)
+        return result.X
+
+    def configuration(self, q_a: object, guess: object = None) -> np.ndarray:
+        """The 9 coordinates ``[q_a, q_p, X]`` of the chain assembled at ``q_a``.
+
+        ``X`` by :meth:`forward_kinematics` (from ``guess``), ``q_p`` by
+        :meth:`passive_angles`. (:meth:`full_configuration`: the same in
+        Pinocchio's order.)
+        """
+        q_pin, _ = self._assemble_pin(as_vector(q_a, 3, "q_a"), guess)
+        return self.from_pinocchio(q_pin)
+
+    # -- Pinocchio frames ------------------------------------------------------
+
+    def _pin_q(self, q: object) -> np.ndarray:
+        return self.to_pinocchio(as_vector(q, 9, "q"))
+
+    def frame_positions(self, q: object) -> tuple[np.ndarray, np.ndarray]:
+        """Positions of the cut frames from Pinocchio's forward kinematics.
+
+        Returns:
+            ``(tips, attachments)``, each (3, 2) [m]: ``leg{i}_tip`` (the end of
+            leg ``i``) and ``platform_c{i}`` (``C_i`` on the platform).
+        """
+        pin.framesForwardKinematics(self.model, self._pdata, self._pin_q(q))
+        oMf = self._pdata.oMf
+        tips = np.array([oMf[f].translation[:2] for f in self._tip_ids])
+        cs = np.array([oMf[f].translation[:2] for f in self._c_ids])
+        return tips, cs
+
+    def loop_closure_residual(self, q: object) -> np.ndarray:
+        """The 6 loop-closure equations: ``tip_i - C_i`` in x, y, from Pinocchio.
+
+        Ordered ``[leg1 x, leg1 y, leg2 x, ...]`` [m]; zero when assembled.
+        (:meth:`loop_residual`: all 9 rows, z included, in Pinocchio's order.)
+        """
+        tips, cs = self.frame_positions(q)
+        return (tips - cs).reshape(6)
+
+    def constraint_jacobian(self, q: object) -> np.ndarray:
+        """Jacobian (6, 9) of :meth:`loop_closure_residual` in the paper order.
+
+        The generic core's independent closure rows (:meth:`closure_jacobian`:
+        ``d(tip_i - C_i)/dq`` in x and y from Pinocchio frame Jacobians), with
+        the columns in the paper's order.
+        """
+        return self.closure_jacobian(self._pin_q(q))[:, self.pinocchio_index]
+
+    def _frame_jacobians(self, q_pin: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        model, data = self.model, self._pdata
+        pin.computeJointJacobians(model, data, q_pin)
+        pin.updateFramePlacements(model, data)
+        idx = self.pinocchio_index
+        tips = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._tip_ids]
+        cs = [pin.getFrameJacobian(model, data, f, _LWA)[:2, idx] for f in self._c_ids]
+        return tips, cs
+
+    # -- Jacobians ---------------------------------------------------------------
+
+    def jacobians(
+        self, q: object, *, source: Literal["pinocchio", "analytic"] = "pinocchio"
+    ) -> KinematicJacobians:
+        """The paper's Jacobians ``J_z1, J_o, J_oz, J_z2, J_p, J_pz`` at ``q``.
+
+        ``source="analytic"``: the corrected formulas of eqs. 9-13 and 20-23
+        (:meth:`planar_pm.analytic.AnalyticModel.kinematic_jacobians`). ``"pinocchio"``: the
+        same quantities from Pinocchio frame Jacobians, with no hand-derived
+        formula: with ``u_i`` the unit vector along link 2 (from the column
+        ``d tip_i / d q_pi`` turned by -90 deg) and ``r_i = tip_i - A_i``,
+
+        * ``J_o,ii = u_i . d tip_i/d q_ai``, ``J_z1[i] = u_i^T d C_i/dX``
+          (eliminating ``qd_p`` from the loop's velocity equation);
+        * ``J_p,ii = r_i . d tip_i/d q_pi``, ``J_z2[i] = r_i^T d C_i/dX``
+          (eliminating ``qd_a``: ``r_i . d tip_i/d q_ai = 0``).
+
+        Raises:
+            SingularConfigurationError: A leg is at a serial singularity
+                (``|sin q_p| <`` :data:`NUMERICAL_SINGULARITY`), where ``J_oz``
+                does not exist or is not accurate.
+            InvalidInputError: Unknown ``source``.
+        """
+        qv = as_vector(q, 9, "q")
+        if source == "analytic":
+            jac = self.analytic.kinematic_jacobians(qv)
+        elif source == "pinocchio":
+            jac = self._pinocchio_jacobians(qv)
+        else:
+            raise InvalidInputError("source", source, "expected 'pinocchio' or 'analytic'")
+        s = np.abs(np.sin(qv[3:6]))
+        leg = int(np.argmin(s))
+        if s[leg] < NUMERICAL_SINGULARITY:
+            raise SingularConfigurationError("serial", s[leg], NUMERICAL_SINGULARITY, leg=leg, q=qv)
+        return jac
+
+    def _pinocchio_jacobians(self, q: np.ndarray) -> KinematicJacobians:
+        q_pin = self.to_pinocchio(q)
+        tips, cs = self._frame_jacobians(q_pin)
+        data = self._pdata
+        J_z1, J_z2 = np.empty((3, 3)), np.empty((3, 3))
+        d_o, d_p = np.empty(3), np.empty(3)
+        for i in range(3):
+            dtip_dqp = tips[i][:, 3 + i]
+            n = np.hypot(dtip_dqp[0], dtip_dqp[1])
+            u = np.array([dtip_dqp[1], -dtip_dqp[0]]) / n
+            r = (
+                data.oMf[self._tip_ids[i]].translation[:2]
+                - data.oMi[self._active_ids[i]].translation[:2]
+            )
+            d_o[i] = u @ tips[i][:, i]
+            J_z1[i] = u @ cs[i][:, 6:9]
+            d_p[i] = r @ dtip_dqp
+            J_z2[i] = r @ cs[i][:, 6:9]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            J_oz = J_z1 / d_o[:, None]
+            J_pz = J_z2 / d_p[:, None]
+        return KinematicJacobians(
+            J_z1=J_z1, J_o=np.diag(d_o), J_oz=J_oz, J_z2=J_z2, J_p=np.diag(d_p), J_pz=J_pz
+        )
+
+    def jacobian_oz_rate(self, q: object, Xdot: object) -> np.ndarray:
+        """``d J_oz / dt`` (3, 3) at ``q`` moving with platform velocity ``Xdot``.
+
+        See :meth:`planar_pm.analytic.AnalyticModel.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
+        + Jdot_oz Xdot``.
+        """
+        qv = as_vector(q, 9, "q")
+        self.check_singularity(qv, parallel_threshold=0.0)
+        return self.analytic.jacobian_oz_rate(qv, as_vector(Xdot, 3, "Xdot"))
+
+    # -- singularities and workspace ---------------------------------------------
+
+    def singularity_measures(self, q: object) -> SingularityMeasures:
+        """Distances from serial and parallel singularity at ``q`` (9,)."""
+        qv = as_vector(q, 9, "q")
+        jac = self.analytic.kinematic_jacobians(qv)
+        scaled = jac.J_z1.copy()
+        scaled[:, 2] /= self.geometry.l3.mean()
+        s = np.linalg.svd(scaled, compute_uv=False)
+        return SingularityMeasures(
+            serial=np.abs(np.sin(qv[3:6])),
+            parallel=float(s[-1] / s[0]),
+            det_J_o=float(np.prod(np.diag(jac.J_o))),
+            det_J_z1=float(np.linalg.det(jac.J_z1)),
+        )
+
+    def check_singularity(
+        self,
+        q: object,
+        *,
+        serial_threshold: float = SERIAL_THRESHOLD,
+        parallel_threshold: float = PARALLEL_THRESHOLD,
+    ) -> SingularityMeasures:
+        """Raise if ``q`` is too near a singularity; else return the measures.
+
+        Raises:
+            SingularConfigurationError: ``|sin q_pi| < serial_threshold`` for a
+                leg, or the parallel measure ``< parallel_threshold``.
+        """
+        qv = as_vector(q, 9, "q")
+        m = self.singularity_measures(qv)
+        leg = int(np.argmin(m.serial))
+        if m.serial[leg] < serial_threshold or m.serial[leg] == 0.0:
+            raise SingularConfigurationError(
+                "serial", m.serial[leg], serial_threshold, leg=leg, q=qv
+            )
+        if m.parallel < parallel_threshold or m.parallel == 0.0:
+            raise SingularConfigurationError("parallel", m.parallel, parallel_threshold, q=qv)
+        return m
+
+    def reach_margin(self, X: object) -> np.ndarray:
+        """Per leg, how far ``|A_i C_i|`` lies inside ``[|l1 - l2|, l1 + l2]`` [m].
+
+        Negative for a leg that cannot reach.
+        """
+        return kinematics.reach_margin(self.geometry, as_vector(X, 3, "X"))
+
+    def check_pose(
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        serial_threshold: float = SERIAL_THRESHOLD,
+        parallel_threshold: float = PARALLEL_THRESHOLD,
+    ) -> np.ndarray:
+        """Workspace check: reachable and away from singularities.
+
+        Returns:
+            The configuration ``[q_a, q_p, X]`` (9,).
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach.
+            SingularConfigurationError: Too near a singularity.
+        """
+        q = self.configuration_from_pose(X, modes)
+        self.check_singularity(
+            q, serial_threshold=serial_threshold, parallel_threshold=parallel_threshold
+        )
+        return q
+
+    def in_workspace(self, X: object, modes: object = None, **thresholds: float) -> bool:
+        """Whether :meth:`check_pose` passes (no exception), as a bool."""
+        try:
+            self.check_pose(X, modes, **thresholds)
+        except (UnreachablePoseError, SingularConfigurationError):
+            return False
+        return True
+
+    # -- closed-chain state (paper order) ----------------------------------------
+
+    def _assemble_pin(self, qa: np.ndarray, guess: object) -> tuple[np.ndarray, np.ndarray]:
+        """FK and passive angles; returns (q in Pinocchio order, X)."""
+        g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        qa_l = qa.tolist()
+        x, y, phi, q_p, res, it, reason = kinematics.newton_fk(
+            self.geometry.legs, qa_l, float(g[0]), float(g[1]), float(g[2]), kinematics.FK_TOL, 50
+        )
+        if reason != "converged":
+            raise AssemblyError(qa, g, np.array([x, y, phi]), res, it, reason)
+        paper = qa_l + q_p + [x, y, phi]
+        q_pin = np.array([paper[k] for k in self._paper_of_pin])
+        return q_pin, np.array([x, y, phi])
+
+    def assemble(
+        self, q_a: object, qd_a: object = None, guess: object = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The open-chain state ``(q, qd)`` (9,) each, paper order, of ``(q_a, qd_a)``.
+
+        ``q`` by :meth:`configuration` (FK from ``guess``), ``qd = W qd_a``
+        (eq. 25), zero when ``qd_a`` is None. (:meth:`state`: the same as a
+        :class:`planar_pm.core.State`, Pinocchio's order.)
+        """
+        qa = as_vector(q_a, 3, "q_a")
+        if qd_a is None:
+            q_pin, _ = self._assemble_pin(qa, guess)
+            return self.from_pinocchio(q_pin), np.zeros(9)
+        st = self.state(qa, qd_a, guess)
+        assert st.v is not None
+        return self.from_pinocchio(st.q), self.from_pinocchio(st.v)
+
+    def project_pinocchio_state(
+        self, q_pin: np.ndarray, v_pin: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Deprecated alias of :meth:`project_state` (same arguments and result)."""
+        import warnings
+
+        warnings.warn(
+            "Robot.project_pinocchio_state is deprecated; use Robot.project_state",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.project_state(q_pin, v_pin)
+
+    def velocity_map(self, q: object) -> np.ndarray:
+        """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
+
+        The null-space map of the constraint Jacobian from Pinocchio frames:
+        ``G W = 0`` (:attr:`planar_pm.core.State.W`), rows in the paper order.
+
+        Raises:
+            SingularConfigurationError: At a parallel singularity.
+        """
+        return self._state_paper(q).W[self.pinocchio_index]
+
+    def velocity_map_rate(self, q: object, qd_a: object) -> np.ndarray:
+        """``Wdot`` (9, 3) at an assembled ``q`` moving with ``qd_a``.
+
+        From ``d/dt (G W) = 0``: ``G_u Wdot_u = -Gdot W``.
+        """
+        return self._state_paper(q, qd_a).Wdot[self.pinocchio_index]
+
+    def constraint_drift(self, q: object, qd: object) -> np.ndarray:
+        """``Gdot qd`` (6,) [m/s^2]: loop-closure acceleration at zero ``qdd``.
+
+        From Pinocchio frame classical accelerations; ``G qdd + Gdot qd = 0``
+        on the constraint manifold.
+        """
+        return self.closure.drift(
+            self._data.pin, self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd"))
+        )
+
+    def _state_paper(self, q: object, qd_a: object = None, data: RobotData | None = None):  # noqa: ANN202
+        """The generic state at a paper-order configuration (not re-checked for closure)."""
+        from planar_pm.core.robot import State
+
+        data = data or self._data
+        q_pin = self._pin_q(q)
+        qda = None if qd_a is None else as_vector(qd_a, 3, "qd_a")
+        f = self.closure.factor(self.closure.jacobian(data.pin, q_pin))
+        return State(self, data, q_pin, qda, f)
+
+    # -- dynamics ------------------------------------------------------------------
+
+    def open_chain_dynamics(self, q: object, qd: object) -> tuple[np.ndarray, np.ndarray]:
+        """``(M_o, C_o)`` (9, 9) each, paper order (eq. 14): CRBA and Coriolis matrix.
+
+        ``C_o`` is Pinocchio's ``computeCoriolisMatrix``, the Christoffel form
+        for which ``Mdot_o - 2 C_o`` is skew-symmetric.
+        """
+        q_pin = self._pin_q(q)
+        v = self.to_pinocchio(as_vector(qd, 9, "qd"))
+        data = self._data.pin
+        M = pin.crba(self.model, data, q_pin)
+        C = pin.computeCoriolisMatrix(self.model, data, q_pin, v)
+        ix = np.ix_(self.pinocchio_index, self.pinocchio_index)
+        return M[ix].copy(), C[ix].copy()
+
+    def active_dynamics(self, q_a: object, qd_a: object, guess: object = None) -> ActiveDynamics:
+        """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27), paper order.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            qd_a: Active joint rates (3,) [rad/s].
+            guess: Platform pose to start forward kinematics from (3,); pass
+                the previous pose to stay on one assembly mode.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        st = self.state(q_a, qd_a, guess)
+        return ActiveDynamics.of(st, self.pinocchio_index)
+
+    def projected_dynamics(self, q: object, qd_a: object) -> ActiveDynamics:
+        """:meth:`active_dynamics` at an already assembled ``q`` (9,), paper order.
+
+        Skips forward kinematics; the loop closure of ``q`` is the caller's
+        responsibility (a plant integrating all 9 coordinates has it).
+        """
+        return ActiveDynamics.of(self._state_paper(q, qd_a), self.pinocchio_index)
+
+    def inverse_dynamics_and_pose(
+        self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inverse_dynamics`, also returning the platform pose it assembled.
+
+        For loops that track the assembly mode: pass the returned ``X`` (or an
+        extrapolation of it) as the next ``guess``.
+
+        Returns:
+            ``(tau_a, X)``, (3,) [N m] and (3,) [m, m, rad].
+        """
+        tau, q = self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess)
+        return tau, q.take(self._ix)
+
+    def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
+        """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
+        st = self._state_paper(q, qd_a)
+        return st.inverse_dynamics(as_vector(qdd_a, 3, "qdd_a"))
+
+    def kinetic_energy(self, q_a: object, qd_a: object, guess: object = None) -> float:
+        """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""
+        return self.active_dynamics(q_a, qd_a, guess).kinetic_energy

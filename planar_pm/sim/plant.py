@@ -1,0 +1,315 @@
+r"""The closed-chain plant: the *true* robot integrated in all its coordinates.
+
+The plant stands in for the paper's SimMechanics model. It shares no dynamics
+code with the controllers: the controllers project a nominal model onto the
+active joints (:meth:`planar_pm.Robot.inverse_dynamics`), the plant integrates
+the open chain of its own robot with Pinocchio's constrained dynamics,
+
+.. math::
+
+    \begin{bmatrix} M_o & G^T \\ G & 0 \\end{bmatrix}
+    \begin{bmatrix} \\ddot q \\ -\\lambda \\end{bmatrix} =
+    \begin{bmatrix} S^T (\tau_a - F_a(\\dot q_a) - d_a(t)) - h(q, \\dot q) \\
+                    -\\dot G \\dot q - K_d G \\dot q - K_p \\phi(q) \\end{bmatrix},
+
+(``pin.constraintDynamics`` with the constraint models of the robot's loop
+declaration, :class:`planar_pm.ConstrainedDynamics`; for the 3-RRR three 3-D
+point constraints ``tip_i = C_i``, the redundant z rows handled by its
+proximal solver), plus friction and a disturbance at the actuated joints
+(the paper's eqs. 28, 63), and optional effort limits. Integration is
+fixed-step RK4 with the torque held over the step.
+
+Drift control: the acceleration-level constraint ``G qdd = -Gdot qd`` is
+exact, so RK4 keeps the loops closed to its truncation error; Baumgarte
+stabilisation (``Kp``, ``Kd``) inside the constrained dynamics pulls any
+drift back, and when the residual still exceeds ``project_tol`` the state is
+projected onto the constraint manifold (``q_a``, ``qd_a`` kept; the
+dependent coordinates re-solved by forward kinematics of the true robot;
+their rates set to ``W qd_a``). Measured on the paper's robot: over 2 s of free motion the
+residual stays at 2e-15 m and the kinetic energy is conserved to 2e-14
+relative (``tests/test_plant.py``); the projection, which costs as much as
+half a step, is then never triggered.
+
+Step size: the default 1 ms matches the 1 kHz controllers. Against a 10x
+finer step (CTC, 2 s, ``benchmarks/bench_simulation.py``) the joint angles
+differ by 9e-9 rad with the smoothed friction of the authors' model, and by
+1e-5 rad with the exact sign of eq. 63, whose discontinuity at zero velocity
+makes any fixed step first order there.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from planar_pm._checks import as_vector
+from planar_pm.core.constrained import ConstrainedDynamics
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.errors import (
+    AssemblyError,
+    InvalidInputError,
+    InvalidParametersError,
+    SimulationError,
+)
+from planar_pm.sim.friction import Friction
+
+Disturbance = Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class StepDisturbance:
+    """A constant effort at the actuated joints switched on at ``t0``.
+
+    The authors' model (paper-notes.md) uses 0.001 N m at t = 0.5 s.
+
+    Attributes:
+        t0: Switch-on time [s].
+        torque: Effort on each actuated joint after ``t0`` (n_a,) [N m or N].
+    """
+
+    t0: float = 0.5
+    torque: tuple[float, ...] = (0.001, 0.001, 0.001)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """``d_a(t)`` (n_a,)."""
+        return np.array(self.torque) if t >= self.t0 else np.zeros(len(self.torque))
+
+
+@dataclass(frozen=True)
+class ConstantDisturbance:
+    """A constant unmodelled effort ``d_a`` (n_a,) [N m or N] at the actuated joints."""
+
+    torque: tuple[float, ...] = (0.0, 0.0, 0.0)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """``d_a(t)`` (n_a,)."""
+        return np.array(self.torque)
+
+
+class Plant:
+    """The closed chain of ``robot`` under efforts at its actuated joints.
+
+    Args:
+        robot: The *true* robot (its own parameters; model error is a
+            different robot than the controller's).
+        friction: Actuated-joint friction, one law for every joint (default:
+            none); units follow each joint (N m or N).
+        disturbance: ``d_a(t) -> (n_a,)``, added to the load (eq. 28).
+        torque_limit: Symmetric saturation of the commanded efforts, a
+            number or one per actuated joint; ``None`` for none.
+        baumgarte: ``(Kp, Kd)`` of the Baumgarte stabilisation [1/s^2, 1/s].
+        project_tol: Loop-closure residual [m] above which a step ends with a
+            projection onto the constraint manifold; ``0`` projects always,
+            ``inf`` never.
+        residual_tol: Loop-closure residual [m] beyond which :meth:`step`
+            raises (the chain came apart).
+    """
+
+    def __init__(
+        self,
+        robot: ParallelRobot,
+        friction: Friction | None = None,
+        disturbance: Disturbance | None = None,
+        torque_limit: float | tuple[float, ...] | None = None,
+        baumgarte: tuple[float, float] = (100.0, 20.0),
+        project_tol: float = 1e-11,
+        residual_tol: float = 1e-6,
+    ) -> None:
+        if not isinstance(robot, ParallelRobot):
+            raise InvalidInputError("robot", robot, "expected a planar_pm robot")
+        if friction is not None and not isinstance(friction, Friction):
+            raise InvalidInputError("friction", friction, "expected a planar_pm.Friction")
+        if disturbance is not None and not callable(disturbance):
+            raise InvalidInputError("disturbance", disturbance, "expected a callable t -> d_a")
+        self.robot = robot
+        n = robot.n_active
+        self.n_active = n
+        self.friction = friction if friction is not None else Friction.none()
+        self.disturbance = disturbance
+        if torque_limit is None:
+            self.torque_limit = None
+        else:
+            try:
+                lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
+            except (TypeError, ValueError):
+                raise InvalidParametersError(
+                    "torque_limit", torque_limit, f"expected a number or {n}"
+                ) from None
+            if not (np.isfinite(lim).all() and (lim > 0).all()):
+                raise InvalidParametersError("torque_limit", torque_limit, "must be > 0 and finite")
+            self.torque_limit = lim
+        kp, kd = (float(b) for b in baumgarte)
+        if not (math.isfinite(kp) and math.isfinite(kd) and kp >= 0 and kd >= 0):
+            raise InvalidParametersError("baumgarte", baumgarte, "gains must be >= 0 and finite")
+        self.baumgarte = (kp, kd)
+        self.project_tol = float(project_tol)
+        self.residual_tol = float(residual_tol)
+        self.projections = 0  # how many steps ended with a projection
+        model = robot.model
+        self._model = model
+        self._dynamics = ConstrainedDynamics(robot, baumgarte=(kp, kd))
+        self._rdata = robot.create_data()
+        self._data = self._rdata.pin
+        self._ia = robot.active_index.copy()
+        self._ia_list = [int(j) for j in self._ia]
+        self._tau = np.zeros(model.nv)
+        self.q = robot.home_configuration  # Pinocchio order
+        self.v = np.zeros(model.nv)
+        self.t = 0.0
+        self.last_applied = np.zeros(n)
+        self.last_residual = 0.0
+
+    # -- state -------------------------------------------------------------------
+
+    def reset(
+        self,
+        X0: object = None,
+        Xdot0: object = None,
+        modes: object = None,
+        *,
+        q0: object = None,
+        qd_a0: object = None,
+    ) -> None:
+        """Assemble the chain at task pose ``X0`` moving with ``Xdot0``, or at ``q0``.
+
+        From a task pose: the configuration by inverse kinematics in the
+        working mode ``modes`` (checked against singularities), the velocity
+        from ``[G; J_X] v = [0; Xdot0]`` (for the 3-RRR ``qd_a = J_oz Xdot0``,
+        eq. 12). From ``q0`` (nq,), Pinocchio order: that configuration
+        (checked to be assembled), moving with actuated rates ``qd_a0``.
+
+        Raises:
+            UnreachablePoseError: ``X0`` is out of reach.
+            SingularConfigurationError: ``X0`` is singular.
+            AssemblyError: ``q0`` does not close the loops.
+        """
+        robot = self.robot
+        if q0 is not None:
+            if X0 is not None:
+                raise InvalidInputError("X0", X0, "give X0 or q0, not both")
+            st = robot.state_at(q0, qd_a0 if qd_a0 is not None else np.zeros(self.n_active))
+        else:
+            if X0 is None:
+                raise InvalidInputError("X0", X0, "give a start pose X0 or a configuration q0")
+            q = robot.pose_configuration(X0, modes) if robot.kind != "3-RRR" else None
+            if q is None:  # the 3-RRR: its own workspace check and thresholds
+                q = robot.to_pinocchio(robot.check_pose(X0, modes))  # type: ignore[attr-defined]
+            Xd = (
+                np.zeros(robot.task_dim)
+                if Xdot0 is None
+                else as_vector(Xdot0, robot.task_dim, "Xdot0")
+            )
+            st = robot.state_at(q, np.zeros(self.n_active), data=self._rdata)
+            if np.any(Xd != 0.0):
+                J = robot.task_velocity_map(q, data=self._rdata)
+                qd_a = np.linalg.solve(J, Xd)
+                st = robot.state_at(q, qd_a, data=self._rdata)
+        assert st.v is not None
+        self.q = st.q.copy()
+        self.v = st.v.copy()
+        self.t = 0.0
+        self.projections = 0
+        self.last_residual = self.residual()
+
+    @property
+    def configuration(self) -> np.ndarray:
+        """Open-chain coordinates: the 3-RRR's paper order ``[q_a, q_p, X]``, else Pinocchio's."""
+        f = getattr(self.robot, "from_pinocchio", None)
+        return f(self.q) if f is not None else self.q.copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Open-chain velocity, ordered as :attr:`configuration`."""
+        f = getattr(self.robot, "from_pinocchio", None)
+        return f(self.v) if f is not None else self.v.copy()
+
+    def measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the controller sees: ``(q_a, qd_a)``."""
+        return self.q.take(self._ia), self.v.take(self._ia)
+
+    def pose(self) -> np.ndarray:
+        """Task pose ``X`` (task_dim,); empty for a robot without a task frame."""
+        if not self.robot.has_task:
+            return np.zeros(0)
+        return self.robot.task_pose(self.q, data=self._rdata)
+
+    def kinetic_energy(self) -> float:
+        """``v^T M_o v / 2`` of the open chain [J] (equals ``T`` of the closed chain)."""
+        M = pin.crba(self._model, self._data, self.q)
+        return 0.5 * float(self.v @ M @ self.v)
+
+    def potential_energy(self) -> float:
+        """Gravitational potential energy [J] (zero change for a horizontal robot)."""
+        return float(pin.computePotentialEnergy(self._model, self._data, self.q))
+
+    def residual(self) -> float:
+        """Max-norm of the loop-closure residual, every row [m, rad] (Pinocchio frames)."""
+        res = self.robot.closure.residual(self._data, self.q)
+        return float(np.abs(res).max()) if res.size else 0.0
+
+    # -- dynamics ------------------------------------------------------------------
+
+    def applied_torque(self, tau_a: np.ndarray) -> np.ndarray:
+        """The commanded effort after the limits (n_a,)."""
+        if self.torque_limit is None:
+            return tau_a
+        return np.clip(tau_a, -self.torque_limit, self.torque_limit)
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray, t: float) -> np.ndarray:
+        """``qdd`` (nv,), Pinocchio order, of the constrained chain with friction."""
+        tau = self._tau
+        friction = self.friction.scalar
+        d = self.disturbance(t) if self.disturbance is not None else None
+        for k, j in enumerate(self._ia_list):
+            load = tau_a[k] - friction(v[j])
+            tau[j] = load if d is None else load - d[k]
+        return self._dynamics(q, v, tau)
+
+    def step(self, tau_a: object, dt: float) -> None:
+        """Advance ``dt`` seconds by one RK4 step with ``tau_a`` held (ZOH).
+
+        Raises:
+            SimulationError: Non-finite state, or the loop came apart.
+        """
+        tau = self.applied_torque(as_vector(tau_a, self.n_active, "tau_a"))
+        self.last_applied = tau
+        q, v, t = self.q, self.v, self.t
+        f = self.acceleration
+        h = dt
+        # Every joint has one coordinate (the core checks nq == nv per joint),
+        # so the configuration space is Euclidean: q + v dt integrates.
+        k1 = f(q, v, tau, t)
+        v2 = v + (0.5 * h) * k1
+        k2 = f(q + (0.5 * h) * v, v2, tau, t + 0.5 * h)
+        v3 = v + (0.5 * h) * k2
+        k3 = f(q + (0.5 * h) * v2, v3, tau, t + 0.5 * h)
+        v4 = v + h * k3
+        k4 = f(q + h * v3, v4, tau, t + h)
+        q_new = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+        v_new = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        if not (math.isfinite(q_new.sum()) and math.isfinite(v_new.sum())):
+            raise SimulationError(f"non-finite plant state at t = {t + h:.6g} s", t=t + h)
+        self.q, self.v, self.t = q_new, v_new, t + h
+        res = self.residual()
+        if res > self.project_tol:
+            self._project()
+            self.projections += 1
+            res = self.residual()
+        if res > self.residual_tol:
+            raise SimulationError(
+                f"loop-closure residual {res:.3g} m exceeds {self.residual_tol:.3g} m "
+                f"at t = {self.t:.6g} s",
+                t=self.t,
+            )
+        self.last_residual = res
+
+    def _project(self) -> None:
+        """Back onto the constraint manifold: keep ``q_a``, ``qd_a``; re-solve the rest."""
+        try:
+            self.q, self.v = self.robot.project_state(self.q, self.v, data=self._rdata)
+        except AssemblyError as exc:
+            raise SimulationError(f"plant does not assemble at t = {self.t:.6g} s: {exc}") from exc

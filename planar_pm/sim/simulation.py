@@ -1,0 +1,384 @@
+"""The simulation loop and its result.
+
+:func:`simulate` runs a :class:`planar_pm.Controller` on a
+:class:`planar_pm.Plant`: the controller samples ``(q_a, qd_a)`` every ``dt``
+and its torque is held (zero-order hold) while the plant is integrated with
+``sim_dt`` steps in between. :class:`SimResult` holds the record, computes the
+paper's error signals and saves to ``.npz``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planar_pm._checks import as_vector
+from planar_pm._io import atomic_path
+from planar_pm.control.base import Controller
+from planar_pm.errors import (
+    InvalidInputError,
+    InvalidParametersError,
+    PlanarPMError,
+    ResultFileError,
+    SimulationError,
+)
+from planar_pm.sim.plant import Plant
+from planar_pm.sim.trajectory import JointReference, Trajectory
+
+FORMAT = "planar_pm.SimResult/1"
+_ARRAYS = (
+    "t",
+    "q_a",
+    "qd_a",
+    "X",
+    "tau",
+    "tau_applied",
+    "q_ref",
+    "qd_ref",
+    "qdd_ref",
+    "X_ref",
+    "residual",
+)
+
+
+@dataclass
+class SimResult:
+    """The record of a run, one row per control period.
+
+    Attributes:
+        t: Times [s] (N,).
+        q_a: Measured actuated coordinates (N, n_a) [rad or m].
+        qd_a: Measured actuated rates (N, n_a).
+        X: True task pose (N, task_dim) (3-RRR: ``(x_P, y_P, phi)``).
+        tau: Commanded effort held over ``[t_k, t_k+1)`` (N, n_a) [N m or N].
+        tau_applied: After the plant's effort limits (N, n_a).
+        q_ref, qd_ref, qdd_ref: Joint reference (N, n_a); NaN in open loop.
+        X_ref: Task reference (N, task_dim); NaN in open loop.
+        residual: Loop-closure residual of the plant (N,) [m].
+        signals: Controller signals by name, arrays with N rows.
+        meta: Run description (controller, dt, sim_dt, the plant's robot as
+            ``meta["robot"]``, ...), JSON-serialisable.
+        status: ``"completed"``, ``"interrupted"`` (Ctrl-C) or ``"failed"``.
+        message: Why a run stopped early.
+    """
+
+    t: np.ndarray
+    q_a: np.ndarray
+    qd_a: np.ndarray
+    X: np.ndarray
+    tau: np.ndarray
+    tau_applied: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    X_ref: np.ndarray
+    residual: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+    status: str = "completed"
+    message: str = ""
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking errors ``e = q_da - q_a`` (eq. 31), (N, 3) [rad]."""
+        return self.q_ref - self.q_a
+
+    @property
+    def e_dot(self) -> np.ndarray:
+        """Error rates ``qd_da - qd_a``, (N, 3) [rad/s]."""
+        return self.qd_ref - self.qd_a
+
+    @property
+    def sync(self) -> np.ndarray:
+        """Synchronization errors (eq. 33) on the ring: ``e_i - e_{i+1}``, (N, n_a)."""
+        e = self.e
+        return e - np.roll(e, -1, axis=1)
+
+    @property
+    def robot_spec(self) -> dict[str, Any] | None:
+        """The plant's robot as recorded (:func:`planar_pm.robot_from_spec`), or ``None``."""
+        spec = self.meta.get("robot")
+        return spec if isinstance(spec, dict) else None
+
+    def robot(self) -> Any:
+        """The plant's robot rebuilt from :attr:`robot_spec`.
+
+        Raises:
+            ResultFileError: The result records no robot (written before 0.2).
+        """
+        from planar_pm.robots import robot_from_spec
+
+        spec = self.robot_spec
+        if spec is None:
+            raise ResultFileError("<result>", "it records no robot")
+        return robot_from_spec(spec)
+
+    @property
+    def X_error(self) -> np.ndarray:
+        """Platform error ``X_ref - X`` (N, 3) [m, m, rad]."""
+        return self.X_ref - self.X
+
+    @property
+    def controller(self) -> str:
+        """The controller's name."""
+        return str(self.meta.get("controller", "?"))
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``.npz``, atomically (temporary file, then rename)."""
+        path = Path(path)
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        arrays.update({f"signal/{k}": v for k, v in self.signals.items()})
+        header = {
+            "format": FORMAT,
+            "meta": self.meta,
+            "status": self.status,
+            "message": self.message,
+        }
+        arrays["header"] = np.array(json.dumps(header))
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimResult:
+        """Read a file written by :meth:`save`.
+
+        Raises:
+            ResultFileError: Missing, unreadable, truncated, or not a SimResult.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ResultFileError(str(path), "no such file")
+        if not zipfile.is_zipfile(path):
+            raise ResultFileError(str(path), "unreadable: not a .npz (zip) archive")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                data = {k: npz[k] for k in npz.files}
+        except Exception as exc:  # zipfile, OSError, ValueError: all mean unreadable
+            raise ResultFileError(str(path), f"unreadable: {exc}") from None
+        if "header" not in data:
+            raise ResultFileError(str(path), "no header")
+        try:
+            header = json.loads(str(data["header"]))
+        except json.JSONDecodeError as exc:
+            raise ResultFileError(str(path), f"bad header: {exc}") from None
+        if header.get("format") != FORMAT:
+            raise ResultFileError(
+                str(path), f"format {header.get('format')!r}, expected {FORMAT!r}"
+            )
+        missing = [k for k in _ARRAYS if k not in data]
+        if missing:
+            raise ResultFileError(str(path), f"missing arrays {missing}")
+        n = data["t"].shape[0]
+        for k in _ARRAYS:
+            if data[k].shape[0] != n:
+                raise ResultFileError(
+                    str(path), f"array {k!r} has {data[k].shape[0]} rows, t has {n}"
+                )
+        signals = {k[len("signal/") :]: v for k, v in data.items() if k.startswith("signal/")}
+        return cls(
+            **{k: data[k] for k in _ARRAYS},
+            signals=signals,
+            meta=header.get("meta", {}),
+            status=header.get("status", "completed"),
+            message=header.get("message", ""),
+        )
+
+
+class _Recorder:
+    """Preallocated arrays for ``n`` rows; truncated to what was filled."""
+
+    def __init__(self, n: int, n_active: int = 3, task_dim: int = 3) -> None:
+        self.n = n
+        self.k = 0
+        width = {"X": task_dim, "X_ref": task_dim}
+        self.a: dict[str, np.ndarray] = {
+            k: np.full((n, width.get(k, n_active)), np.nan)
+            for k in _ARRAYS
+            if k not in ("t", "residual")
+        }
+        self.a["t"] = np.full(n, np.nan)
+        self.a["residual"] = np.full(n, np.nan)
+        self.signals: dict[str, np.ndarray] = {}
+
+    def signal(self, name: str, value: np.ndarray) -> None:
+        arr = self.signals.get(name)
+        if arr is None:
+            value = np.asarray(value, dtype=float)
+            arr = self.signals[name] = np.full((self.n, *value.shape), np.nan)
+        arr[self.k] = value
+
+    def result(self, meta: dict[str, Any], status: str, message: str) -> SimResult:
+        k = self.k
+        arrays = {name: v[:k].copy() for name, v in self.a.items()}
+        return SimResult(
+            **arrays,
+            signals={name: v[:k].copy() for name, v in self.signals.items()},
+            meta=meta,
+            status=status,
+            message=message,
+        )
+
+
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    reference: JointReference | Trajectory | None,
+    duration: float,
+    X0: object = None,
+    Xdot0: object = None,
+    sim_dt: float | None = None,
+    *,
+    progress: bool | None = None,
+    meta: dict[str, Any] | None = None,
+) -> SimResult:
+    """Run ``controller`` on ``plant`` for ``duration`` seconds.
+
+    Args:
+        plant: The closed-chain plant (its own, true robot).
+        controller: Sampled every ``controller.dt``; torque held in between.
+        reference: A :class:`JointReference`, or a task-space trajectory (an
+            object with ``position/velocity/acceleration`` or a callable ``t ->
+            X``; then mapped to joints with the controller's ``robot`` if it
+            has one, else the plant's), or ``None`` for open loop. The whole
+            path is checked for reachability and singularity margins before
+            the run. The plant starts in the reference's working mode.
+        duration: Run length [s]; ``round(duration / dt)`` periods.
+        X0: Initial task pose (default: the reference's pose at ``t = 0``);
+            the plant starts assembled there.
+        Xdot0: Initial task velocity (default: at rest).
+        sim_dt: Plant step [s]; must divide ``controller.dt`` (default: equal).
+        progress: Show a progress bar (tqdm) on runs longer than a second;
+            ``None``: when stderr is a terminal.
+        meta: Extra entries for :attr:`SimResult.meta`.
+
+    Returns:
+        The record. A Ctrl-C returns what was computed, with status
+        ``"interrupted"``.
+
+    Raises:
+        ReferencePathError: The reference leaves the workspace.
+        SimulationError: The run diverged or the plant came apart; its
+            ``result`` holds what was computed up to there.
+    """
+    if not isinstance(plant, Plant):
+        raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
+    if not isinstance(controller, Controller):
+        raise InvalidInputError("controller", controller, "expected a planar_pm.Controller")
+    dt = controller.dt
+    robot = plant.robot
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+        raise InvalidParametersError("duration", duration, "expected a number of seconds")
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidParametersError("duration", duration, "must be > 0 and finite")
+    h = dt if sim_dt is None else float(sim_dt)
+    sub = int(round(dt / h)) if h > 0 else 0
+    if sub < 1 or abs(sub * h - dt) > 1e-9 * dt:
+        raise InvalidParametersError("sim_dt", sim_dt, f"must divide the controller period {dt}")
+    n = int(round(duration / dt))
+    if n < 1:
+        raise InvalidParametersError(
+            "duration", duration, f"shorter than one controller period ({dt} s): nothing to run"
+        )
+    times = dt * np.arange(n + 1)
+
+    table = None
+    modes = None
+    if reference is not None:
+        if not isinstance(reference, JointReference):
+            ref_robot = getattr(controller, "robot", robot)
+            reference = JointReference(ref_robot, reference)
+        modes = reference.modes
+        table = reference.tabulate(times, check=True)
+        if X0 is None:
+            X0 = table.X[0]
+    if X0 is None:
+        raise InvalidParametersError("X0", X0, "give an initial pose for an open-loop run")
+    plant.reset(as_vector(X0, robot.task_dim, "X0"), Xdot0, modes)
+    controller.reset()
+    info: dict[str, Any] = {
+        "controller": controller.name,
+        "dt": dt,
+        "sim_dt": h,
+        "duration": n * dt,
+        "X0": [float(x) for x in np.asarray(X0, dtype=float)],
+        "friction": {
+            "coulomb": plant.friction.coulomb,
+            "viscous": plant.friction.viscous,
+            "smoothing": plant.friction.smoothing,
+        },
+        "robot": json.loads(json.dumps(robot.spec())),
+        "robot_kind": robot.kind,
+        "task_coordinates": list(robot.task_coordinates),
+        "actuated_joints": list(robot.active_joints),
+    }
+    if hasattr(robot, "params") and hasattr(robot.params, "mp"):
+        info["plant_mp"] = robot.params.mp
+    info.update(meta or {})
+
+    rec = _Recorder(n + 1, robot.n_active, robot.task_dim)
+    n_a = robot.n_active
+    a = rec.a
+    bar = _progress(progress, n)
+    start = time.perf_counter()
+    status, message = "completed", ""
+    try:
+        for k in range(n + 1):
+            t = float(times[k])
+            q_a, qd_a = plant.measure()
+            ref = table.sample(k) if table is not None else None
+            tau = np.asarray(controller.step(t, q_a, qd_a, ref), dtype=float)
+            if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
+                raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+            rec.k = k
+            a["t"][k] = t
+            a["q_a"][k] = q_a
+            a["qd_a"][k] = qd_a
+            a["X"][k] = plant.pose()
+            a["tau"][k] = tau
+            a["tau_applied"][k] = plant.applied_torque(tau)
+            a["residual"][k] = plant.last_residual
+            if ref is not None:
+                a["q_ref"][k], a["qd_ref"][k], a["qdd_ref"][k] = ref.q, ref.qd, ref.qdd
+                a["X_ref"][k] = ref.X
+            for name, value in controller.signals().items():
+                rec.signal(name, value)
+            rec.k = k + 1
+            if k < n:
+                for _ in range(sub):
+                    plant.step(tau, h)
+            if bar is not None and k and k % 100 == 0:
+                bar.update(100)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {rec.k * dt:.6g} s"
+    except PlanarPMError as exc:
+        info["wall_time"] = time.perf_counter() - start
+        result = rec.result(info, "failed", str(exc))
+        raise SimulationError(
+            f"simulation stopped at t = {rec.k * dt:.6g} s: {exc}", result=result, t=rec.k * dt
+        ) from exc
+    finally:
+        if bar is not None:
+            bar.close()
+    info["wall_time"] = time.perf_counter() - start
+    info["projections"] = plant.projections
+    return rec.result(info, status, message)
+
+
+def _progress(progress: bool | None, n: int) -> Any:
+    if progress is False or (progress is None and not sys.stderr.isatty()):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, unit="step", delay=1.0, leave=False, file=sys.stderr)

@@ -1,0 +1,430 @@
+"""Reference trajectories: task space with analytic derivatives, and joint space.
+
+A task-space trajectory is any object with ``position(t)``, ``velocity(t)``
+and ``acceleration(t)`` returning the task pose (the robot's task
+coordinates: ``(x_P, y_P, phi)`` for a platform, ``(x, y)`` for a point) and
+its derivatives (:class:`Trajectory`). Each method accepts a time [s] or an
+array of times (then returns one row per time). A plain callable ``t ->
+X`` written for a scalar ``t`` works too (:class:`FunctionTrajectory`): the
+library differentiates it numerically.
+
+:class:`JointReference` turns one into the actuated-joint reference of the
+controllers with the robot's own kinematics
+(:meth:`planar_pm.ParallelRobot.joint_motion`): for the 3-RRR ``q_da`` by
+inverse kinematics (eq. 5), ``qd_da = J_oz Xdot`` (eq. 12) and ``qdd_da =
+J_oz Xddot + Jdot_oz Xdot`` (eq. 12 differentiated); for any robot the same
+from its closure and task Jacobians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from planar_pm._checks import as_vector
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.errors import InvalidInputError, InvalidParametersError
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """A platform trajectory ``X(t)`` with its first two derivatives."""
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t)``, (3,) or (N, 3) [m, m, rad]."""
+        ...
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xdot(t)``, (3,) or (N, 3)."""
+        ...
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xddot(t)``, (3,) or (N, 3)."""
+        ...
+
+
+def _times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
+    arr = np.asarray(t, dtype=float)
+    return arr.reshape(-1), arr.ndim == 0
+
+
+def _out(cols: list[np.ndarray], scalar: bool) -> np.ndarray:
+    out = np.stack(cols, axis=-1)
+    return out[0] if scalar else out
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle at constant orientation (the paper's eq. 62).
+
+    ``x = cx + r cos(omega t + phase)``, ``y = cy + r sin(omega t + phase)``,
+    ``phi`` constant; with ``phi = None`` a circle of a point, ``(x, y)``
+    only (a robot whose task is a point, e.g. the five-bar).
+
+    Attributes:
+        center: ``(cx, cy)`` [m].
+        radius: ``r`` [m], > 0.
+        omega: Angular rate [rad/s].
+        phi: Platform orientation [rad], or ``None`` for a 2-D task.
+        phase: Angle at ``t = 0`` [rad].
+    """
+
+    center: tuple[float, float] = (0.49, 0.37)
+    radius: float = 0.03
+    omega: float = math.pi / 3.0
+    phi: float | None = math.pi / 2.0
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        c = np.asarray(self.center, dtype=float)
+        if c.shape != (2,) or not np.isfinite(c).all():
+            raise InvalidParametersError("center", self.center, "expected a finite (x, y)")
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise InvalidParametersError("radius", self.radius, "must be > 0 and finite")
+        for name in ("omega", "phi", "phase"):
+            if name == "phi" and self.phi is None:
+                continue
+            if not math.isfinite(getattr(self, name)):
+                raise InvalidParametersError(name, getattr(self, name), "must be finite")
+
+    @classmethod
+    def paper(cls) -> Circle:
+        """Eq. 62: centre (0.49, 0.37) m, radius 0.03 m, omega pi/3 rad/s, phi pi/2."""
+        return cls()
+
+    @classmethod
+    def authors(cls) -> Circle:
+        """The authors' model (paper-notes.md): as eq. 62 with ``phi = pi/12``."""
+        return cls(phi=math.pi / 12.0)
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t)``."""
+        ts, scalar = _times(t)
+        a = self.omega * ts + self.phase
+        cols = [self.center[0] + self.radius * np.cos(a), self.center[1] + self.radius * np.sin(a)]
+        if self.phi is not None:
+            cols.append(np.full_like(ts, self.phi))
+        return _out(cols, scalar)
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xdot(t)``."""
+        ts, scalar = _times(t)
+        a = self.omega * ts + self.phase
+        rw = self.radius * self.omega
+        cols = [-rw * np.sin(a), rw * np.cos(a)]
+        return _out(cols + ([np.zeros_like(ts)] if self.phi is not None else []), scalar)
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xddot(t)``."""
+        ts, scalar = _times(t)
+        a = self.omega * ts + self.phase
+        rw2 = self.radius * self.omega**2
+        cols = [-rw2 * np.cos(a), -rw2 * np.sin(a)]
+        return _out(cols + ([np.zeros_like(ts)] if self.phi is not None else []), scalar)
+
+
+def _pose_pair(start: object, end: object, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    n = int(np.size(np.asarray(start, dtype=object)))
+    if n not in (2, 3):
+        raise InvalidParametersError("start", start, "expected a task pose of 2 or 3 numbers")
+    a, b = as_vector(start, n, "start"), as_vector(end, n, "end")
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidParametersError("duration", duration, "must be > 0 and finite")
+    return a, b
+
+
+@dataclass(frozen=True)
+class _Move:
+    """A move from ``start`` to ``end`` in ``duration`` seconds from ``t0``."""
+
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        _pose_pair(self.start, self.end, self.duration)
+
+
+@dataclass(frozen=True)
+class Line(_Move):
+    """A straight line at constant velocity from ``start`` to ``end``, then rest.
+
+    The velocity jumps at ``t0`` and ``t0 + duration`` (the acceleration is
+    zero everywhere else); use :class:`Quintic` for a smooth move.
+
+    Attributes:
+        start: Pose at ``t <= t0`` (3,).
+        end: Pose at ``t >= t0 + duration`` (3,).
+        duration: Travel time [s], > 0.
+        t0: Start time [s].
+    """
+
+    def _s(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        ts, scalar = _times(t)
+        return np.clip((ts - self.t0) / self.duration, 0.0, 1.0), ts, scalar
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t)``."""
+        s, _, scalar = self._s(t)
+        a, b = np.array(self.start), np.array(self.end)
+        out = a + s[:, None] * (b - a)
+        return out[0] if scalar else out
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xdot(t)`` (constant while moving)."""
+        _, ts, scalar = self._s(t)
+        moving = ((ts >= self.t0) & (ts < self.t0 + self.duration)).astype(float)
+        rate = (np.array(self.end) - np.array(self.start)) / self.duration
+        out = moving[:, None] * rate
+        return out[0] if scalar else out
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xddot(t) = 0``."""
+        ts, scalar = _times(t)
+        out = np.zeros((ts.size, len(self.start)))
+        return out[0] if scalar else out
+
+
+@dataclass(frozen=True)
+class Quintic(_Move):
+    """A point-to-point move with a quintic time law (rest to rest).
+
+    ``X = start + (end - start) s(tau)``, ``s = 10 tau^3 - 15 tau^4 + 6 tau^5``,
+    ``tau = (t - t0) / duration`` clipped to [0, 1]: zero velocity and
+    acceleration at both ends.
+
+    Attributes:
+        start: Pose at ``t <= t0`` (3,).
+        end: Pose at ``t >= t0 + duration`` (3,).
+        duration: Move time [s], > 0.
+        t0: Start time [s].
+    """
+
+    def _law(self, t: float | np.ndarray, order: int) -> tuple[np.ndarray, bool]:
+        ts, scalar = _times(t)
+        tau = np.clip((ts - self.t0) / self.duration, 0.0, 1.0)
+        T = self.duration
+        if order == 0:
+            s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+        elif order == 1:
+            s = 30 * tau**2 * (1 - tau) ** 2 / T
+        else:
+            s = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
+        d = np.array(self.end) - np.array(self.start)
+        out = s[:, None] * d + (np.array(self.start) if order == 0 else 0.0)
+        return out, scalar
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t)``."""
+        out, scalar = self._law(t, 0)
+        return out[0] if scalar else out
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xdot(t)``."""
+        out, scalar = self._law(t, 1)
+        return out[0] if scalar else out
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xddot(t)``."""
+        out, scalar = self._law(t, 2)
+        return out[0] if scalar else out
+
+
+class ReferenceSample(NamedTuple):
+    """The reference at one time: active joints and platform (a named tuple: cheap).
+
+    Attributes:
+        t: Time [s].
+        q: ``q_da`` (3,) [rad].
+        qd: ``qd_da`` (3,) [rad/s].
+        qdd: ``qdd_da`` (3,) [rad/s^2].
+        X: Platform pose (3,); ``Xd``, ``Xdd`` its derivatives.
+    """
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    Xdd: np.ndarray
+
+
+@dataclass(frozen=True)
+class ReferenceTable:
+    """A :class:`JointReference` evaluated on a time grid (arrays (N, 3))."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    Xdd: np.ndarray
+
+    def sample(self, k: int) -> ReferenceSample:
+        """Row ``k`` as a :class:`ReferenceSample`."""
+        return ReferenceSample(
+            float(self.t[k]), self.q[k], self.qd[k], self.qdd[k], self.X[k], self.Xd[k], self.Xdd[k]
+        )
+
+
+class FunctionTrajectory:
+    r"""A task trajectory from a plain function ``t -> X`` of a scalar time.
+
+    ``position(t)`` calls ``f`` once per time. The derivatives are central
+    differences of fourth order on five points, step ``h``:
+
+    .. math::
+
+        \dot X \approx \frac{-X_{+2} + 8 X_{+1} - 8 X_{-1} + X_{-2}}{12 h},\qquad
+        \ddot X \approx \frac{-X_{+2} + 16 X_{+1} - 30 X_0 + 16 X_{-1} - X_{-2}}{12 h^2}.
+
+    Their truncation errors are ``h^4 X^(5) / 30`` and ``h^4 X^(6) / 90``, the
+    rounding errors about ``eps |X| / h`` and ``eps |X| / h^2``: with the
+    default ``h = 2e-3`` s and a pose of order 1 moving at a few rad/s, about
+    1e-11 in the velocity and 1e-9 in the acceleration
+    (``tests/test_trajectory.py`` measures it on the paper's circle). A
+    trajectory with exact derivatives should subclass :class:`Trajectory`'s
+    protocol instead.
+
+    Args:
+        f: ``t -> X`` for a float ``t`` [s], returning the task pose.
+        h: Difference step [s], > 0.
+    """
+
+    def __init__(self, f: object, h: float = 2e-3) -> None:
+        if not callable(f):
+            raise InvalidInputError("trajectory", f, "expected a callable t -> X")
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise InvalidParametersError("h", h, "difference step must be > 0 and finite")
+        self.f = f
+        self.h = float(h)
+
+    def _eval(self, ts: np.ndarray) -> np.ndarray:
+        rows = []
+        for t in ts.tolist():
+            try:
+                x = np.asarray(self.f(t), dtype=float).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(
+                    "trajectory", self.f, f"f({t!r}) is not a pose: {exc}"
+                ) from exc
+            rows.append(x)
+        if len({r.shape for r in rows}) > 1:
+            raise InvalidInputError("trajectory", self.f, "f(t) returns poses of varying size")
+        return np.array(rows)
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t)``."""
+        ts, scalar = _times(t)
+        out = self._eval(ts)
+        return out[0] if scalar else out
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xdot(t)`` by the five-point central difference."""
+        ts, scalar = _times(t)
+        h = self.h
+        p2, p1, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, -1, -2))
+        out = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h)
+        return out[0] if scalar else out
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xddot(t)`` by the five-point central difference."""
+        ts, scalar = _times(t)
+        h = self.h
+        p2, p1, c, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, 0, -1, -2))
+        out = (-p2 + 16.0 * p1 - 30.0 * c + 16.0 * m1 - m2) / (12.0 * h * h)
+        return out[0] if scalar else out
+
+
+def as_trajectory(trajectory: object) -> Trajectory:
+    """``trajectory`` itself if it has the three methods, else a :class:`FunctionTrajectory`."""
+    if all(
+        callable(getattr(trajectory, n, None)) for n in ("position", "velocity", "acceleration")
+    ):
+        return trajectory  # type: ignore[return-value]
+    if callable(trajectory):
+        return FunctionTrajectory(trajectory)
+    raise InvalidInputError(
+        "trajectory",
+        trajectory,
+        "expected an object with position(t), velocity(t) and acceleration(t), or a "
+        "callable t -> X",
+    )
+
+
+class JointReference:
+    """The actuated-joint reference of a task-space trajectory.
+
+    ``ref(t)`` gives a :class:`ReferenceSample`: ``q_da``, ``qd_da``,
+    ``qdd_da`` by :meth:`planar_pm.ParallelRobot.joint_motion` of ``robot``
+    (the controller's nominal model): for the 3-RRR the closed-form inverse
+    kinematics (eq. 5), ``qd_da = J_oz Xdot`` (eq. 12), ``qdd_da = J_oz Xddot
+    + Jdot_oz Xdot``.
+
+    Args:
+        robot: Whose kinematics map the trajectory to joints.
+        trajectory: Any :class:`Trajectory`, or a callable ``t -> X``.
+        modes: Working mode (the kind's convention; the 3-RRR: one of +1 /
+            -1 per leg, default the paper's, eq. 5). The plant starts in it.
+    """
+
+    def __init__(self, robot: ParallelRobot, trajectory: object, modes: object = None) -> None:
+        if not isinstance(robot, ParallelRobot):
+            raise InvalidInputError("robot", robot, "expected a planar_pm robot")
+        if not robot.has_task:
+            raise InvalidInputError(
+                "robot", robot, "a task trajectory needs a robot with a task frame"
+            )
+        self.robot = robot
+        self.trajectory = as_trajectory(trajectory)
+        if modes is not None and robot.kind == "3-RRR":
+            from planar_pm._checks import as_modes
+
+            modes = as_modes(modes)
+        self.modes = modes
+
+    def __call__(self, t: float) -> ReferenceSample:
+        """The reference at time ``t`` [s]."""
+        return self.tabulate(np.array([float(t)])).sample(0)
+
+    def tabulate(self, times: np.ndarray, *, check: bool = False) -> ReferenceTable:
+        """The reference on a grid of times, vectorised where the robot's kind allows.
+
+        Args:
+            times: (N,) [s].
+            check: Raise :class:`planar_pm.ReferencePathError` at the first time the
+                path is unreachable or too near a singularity.
+        """
+        times = np.asarray(times, dtype=float).reshape(-1)
+        tr = self.trajectory
+        X = np.atleast_2d(tr.position(times))
+        Xd = np.atleast_2d(tr.velocity(times))
+        Xdd = np.atleast_2d(tr.acceleration(times))
+        m = self.robot.task_dim
+        for name, arr in (("position", X), ("velocity", Xd), ("acceleration", Xdd)):
+            if arr.shape != (len(times), m):
+                raise InvalidInputError(
+                    "trajectory",
+                    tr,
+                    f"{name}(t) gives {arr.shape[1:]} per time; the robot's task is "
+                    f"({', '.join(self.robot.task_coordinates)}): {m} numbers",
+                )
+        q_a, qd_a, qdd_a = self.robot.joint_motion(times, X, Xd, Xdd, self.modes, check=check)
+        return ReferenceTable(times, q_a, qd_a, qdd_a, X, Xd, Xdd)
+
+    def check(self, duration: float, dt: float = 1e-3, t0: float = 0.0) -> None:
+        """Check the path on ``[t0, t0 + duration]`` every ``dt``.
+
+        Raises:
+            ReferencePathError: With the first failing time, pose and leg.
+        """
+        n = int(round(duration / dt))
+        self.tabulate(t0 + dt * np.arange(n + 1), check=True)

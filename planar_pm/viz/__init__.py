@@ -1,0 +1,1 @@
+"""Seeing it: meshcat replays and the paper-style figures."""

@@ -332,3 +332,18 @@ def test_six_d_loop_matches_constraint_dynamics(tmp_path):
         ref = cd(q, st.v, r.actuated_vector(tau))
         assert rel(qdd_a, ref[r.active_index]) <= 1e-9
         assert rel(st.W @ qdd_a + st.Wdot @ qd_a, ref) <= 1e-9
+
+
+def test_checked_in_3rrr_loop_file_and_loading_it_by_path():
+    from pathlib import Path
+
+    from planar_pm.robots.rrr3 import urdf
+
+    root = Path(__file__).resolve().parent.parent
+    assert (root / "urdf" / "planar_3rrr.yaml").read_text() == urdf.loops_yaml_text()
+    r = pp.load_robot(root / "urdf" / "planar_3rrr.urdf")  # the .yaml beside it
+    assert isinstance(r, pp.Robot)
+    for k, v in pp.RobotParams.paper().__dict__.items():
+        np.testing.assert_allclose(getattr(r.params, k), v, rtol=1e-12, atol=1e-15, err_msg=k)
+    decl = LoopDeclaration.from_yaml(root / "urdf" / "planar_3rrr.yaml")
+    assert decl == urdf.LOOPS.__class__(**{**urdf.LOOPS.__dict__, "source": decl.source})

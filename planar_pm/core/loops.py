@@ -264,6 +264,9 @@ class LoopDeclaration:
             "closed_loop: " + _flow(d["closed_loop"]),
             "type: " + _flow(d["type"]),
             "name_mot: " + _flow(d["name_mot"]),
+            # read (and required) by toolbox-parallel-robots' loader; unused here
+            "joint_name: []",
+            "joint_type: []",
         ]
         if "planar_pm" in d:
             body.append("planar_pm:")
@@ -279,9 +282,13 @@ def _flow(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_flow(v) for v in value) + "]"
     if isinstance(value, float):
-        return repr(value)
+        text = repr(value)  # YAML 1.1 reads 1e-05 as a string: write 1.0e-05
+        if "e" in text and "." not in text:
+            mantissa, exponent = text.split("e")
+            text = f"{mantissa}.0e{exponent}"
+        return text
     if isinstance(value, str):
-        return value if value not in ("3d", "6d") and _plain(value) else repr(value)
+        return value if _plain(value) else repr(value)
     return str(value)
 
 

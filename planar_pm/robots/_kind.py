@@ -10,6 +10,7 @@ closed forms (joint values by name) onto full configurations.
 from __future__ import annotations
 
 import dataclasses
+from types import ModuleType
 from typing import Any, ClassVar
 
 import numpy as np
@@ -25,15 +26,17 @@ TWO_PI = 2.0 * np.pi
 class KindRobot(ParallelRobot):
     """A shipped kind's robot, from its parameters (a frozen dataclass).
 
-    Subclasses set :attr:`kind`, :attr:`params_type` and implement
-    :meth:`generate_urdf_text` and :meth:`loops_yaml_text` (the module's
-    writers), and optionally the closed-form hooks of the core.
+    Subclasses set :attr:`kind`, :attr:`params_type` and :attr:`module`
+    (the kind's module, with ``generate_urdf_text(params)``,
+    ``loops_yaml_text(params)`` and ``joint_configuration(params, X)``), and
+    optionally the closed-form hooks of the core and :attr:`defaults`.
 
     Args:
         params: The kind's parameters (default: its ``default()``).
     """
 
     params_type: ClassVar[Any]
+    module: ClassVar[ModuleType]
     params: Any
     robot_name: ClassVar[str] = "robot"
 
@@ -43,8 +46,10 @@ class KindRobot(ParallelRobot):
             raise InvalidParametersError(
                 "params", params, f"expected {self.params_type.__name__} for a {self.kind} robot"
             )
-        text = self.generate_urdf_text(p)
-        decl = LoopDeclaration.from_yaml_text(self.loops_yaml_text(p), source=f"<{self.kind}>")
+        text = self.module.generate_urdf_text(p)
+        decl = LoopDeclaration.from_yaml_text(
+            self.module.loops_yaml_text(p), source=f"<{self.kind}>"
+        )
         super().__init__(pin.buildModelFromXML(text), decl, name=self.robot_name, urdf_text=text)
         self.params = p
         m = self.model
@@ -55,17 +60,12 @@ class KindRobot(ParallelRobot):
             if "R" in m.joints[j].shortname().replace("JointModel", "")[:2]
         ]
 
-    # -- the module's writers ------------------------------------------------------
-
-    @staticmethod
-    def generate_urdf_text(params: Any) -> str:  # pragma: no cover - abstract
-        """The URDF text of ``params``."""
-        raise NotImplementedError
-
-    @staticmethod
-    def loops_yaml_text(params: Any) -> str:  # pragma: no cover - abstract
-        """The loop file's text of ``params``."""
-        raise NotImplementedError
+    @property
+    def home_configuration(self) -> np.ndarray:
+        """The configuration at the parameters' home pose (nq,), default working mode."""
+        return self.configuration_from_values(
+            self.module.joint_configuration(self.params, self.params.home)
+        )
 
     # -- records --------------------------------------------------------------------
 

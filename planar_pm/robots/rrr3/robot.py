@@ -31,7 +31,6 @@ import pinocchio as pin
 
 from planar_pm._checks import as_modes, as_vector
 from planar_pm.core.dynamics import ActiveDynamics
-from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
 from planar_pm.errors import (
     AssemblyError,
@@ -46,7 +45,7 @@ from planar_pm.robots.rrr3 import kinematics
 from planar_pm.robots.rrr3.analytic import AnalyticModel, KinematicJacobians
 from planar_pm.robots.rrr3.params import RobotParams
 from planar_pm.robots.rrr3.urdf import (
-    ACTIVE_JOINTS,
+    LOOPS,
     PAPER_JOINT_ORDER,
     PAPER_URDF,
     PLATFORM_FRAMES,
@@ -88,16 +87,6 @@ class SingularityMeasures:
     parallel: float
     det_J_o: float
     det_J_z1: float
-
-
-#: The 3-RRR's loop declaration (``urdf/planar_3rrr.yaml`` is its file).
-LOOPS = LoopDeclaration(
-    loops=tuple(Loop(t, c, "3d") for t, c in zip(TIP_FRAMES, PLATFORM_FRAMES)),
-    actuated=ACTIVE_JOINTS,
-    task_frame="platform",
-    task_coordinates=("x", "y", "phi"),
-    kind="3-RRR",
-)
 
 
 class Robot(ParallelRobot):

@@ -322,6 +322,8 @@ def simulate(
         "robot_kind": robot.kind,
         "task_coordinates": list(robot.task_coordinates),
         "actuated_joints": list(robot.active_joints),
+        "actuated_units": list(robot.actuated_units),
+        "effort_units": list(robot.effort_units),
     }
     if hasattr(robot, "params") and hasattr(robot.params, "mp"):
         info["plant_mp"] = robot.params.mp

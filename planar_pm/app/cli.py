@@ -3,12 +3,18 @@
 Commands:
     paper     the paper's comparison (CTC, SCTC, ASCTC) for the named presets:
               results, Figures 5-8, metrics tables, an HTML replay; what
-              ``make demo`` runs.
+              ``make demo`` runs first.
+    demo      the same comparison on a robot kind's demo path (``--robot``);
+              ``make demo`` runs it for the 3-RPR and the five-bar.
     simulate  one run, every setting from a preset, a TOML file or ``--set``.
-    replay    replay results in meshcat: live (prints the URL) or ``--html``.
-    info      the robot's parameters, a kinematics round trip, and the
-              loop-closure residual along the paper's circle (eq. 62).
-    urdf      write the URDF of the equivalent open chain (and its mesh).
+    replay    replay results in meshcat: live (prints the URL) or ``--html``;
+              the robot recorded in the results is drawn.
+    info      the robot's structure, a kinematics round trip, and the
+              loop-closure residual along its demo path.
+    urdf      write the URDF of a kind's open chain and its loop file.
+
+``--robot`` takes a kind (``3-RRR``, ``3-RPR``, ``five-bar``) or a URDF path
+(with ``--loops PATH.yaml``, default the ``.yaml`` beside it).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import (
     ConfigError,
     PlanarPMError,
@@ -28,18 +35,27 @@ from planar_pm.errors import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
-from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots import KINDS, load_robot
 from planar_pm.robots.rrr3.robot import Robot
 from planar_pm.sim.trajectory import Circle
 
 
-def _robot(path: str | None) -> Robot:
-    return Robot.paper() if path is None else Robot.from_urdf(path)
+def _robot(name: str | None, loops: str | None = None) -> ParallelRobot:
+    """The robot of ``--robot`` / ``--loops`` (default: the paper's 3-RRR)."""
+    if name is None:
+        if loops is not None:
+            raise ConfigError("--loops", "command line", "give --robot PATH.urdf with --loops")
+        return Robot.paper()
+    return load_robot(name, loops)
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    """Print parameters, an IK/FK round trip and closure residuals."""
-    robot = _robot(args.urdf)
+    """Print the structure, an IK/FK round trip and closure residuals."""
+    if args.urdf is not None and args.robot is not None:
+        raise ConfigError("--urdf", "command line", "give --robot or --urdf, not both")
+    robot = Robot.from_urdf(args.urdf) if args.urdf else _robot(args.robot, args.loops)
+    if not isinstance(robot, Robot):
+        return _info_generic(robot, args.samples)
     print(f"planar_pm: {robot!r}  (URDF: {robot.urdf_path})")
     print("\nParameters")
     rows = robot.params.table()
@@ -83,6 +99,56 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _info_generic(robot: ParallelRobot, samples: int) -> int:
+    """``info`` for any robot of the core."""
+    m = robot.model
+    print(f"planar_pm: {robot!r}")
+    print(f"  kind {robot.kind}; nq = {robot.nq}; mobility {robot.mobility}")
+    units = ", ".join(robot.actuated_units)
+    print(f"  actuated joints: {', '.join(robot.active_joints)} ({units})")
+    print(
+        "  loops: "
+        + "; ".join(f"{lp.frame_a} = {lp.frame_b} ({lp.type})" for lp in robot.declaration.loops)
+        + f"; {robot.closure.rank} independent rows"
+    )
+    g = m.gravity.linear
+    print(f"  gravity: ({g[0]:g}, {g[1]:g}, {g[2]:g}) m/s^2")
+    if not robot.has_task:
+        return 0
+    print(f"  task: {robot.declaration.task_frame} ({', '.join(robot.task_coordinates)})")
+    X = np.array(robot.defaults.start if robot.defaults.start is not None else robot.home_pose)
+    q = robot.pose_configuration(X)
+    q_a = q[robot.active_index]
+    X2 = robot.forward_kinematics(q_a, q_guess=q + 0.01)
+    print("\nKinematics round trip (IK -> FK from a perturbed configuration)")
+    print(f"  start pose X    = {np.array2string(X, precision=6)}")
+    print(f"  IK  q_a         = {np.array2string(q_a, precision=6)}")
+    print(f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}")
+    st = robot.state_at(q, np.zeros(robot.n_active))
+    units = ", ".join(robot.effort_units)
+    print(f"  holding effort  = {np.array2string(st.g, precision=6)} ({units})")
+    demo = robot.defaults.demo
+    if demo is None:
+        return 0
+    T = robot.defaults.demo_duration
+    print(f"\nLoop closure along the demo path, {samples} samples over {T:g} s")
+    t = np.linspace(0.0, T, samples)
+    res, par, ser = [], [], []
+    prev = q
+    for Xt in np.atleast_2d(demo.position(t)):
+        qt = robot.pose_configuration(Xt, q_guess=prev, check=False)
+        prev = qt
+        qf = robot.full_configuration(qt[robot.active_index], q_guess=qt)
+        res.append(np.abs(robot.loop_residual(qf)).max())
+        mg = robot.singularity_margins(qf)
+        par.append(mg.parallel)
+        ser.append(mg.serial if mg.serial is not None else np.nan)
+    print(f"  max closure residual (Pinocchio frames) = {max(res):.2e} m")
+    print(f"  min serial margin 1/cond([G; J_X])      = {np.nanmin(ser):.3f}")
+    print(f"  min parallel margin 1/cond(G_u)         = {min(par):.3f}")
+    return 0
+
+
 def _write_outputs(results, p, out: Path, figures: bool) -> str:
     """Results, figures and metrics of one preset in ``out``; returns the table."""
     from planar_pm._io import write_text
@@ -102,16 +168,46 @@ def _write_outputs(results, p, out: Path, figures: bool) -> str:
     return table
 
 
+def _recorded_robot(results, fallback: ParallelRobot | None = None) -> ParallelRobot:
+    """The robot recorded in the first result, else ``fallback`` (else the paper's)."""
+    first = list(results)[0]
+    if first.robot_spec is not None:
+        return first.robot()
+    return fallback if fallback is not None else Robot.paper()
+
+
 def _export_replay(results, path: Path) -> None:
-    """``results`` as a standalone HTML replay at ``path``."""
+    """``results`` as a standalone HTML replay at ``path``, drawn with the recorded robot."""
     from planar_pm.viz.visualization import Visualizer
 
-    with Visualizer(Robot.paper(), quiet=True) as viz:
-        viz.export_html(list(results), path)
+    results = list(results)
+    with Visualizer(_recorded_robot(results), quiet=True) as viz:
+        viz.export_html(results, path)
+
+
+def _compare(p, args, out: Path) -> str:
+    """Run ``p`` with the chosen controllers; write everything; return the table."""
+    from planar_pm.app import experiments
+
+    print(f"\n== {p.name}: {p.description} ({p.duration:g} s) ==", flush=True)
+    t0 = time.perf_counter()
+    results = experiments.run(p, args.controllers, progress=args.progress)
+    wall = time.perf_counter() - t0
+    table = _write_outputs(results, p, out, not args.no_figures)
+    if not args.no_replay:
+        _export_replay(results.values(), out / "replay.html")
+    print(table)
+    print(
+        f"({wall:.1f} s wall, {len(results) * p.duration / wall:.1f}x real time; written to {out})",
+        flush=True,
+    )
+    return table
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
     """The comparison of the paper for each preset asked."""
+    from dataclasses import replace
+
     from planar_pm._io import write_text
     from planar_pm.app import experiments
 
@@ -121,25 +217,27 @@ def cmd_paper(args: argparse.Namespace) -> int:
     for name in names:
         p = experiments.preset(name)
         if args.duration is not None:
-            from dataclasses import replace
-
             p = replace(p, duration=args.duration)
-        print(f"\n== {p.name}: {p.description} ({p.duration:g} s) ==", flush=True)
-        t0 = time.perf_counter()
-        results = experiments.run(p, args.controllers, progress=args.progress)
-        wall = time.perf_counter() - t0
-        table = _write_outputs(results, p, out / p.name, not args.no_figures)
-        if not args.no_replay:
-            _export_replay(results.values(), out / p.name / "replay.html")
-        print(table)
-        print(
-            f"({wall:.1f} s wall, {len(results) * p.duration / wall:.1f}x real time; written to "
-            f"{out / p.name})",
-            flush=True,
-        )
+        table = _compare(p, args, out / p.name)
         summary += [f"## {p.name}: {p.description}", "", table, ""]
     write_text(out / "summary.md", "\n".join(summary))
     print(f"\nsummary: {out / 'summary.md'}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The three controllers on a robot kind's demo path."""
+    from dataclasses import replace
+
+    from planar_pm._io import write_text
+    from planar_pm.app import experiments
+
+    p = experiments.demo_preset(args.robot)
+    if args.duration is not None:
+        p = replace(p, duration=args.duration)
+    out = Path(args.out)
+    table = _compare(p, args, out)
+    write_text(out / "summary.md", f"# planar_pm: {args.robot}, {p.description}\n\n{table}\n")
     return 0
 
 
@@ -148,6 +246,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from planar_pm.app import config, experiments
 
     settings: dict = {}
+    if args.robot:
+        settings["robot"] = args.robot
     if args.preset:
         settings["preset"] = args.preset
     if args.config:
@@ -179,12 +279,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from planar_pm.viz.visualization import Visualizer, load_results
 
     results = load_results(args.runs)
+    fallback = _robot(args.robot, args.loops) if args.robot is not None else None
+    robot = _recorded_robot(results, fallback)
     if args.html:
-        with Visualizer(Robot.paper(), quiet=True) as viz:
+        with Visualizer(robot, quiet=True) as viz:
             path = viz.export_html(results, args.html, speed=args.speed)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in any browser")
         return 0
-    with Visualizer(Robot.paper()) as viz:
+    with Visualizer(robot) as viz:
         print(f"meshcat: open {viz.url} (Ctrl-C to stop)", flush=True)
         try:
             while True:
@@ -197,27 +299,79 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
-    """Write the paper's URDF (optionally with a platform payload)."""
-    from planar_pm.robots.rrr3.urdf import write_urdf
+    """Write a kind's URDF and loop file (optionally with a platform payload).
 
-    params = RobotParams.paper()
+    Without ``--out`` the URDF goes to standard output (never into the
+    package's own ``urdf/``; ``make urdf`` names those files on purpose).
+    """
+    from planar_pm.robots import rpr3
+    from planar_pm.robots.rrr3.params import RobotParams
+    from planar_pm.robots.rrr3.urdf import generate_urdf_text, write_urdf
+
+    kind = args.robot or "3-RRR"
+    if kind not in KINDS:
+        raise ConfigError("--robot", "command line", f"unknown kind. Available: {', '.join(KINDS)}")
+    robot = load_robot(kind)
+    params = robot.params  # type: ignore[attr-defined]
     if args.payload:
+        if not hasattr(params, "with_payload"):
+            raise ConfigError("--payload", "command line", f"{kind} has no platform")
         params = params.with_payload(args.payload)
-    path = write_urdf(params, args.out)
-    print(f"wrote {path} and {path.parent / 'meshes' / 'platform.stl'}")
+    if args.out is None:
+        if kind == "3-RRR":
+            sys.stdout.write(generate_urdf_text(params))
+        else:
+            sys.stdout.write(type(robot).module.generate_urdf_text(params))  # type: ignore[attr-defined]
+        return 0
+    out = Path(args.out)
+    if out.is_dir():
+        raise ConfigError("--out", "command line", f"{out} is a directory, not a .urdf file")
+    if kind == "3-RRR":
+        path = write_urdf(params, out)
+        mesh = path.parent / "meshes" / "platform.stl"
+        print(f"wrote {path}, {path.with_suffix('.yaml')} and {mesh}")
+    else:
+        mod = type(robot).module  # type: ignore[attr-defined]
+        path, loops = mod.write_files(params, out)
+        print(f"wrote {path} and {loops}")
+    del RobotParams, rpr3
     return 0
+
+
+def _robot_options(p: argparse.ArgumentParser, what: str) -> None:
+    kinds = ", ".join(KINDS)
+    p.add_argument("--robot", help=f"{kinds}, or a URDF of the open chain ({what})")
+    p.add_argument("--loops", help="the loop file (YAML) of a --robot URDF (default: beside it)")
+
+
+def _comparison_options(p: argparse.ArgumentParser) -> None:
+    from planar_pm.control import CONTROLLERS
+
+    names = list(CONTROLLERS)
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        default=names,
+        choices=names,
+        help="controllers (default: all three)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
+    p.add_argument("--progress", action="store_true", default=None, help="show progress bars")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``planar-pm``."""
-    from planar_pm.robots.rrr3.urdf import PAPER_URDF
+    from planar_pm.app.config import SCHEMA
+    from planar_pm.app.experiments import PRESETS
+    from planar_pm.control import CONTROLLERS
 
     parser = argparse.ArgumentParser(
         prog="planar-pm",
-        description="3-RRR planar parallel manipulators on Pinocchio (planar_pm).",
+        description="Planar parallel manipulators on Pinocchio (planar_pm): the paper's "
+        "3-RRR, a 3-RPR, a five-bar, or a URDF plus a loop file.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    from planar_pm.app.config import SCHEMA
 
     p = sub.add_parser(
         "paper",
@@ -232,26 +386,31 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset",
         nargs="+",
         default=["all"],
-        choices=["all", "paper", "authors", "model_error"],
+        choices=["all", *PRESETS],
         help="presets to run (default: all)",
     )
-    p.add_argument(
-        "--controllers",
-        nargs="+",
-        default=["ctc", "sctc", "asctc"],
-        choices=["ctc", "sctc", "asctc"],
-        help="controllers (default: all three)",
-    )
     p.add_argument("--duration", type=float, help="override the run length [s] (default 20)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--no-replay", action="store_true", help="skip the HTML replay")
-    p.add_argument("--progress", action="store_true", default=None, help="show progress bars")
+    _comparison_options(p)
     p.set_defaults(func=cmd_paper)
+
+    p = sub.add_parser(
+        "demo",
+        help="the three controllers on a robot kind's demo path (figures, metrics, replay)",
+        description="The comparison of 'paper' on another robot kind: its demo path, start "
+        "pose, friction and gains (the kind's defaults); one .npz per controller, figures, "
+        "metrics.md, metrics.csv, replay.html and summary.md in --out.",
+    )
+    p.add_argument("--robot", required=True, choices=list(KINDS), help="the robot kind")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--duration", type=float, help="override the run length [s]")
+    _comparison_options(p)
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser(
         "replay",
         help="replay .npz results in meshcat (live, or --html for one offline file)",
-        description="Show the robot of the first run moving, and every run's end-effector "
+        description="Show the robot of the first run moving (the robot recorded in the "
+        "result; --robot only for files that record none), and every run's end-effector "
         "path as a coloured ghost (CTC green, SCTC blue, ASCTC red). Live in a local meshcat "
         "server by default (the URL is printed); --html writes one standalone HTML file "
         "with an animation and play controls.",
@@ -260,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", help="write a standalone HTML replay here instead")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
     p.add_argument("--loop", action="store_true", help="replay live until Ctrl-C")
+    _robot_options(p, "for result files that record no robot")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser(
@@ -270,11 +430,12 @@ def build_parser() -> argparse.ArgumentParser:
         ".npz, figures and metrics to --out.",
         epilog="configuration keys: " + ", ".join(SCHEMA),
     )
-    p.add_argument("--controller", choices=["ctc", "sctc", "asctc"], help="default: asctc")
+    p.add_argument("--controller", choices=list(CONTROLLERS), help="default: asctc")
+    p.add_argument("--robot", choices=list(KINDS), help="the robot kind (default: 3-RRR)")
     p.add_argument(
         "--preset",
-        choices=["paper", "authors", "model_error"],
-        help="base settings (default: paper)",
+        choices=[*PRESETS, "demo"],
+        help="base settings (default: paper for the 3-RRR, demo for the other kinds)",
     )
     p.add_argument("--config", help="TOML file of settings (see the keys below)")
     p.add_argument(
@@ -290,16 +451,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("info", help="parameters, kinematics round trip, loop closure on the circle")
-    p.add_argument("--urdf", help="URDF of the equivalent open chain (default: the paper's)")
-    p.add_argument(
-        "--samples", type=int, default=121, help="samples along the circle (default 121)"
-    )
+    p = sub.add_parser("info", help="structure, kinematics round trip, loop closure on a path")
+    _robot_options(p, "default: the paper's 3-RRR")
+    p.add_argument("--urdf", help="a 3-RRR URDF of the paper's structure (older form of --robot)")
+    p.add_argument("--samples", type=int, default=121, help="samples along the path (default 121)")
     p.set_defaults(func=cmd_info)
-    p = sub.add_parser("urdf", help="write the paper robot's URDF and platform mesh")
-    p.add_argument(
-        "--out", type=Path, default=PAPER_URDF, help=f"output file (default {PAPER_URDF})"
+    p = sub.add_parser(
+        "urdf",
+        help="write a kind's URDF and loop file (stdout without --out)",
+        description="The URDF of a kind's open chain; with --out FILE also its loop file "
+        "(FILE.yaml) and, for the 3-RRR, meshes/platform.stl beside it. Without --out the "
+        "URDF goes to standard output.",
     )
+    p.add_argument("--robot", choices=list(KINDS), help="the kind (default: 3-RRR)")
+    p.add_argument("--out", type=Path, help="output .urdf file (default: standard output)")
     p.add_argument("--payload", type=float, default=0.0, help="payload mass at P [kg]")
     p.set_defaults(func=cmd_urdf)
     return parser

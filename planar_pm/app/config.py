@@ -2,33 +2,40 @@
 
 Every setting has a dotted key; a TOML file uses the same keys as tables::
 
-    preset = "paper"          # the base: paper, authors, model_error
+    robot = "3-RRR"           # 3-RRR, 3-RPR, five-bar
+    preset = "paper"          # the base: paper, authors, model_error (3-RRR);
+                              # demo (any robot: its kind's demo path)
     controller = "asctc"      # ctc, sctc, asctc (planar-pm simulate)
     duration = 20.0           # [s]
     dt = 0.001                # controller period [s]
     sim_dt = 0.001            # plant step [s]
 
-    [trajectory]              # the circle of eq. 62
+    [trajectory]              # the circle of eq. 62 (or the kind's demo circle)
     center = [0.49, 0.37]     # [m]
     radius = 0.03             # [m]
     omega = 1.0471975512      # [rad/s]
-    phi = 1.5707963268        # [rad]
+    phi = 1.5707963268        # [rad]; robots whose task has phi
 
     [start]
-    X0 = [0.528, 0.368, 1.5707963268]   # [m, m, rad]; default A0 at phi
+    X0 = [0.528, 0.368, 1.5707963268]   # the task pose, one number per task
+                                        # coordinate; default A0 at phi
 
     [plant]
     payload_mass = 0.0        # [kg] on the platform, true robot only
     payload_inertia = 0.0     # [kg m^2]
     mass_scale = 1.0          # links' masses and inertias, true robot only
-    torque_limit = 0.0        # [N m], 0 = none
+    torque_limit = 0.0        # [N m or N], 0 = none
     friction = {coulomb = 0.5, viscous = 0.4, smoothing = 0.0}
-    disturbance = {t0 = 0.5, torque = [0.001, 0.001, 0.001]}   # step, [s], [N m]
+    disturbance = {t0 = 0.5, torque = [0.001, 0.001, 0.001]}   # step [s]; one
+                              # effort per actuated joint [N m or N]
 
     [controller_params]       # any of Kp, Kv, sigma, mu, eta, w0, width
     Kp = 50.0
 
-Unknown keys and wrong types raise :class:`planar_pm.ConfigError` naming the key.
+Unknown keys and wrong types raise :class:`planar_pm.ConfigError` naming the
+key; so do vectors whose length does not fit the robot (``start.X0`` has one
+number per task coordinate, ``plant.disturbance.torque`` one per actuated
+joint).
 """
 
 from __future__ import annotations
@@ -39,8 +46,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from planar_pm.app.experiments import CONTROLLERS, Preset, preset, presets
+from planar_pm.app.experiments import CONTROLLERS, PRESETS, Preset, demo_preset, preset, presets
+from planar_pm.control import controller_parameters
 from planar_pm.errors import ConfigError
+from planar_pm.robots import KINDS
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import StepDisturbance
 
@@ -50,10 +59,12 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 FLOAT, VEC2, VEC3, STR = "number", "two numbers", "three numbers", "string"
+VEC = "a list of numbers"
 
 #: Every key a configuration may hold, with its type.
 SCHEMA: dict[str, str] = {
     "preset": STR,
+    "robot": STR,
     "controller": STR,
     "duration": FLOAT,
     "dt": FLOAT,
@@ -62,7 +73,7 @@ SCHEMA: dict[str, str] = {
     "trajectory.radius": FLOAT,
     "trajectory.omega": FLOAT,
     "trajectory.phi": FLOAT,
-    "start.X0": VEC3,
+    "start.X0": VEC,
     "plant.payload_mass": FLOAT,
     "plant.payload_inertia": FLOAT,
     "plant.mass_scale": FLOAT,
@@ -71,7 +82,7 @@ SCHEMA: dict[str, str] = {
     "plant.friction.viscous": FLOAT,
     "plant.friction.smoothing": FLOAT,
     "plant.disturbance.t0": FLOAT,
-    "plant.disturbance.torque": VEC3,
+    "plant.disturbance.torque": VEC,
     **{f"controller_params.{k}": FLOAT for k in ("Kp", "Kv", "sigma", "mu", "eta", "w0", "width")},
 }
 
@@ -104,6 +115,10 @@ def check_value(key: str, value: Any, source: str) -> Any:
         return value
     if kind == FLOAT:
         return number(value)
+    if kind == VEC:
+        if not isinstance(value, list) or not value:
+            raise ConfigError(key, source, f"expected {kind}, got {value!r}")
+        return [number(v) for v in value]
     n = 2 if kind == VEC2 else 3
     if not isinstance(value, list) or len(value) != n:
         raise ConfigError(key, source, f"expected {kind}, got {value!r}")
@@ -135,8 +150,48 @@ def parse_set(item: str) -> tuple[str, Any]:
 
 
 def build(settings: dict[str, Any]) -> tuple[Preset, str]:
-    """The :class:`Preset` and controller name of checked ``settings``."""
-    base = preset(settings.get("preset", "paper"))
+    """The :class:`Preset` and controller name of checked ``settings``.
+
+    Raises:
+        ConfigError: An unknown robot, preset or controller, a preset of
+            another robot, a vector whose length does not fit the robot, or a
+            setting the robot does not have (a payload on the five-bar).
+    """
+    robot = settings.get("robot", "3-RRR")
+    if robot not in KINDS:
+        raise ConfigError(
+            "robot", "settings", f"unknown robot {robot!r}. Available: {', '.join(KINDS)}"
+        )
+    name = settings.get("preset", "paper" if robot == "3-RRR" else "demo")
+    if name == "demo":
+        base = demo_preset(robot)
+    elif robot != "3-RRR":
+        raise ConfigError(
+            "preset", "settings", f"preset {name!r} is the paper's 3-RRR; for {robot} use 'demo'"
+        )
+    elif name in PRESETS:
+        base = preset(name)
+    else:
+        raise ConfigError(
+            "preset",
+            "settings",
+            f"unknown preset {name!r}. Available: {', '.join(PRESETS)}, demo",
+        )
+    from planar_pm.robots import load_robot
+
+    r = load_robot(robot, params=base.model_params)
+    for key, n, what in (
+        ("start.X0", r.task_dim, f"task coordinates ({', '.join(r.task_coordinates)})"),
+        ("plant.disturbance.torque", r.n_active, "actuated joints"),
+    ):
+        if key in settings and len(settings[key]) != n:
+            raise ConfigError(
+                key,
+                "settings",
+                f"expected {n} numbers, one per {what} of {robot}, got {settings[key]}",
+            )
+    if "trajectory.phi" in settings and "phi" not in r.task_coordinates:
+        raise ConfigError("trajectory.phi", "settings", f"the task of {robot} has no phi")
     controller = settings.get("controller", "asctc")
     if controller not in CONTROLLERS:
         raise ConfigError(
@@ -163,12 +218,16 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
     if "plant.disturbance.t0" in settings or "plant.disturbance.torque" in settings:
         disturbance = StepDisturbance(
             settings.get("plant.disturbance.t0", 0.0),
-            tuple(settings.get("plant.disturbance.torque", (0.0, 0.0, 0.0))),
+            tuple(settings.get("plant.disturbance.torque", (0.0,) * r.n_active)),
         )
     plant_params = base.plant_params
     if "plant.mass_scale" in settings:
         plant_params = plant_params.with_scaled_links(settings["plant.mass_scale"])
     if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:
+        if not hasattr(plant_params, "with_payload"):
+            raise ConfigError(
+                "plant.payload_mass", "settings", f"{robot} has no platform to carry a payload"
+            )
         plant_params = plant_params.with_payload(
             settings.get("plant.payload_mass", 0.0), settings.get("plant.payload_inertia", 0.0)
         )
@@ -176,18 +235,18 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
     own = {k.split(".", 1)[1]: v for k, v in settings.items() if k.startswith("controller_params.")}
     if own:
         kwargs[controller] = {**kwargs.get(controller, {}), **own}
-        allowed = {"ctc": {"Kp", "Kv"}, "sctc": {"Kp", "Kv", "sigma"}}.get(controller)
-        if allowed is not None:
-            extra = sorted(set(own) - allowed)
-            if extra:
-                raise ConfigError(
-                    "controller_params." + extra[0],
-                    "settings",
-                    f"not a parameter of {controller}. Available: {', '.join(sorted(allowed))}",
-                )
+        allowed = set(controller_parameters(controller))
+        extra = sorted(set(own) - allowed)
+        if extra:
+            raise ConfigError(
+                "controller_params." + extra[0],
+                "settings",
+                f"not a parameter of {controller}. Available: {', '.join(sorted(allowed))}",
+            )
     p = replace(
         base,
         name=settings.get("preset", base.name),
+        robot=robot,
         trajectory=trajectory,
         duration=settings.get("duration", base.duration),
         dt=settings.get("dt", base.dt),

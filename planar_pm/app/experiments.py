@@ -30,11 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from planar_pm.control import ASCTC, CTC, SCTC, Controller
-from planar_pm.control._computed_torque import ComputedTorque
+from planar_pm.control import CONTROLLERS, Controller
 from planar_pm.errors import InvalidInputError
+from planar_pm.robots import KINDS, load_robot
 from planar_pm.robots.rrr3.params import RobotParams
-from planar_pm.robots.rrr3.robot import Robot
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import Plant, StepDisturbance
 from planar_pm.sim.simulation import SimResult, simulate
@@ -42,7 +41,6 @@ from planar_pm.sim.trajectory import Circle
 
 #: The paper's starting point of the platform, A0 [m].
 A0 = (0.528, 0.368)
-CONTROLLERS: dict[str, type[ComputedTorque]] = {"ctc": CTC, "sctc": SCTC, "asctc": ASCTC}
 
 
 @dataclass(frozen=True)
@@ -52,32 +50,35 @@ class Preset:
     Attributes:
         name: Short name.
         description: One line for tables and figure titles.
-        trajectory: The platform reference.
+        trajectory: The task reference.
         duration: Run length [s].
-        friction: Plant friction at the active joints.
+        friction: Plant friction at the actuated joints.
         disturbance: ``d_a(t)`` in the plant, or None.
-        plant_params: The true robot.
-        model_params: The controllers' nominal robot.
+        plant_params: The true robot's parameters (the kind's dataclass;
+            ``None``: the kind's default).
+        model_params: The controllers' nominal robot's parameters.
         controller_kwargs: Extra arguments per controller name.
         dt: Controller period [s].
         sim_dt: Plant step [s].
         torque_limit: Plant torque saturation [N m], or None.
         start: Start pose; default ``A0`` at the trajectory's orientation.
+        robot: The robot kind (a name of :data:`planar_pm.robots.KINDS`).
     """
 
     name: str
     description: str
-    trajectory: Circle
+    trajectory: Any
     duration: float = 20.0
     friction: Friction = field(default_factory=Friction.paper)
     disturbance: Callable[[float], np.ndarray] | None = None
-    plant_params: RobotParams = field(default_factory=RobotParams.paper)
-    model_params: RobotParams = field(default_factory=RobotParams.paper)
+    plant_params: Any = field(default_factory=RobotParams.paper)
+    model_params: Any = field(default_factory=RobotParams.paper)
     controller_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     dt: float = 1e-3
     sim_dt: float = 1e-3
     torque_limit: float | None = None
-    start: tuple[float, float, float] | None = None
+    start: tuple[float, ...] | None = None
+    robot: str = "3-RRR"
 
     @property
     def X0(self) -> np.ndarray:
@@ -88,8 +89,11 @@ class Preset:
 
     @property
     def period(self) -> float:
-        """One lap of the circle [s]."""
-        return 2.0 * math.pi / abs(self.trajectory.omega)
+        """One lap of the circle [s]; the whole run for another path."""
+        omega = getattr(self.trajectory, "omega", None)
+        if not omega:
+            return float(self.duration)
+        return 2.0 * math.pi / abs(omega)
 
 
 def presets() -> dict[str, Preset]:
@@ -112,6 +116,10 @@ def presets() -> dict[str, Preset]:
     return {p.name: p for p in (paper, authors, model_error)}
 
 
+#: The names of :func:`presets` (the paper's robot).
+PRESETS = ("paper", "authors", "model_error")
+
+
 def preset(name: str) -> Preset:
     """A preset by name; the error lists the choices."""
     all_presets = presets()
@@ -122,24 +130,58 @@ def preset(name: str) -> Preset:
     return all_presets[name]
 
 
-def make_controller(name: str, robot: Robot, dt: float, **kwargs: Any) -> Controller:
+def demo_preset(robot: str) -> Preset:
+    """The comparison on a robot kind's demo path, from its defaults.
+
+    The path, start pose, duration and friction of
+    :attr:`planar_pm.ParallelRobot.defaults`; exact model; the three
+    controllers with the kind's gains. For the 3-RRR this is the preset
+    ``paper`` (the kind's defaults are the paper's).
+
+    Raises:
+        InvalidInputError: Not a shipped kind.
+    """
+    if robot not in KINDS:
+        raise InvalidInputError(
+            "robot", robot, f"unknown robot kind. Available: {', '.join(KINDS)}"
+        )
+    if robot == "3-RRR":
+        return preset("paper")
+    r = load_robot(robot)
+    d = r.defaults
+    fc, fv, fs = d.friction
+    units = "N" if all(r.prismatic) else "N m"
+    return Preset(
+        name="demo",
+        description=f"{robot}: the kind's demo path, friction {fc:g} {units} + {fv:g} viscous",
+        trajectory=d.demo,
+        duration=d.demo_duration,
+        friction=Friction(fc, fv, fs),
+        plant_params=r.params,  # type: ignore[attr-defined]
+        model_params=r.params,  # type: ignore[attr-defined]
+        start=d.start,
+        robot=robot,
+    )
+
+
+def make_controller(name: str, robot: Any, dt: float, **kwargs: Any) -> Controller:
     """A controller by name (``ctc``, ``sctc``, ``asctc``) on the nominal ``robot``."""
     if name not in CONTROLLERS:
         raise InvalidInputError(
             "controller", name, f"unknown controller. Available: {', '.join(CONTROLLERS)}"
         )
-    return CONTROLLERS[name](robot, dt=dt, **kwargs)
+    return CONTROLLERS[name](robot, dt=dt, **kwargs)  # type: ignore[call-arg]
 
 
 def run(
     p: Preset,
-    controllers: Sequence[str] = ("ctc", "sctc", "asctc"),
+    controllers: Sequence[str] = tuple(CONTROLLERS),
     *,
     progress: bool | None = None,
 ) -> dict[str, SimResult]:
     """Simulate ``p`` with each controller; results by controller name."""
-    model = Robot.from_params(p.model_params)
-    true = Robot.from_params(p.plant_params)
+    model = load_robot(p.robot, params=p.model_params)
+    true = load_robot(p.robot, params=p.plant_params)
     out = {}
     for name in controllers:
         ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))
@@ -154,7 +196,12 @@ def run(
             X0=p.X0,
             sim_dt=p.sim_dt,
             progress=progress,
-            meta={"preset": p.name, "description": p.description, **_kwargs_meta(p, name)},
+            meta={
+                "preset": p.name,
+                "description": p.description,
+                "controller_robot": model.spec(),
+                **_kwargs_meta(p, name),
+            },
         )
     return out
 
@@ -171,11 +218,13 @@ class Metrics:
     Attributes:
         controller: Name.
         window: ``"all"`` or ``"after first period"``.
-        joint_rms, joint_max: Per joint (3,) [rad].
-        xy_rms, xy_max: ``(x, y)`` platform errors (2,) [m].
-        phi_rms, phi_max: Orientation error [rad].
-        sync_rms: Synchronization errors (3,) [rad], eq. 33.
-        tau_rms: Torques (3,) [N m].
+        joint_rms, joint_max: Per actuated joint (n_a,) [rad or m].
+        xy_rms, xy_max: ``(x, y)`` task errors (2,) [m].
+        phi_rms, phi_max: Orientation error [rad]; NaN for a task without ``phi``.
+        sync_rms: Synchronization errors (n_a,), eq. 33.
+        tau_rms: Efforts (n_a,) [N m or N].
+        joint_units: Unit of each joint (``"rad"`` or ``"m"``).
+        effort_units: Unit of each effort (``"N m"`` or ``"N"``).
     """
 
     controller: str
@@ -188,6 +237,8 @@ class Metrics:
     phi_max: float
     sync_rms: np.ndarray
     tau_rms: np.ndarray
+    joint_units: tuple[str, ...] = ("rad", "rad", "rad")
+    effort_units: tuple[str, ...] = ("N m", "N m", "N m")
 
 
 def metrics(result: SimResult, t_from: float = 0.0, window: str = "all") -> Metrics:
@@ -201,6 +252,13 @@ def metrics(result: SimResult, t_from: float = 0.0, window: str = "all") -> Metr
         return np.max(np.abs(a[k]), axis=0)
 
     ex = result.X_error
+    coords = list(result.meta.get("task_coordinates", ["x", "y", "phi"]))
+    n = result.q_a.shape[1]
+    if "phi" in coords:
+        j = coords.index("phi")
+        phi_rms, phi_max = float(rms(ex[:, j : j + 1])[0]), float(mx(ex[:, j : j + 1])[0])
+    else:
+        phi_rms = phi_max = float("nan")
     return Metrics(
         result.controller,
         window,
@@ -208,10 +266,12 @@ def metrics(result: SimResult, t_from: float = 0.0, window: str = "all") -> Metr
         mx(result.e),
         rms(ex[:, :2]),
         mx(ex[:, :2]),
-        float(rms(ex[:, 2:3])[0]),
-        float(mx(ex[:, 2:3])[0]),
+        phi_rms,
+        phi_max,
         rms(result.sync),
         rms(result.tau),
+        tuple(result.meta.get("actuated_units", ["rad"] * n)),
+        tuple(result.meta.get("effort_units", ["N m"] * n)),
     )
 
 
@@ -226,49 +286,76 @@ def all_metrics(results: dict[str, SimResult], period: float) -> list[Metrics]:
     return rows
 
 
-HEADER = [
-    "controller",
-    "window",
-    "joint RMS e1/e2/e3 [mrad]",
-    "joint max [mrad]",
-    "x, y RMS [mm]",
-    "x, y max [mm]",
-    "phi RMS [mrad]",
-    "sync RMS [mrad]",
-]
+_MILLI = {"rad": "mrad", "m": "mm"}
 
 
-def _row(m: Metrics) -> list[str]:
+def _joint_unit(rows: list[Metrics]) -> str:
+    units = {u for m in rows for u in m.joint_units}
+    return " or ".join(_MILLI[u] for u in sorted(units)) if units else "mrad"
+
+
+def header(rows: list[Metrics]) -> list[str]:
+    """The columns of :func:`markdown_table` for ``rows`` (units from the rows)."""
+    n = max((len(m.joint_rms) for m in rows), default=3)
+    u = _joint_unit(rows)
+    names = "/".join(f"e{i + 1}" for i in range(n))
+    cols = [
+        "controller",
+        "window",
+        f"joint RMS {names} [{u}]",
+        f"joint max [{u}]",
+        "x, y RMS [mm]",
+        "x, y max [mm]",
+    ]
+    if any(np.isfinite(m.phi_rms) for m in rows):
+        cols.append("phi RMS [mrad]")
+    return cols + [f"sync RMS [{u}]"]
+
+
+#: The columns of the paper's tables (the 3-RRR).
+HEADER = header([])
+
+
+def _row(m: Metrics, with_phi: bool = True) -> list[str]:
     def f(a: np.ndarray, s: float) -> str:
         return " / ".join(f"{s * v:.3f}" for v in np.atleast_1d(a))
 
-    return [
+    cells = [
         m.controller.upper(),
         m.window,
         f(m.joint_rms, 1e3),
         f(m.joint_max, 1e3),
         f(m.xy_rms, 1e3),
         f(m.xy_max, 1e3),
-        f"{1e3 * m.phi_rms:.3f}",
-        f(m.sync_rms, 1e3),
     ]
+    if with_phi:
+        cells.append(f"{1e3 * m.phi_rms:.3f}")
+    return cells + [f(m.sync_rms, 1e3)]
 
 
 def markdown_table(rows: list[Metrics]) -> str:
-    """The metrics as a markdown table (mrad, mm)."""
-    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
-    lines += ["| " + " | ".join(_row(m)) + " |" for m in rows]
+    """The metrics as a markdown table (mrad or mm, as each robot's joints)."""
+    cols = header(rows)
+    with_phi = "phi RMS [mrad]" in cols
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(_row(m, with_phi)) + " |" for m in rows]
     return "\n".join(lines)
 
 
 def csv_text(rows: list[Metrics]) -> str:
-    """The metrics as CSV, one column per number, SI units."""
+    """The metrics as CSV, one column per number, SI units in the names."""
     buf = io.StringIO()
     w = csv.writer(buf)
+    first = rows[0] if rows else None
+    n = len(first.joint_rms) if first is not None else 3
+    ju = [u for u in first.joint_units] if first is not None else ["rad"] * n
+    eu = [u.replace(" ", "") for u in first.effort_units] if first is not None else ["Nm"] * n
     cols = ["controller", "window"]
-    cols += [f"joint{i}_rms_rad" for i in (1, 2, 3)] + [f"joint{i}_max_rad" for i in (1, 2, 3)]
+    cols += [f"joint{i + 1}_rms_{ju[i]}" for i in range(n)]
+    cols += [f"joint{i + 1}_max_{ju[i]}" for i in range(n)]
     cols += ["x_rms_m", "y_rms_m", "x_max_m", "y_max_m", "phi_rms_rad", "phi_max_rad"]
-    cols += [f"sync{i}_rms_rad" for i in (1, 2, 3)] + [f"tau{i}_rms_Nm" for i in (1, 2, 3)]
+    cols += [f"sync{i + 1}_rms_{ju[i]}" for i in range(n)]
+    cols += [f"tau{i + 1}_rms_{eu[i]}" for i in range(n)]
     w.writerow(cols)
     for m in rows:
         w.writerow(

@@ -23,7 +23,7 @@ from typing import Any
 
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
-from planar_pm.errors import InvalidInputError, MechanismError
+from planar_pm.errors import InvalidInputError, MechanismError, UrdfError
 
 
 def _rrr3(params: Any = None) -> ParallelRobot:
@@ -95,6 +95,8 @@ def load_robot(
         )
     if params is not None:
         raise InvalidInputError("params", params, "parameters apply to shipped kinds only")
+    if not path.is_file():
+        raise UrdfError(str(path), "no such file")
     loop_path = Path(loops) if loops is not None else path.with_suffix(".yaml")
     if loops is None and not loop_path.is_file():
         raise MechanismError(

@@ -264,6 +264,24 @@ class RPR3Params:
         """Mass of the whole robot [kg]."""
         return 3.0 * (self.cylinder_mass + self.piston_mass) + self.mp
 
+    def with_payload(self, mass: float, inertia: float = 0.0) -> RPR3Params:
+        """A copy with a payload at the platform centre ``P`` [kg, kg m^2], both >= 0."""
+        for name, v in (("mass", mass), ("inertia", inertia)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
+        return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
+
+    def with_scaled_links(self, factor: float) -> RPR3Params:
+        """A copy with the cylinders' and pistons' masses and inertias times ``factor`` (> 0)."""
+        if not (math.isfinite(factor) and factor > 0.0):
+            raise InvalidParametersError("factor", factor, "must be > 0 and finite")
+        return self.replace(
+            cylinder_mass=factor * self.cylinder_mass,
+            cylinder_inertia=factor * self.cylinder_inertia,
+            piston_mass=factor * self.piston_mass,
+            piston_inertia=factor * self.piston_inertia,
+        )
+
 
 # -- kinematics ----------------------------------------------------------------
 

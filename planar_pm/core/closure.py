@@ -171,15 +171,23 @@ class Closure:
         self.dependent = np.array(dependent, dtype=int)
         self.rank = sum(len(lf.rows) for lf in loops)
         self.n_rows = sum(3 if lf.type == "3d" else 6 for lf in loops)
-        #: Per loop (offset, row slice or index list) into the independent rows.
+        #: Per loop (loop, first row, end row, row slice or index list) into the
+        #: independent rows; loops that keep no row are left out.
         self._plan = []
         k = 0
         for lf in self.loops:
             r = lf.rows
-            contiguous = bool(r) and list(r) == list(range(r[0], r[0] + len(r)))
+            if not r:
+                continue
+            contiguous = list(r) == list(range(r[0], r[0] + len(r)))
             sel: slice | list[int] = slice(r[0], r[-1] + 1) if contiguous else list(r)
             self._plan.append((lf, k, k + len(r), sel))
             k += len(r)
+        #: The same for the 3d loops, as plain tuples (the hot path).
+        self._plan3 = [
+            (lf.a, lf.b, i0, i1, sel) for lf, i0, i1, sel in self._plan if lf.type == "3d"
+        ]
+        self._plan6 = [(lf, i0, i1, sel) for lf, i0, i1, sel in self._plan if lf.type == "6d"]
         self._zero = np.zeros(model.nv)
 
     def jacobian(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -190,17 +198,15 @@ class Closure:
         """
         model = self.model
         pin.computeJointJacobians(model, data, q)
-        if any(lf.type == "6d" for lf in self.loops):
-            pin.updateFramePlacements(model, data)
         G = np.empty((self.rank, model.nv))
-        for lf, i0, i1, sel in self._plan:
-            if i0 == i1:
-                continue
-            if lf.type == "3d":
-                Ja = pin.getFrameJacobian(model, data, lf.a, _LWA)
-                Jb = pin.getFrameJacobian(model, data, lf.b, _LWA)
-                np.subtract(Ja[sel], Jb[sel], out=G[i0:i1])
-            else:
+        jac = pin.getFrameJacobian
+        for a, b, i0, i1, sel in self._plan3:
+            np.subtract(
+                jac(model, data, a, _LWA)[sel], jac(model, data, b, _LWA)[sel], out=G[i0:i1]
+            )
+        if self._plan6:
+            pin.updateFramePlacements(model, data)
+            for lf, i0, i1, sel in self._plan6:
                 G[i0:i1] = _jacobian_6d(model, data, lf)[sel]
         return G
 
@@ -215,15 +221,14 @@ class Closure:
         model = self.model
         pin.forwardKinematics(model, data, q, v, self._zero if a is None else a)
         out = np.empty(self.rank)
-        for lf, i0, i1, sel in self._plan:
-            if i0 == i1:
-                continue
-            if lf.type == "3d":
-                aa = pin.getFrameClassicalAcceleration(model, data, lf.a, _LWA).linear
-                ab = pin.getFrameClassicalAcceleration(model, data, lf.b, _LWA).linear
-                out[i0:i1] = (aa - ab)[sel]
-            else:
-                pin.updateFramePlacements(model, data)
+        acc = pin.getFrameClassicalAcceleration
+        for fa, fb, i0, i1, sel in self._plan3:
+            out[i0:i1] = (acc(model, data, fa, _LWA).linear - acc(model, data, fb, _LWA).linear)[
+                sel
+            ]
+        if self._plan6:
+            pin.updateFramePlacements(model, data)
+            for lf, i0, i1, sel in self._plan6:
                 M_ab = data.oMf[lf.a].actInv(data.oMf[lf.b])
                 aa = pin.getFrameAcceleration(model, data, lf.a, _LOCAL)
                 ab = pin.getFrameAcceleration(model, data, lf.b, _LOCAL)
@@ -254,11 +259,9 @@ class Closure:
         if all(lf.type == "3d" for lf in self.loops):
             pin.computeJointJacobiansTimeVariation(model, data, q, v)
             out = np.empty((self.rank, model.nv))
-            for lf, i0, i1, sel in self._plan:
-                if i0 == i1:
-                    continue
-                da = pin.getFrameJacobianTimeVariation(model, data, lf.a, _LWA)
-                db = pin.getFrameJacobianTimeVariation(model, data, lf.b, _LWA)
+            for fa, fb, i0, i1, sel in self._plan3:
+                da = pin.getFrameJacobianTimeVariation(model, data, fa, _LWA)
+                db = pin.getFrameJacobianTimeVariation(model, data, fb, _LWA)
                 np.subtract(da[sel], db[sel], out=out[i0:i1])
             return out @ W
         cols = [0.25 * (self.drift(data, q, v + w) - self.drift(data, q, v - w)) for w in W.T]
@@ -267,14 +270,11 @@ class Closure:
     def selected_residual(self, data: pin.Data) -> np.ndarray:
         """The independent rows of the residual; needs frame placements on ``data``."""
         out = np.empty(self.rank)
-        for lf, i0, i1, sel in self._plan:
-            if i0 == i1:
-                continue
-            oMa, oMb = data.oMf[lf.a], data.oMf[lf.b]
-            if lf.type == "3d":
-                out[i0:i1] = (oMa.translation - oMb.translation)[sel]
-            else:
-                out[i0:i1] = pin.log6(oMa.actInv(oMb)).vector[sel]
+        oMf = data.oMf
+        for fa, fb, i0, i1, sel in self._plan3:
+            out[i0:i1] = (oMf[fa].translation - oMf[fb].translation)[sel]
+        for lf, i0, i1, sel in self._plan6:
+            out[i0:i1] = pin.log6(oMf[lf.a].actInv(oMf[lf.b])).vector[sel]
         return out
 
     def factor(self, G: np.ndarray) -> Factor:

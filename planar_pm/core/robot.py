@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from planar_pm._checks import as_vector
 from planar_pm.core.closure import Closure, Factor, LoopFrames, independent_rows
@@ -56,6 +57,7 @@ from planar_pm.errors import (
 )
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_gesv = lapack.dgesv
 #: Default closure tolerance of the Newton solves [m, rad] (max-norm of all rows).
 FK_TOL = 1e-14
 #: Residual accepted when Newton stalls at the rounding floor [m, rad].
@@ -668,25 +670,40 @@ class ParallelRobot:
                 the removed ones too) is not closed.
         """
         qa = as_vector(q_a, self.n_active, "q_a")
+        return self._assemble(qa, guess, q_guess, data or self._data, tol, max_iter)
+
+    def _assemble(
+        self,
+        qa: np.ndarray,
+        guess: object,
+        q_guess: object,
+        data: RobotData,
+        tol: float = FK_TOL,
+        max_iter: int = 50,
+    ) -> np.ndarray:
+        """:meth:`full_configuration` of a checked ``qa`` (a kind may override it)."""
         q0 = self._start(guess, q_guess)
         q0[self.active_index] = qa
         q = self._fk_closed_form(qa, q0)
         if q is not None:
             return q
-        return self._newton_fk(qa, q0, tol, max_iter, data or self._data)
+        return self._newton_fk(qa, q0, tol, max_iter, data)
 
     def _newton_fk(
         self, qa: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
     ) -> np.ndarray:
+        """Newton on the independent closure rows over the dependent coordinates.
+
+        The merit is the max-norm of those rows; every row (the removed ones
+        too) is checked once at the end, so a row selection that stopped
+        holding would be an error, not a wrong answer.
+        """
         model, d, closure = self.model, data.pin, self.closure
         iu = self.dependent_index
-
-        def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
-            pin.framesForwardKinematics(model, d, qq)
-            full = self.closure.residual_from_data(d)
-            return (float(np.abs(full).max()) if full.size else 0.0), closure.selected_residual(d)
-
-        res, r = evaluate(q)
+        fk = pin.framesForwardKinematics
+        fk(model, d, q)
+        r = closure.selected_residual(d)
+        res = float(np.abs(r).max()) if r.size else 0.0
         it, reason = 0, "iteration limit reached"
         while True:
             if res <= tol:
@@ -695,16 +712,17 @@ class ParallelRobot:
             if it == max_iter:
                 break
             G = closure.jacobian(d, q)
-            try:
-                step = np.linalg.solve(G[:, iu], r)
-            except np.linalg.LinAlgError:
+            lu, piv, step, info = _gesv(G[:, iu], r)
+            if info != 0:
                 reason = "singular closure Jacobian G_u"
                 break
             t = 1.0
             for _ in range(30):
                 qn = q.copy()
                 qn[iu] -= t * step
-                res_n, r_n = evaluate(qn)
+                fk(model, d, qn)
+                r_n = closure.selected_residual(d)
+                res_n = float(np.abs(r_n).max())
                 if res_n < res or res_n <= tol:
                     break
                 t *= 0.5
@@ -715,7 +733,15 @@ class ParallelRobot:
             it += 1
         if reason != "converged" and res <= FLOOR_TOL and reason != "singular closure Jacobian G_u":
             reason = "converged"
+        if reason == "converged":
+            fk(model, d, q)
+            full = closure.residual_from_data(d)
+            worst = float(np.abs(full).max()) if full.size else 0.0
+            if worst > max(FLOOR_TOL, 100.0 * tol):
+                reason = f"a removed closure row is not closed (residual {worst:.3g})"
+                res = worst
         if reason != "converged":
+            fk(model, d, q)
             X = self._task_from_data(d) if self.has_task else q
             raise AssemblyError(qa, q, X, res, it, reason)
         return q
@@ -979,9 +1005,19 @@ class ParallelRobot:
             AssemblyError: The chain does not close near the guess.
             SingularConfigurationError: At a parallel singularity.
         """
-        data = data or self._data
-        q = self.full_configuration(q_a, guess, q_guess=q_guess, data=data)
+        qa = as_vector(q_a, self.n_active, "q_a")
         qda = None if qd_a is None else as_vector(qd_a, self.n_active, "qd_a")
+        return self._state(qa, qda, guess, q_guess, data or self._data)
+
+    def _state(
+        self,
+        qa: np.ndarray,
+        qda: np.ndarray | None,
+        guess: object,
+        q_guess: object,
+        data: RobotData,
+    ) -> State:
+        q = self._assemble(qa, guess, q_guess, data)
         G = self.closure.jacobian(data.pin, q)
         return State(self, data, q, qda, self.closure.factor(G))
 
@@ -1044,9 +1080,12 @@ class ParallelRobot:
         For loops that track the assembly mode: pass the configuration (or an
         extrapolation of it) as the next ``q_guess``.
         """
-        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
-        tau = st.inverse_dynamics(as_vector(qdd_a, self.n_active, "qdd_a"))
-        return tau, st.q
+        n = self.n_active
+        qa = as_vector(q_a, n, "q_a")
+        qda = as_vector(qd_a, n, "qd_a")
+        qdda = as_vector(qdd_a, n, "qdd_a")
+        st = self._state(qa, qda, guess, q_guess, data or self._data)
+        return st.inverse_dynamics(qdda), st.q
 
     def forward_dynamics(
         self,

@@ -605,6 +605,8 @@ def write_files(params: FiveBarParams, urdf_path: str | Path) -> tuple[Path, Pat
     return write_pair(urdf_path, generate_urdf_text(params), loops_yaml_text(params))
 
 
+_TWO_PI = 2.0 * math.pi
+
 # -- the robot kind --------------------------------------------------------------
 
 
@@ -624,6 +626,10 @@ class FiveBarRobot(KindRobot):
     robot_name = ROBOT_NAME
     module = sys.modules[__name__]
 
+    def __init__(self, params: Any = None) -> None:
+        super().__init__(params)
+        self._passive_q = tuple(self._joint_q[n] for n in PASSIVE_JOINTS)
+
     @property
     def defaults(self) -> KindDefaults:
         """The paper's gains and RBF grid; friction 5 mN m + 4 mN m s/rad; a circle about home.
@@ -642,33 +648,47 @@ class FiveBarRobot(KindRobot):
             demo_duration=8.0,
         )
 
-    def _configuration(self, q_a: np.ndarray, E: np.ndarray) -> np.ndarray:
-        B = elbow_points(self.params, q_a)
-        d = E[None, :] - B
-        beta = np.arctan2(d[:, 1], d[:, 0]) - q_a
-        values = {ACTIVE_JOINTS[i]: float(q_a[i]) for i in range(2)}
-        values.update({PASSIVE_JOINTS[i]: float(beta[i]) for i in range(2)})
-        return self.configuration_from_values(values)
-
     def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        """Both circle intersections (scalar math), the one nearest to ``q_guess``.
+
+        The same construction as :func:`forward_kinematics_batch`; the passive
+        angles ``beta_i = atan2(E - B_i) - theta_i`` are shifted by ``2 pi k`` to
+        the guess's, so that a motion stays continuous.
+        """
         from planar_pm.errors import AssemblyError
 
-        best = None
-        for assembly in (1, -1):
-            E = forward_kinematics(self.params, q_a, assembly)
-            if np.isnan(E).any():
-                continue
-            q = self._near(self._configuration(q_a, E), q_guess)
-            dist = float(np.abs(q - q_guess).max())
-            if best is None or dist < best[0]:
-                best = (dist, q)
-        if best is None:
-            B = elbow_points(self.params, q_a)
-            gap = float(np.hypot(*(B[1] - B[0])) - 2.0 * self.params.l2)
+        p = self.params
+        t1, t2 = q_a.tolist()
+        (a1x, a1y), (a2x, a2y) = p.base
+        b1x, b1y = a1x + p.l1 * math.cos(t1), a1y + p.l1 * math.sin(t1)
+        b2x, b2y = a2x + p.l1 * math.cos(t2), a2y + p.l1 * math.sin(t2)
+        ux, uy = b2x - b1x, b2y - b1y
+        d2 = ux * ux + uy * uy
+        h2 = p.l2 * p.l2 - 0.25 * d2
+        if d2 == 0.0 or h2 < 0.0:
+            gap = math.sqrt(d2) - 2.0 * p.l2
             raise AssemblyError(
                 q_a, q_guess, q_guess, gap, 0, "the elbows are farther apart than 2 l2"
             )
-        return best[1]
+        k = math.sqrt(h2 / d2)
+        g = q_guess.tolist()
+        i1, i2 = self._passive_q
+        best: tuple[float, float, float] | None = None
+        for sign in (1.0, -1.0):
+            ex = b1x + 0.5 * ux - sign * k * uy
+            ey = b1y + 0.5 * uy + sign * k * ux
+            be1 = math.atan2(ey - b1y, ex - b1x) - t1
+            be2 = math.atan2(ey - b2y, ex - b2x) - t2
+            be1 += _TWO_PI * round((g[i1] - be1) / _TWO_PI)
+            be2 += _TWO_PI * round((g[i2] - be2) / _TWO_PI)
+            dist = max(abs(be1 - g[i1]), abs(be2 - g[i2]))
+            if best is None or dist < best[0]:
+                best = (dist, be1, be2)
+        assert best is not None
+        q = q_guess.copy()
+        q[self.active_index] = q_a
+        q[i1], q[i2] = best[1], best[2]
+        return q
 
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         values = joint_configuration(self.params, X, modes)

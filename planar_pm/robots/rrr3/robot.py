@@ -275,16 +275,24 @@ class Robot(ParallelRobot):
 
     # -- closed-form fast paths of the generic core ----------------------------
 
-    def _start(self, guess: object, q_guess: object) -> np.ndarray:
-        if q_guess is None and guess is not None:
-            q = np.zeros(9)
-            q[self._ix] = as_vector(guess, 3, "guess")
-            return q
-        return super()._start(guess, q_guess)
-
-    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
-        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`) from ``q_guess``'s X."""
-        return self._assemble_pin(q_a, q_guess.take(self._ix))[0]
+    def _assemble(
+        self,
+        qa: np.ndarray,
+        guess: object,
+        q_guess: object,
+        data: RobotData,
+        tol: float = kinematics.FK_TOL,
+        max_iter: int = 50,
+    ) -> np.ndarray:
+        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`), from the
+        guess's platform pose (``guess``, or the platform coordinates of ``q_guess``)."""
+        if q_guess is not None:
+            if guess is not None:
+                raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")
+            g = as_vector(q_guess, 9, "q_guess").take(self._ix)
+        else:
+            g = self._home_pose if guess is None else as_vector(guess, 3, "guess")
+        return self._newton_pin(qa, g, tol, max_iter)[0]
 
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         q_a, q_p = self._ik(X, as_modes(modes))
@@ -651,9 +659,15 @@ class Robot(ParallelRobot):
     def _assemble_pin(self, qa: np.ndarray, guess: object) -> tuple[np.ndarray, np.ndarray]:
         """FK and passive angles; returns (q in Pinocchio order, X)."""
         g = self.home_pose if guess is None else as_vector(guess, 3, "guess")
+        return self._newton_pin(qa, g, kinematics.FK_TOL, 50)
+
+    def _newton_pin(
+        self, qa: np.ndarray, g: np.ndarray, tol: float, max_iter: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         qa_l = qa.tolist()
+        gx, gy, gphi = g.tolist()
         x, y, phi, q_p, res, it, reason = kinematics.newton_fk(
-            self.geometry.legs, qa_l, float(g[0]), float(g[1]), float(g[2]), kinematics.FK_TOL, 50
+            self.geometry.legs, qa_l, gx, gy, gphi, tol, max_iter
         )
         if reason != "converged":
             raise AssemblyError(qa, g, np.array([x, y, phi]), res, it, reason)

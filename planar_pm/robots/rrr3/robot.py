@@ -284,8 +284,11 @@ class Robot(ParallelRobot):
         tol: float = kinematics.FK_TOL,
         max_iter: int = 50,
     ) -> np.ndarray:
-        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`), from the
-        guess's platform pose (``guess``, or the platform coordinates of ``q_guess``)."""
+        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`).
+
+        It starts from the guess's platform pose: ``guess``, or the platform
+        coordinates of ``q_guess``.
+        """
         if q_guess is not None:
             if guess is not None:
                 raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")

@@ -297,10 +297,21 @@ class Factor:
         self.lu, self.piv, self.Ga = lu, piv, Ga
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """``G_u^-1 rhs`` for rhs (n_u,) or (n_u, k)."""
+        """``G_u^-1 rhs`` for rhs (n_u,) or (n_u, k).
+
+        A matrix is solved column by column: OpenBLAS's ``dgetrs`` with
+        several right-hand sides splits them over threads whatever their
+        size, and on a loaded machine one such call was measured at 8 ms
+        against 1 us per column (``benchmarks/README.md``).
+        """
         if rhs.shape[0] == 0:
             return rhs.copy()
-        return _getrs(self.lu, self.piv, rhs)[0]
+        if rhs.ndim == 1:
+            return _getrs(self.lu, self.piv, rhs)[0]
+        out = np.empty(rhs.shape)
+        for j in range(rhs.shape[1]):
+            out[:, j] = _getrs(self.lu, self.piv, rhs[:, j])[0]
+        return out
 
     def solve_transposed(self, rhs: np.ndarray) -> np.ndarray:
         """``G_u^-T rhs`` for rhs (n_u,)."""

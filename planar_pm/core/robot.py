@@ -58,6 +58,8 @@ from planar_pm.errors import (
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _gesv = lapack.dgesv
+_potrf = lapack.dpotrf
+_potrs = lapack.dpotrs
 #: Default closure tolerance of the Newton solves [m, rad] (max-norm of all rows).
 FK_TOL = 1e-14
 #: Residual accepted when Newton stalls at the rounding floor [m, rad].
@@ -281,11 +283,12 @@ class State:
         Raises:
             SingularConfigurationError: ``M_a`` numerically singular.
         """
-        M = self.M
-        ev = np.linalg.eigvalsh(M)
-        if ev[0] <= 1e-12 * ev[-1]:
-            raise SingularConfigurationError("serial", float(ev[0] / ev[-1]), 1e-12, q=self.q)
-        return np.linalg.solve(M, np.asarray(tau_a, dtype=float) - self.bias())
+        c, info = _potrf(self.M, lower=0)
+        d = np.abs(np.diag(c))
+        ratio = float((d.min() / d.max()) ** 2) if info == 0 and d.max() > 0 else 0.0
+        if ratio <= 1e-12:  # ~ 1 / cond(M_a), from the Cholesky factor's diagonal
+            raise SingularConfigurationError("serial", ratio, 1e-12, q=self.q)
+        return _potrs(c, np.asarray(tau_a, dtype=float) - self.bias(), lower=0)[0]
 
     def kinetic_energy(self) -> float:
         """``T = v^T M_o v / 2`` [J]."""
@@ -1027,9 +1030,17 @@ class ParallelRobot:
         qd_a: object = None,
         *,
         data: RobotData | None = None,
-        tol: float = 1e-9,
+        tol: float | None = 1e-9,
     ) -> State:
         """The :class:`State` at an assembled full configuration ``q`` (Pinocchio order).
+
+        Args:
+            q: Full configuration (nq,), loops closed.
+            qd_a: Actuated rates (n_a,), or ``None`` for a configuration only.
+            data: Scratch to compute on (default: the robot's).
+            tol: Closure tolerance checked first [m, rad]; ``None`` skips the
+                check (a plant integrating every coordinate keeps the loops
+                closed itself).
 
         Raises:
             AssemblyError: ``q`` does not close the loops to ``tol``.
@@ -1037,12 +1048,13 @@ class ParallelRobot:
         """
         data = data or self._data
         qv = as_vector(q, self.nq, "q")
-        res = self.closure.residual(data.pin, qv)
-        worst = float(np.abs(res).max()) if res.size else 0.0
-        if worst > tol:
-            raise AssemblyError(
-                qv.take(self.active_index), qv, qv, worst, 0, f"q is not assembled (> {tol:g})"
-            )
+        if tol is not None:
+            res = self.closure.residual(data.pin, qv)
+            worst = float(np.abs(res).max()) if res.size else 0.0
+            if worst > tol:
+                raise AssemblyError(
+                    qv.take(self.active_index), qv, qv, worst, 0, f"q is not assembled (> {tol:g})"
+                )
         qda = None if qd_a is None else as_vector(qd_a, self.n_active, "qd_a")
         return State(self, data, qv, qda, self.closure.factor(self.closure.jacobian(data.pin, qv)))
 

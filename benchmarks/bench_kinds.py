@@ -1,0 +1,179 @@
+"""Every shipped robot kind on the generic core, side by side with ``pin.constraintDynamics``.
+
+Run: ``python benchmarks/bench_kinds.py [--states N] [--run-seconds T]``. Per kind,
+on the same seeded random states of its workspace (around its demo start):
+
+* ``pin.constraintDynamics`` of the whole closed chain (the reference);
+* ``inverse_dynamics`` from ``(q_a, qd_a, qdd_a)``, forward kinematics from
+  the configuration one 1 ms control period earlier (as a controller runs);
+* the same on an assembled state (:class:`planar_pm.core.State`);
+* ``forward_dynamics`` from ``(q_a, qd_a, tau_a)`` (forward kinematics as above);
+* ``State.dynamics()`` (``M_a``, ``C_a``, ``g_a``, ``W``, ``Wdot``) on an assembled state;
+* forward kinematics alone;
+* a closed-loop CTC run on the kind's demo path with its friction: wall time
+  and real-time factor.
+
+Accuracy: the largest relative difference of ``qdd_a`` against
+``constraintDynamics``. Medians of per-call means over rounds; ratios to the
+reference measured in the same run. Prints a markdown table, writes
+``results/kinds.json`` and the table into ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from itertools import cycle
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, markdown_table, median_us, write_json  # noqa: E402
+
+import planar_pm as pp  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+DT = 1e-3
+
+
+def states(robot: pp.ParallelRobot, n: int, seed: int = 2026) -> list[tuple]:
+    """``n`` assembled states ``(q, q_prev, qd_a, qdd_a, tau_a)`` near the demo start."""
+    rng = np.random.default_rng(seed)
+    X0 = np.array(robot.defaults.start)
+    out = []
+    while len(out) < n:
+        X = X0 + rng.uniform(-0.04, 0.04, robot.task_dim)
+        if not robot.in_workspace(X):
+            continue
+        q = robot.pose_configuration(X)
+        qd_a = rng.normal(0.0, 0.3, robot.n_active)
+        q_prev = robot.full_configuration(q[robot.active_index] - DT * qd_a, q_guess=q)
+        out.append(
+            (q, q_prev, qd_a, rng.normal(size=robot.n_active), rng.normal(size=robot.n_active))
+        )
+    return out
+
+
+def bench_kind(name: str, n: int, run_seconds: float) -> dict:
+    robot = pp.load_robot(name)
+    data = robot.create_data()
+    cd = pp.ConstrainedDynamics(robot)
+    ss = states(robot, n)
+    ia = robot.active_index
+    err = 0.0
+    for q, _, qd_a, _, tau in ss:
+        st = robot.state_at(q, qd_a)
+        ref = cd(q, st.v, robot.actuated_vector(tau))[ia]
+        err = max(err, float(np.abs(st.forward_dynamics(tau) - ref).max() / np.abs(ref).max()))
+    full = [
+        (q, qp, robot.state_at(q, qd).v, robot.actuated_vector(tau), qd, qdd, tau)
+        for q, qp, qd, qdd, tau in ss
+    ]
+
+    def timed(fn) -> float:
+        it = cycle(full)
+        return median_us(lambda: fn(*next(it)))
+
+    t = {
+        "constraintDynamics": timed(lambda q, qp, v, tau_full, *_: cd(q, v, tau_full)),
+        "inverse_dynamics": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.inverse_dynamics_and_configuration(
+                q[ia], qd, qdd, q_guess=qp, data=data
+            )
+        ),
+        "state_inverse": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(
+                q, qd, data=data, tol=None
+            ).inverse_dynamics(qdd)
+        ),
+        "forward_dynamics": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(q[ia], qd, tau, q_guess=qp)
+        ),
+        "state_dynamics": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(q, qd, data=data, tol=None).dynamics()
+        ),
+        "forward_kinematics": timed(
+            lambda q, qp, *_: robot.full_configuration(q[ia], q_guess=qp, data=data)
+        ),
+    }
+    d = robot.defaults
+    plant = pp.Plant(pp.load_robot(name), friction=pp.Friction(*d.friction))
+    t0 = time.perf_counter()
+    res = pp.simulate(plant, pp.CTC(robot), d.demo, run_seconds, X0=d.start, progress=False)
+    wall = time.perf_counter() - t0
+    return {
+        "kind": name,
+        "states": n,
+        "qdd_rel_error": err,
+        "us": t,
+        "run": {"seconds": run_seconds, "wall": wall, "real_time_factor": run_seconds / wall},
+        "status": res.status,
+    }
+
+
+LABELS = [
+    ("constraintDynamics", "pin.constraintDynamics (reference, assembled)"),
+    ("inverse_dynamics", "inverse_dynamics from q_a (FK from 1 ms before)"),
+    ("state_inverse", "State.inverse_dynamics (assembled state)"),
+    ("forward_dynamics", "forward_dynamics from q_a"),
+    ("state_dynamics", "State.dynamics(): M_a, C_a, g_a, W, Wdot"),
+    ("forward_kinematics", "forward kinematics alone"),
+]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--states", type=int, default=100, help="random states (default 100)")
+    parser.add_argument("--run-seconds", type=float, default=4.0, help="CTC run [s] (default 4)")
+    parser.add_argument("--no-readme", action="store_true", help="do not update README.md")
+    args = parser.parse_args()
+    results = [bench_kind(k, args.states, args.run_seconds) for k in pp.robots.KINDS]
+    header = ["operation", *[r["kind"] + " [us]" for r in results], "vs constraintDynamics"]
+    rows = []
+    for key, label in LABELS:
+        cells = [f"{r['us'][key]:.1f}" for r in results]
+        ratios = " / ".join(f"{r['us'][key] / r['us']['constraintDynamics']:.1f}x" for r in results)
+        rows.append([label, *cells, ratios])
+    rows.append(
+        [
+            f"closed-loop CTC, {args.run_seconds:g} s demo path: real-time factor",
+            *[f"{r['run']['real_time_factor']:.1f}x" for r in results],
+            "-",
+        ]
+    )
+    rows.append(
+        [
+            "max rel. error of qdd_a vs constraintDynamics",
+            *[f"{r['qdd_rel_error']:.1e}" for r in results],
+            "-",
+        ]
+    )
+    m = machine()
+    table = markdown_table(header, rows)
+    note = (
+        f"{args.states} random states per kind; {m['cpu']} ({m['cores']} cores), Python "
+        f"{m['python']}, pin {m['pin']}, numpy {m['numpy']}. Ratios in the order "
+        + " / ".join(r["kind"] for r in results)
+        + "."
+    )
+    print(table)
+    print(note)
+    path = write_json("kinds", {"machine": m, "kinds": results})
+    print(f"wrote {path}")
+    if not args.no_readme:
+        readme = HERE / "README.md"
+        text = readme.read_text()
+        begin, end = "<!-- bench_kinds:begin -->", "<!-- bench_kinds:end -->"
+        block = f"{begin}\n{table}\n\n{note}\n{end}"
+        if begin in text:
+            a, b = text.index(begin), text.index(end) + len(end)
+            text = text[:a] + block + text[b:]
+        else:
+            text += f"\n## Robot kinds: `bench_kinds.py`\n\n{block}\n"
+        readme.write_text(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -170,7 +170,7 @@ def make_controller(name: str, robot: Any, dt: float, **kwargs: Any) -> Controll
         raise InvalidInputError(
             "controller", name, f"unknown controller. Available: {', '.join(CONTROLLERS)}"
         )
-    return CONTROLLERS[name](robot, dt=dt, **kwargs)  # type: ignore[call-arg]
+    return CONTROLLERS[name](robot, dt=dt, **kwargs)  # type: ignore[misc]
 
 
 def run(

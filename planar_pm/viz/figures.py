@@ -1,16 +1,24 @@
-"""Figures in the layout of the paper's Figures 5-8 (matplotlib, PNG).
+"""Figures in the layout of the paper's Figures 5-8 (matplotlib, PNG), for any robot.
 
-* Figure 5: the platform's path in the plane, the reference circle and the
-  three controllers, ``A0`` marked, with a zoom on the start.
-* Figure 6: the joint errors ``e_i = q_dai - q_ai`` [mrad].
-* Figure 7: the platform errors in x, y [mm] and phi [mrad].
+* Figure 5: the task point's path in the plane (``X[:, :2]``), the reference
+  and the controllers, the start marked (``A0`` for the paper's 3-RRR), with
+  a zoom on the start.
+* Figure 6: the joint errors ``e_i = q_dai - q_ai``, one panel per actuated
+  joint [mrad for revolute, mm for prismatic joints].
+* Figure 7: the task errors, one panel per task coordinate: x, y [mm], phi
+  [mrad].
 * Figure 8: (a) the RBF weights of ASCTC, (b) the error compensators'
-  outputs ``theta_hat`` (and the network outputs ``rho_hat``).
+  outputs ``theta_hat``, (c) the network outputs ``rho_hat``.
+
+The sizes and units come from the records: the number of actuated joints
+from ``q_a``, their units from ``meta["actuated_units"]`` and the task
+coordinates from ``meta["task_coordinates"]`` (defaults: the 3-RRR's, for
+records written before these keys existed).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,6 +34,25 @@ if TYPE_CHECKING:
 #: The paper's colours: CTC green, SCTC blue, ASCTC red.
 COLORS = {"ctc": "tab:green", "sctc": "tab:blue", "asctc": "tab:red"}
 LABELS = {"ctc": "CTC", "sctc": "SCTC", "asctc": "ASCTC"}
+#: Colours of the joints in Figure 8 (the first three as the paper's).
+JOINT_COLORS = (
+    "tab:red",
+    "tab:blue",
+    "tab:green",
+    "tab:orange",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:gray",
+)
+#: Shown unit (after scaling by 1e3) of each recorded unit.
+_MILLI = {"rad": "mrad", "m": "mm"}
+#: Task coordinates: panel title, y label, unit (before scaling by 1e3).
+_TASK = {
+    "x": ("error in the x direction", "e_x", "m"),
+    "y": ("error in the y direction", "e_y", "m"),
+    "phi": ("error of phi", "e_phi", "rad"),
+}
 
 
 def _plt() -> Any:
@@ -41,26 +68,64 @@ def _style(name: str) -> dict[str, object]:
     return {"color": COLORS.get(name, None), "label": LABELS.get(name, name), "lw": 1.2}
 
 
+def _first(results: Mapping[str, SimResult]) -> SimResult:
+    if not results:
+        raise InvalidInputError("results", results, "no results to plot")
+    return next(iter(results.values()))
+
+
+def _is_paper_robot(result: SimResult) -> bool:
+    """Whether a record is of the paper's 3-RRR (records without a kind are)."""
+    return str(result.meta.get("robot_kind", "3-RRR")) == "3-RRR"
+
+
+def actuated_units(result: SimResult) -> tuple[str, ...]:
+    """Unit (``"rad"`` or ``"m"``) of each actuated coordinate of a record (default rad)."""
+    n = result.q_a.shape[1]
+    units = result.meta.get("actuated_units")
+    if not isinstance(units, (list, tuple)) or len(units) != n:
+        return ("rad",) * n
+    return tuple(str(u) for u in units)
+
+
+def task_coordinates(result: SimResult) -> tuple[str, ...]:
+    """The task coordinates of a record (default ``x, y, phi``)."""
+    coords = result.meta.get("task_coordinates")
+    if not isinstance(coords, (list, tuple)) or len(coords) != result.X.shape[1]:
+        return ("x", "y", "phi")[: result.X.shape[1]]
+    return tuple(str(c) for c in coords)
+
+
+def _letter(i: int) -> str:
+    return f"({chr(ord('a') + i)})" if i < 26 else f"({i + 1})"
+
+
 def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """The path in the plane, reference and controllers, ``A0`` marked; zoom on the start."""
+    """The task point's path in the plane, reference and controllers; zoom on the start."""
     plt = _plt()
     fig, (ax, zoom) = plt.subplots(
         1, 2, figsize=(10.0, 5.4), gridspec_kw={"width_ratios": [1.6, 1.0]}
     )
-    first = next(iter(results.values()))
-    a0, ref0 = first.X[0], first.X_ref[0]
+    first = _first(results)
+    paper = _is_paper_robot(first)
+    start = "A0" if paper else "start"
+    a0, ref0 = first.X[0, :2], first.X_ref[0, :2]
     for a in (ax, zoom):
         a.plot(first.X_ref[:, 0], first.X_ref[:, 1], "k--", lw=1.0, label="reference")
         for name, r in results.items():
             a.plot(r.X[:, 0], r.X[:, 1], **_style(name))
         a.plot(a0[0], a0[1], "ko", ms=5)
-        a.annotate("A0", (a0[0], a0[1]), textcoords="offset points", xytext=(6, 4))
+        a.annotate(start, (a0[0], a0[1]), textcoords="offset points", xytext=(6, 4))
         a.set_xlabel("x [m]")
         a.set_aspect("equal", adjustable="datalim")
         a.grid(alpha=0.3)
     ax.set_ylabel("y [m]")
     ax.legend(loc="lower left")
-    ax.set_title("path of the platform centre P", fontsize=10)
+    ax.set_title(
+        "path of the platform centre P" if paper else "path of the task point", fontsize=10
+    )
+    if not np.isfinite(ref0).all():  # open loop: zoom on the start alone
+        ref0 = a0
     cx, cy = 0.5 * (a0[0] + ref0[0]), 0.5 * (a0[1] + ref0[1])
     half = max(abs(a0[0] - ref0[0]), abs(a0[1] - ref0[1]), 2e-3) * 0.8
     zoom.set_xlim(cx - half, cx + half)
@@ -69,29 +134,31 @@ def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
     zoom.set_title("zoom on the start", fontsize=10)
     zoom.ticklabel_format(useOffset=False)
     zoom.locator_params(nbins=4)
-    fig.suptitle(title or "Figure 5: tracking the circle")
+    fig.suptitle(title or "Figure 5: tracking the path")
     fig.tight_layout()
     return fig
 
 
-def _three_errors(
+def _stacked(
     results: Mapping[str, SimResult],
     signal: Callable[[SimResult], np.ndarray],
-    titles: tuple[str, str, str],
-    ylabels: tuple[str, str, str],
+    titles: Sequence[str],
+    ylabels: Sequence[str],
     suptitle: str,
     legend: str,
 ) -> Figure:
-    """Three stacked panels of ``1e3 * signal(result)[:, i]`` against time."""
+    """One panel per column: ``1e3 * signal(result)[:, i]`` against time, stacked."""
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7.0, 7.0))
+    n = len(titles)
+    fig, axes = plt.subplots(n, 1, sharex=True, squeeze=False, figsize=(7.0, 1.0 + 2.0 * n))
+    axes = axes[:, 0]
     for i, ax in enumerate(axes):
         for name, r in results.items():
             ax.plot(r.t, 1e3 * signal(r)[:, i], **_style(name))
         ax.set_ylabel(ylabels[i])
         ax.set_title(titles[i], fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc=legend, ncol=3, fontsize=8)
+    axes[0].legend(loc=legend, ncol=max(1, len(results)), fontsize=8)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(suptitle)
     fig.tight_layout()
@@ -99,31 +166,36 @@ def _three_errors(
 
 
 def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """Joint errors of the three active joints [mrad]."""
-    return _three_errors(
+    """Joint errors, one panel per actuated joint [mrad or mm]."""
+    units = actuated_units(_first(results))
+    return _stacked(
         results,
         lambda r: r.e,
-        (
-            "(a) error of active joint 1",
-            "(b) error of active joint 2",
-            "(c) error of active joint 3",
-        ),
-        ("e1 [mrad]", "e2 [mrad]", "e3 [mrad]"),
-        title or "Figure 6: tracking errors in active joint space",
+        [f"{_letter(i)} error of actuated joint {i + 1}" for i in range(len(units))],
+        [f"e{i + 1} [{_MILLI.get(u, 'm' + u)}]" for i, u in enumerate(units)],
+        title or "Figure 6: tracking errors in actuated joint space",
         "upper right",
     )
 
 
 def figure7(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """Platform errors: x, y [mm], phi [mrad]."""
-    return _three_errors(
+    """Task errors, one panel per task coordinate: x, y [mm], phi [mrad]."""
+    coords = task_coordinates(_first(results))
+    rows = [_TASK.get(c, (f"error of {c}", f"e_{c}", "m")) for c in coords]
+    return _stacked(
         results,
         lambda r: r.X_error,
-        ("(a) error in the x direction", "(b) error in the y direction", "(c) error of phi"),
-        ("e_x [mm]", "e_y [mm]", "e_phi [mrad]"),
+        [f"{_letter(i)} {t}" for i, (t, _, _) in enumerate(rows)],
+        [f"{lab} [{_MILLI[u]}]" for _, lab, u in rows],
         title or "Figure 7: tracking errors of the end-effector",
         "lower right",
     )
+
+
+def _rate_unit(units: Sequence[str]) -> str:
+    """The unit of ``theta_hat`` and ``rho_hat`` (accelerations of the joints)."""
+    names = list(dict.fromkeys(f"{u}/s^2" for u in units)) or ["rad/s^2"]
+    return " or ".join(names)
 
 
 def figure8(result: SimResult, title: str = "") -> Figure:
@@ -134,11 +206,12 @@ def figure8(result: SimResult, title: str = "") -> Figure:
         raise InvalidInputError(
             "result", result.controller, "figure8 needs an ASCTC result (signal 'weights')"
         )
+    n, L = W.shape[1], W.shape[2]
     fig, (ax_w, ax_c, ax_r) = plt.subplots(3, 1, sharex=True, figsize=(7.0, 8.0))
-    colors = ("tab:red", "tab:blue", "tab:green")
+    colors = [JOINT_COLORS[i % len(JOINT_COLORS)] for i in range(n)]
     dW = W - W[0]
-    for i in range(W.shape[1]):
-        for j in range(W.shape[2]):
+    for i in range(n):
+        for j in range(L):
             ax_w.plot(
                 result.t,
                 dW[:, i, j],
@@ -149,24 +222,25 @@ def figure8(result: SimResult, title: str = "") -> Figure:
             )
     ax_w.set_ylabel("W_ij - W_ij(0)")
     ax_w.set_title(
-        f"(a) weights of the RBF networks, 25 per joint, W(0) = {W[0, 0, 0]:g}", fontsize=9
+        f"(a) weights of the RBF networks, {L} per joint, W(0) = {W[0, 0, 0]:g}", fontsize=9
     )
-    ax_w.legend(loc="upper left", ncol=3, fontsize=8)
+    ax_w.legend(loc="upper left", ncol=n, fontsize=8)
     ax_w.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2), useOffset=False)
     th = result.signals["theta_hat"]
     rho = result.signals["rho_hat"]
-    for i in range(3):
+    for i in range(n):
         ax_c.plot(result.t, th[:, i], color=colors[i], lw=1.2, label=f"joint {i + 1}")
         ax_r.plot(result.t, rho[:, i], color=colors[i], lw=1.2, label=f"joint {i + 1}")
-    ax_c.set_ylabel("theta_hat [rad/s^2]")
+    unit = _rate_unit(actuated_units(result)[:n])
+    ax_c.set_ylabel(f"theta_hat [{unit}]")
     ax_c.set_title("(b) outputs of the error compensators, theta_hat (eq. 49)", fontsize=9)
-    ax_r.set_ylabel("rho_hat [rad/s^2]")
+    ax_r.set_ylabel(f"rho_hat [{unit}]")
     ax_r.set_title("(c) outputs of the RBF networks, rho_hat (eq. 46)", fontsize=9)
     ax_r.set_xlabel("t [s]")
     for a in (ax_w, ax_c, ax_r):
         a.grid(alpha=0.3)
     for a in (ax_c, ax_r):
-        a.legend(loc="upper left", ncol=3, fontsize=8)
+        a.legend(loc="upper left", ncol=n, fontsize=8)
         a.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2), useOffset=False)
     fig.suptitle(title or "Figure 8: online tuning of ASCTC")
     fig.tight_layout()
@@ -184,11 +258,16 @@ def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
 
 
 def save_all(results: Mapping[str, SimResult], out_dir: str | Path, title: str = "") -> list[Path]:
-    """Figures 5-8 as ``figure5.png`` ... ``figure8.png`` in ``out_dir``."""
+    """Figures 5-8 as ``figure5.png`` ... ``figure8.png`` in ``out_dir``.
+
+    Figure 8 only when ``results`` has an ``"asctc"`` run.
+    """
     out = Path(out_dir)
     suffix = f" ({title})" if title else ""
+    # the 3-RRR's presets all track the paper's circle; other robots any path
+    path = "circle" if _is_paper_robot(_first(results)) else "path"
     paths = [
-        save(figure5(results, f"Figure 5: tracking the circle{suffix}"), out / "figure5.png"),
+        save(figure5(results, f"Figure 5: tracking the {path}{suffix}"), out / "figure5.png"),
         save(figure6(results, f"Figure 6: joint errors{suffix}"), out / "figure6.png"),
         save(figure7(results, f"Figure 7: end-effector errors{suffix}"), out / "figure7.png"),
     ]

@@ -19,6 +19,8 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/planar-pm paper --out $(OUT)
+	$(VENV)/bin/planar-pm demo --robot 3-RPR --out $(OUT)/3-rpr
+	$(VENV)/bin/planar-pm demo --robot five-bar --out $(OUT)/five-bar
 
 # The browser test needs Chromium (Debian package): installed here when missing
 # and running as root (CI, the project's machines); elsewhere the test skips.
@@ -43,9 +45,14 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_kinematics.py
 	$(PY) benchmarks/bench_dynamics.py
 	$(PY) benchmarks/bench_simulation.py
+	$(PY) benchmarks/bench_kinds.py
 
+# Regenerates the checked-in robot files on purpose (planar-pm urdf alone
+# writes to standard output, never into the package's data).
 urdf: $(STAMP)
-	$(VENV)/bin/planar-pm urdf
+	$(VENV)/bin/planar-pm urdf --robot 3-RRR --out urdf/planar_3rrr.urdf
+	$(VENV)/bin/planar-pm urdf --robot 3-RPR --out urdf/planar_3rpr.urdf
+	$(VENV)/bin/planar-pm urdf --robot five-bar --out urdf/five_bar.urdf
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

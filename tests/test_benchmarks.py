@@ -22,6 +22,7 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
         ("bench_kinematics.py", [], "kinematics.json"),
         ("bench_dynamics.py", ["--states", "4", "--no-readme"], "dynamics.json"),
         ("bench_simulation.py", ["--duration", "0.2"], "simulation.json"),
+        ("bench_kinds.py", ["--states", "3", "--run-seconds", "0.05", "--no-readme"], "kinds.json"),
     ],
 )
 def test_benchmark_runs(tmp_path, script, args, result):
@@ -33,3 +34,6 @@ def test_benchmark_runs(tmp_path, script, args, result):
     assert "| " in res.stdout  # printed its table
     data = json.loads((tmp_path / result).read_text())
     assert data["machine"]["pin"].startswith("4.")
+    if script == "bench_kinds.py":  # every kind measured, and the projection exact
+        assert [k["kind"] for k in data["kinds"]] == ["3-RRR", "3-RPR", "five-bar"]
+        assert all(k["qdd_rel_error"] < 1e-10 for k in data["kinds"])

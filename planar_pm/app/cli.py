@@ -304,7 +304,6 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     Without ``--out`` the URDF goes to standard output (never into the
     package's own ``urdf/``; ``make urdf`` names those files on purpose).
     """
-    from planar_pm.robots import rpr3
     from planar_pm.robots.rrr3.params import RobotParams
     from planar_pm.robots.rrr3.urdf import generate_urdf_text, write_urdf
 
@@ -312,7 +311,8 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     if kind not in KINDS:
         raise ConfigError("--robot", "command line", f"unknown kind. Available: {', '.join(KINDS)}")
     robot = load_robot(kind)
-    params = robot.params  # type: ignore[attr-defined]
+    # the kind's own defaults (a 3-RRR read back from its file differs by rounding)
+    params = RobotParams.paper() if kind == "3-RRR" else type(robot).params_type.default()  # type: ignore[attr-defined]
     if args.payload:
         if not hasattr(params, "with_payload"):
             raise ConfigError("--payload", "command line", f"{kind} has no platform")
@@ -334,7 +334,6 @@ def cmd_urdf(args: argparse.Namespace) -> int:
         mod = type(robot).module  # type: ignore[attr-defined]
         path, loops = mod.write_files(params, out)
         print(f"wrote {path} and {loops}")
-    del RobotParams, rpr3
     return 0
 
 

@@ -829,6 +829,14 @@ class ParallelRobot:
     def _newton_ik(
         self, X: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
     ) -> np.ndarray:
+        """Newton on ``[closure rows; task(q) - X] = 0`` over all coordinates.
+
+        Each step solves ``(J^T J + lambda I) dq = J^T r`` with ``lambda``
+        (Levenberg-Marquardt) starting negligible, so that near a solution it
+        is Newton's step and converges quadratically, and growing tenfold
+        whenever a step does not reduce ``|r|``: from a poor start (a
+        singular configuration such as all joints at zero) it still descends.
+        """
         model, d, closure = self.model, data.pin, self.closure
         phi = [k for k, c in enumerate(self.task_coordinates) if c == "phi"]
 
@@ -842,24 +850,28 @@ class ParallelRobot:
             return float(np.abs(both).max()), np.concatenate((closure.selected_residual(d), e))
 
         res, r = evaluate(q)
-        it, reason = 0, "iteration limit reached"
+        it, reason, mu = 0, "iteration limit reached", 1e-12
+        eye = np.eye(self.nv)
         while res > tol and it < max_iter:
             G = closure.jacobian(d, q)
             J = np.vstack((G, self._task_jacobian_from_data(d)))
-            try:
-                step = np.linalg.solve(J, r)
-            except np.linalg.LinAlgError:
-                reason = "singular Jacobian [G; J_X] (a serial singularity)"
-                break
-            t = 1.0
-            for _ in range(30):
-                qn = q - t * step
+            A, g = J.T @ J, J.T @ r
+            scale = max(float(np.max(np.diag(A))), 1e-300)
+            norm = float(r @ r)
+            for _ in range(40):
+                try:
+                    step = np.linalg.solve(A + (mu * scale) * eye, g)
+                except np.linalg.LinAlgError:
+                    mu *= 10.0
+                    continue
+                qn = q - step
                 res_n, r_n = evaluate(qn)
-                if res_n < res:
+                if float(r_n @ r_n) < norm or res_n <= tol:
+                    mu = max(mu / 10.0, 1e-15)
                     break
-                t *= 0.5
+                mu *= 10.0
             else:
-                reason = "no descent along the Newton step"
+                reason = "no descent (a singularity, or no solution near the guess)"
                 break
             q, res, r = qn, res_n, r_n
             it += 1

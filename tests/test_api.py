@@ -16,9 +16,17 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_every_name_in_all_resolves():
+    """Sorted, each name defined by planar_pm itself and documented."""
     assert pp.__all__ == sorted(pp.__all__)
     for name in pp.__all__:
-        assert getattr(pp, name) is not None, name
+        if name == "__version__":
+            assert re.fullmatch(r"\d+\.\d+\.\d+(\.dev\d+)?", pp.__version__)
+            continue
+        obj = getattr(pp, name)
+        assert obj.__module__.startswith("planar_pm."), (name, obj.__module__)
+        assert (obj.__doc__ or "").strip(), f"{name} has no docstring"
+    with pytest.raises(AttributeError, match="has no attribute 'nope'"):
+        pp.nope  # noqa: B018
 
 
 def test_readme_quick_start_runs(capsys, tmp_path, monkeypatch):

@@ -23,7 +23,9 @@ def test_checked_in_urdf_equals_generated():
 
 
 def test_read_back_paper_params():
-    got = pp.RobotParams.from_urdf(urdf.PAPER_URDF)
+    got = urdf.read_params(urdf.PAPER_URDF)
+    with pytest.warns(DeprecationWarning, match="use planar_pm.urdf.read_params"):
+        assert pp.RobotParams.from_urdf(urdf.PAPER_URDF) == got
     want = pp.RobotParams.paper()
     for name in ("l1", "l2", "lc1", "lc2", "m1", "m2", "I1", "I2", "l3", "psi"):
         np.testing.assert_allclose(

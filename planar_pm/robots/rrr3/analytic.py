@@ -96,11 +96,6 @@ class KinematicJacobians:
         return np.linalg.inv(self.J_oz)
 
     @property
-    def dqp_dqa(self) -> np.ndarray:
-        """``dq_p/dq_a = J_pz J_oz^-1`` (eq. 19 corrected, middle block of W)."""
-        return self.J_pz @ self.dX_dqa
-
-    @property
     def W(self) -> np.ndarray:
         """``W = [I; dq_p/dq_a; dX/dq_a]`` (eq. 19, corrected), (9, 3)."""
         dX = self.dX_dqa
@@ -192,6 +187,27 @@ class AnalyticModel:
         )
         return KinematicJacobians(J_z1, np.diag(d_o), J_oz, J_z2, np.diag(d_p), J_pz)
 
+    def _jz1_dot(
+        self, q: np.ndarray, thd: np.ndarray, phid: np.ndarray | float, sgn: float = 1.0
+    ) -> np.ndarray:
+        r"""``dJ_z1/dt`` (..., 3, 3) along a motion: the one derivation of it here.
+
+        With ``theta = q_a + q_p`` and its rate ``thetadot`` (eq. 11 differentiated):
+        row ``i`` is ``[-sin theta_i thetadot_i, cos theta_i thetadot_i,
+        l3 cos(theta_i - phi - psi_i)(thetadot_i - phidot)]``; ``sgn = -1`` is the
+        printed sign of erratum E1.
+        """
+        g = self.geometry
+        th = q[..., 0:3] + q[..., 3:6]
+        return np.stack(
+            (
+                -np.sin(th) * thd,
+                np.cos(th) * thd,
+                sgn * g.l3 * np.cos(th - q[..., 8:9] - g.psi) * (thd - phid),
+            ),
+            axis=-1,
+        )
+
     def _W(self, q: np.ndarray, qd_a: np.ndarray | None, errata: frozenset[str]):
         """W and (if qd_a) Wdot, batched, from the paper's Jacobians."""
         g = self.geometry
@@ -215,14 +231,7 @@ class AnalyticModel:
         phid = Xd[..., 2:3]
         a_th = th - phi - psi
         a_1 = q_a - phi - psi
-        Jz1_dot = np.stack(
-            (
-                -np.sin(th) * thd,
-                np.cos(th) * thd,
-                sgn * l3 * np.cos(a_th) * (thd - phid),
-            ),
-            axis=-1,
-        )
+        Jz1_dot = self._jz1_dot(q, thd, phid, sgn)
         Jz2_dot = np.stack(
             (
                 -l1 * np.sin(q_a) * qd_a - l2z * np.sin(th) * thd,
@@ -242,19 +251,6 @@ class AnalyticModel:
         Wdot = np.concatenate((np.zeros_like(WX), Wp_dot, WX_dot), axis=-2)
         return W, Wp, WX, Wdot, Wp_dot, WX_dot
 
-    def velocity_map(self, q: np.ndarray, *, printed: Printed = False) -> np.ndarray:
-        """``W = [I; J_pz J_oz^-1; J_oz^-1]`` (..., 9, 3), eq. 19 (E6 corrected)."""
-        return self._W(np.asarray(q, dtype=float), None, errata_set(printed))[0]
-
-    def velocity_map_rate(
-        self, q: np.ndarray, qd_a: np.ndarray, *, printed: Printed = False
-    ) -> np.ndarray:
-        """``Wdot`` (..., 9, 3) along ``qd = W qd_a``: eq. 19 differentiated."""
-        out = self._W(
-            np.asarray(q, dtype=float), np.asarray(qd_a, dtype=float), errata_set(printed)
-        )
-        return out[3]
-
     def jacobian_oz_rate(self, q: np.ndarray, Xdot: np.ndarray) -> np.ndarray:
         r"""Time derivative of ``J_oz`` (eq. 13) along a platform velocity, (3, 3).
 
@@ -272,18 +268,10 @@ class AnalyticModel:
         """
         geom = self.geometry
         jac = self.kinematic_jacobians(q)
-        q_a, q_p, X = q[0:3], q[3:6], q[6:9]
+        q_p = q[3:6]
         qd_a = jac.J_oz @ Xdot
         qd_p = jac.J_pz @ Xdot
-        th = q_a + q_p
-        thd = qd_a + qd_p
-        Jz1_dot = np.column_stack(
-            (
-                -np.sin(th) * thd,
-                np.cos(th) * thd,
-                geom.l3 * np.cos(th - X[2] - geom.psi) * (thd - Xdot[2]),
-            )
-        )
+        Jz1_dot = self._jz1_dot(q, qd_a + qd_p, Xdot[2])
         Jo_dot = geom.l1 * np.cos(q_p) * qd_p
         d_o = geom.l1 * np.sin(q_p)
         return (Jz1_dot - Jo_dot[:, None] * jac.J_oz) / d_o[:, None]
@@ -420,14 +408,8 @@ class AnalyticModel:
         qd_a = (J_oz @ Xd[..., None])[..., 0]
         qd_p = (J_pz @ Xd[..., None])[..., 0]
         q_a, q_p = q[:, 0:3], q[:, 3:6]
-        th = q_a + q_p
-        thd = qd_a + qd_p
-        phid = Xd[:, 2:3]
         # (Jdot_z1 Xdot)_i and (Jdot_o qd_a)_i, then Jdot_oz Xdot = J_o^-1 (...)
-        jz1 = (
-            thd * (-np.sin(th) * Xd[:, 0:1] + np.cos(th) * Xd[:, 1:2])
-            + g.l3 * np.cos(th - q[:, 8:9] - g.psi) * (thd - phid) * phid
-        )
+        jz1 = (self._jz1_dot(q, qd_a + qd_p, Xd[:, 2:3]) @ Xd[..., None])[..., 0]
         jo = g.l1 * np.cos(q_p) * qd_p * qd_a
         qdd_a = (J_oz @ Xdd[..., None])[..., 0] + (jz1 - jo) / d_o
         return q_a.copy(), qd_a, qdd_a

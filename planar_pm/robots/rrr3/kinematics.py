@@ -95,11 +95,6 @@ class Geometry:
         return np.abs(self.l1 - self.l2), self.l1 + self.l2
 
 
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``[-pi, pi)``."""
-    return (np.asarray(angle) + np.pi) % TWO_PI - np.pi
-
-
 def attachment_points(geom: Geometry, X: np.ndarray) -> np.ndarray:
     """Platform attachment points ``C_i = P + l3 e(phi + psi_i)``, (3, 2) [m]."""
     a = X[2] + geom.psi

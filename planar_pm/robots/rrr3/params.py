@@ -161,12 +161,20 @@ class RobotParams:
 
     @classmethod
     def from_urdf(cls, path: str | Path) -> RobotParams:
-        """Read the parameters back from a URDF of the equivalent open chain.
+        """Deprecated: use :func:`planar_pm.urdf.read_params` (or ``Robot.from_urdf(path).params``).
 
-        See :func:`planar_pm.urdf.read_params` for what the file must hold.
+        Kept working until it is removed: it made the parameters depend on their
+        own file reader (``params`` and ``urdf`` imported each other).
         """
-        from planar_pm.robots.rrr3.urdf import read_params
+        import warnings
 
+        from planar_pm.robots.rrr3.urdf import read_params  # the one lazy back-edge left
+
+        warnings.warn(
+            "RobotParams.from_urdf is deprecated; use planar_pm.urdf.read_params(path)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         return read_params(path)
 
     def replace(self, **changes: Any) -> RobotParams:

@@ -582,15 +582,16 @@ class Robot(ParallelRobot):
     # -- singularities and workspace ---------------------------------------------
 
     def singularity_measures(self, q: object) -> SingularityMeasures:
-        """Distances from serial and parallel singularity at ``q`` (9,)."""
+        """Distances from serial and parallel singularity at ``q`` (9,).
+
+        The parallel measure is :meth:`planar_pm.AnalyticModel.parallel_measure`
+        (the one used to check reference paths), at one configuration.
+        """
         qv = as_vector(q, 9, "q")
         jac = self.analytic.kinematic_jacobians(qv)
-        scaled = jac.J_z1.copy()
-        scaled[:, 2] /= self.geometry.l3.mean()
-        s = np.linalg.svd(scaled, compute_uv=False)
         return SingularityMeasures(
             serial=np.abs(np.sin(qv[3:6])),
-            parallel=float(s[-1] / s[0]),
+            parallel=float(self.analytic.parallel_measure(qv[None, :])[0]),
             det_J_o=float(np.prod(np.diag(jac.J_o))),
             det_J_z1=float(np.linalg.det(jac.J_z1)),
         )

@@ -255,16 +255,7 @@ class State:
         (eqs. 18, 24), ``W^T`` applied as ``tau_oa - G_a^T G_u^-T tau_ou``: the
         one LU factorisation serves every solve.
         """
-        r, f, data = self.robot, self.factor, self.data
-        ia, iu = r.active_index, r.dependent_index
-        v = self._need_v()
-        a = data.a
-        a[ia] = qdd_a
-        a[iu] = 0.0
-        a[iu] = f.solve(-r.closure.drift(data.pin, self.q, v, a))
-        tau = pin.rnea(r.model, data.pin, self.q, v, a)
-        lam = f.solve_transposed(tau.take(iu))
-        return tau.take(ia) - f.Ga.T @ lam
+        return self.robot._projected_rnea(self.data, self.q, self._need_v(), self.factor, qdd_a)
 
     def bias(self) -> np.ndarray:
         """``C_a qd_a + g_a`` (n_a,): the effort at zero actuated acceleration."""
@@ -622,6 +613,18 @@ class ParallelRobot:
         """
         d = (data or self._data).pin
         return self.closure.residual(d, as_vector(q, self.nq, "q"))
+
+    def _residual_and_pose(self, q: np.ndarray, data: RobotData) -> tuple[float, np.ndarray]:
+        """Max-norm of the full closure residual and the task pose (empty without a task).
+
+        One forward kinematics for both: the plant's per-step check. A kind
+        may override it with closed forms.
+        """
+        d = data.pin
+        pin.framesForwardKinematics(self.model, d, q)
+        res = self.closure.residual_from_data(d)
+        worst = float(np.abs(res).max()) if res.size else 0.0
+        return worst, (self._task_from_data(d) if self._task_id is not None else np.zeros(0))
 
     def closure_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
         """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``."""
@@ -1108,8 +1111,28 @@ class ParallelRobot:
         qa = as_vector(q_a, n, "q_a")
         qda = as_vector(qd_a, n, "qd_a")
         qdda = as_vector(qdd_a, n, "qdd_a")
-        st = self._state(qa, qda, guess, q_guess, data or self._data)
-        return st.inverse_dynamics(qdda), st.q
+        data = data or self._data
+        # the State's computation, inlined: this is every controller's one call per step
+        q = self._assemble(qa, guess, q_guess, data)
+        closure = self.closure
+        f = closure.factor(closure.jacobian(data.pin, q))
+        v = data.v
+        v[self.active_index] = qda
+        v[self.dependent_index] = f.dependent_velocity(qda)
+        return self._projected_rnea(data, q, v, f, qdda), q
+
+    def _projected_rnea(
+        self, data: RobotData, q: np.ndarray, v: np.ndarray, f: Factor, qdd_a: np.ndarray
+    ) -> np.ndarray:
+        """``W^T rnea(q, v, W qdd_a + Wdot qd_a)``, one LU (:meth:`State.inverse_dynamics`)."""
+        ia, iu = self.active_index, self.dependent_index
+        a = data.a
+        a[ia] = qdd_a
+        a[iu] = 0.0
+        a[iu] = f.solve(-self.closure.drift(data.pin, q, v, a))
+        tau = pin.rnea(self.model, data.pin, q, v, a)
+        lam = f.solve_transposed(tau.take(iu))
+        return tau.take(ia) - f.Ga.T @ lam
 
     def forward_dynamics(
         self,

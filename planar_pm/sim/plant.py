@@ -162,6 +162,7 @@ class Plant:
         self.t = 0.0
         self.last_applied = np.zeros(n)
         self.last_residual = 0.0
+        self._pose = np.zeros(robot.task_dim)
 
     # -- state -------------------------------------------------------------------
 
@@ -233,9 +234,7 @@ class Plant:
 
     def pose(self) -> np.ndarray:
         """Task pose ``X`` (task_dim,); empty for a robot without a task frame."""
-        if not self.robot.has_task:
-            return np.zeros(0)
-        return self.robot.task_pose(self.q, data=self._rdata)
+        return self._pose.copy()
 
     def kinetic_energy(self) -> float:
         """``v^T M_o v / 2`` of the open chain [J] (equals ``T`` of the closed chain)."""
@@ -247,9 +246,9 @@ class Plant:
         return float(pin.computePotentialEnergy(self._model, self._data, self.q))
 
     def residual(self) -> float:
-        """Max-norm of the loop-closure residual, every row [m, rad] (Pinocchio frames)."""
-        res = self.robot.closure.residual(self._data, self.q)
-        return float(np.abs(res).max()) if res.size else 0.0
+        """Max-norm of the loop-closure residual, every row [m, rad]; updates :meth:`pose`."""
+        res, self._pose = self.robot._residual_and_pose(self.q, self._rdata)
+        return res
 
     # -- dynamics ------------------------------------------------------------------
 

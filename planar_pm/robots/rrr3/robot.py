@@ -348,6 +348,16 @@ class Robot(ParallelRobot):
             times[k], X[k], SingularConfigurationError("parallel", float(parallel[k]), 0.0)
         )
 
+    def _residual_and_pose(self, q: np.ndarray, data: RobotData) -> tuple[float, np.ndarray]:
+        """Closed forms: the residual and the pose without a forward kinematics pass.
+
+        :func:`planar_pm.kinematics.loop_residual` (the x, y rows; z is zero in
+        the plane) and the platform joints themselves.
+        """
+        return kinematics.loop_residual(self.geometry, q.take(self.pinocchio_index)), q.take(
+            self._ix
+        )
+
     # -- inverse kinematics ---------------------------------------------------
 
     def _unreachable(self, X: np.ndarray, bad: np.ndarray) -> UnreachablePoseError:

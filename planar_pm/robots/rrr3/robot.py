@@ -813,8 +813,14 @@ class Robot(ParallelRobot):
 
     def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
         """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
-        st = self._state_paper(q, qd_a)
-        return st.inverse_dynamics(as_vector(qdd_a, 3, "qdd_a"))
+        data = self._data
+        q_pin = self._pin_q(q)
+        qda = as_vector(qd_a, 3, "qd_a")
+        f = self.closure.factor(self.closure.jacobian(data.pin, q_pin))
+        v = data.v
+        v[self.active_index] = qda
+        v[self.dependent_index] = f.dependent_velocity(qda)
+        return self._projected_rnea(data, q_pin, v, f, as_vector(qdd_a, 3, "qdd_a"))
 
     def kinetic_energy(self, q_a: object, qd_a: object, guess: object = None) -> float:
         """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""

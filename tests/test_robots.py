@@ -347,3 +347,64 @@ def test_checked_in_3rrr_loop_file_and_loading_it_by_path():
         np.testing.assert_allclose(getattr(r.params, k), v, rtol=1e-12, atol=1e-15, err_msg=k)
     decl = LoopDeclaration.from_yaml(root / "urdf" / "planar_3rrr.yaml")
     assert decl == urdf.LOOPS.__class__(**{**urdf.LOOPS.__dict__, "source": decl.source})
+
+
+def test_a_run_records_every_setting_and_per_joint_friction():
+    r = load_robot("five-bar")
+    d = r.defaults
+    laws = [pp.Friction(0.01, 0.0, 0.0), pp.Friction(0.0, 0.02, 0.0)]
+    plant = pp.Plant(r, friction=laws, disturbance=pp.StepDisturbance(0.01, (1e-3, 2e-3)))
+    res = pp.simulate(plant, pp.ASCTC(r, Kp=60.0, width=0.3), d.demo, 0.05, X0=d.start)
+    m = res.meta
+    assert m["robot"]["kind"] == "five-bar" and m["robot"]["params"]["m1"] == 0.4
+    c = m["controller_settings"]
+    assert c["class"] == "ASCTC" and c["Kp"] == [60.0, 60.0] and c["width"] == 0.3
+    assert len(c["centers"]) == 25 and c["Q"] == [[1.0, 0.0], [0.0, 1.0]]
+    assert m["frictions"][1] == {"coulomb": 0.0, "viscous": 0.02, "smoothing": 0.0}
+    assert m["plant"]["disturbance"] == {
+        "type": "StepDisturbance",
+        "t0": 0.01,
+        "torque": [1e-3, 2e-3],
+    }
+    assert m["reference"]["type"] == "Circle" and m["reference"]["phi"] is None
+    # the per-joint law acts: joint 2 feels viscous friction only
+    np.testing.assert_allclose(
+        plant.acceleration(plant.q, plant.v, np.zeros(2), 0.02),  # after the step at 0.01 s
+        pp.ConstrainedDynamics(r, baumgarte=plant.baumgarte)(
+            plant.q,
+            plant.v,
+            r.actuated_vector(
+                [
+                    -laws[0].scalar(plant.v[r.active_index[0]]) - 1e-3,
+                    -laws[1].scalar(plant.v[r.active_index[1]]) - 2e-3,
+                ]
+            ),
+        ),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    with pytest.raises(pp.InvalidInputError, match="expected a planar_pm.Friction or 2 of them"):
+        pp.Plant(r, friction=[pp.Friction()])
+
+
+def test_open_loop_defaults_to_zero_effort_for_any_robot():
+    r = load_robot("five-bar")
+    res = pp.simulate(pp.Plant(r), pp.OpenLoop(), None, 0.02, X0=r.home_pose)
+    assert res.tau.shape == (21, 2) and not res.tau.any()
+    assert res.meta["controller_settings"] == {"class": "OpenLoop", "dt": 1e-3, "torque": None}
+    # released at rest from home it falls: the actuated joints move
+    assert np.abs(res.q_a[-1] - res.q_a[0]).max() > 1e-4
+
+
+def test_the_3rrr_helpers_take_q_guess_too():
+    r = pp.Robot.paper()
+    X = np.array([0.528, 0.368, np.pi / 2])
+    q_a = r.inverse_kinematics(X)
+    q_pin = r.pose_configuration(X)
+    np.testing.assert_allclose(r.configuration(q_a, q_guess=q_pin), r.configuration(q_a, X))
+    a = r.active_dynamics(q_a, [0.1, 0.0, 0.0], q_guess=q_pin)
+    b = r.active_dynamics(q_a, [0.1, 0.0, 0.0], guess=X)
+    np.testing.assert_allclose(a.M, b.M)
+    assert r.kinetic_energy(q_a, [0.1, 0, 0], q_guess=q_pin) == pytest.approx(b.kinetic_energy)
+    with pytest.raises(pp.InvalidInputError, match="give guess= or q_guess=, not both"):
+        r.configuration(q_a, X, q_guess=q_pin)

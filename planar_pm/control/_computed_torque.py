@@ -74,6 +74,10 @@ class ComputedTorque(Controller):
         self._q1: np.ndarray | None = None
         self._q2: np.ndarray | None = None
 
+    def settings(self) -> dict[str, object]:
+        """Class, ``dt`` and the gains."""
+        return {**super().settings(), "Kp": self.Kp.tolist(), "Kv": self.Kv.tolist()}
+
     def reset(self) -> None:
         """Forget the tracked configurations."""
         self._q1 = self._q2 = None

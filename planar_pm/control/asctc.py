@@ -118,6 +118,18 @@ class ASCTC(SCTC):
         self._PB = self.P[:, :, 1].copy()
         positive("w0", abs(w0), allow_zero=True)
 
+    def settings(self) -> dict[str, object]:
+        """SCTC's, and the learning rates, initial weights, RBF width and centres, ``Q``."""
+        return {
+            **super().settings(),
+            "mu": self.mu.tolist(),
+            "eta": self.eta.tolist(),
+            "w0": self.rbf.w0,
+            "width": self.rbf.width,
+            "centers": self.rbf.centers.tolist(),
+            "Q": self.Q.tolist(),
+        }
+
     def reset(self) -> None:
         """Integral, weights and compensators back to their initial values."""
         super().reset()

@@ -52,12 +52,21 @@ class Controller(ABC):
         """Internal signals after the last :meth:`step`, to be recorded (may be empty)."""
         return {}
 
+    def settings(self) -> dict[str, object]:
+        """The controller's parameters, JSON-serialisable, for the run's record.
+
+        :func:`planar_pm.simulate` stores it as ``meta["controller_settings"]``;
+        a controller of your own may extend it (the default: class and ``dt``).
+        """
+        return {"class": type(self).__name__, "dt": self.dt}
+
 
 class OpenLoop(Controller):
-    """Open-loop torques: a constant (3,) or a function of time ``tau(t)``.
+    """Open-loop efforts: a constant (n_a,), a function of time ``tau(t)``, or zero.
 
     Args:
-        torque: (3,) [N m] or a callable ``t -> (3,)``.
+        torque: (n_a,) [N m or N], a callable ``t -> (n_a,)``, or ``None``
+            for zero effort at every actuated joint.
         dt: Sampling period [s].
     """
 
@@ -65,7 +74,7 @@ class OpenLoop(Controller):
 
     def __init__(
         self,
-        torque: Callable[[float], np.ndarray] | tuple[float, float, float] = (0.0, 0.0, 0.0),
+        torque: Callable[[float], np.ndarray] | tuple[float, ...] | None = None,
         dt: float = 1e-3,
     ) -> None:
         super().__init__(dt)
@@ -75,6 +84,14 @@ class OpenLoop(Controller):
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
         """``tau(t)``."""
+        if self.torque is None:
+            return np.zeros(len(q_a))
         if callable(self.torque):
             return np.asarray(self.torque(t), dtype=float)
         return np.array(self.torque, dtype=float)
+
+    def settings(self) -> dict[str, object]:
+        """The constant effort, or the callable's name."""
+        tau = self.torque
+        shown = getattr(tau, "__name__", repr(tau)) if callable(tau) else tau
+        return {"class": type(self).__name__, "dt": self.dt, "torque": shown}

@@ -81,6 +81,10 @@ class SCTC(ComputedTorque):
         self.sigma = positive("sigma", robot.defaults.sigma if sigma is None else sigma, True)
         self.reset()
 
+    def settings(self) -> dict[str, object]:
+        """CTC's, and ``sigma``."""
+        return {**super().settings(), "sigma": self.sigma}
+
     def reset(self) -> None:
         """Zero the integral of eq. 34."""
         super().reset()

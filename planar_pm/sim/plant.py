@@ -40,7 +40,7 @@ makes any fixed step first order there.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,8 +96,9 @@ class Plant:
     Args:
         robot: The *true* robot (its own parameters; model error is a
             different robot than the controller's).
-        friction: Actuated-joint friction, one law for every joint (default:
-            none); units follow each joint (N m or N).
+        friction: Actuated-joint friction: one law for every joint, or a
+            sequence of one law per actuated joint (default: none); units
+            follow each joint (N m or N).
         disturbance: ``d_a(t) -> (n_a,)``, added to the load (eq. 28).
         torque_limit: Symmetric saturation of the commanded efforts, a
             number or one per actuated joint; ``None`` for none.
@@ -112,7 +113,7 @@ class Plant:
     def __init__(
         self,
         robot: ParallelRobot,
-        friction: Friction | None = None,
+        friction: Friction | Sequence[Friction] | None = None,
         disturbance: Disturbance | None = None,
         torque_limit: float | tuple[float, ...] | None = None,
         baumgarte: tuple[float, float] = (100.0, 20.0),
@@ -121,14 +122,32 @@ class Plant:
     ) -> None:
         if not isinstance(robot, ParallelRobot):
             raise InvalidInputError("robot", robot, "expected a planar_pm robot")
-        if friction is not None and not isinstance(friction, Friction):
-            raise InvalidInputError("friction", friction, "expected a planar_pm.Friction")
+        n_a = robot.n_active
+        if friction is None:
+            laws = [Friction.none()] * n_a
+        elif isinstance(friction, Friction):
+            laws = [friction] * n_a
+        elif (
+            isinstance(friction, Sequence)
+            and len(friction) == n_a
+            and all(isinstance(f, Friction) for f in friction)
+        ):
+            laws = list(friction)
+        else:
+            raise InvalidInputError(
+                "friction",
+                friction,
+                f"expected a planar_pm.Friction or {n_a} of them (one per actuated joint)",
+            )
         if disturbance is not None and not callable(disturbance):
             raise InvalidInputError("disturbance", disturbance, "expected a callable t -> d_a")
         self.robot = robot
         n = robot.n_active
         self.n_active = n
-        self.friction = friction if friction is not None else Friction.none()
+        #: The friction law of each actuated joint, in ``q_a`` order.
+        self.frictions = tuple(laws)
+        #: The law of the first joint (all of them when one law was given).
+        self.friction = laws[0]
         self.disturbance = disturbance
         if torque_limit is None:
             self.torque_limit = None
@@ -156,6 +175,7 @@ class Plant:
         self._data = self._rdata.pin
         self._ia = robot.active_index.copy()
         self._ia_list = [int(j) for j in self._ia]
+        self._friction_laws = [f.scalar for f in self.frictions]
         self._tau = np.zeros(model.nv)
         self.q = robot.home_configuration  # Pinocchio order
         self.v = np.zeros(model.nv)
@@ -261,10 +281,9 @@ class Plant:
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray, t: float) -> np.ndarray:
         """``qdd`` (nv,), Pinocchio order, of the constrained chain with friction."""
         tau = self._tau
-        friction = self.friction.scalar
         d = self.disturbance(t) if self.disturbance is not None else None
         for k, j in enumerate(self._ia_list):
-            load = tau_a[k] - friction(v[j])
+            load = tau_a[k] - self._friction_laws[k](v[j])
             tau[j] = load if d is None else load - d[k]
         return self._dynamics(q, v, tau)
 

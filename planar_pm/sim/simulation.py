@@ -318,7 +318,23 @@ def simulate(
             "viscous": plant.friction.viscous,
             "smoothing": plant.friction.smoothing,
         },
+        "frictions": [
+            {"coulomb": f.coulomb, "viscous": f.viscous, "smoothing": f.smoothing}
+            for f in plant.frictions
+        ],
         "robot": json.loads(json.dumps(robot.spec())),
+        "controller_settings": _jsonable(controller.settings()),
+        "plant": _jsonable(
+            {
+                "torque_limit": plant.torque_limit,
+                "baumgarte": plant.baumgarte,
+                "project_tol": plant.project_tol,
+                "residual_tol": plant.residual_tol,
+                "disturbance": _describe(plant.disturbance),
+            }
+        ),
+        "reference": _describe(reference.trajectory) if reference is not None else None,
+        "modes": _jsonable(modes),
         "robot_kind": robot.kind,
         "task_coordinates": list(robot.task_coordinates),
         "actuated_joints": list(robot.active_joints),
@@ -376,6 +392,32 @@ def simulate(
     info["wall_time"] = time.perf_counter() - start
     info["projections"] = plant.projections
     return rec.result(info, status, message)
+
+
+def _jsonable(value: Any) -> Any:
+    """``value`` with arrays and tuples as lists, other objects by ``repr`` (for JSON)."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return repr(value)
+
+
+def _describe(obj: Any) -> Any:
+    """A dataclass by its type and fields, anything else by ``repr``."""
+    import dataclasses
+
+    if obj is None:
+        return None
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {"type": type(obj).__name__, **_jsonable(dataclasses.asdict(obj))}
+    return repr(obj)
 
 
 def _progress(progress: bool | None, n: int) -> Any:

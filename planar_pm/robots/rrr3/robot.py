@@ -462,14 +462,17 @@ class Robot(ParallelRobot):
             raise AssemblyError(qa, g, result.X, result.residual, result.iterations, result.reason)
         return result.X
 
-    def configuration(self, q_a: object, guess: object = None) -> np.ndarray:
+    def configuration(
+        self, q_a: object, guess: object = None, *, q_guess: object = None
+    ) -> np.ndarray:
         """The 9 coordinates ``[q_a, q_p, X]`` of the chain assembled at ``q_a``.
 
-        ``X`` by :meth:`forward_kinematics` (from ``guess``), ``q_p`` by
+        ``X`` by :meth:`forward_kinematics` (from ``guess``, a platform pose,
+        or ``q_guess``, a full configuration in Pinocchio's order), ``q_p`` by
         :meth:`passive_angles`. (:meth:`full_configuration`: the same in
         Pinocchio's order.)
         """
-        q_pin, _ = self._assemble_pin(as_vector(q_a, 3, "q_a"), guess)
+        q_pin = self.full_configuration(q_a, guess, q_guess=q_guess)
         return self.from_pinocchio(q_pin)
 
     # -- Pinocchio frames ------------------------------------------------------
@@ -690,19 +693,19 @@ class Robot(ParallelRobot):
         return q_pin, np.array([x, y, phi])
 
     def assemble(
-        self, q_a: object, qd_a: object = None, guess: object = None
+        self, q_a: object, qd_a: object = None, guess: object = None, *, q_guess: object = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """The open-chain state ``(q, qd)`` (9,) each, paper order, of ``(q_a, qd_a)``.
 
-        ``q`` by :meth:`configuration` (FK from ``guess``), ``qd = W qd_a``
-        (eq. 25), zero when ``qd_a`` is None. (:meth:`state`: the same as a
-        :class:`planar_pm.core.State`, Pinocchio's order.)
+        ``q`` by :meth:`configuration` (FK from ``guess`` or ``q_guess``),
+        ``qd = W qd_a`` (eq. 25), zero when ``qd_a`` is None. (:meth:`state`:
+        the same as a :class:`planar_pm.core.State`, Pinocchio's order.)
         """
         qa = as_vector(q_a, 3, "q_a")
         if qd_a is None:
-            q_pin, _ = self._assemble_pin(qa, guess)
+            q_pin = self.full_configuration(qa, guess, q_guess=q_guess)
             return self.from_pinocchio(q_pin), np.zeros(9)
-        st = self.state(qa, qd_a, guess)
+        st = self.state(qa, qd_a, guess, q_guess=q_guess)
         assert st.v is not None
         return self.from_pinocchio(st.q), self.from_pinocchio(st.v)
 
@@ -773,7 +776,9 @@ class Robot(ParallelRobot):
         ix = np.ix_(self.pinocchio_index, self.pinocchio_index)
         return M[ix].copy(), C[ix].copy()
 
-    def active_dynamics(self, q_a: object, qd_a: object, guess: object = None) -> ActiveDynamics:
+    def active_dynamics(
+        self, q_a: object, qd_a: object, guess: object = None, *, q_guess: object = None
+    ) -> ActiveDynamics:
         """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27), paper order.
 
         Args:
@@ -781,12 +786,13 @@ class Robot(ParallelRobot):
             qd_a: Active joint rates (3,) [rad/s].
             guess: Platform pose to start forward kinematics from (3,); pass
                 the previous pose to stay on one assembly mode.
+            q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
 
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
-        st = self.state(q_a, qd_a, guess)
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess)
         return ActiveDynamics.of(st, self.pinocchio_index)
 
     def projected_dynamics(self, q: object, qd_a: object) -> ActiveDynamics:
@@ -798,7 +804,13 @@ class Robot(ParallelRobot):
         return ActiveDynamics.of(self._state_paper(q, qd_a), self.pinocchio_index)
 
     def inverse_dynamics_and_pose(
-        self, q_a: object, qd_a: object, qdd_a: object, guess: object = None
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`inverse_dynamics`, also returning the platform pose it assembled.
 
@@ -808,7 +820,7 @@ class Robot(ParallelRobot):
         Returns:
             ``(tau_a, X)``, (3,) [N m] and (3,) [m, m, rad].
         """
-        tau, q = self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess)
+        tau, q = self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess, q_guess=q_guess)
         return tau, q.take(self._ix)
 
     def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
@@ -822,6 +834,8 @@ class Robot(ParallelRobot):
         v[self.dependent_index] = f.dependent_velocity(qda)
         return self._projected_rnea(data, q_pin, v, f, as_vector(qdd_a, 3, "qdd_a"))
 
-    def kinetic_energy(self, q_a: object, qd_a: object, guess: object = None) -> float:
+    def kinetic_energy(
+        self, q_a: object, qd_a: object, guess: object = None, *, q_guess: object = None
+    ) -> float:
         """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""
-        return self.active_dynamics(q_a, qd_a, guess).kinetic_energy
+        return self.active_dynamics(q_a, qd_a, guess, q_guess=q_guess).kinetic_energy

@@ -39,12 +39,12 @@ class Controller(ABC):
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
-        """The torque ``tau_a`` (3,) [N m] for the next period.
+        """The effort ``tau_a`` (n_a,) [N m or N] for the next period.
 
         Args:
             t: Time [s].
-            q_a: Measured active joint angles (3,) [rad].
-            qd_a: Measured active joint rates (3,) [rad/s].
+            q_a: Measured actuated coordinates (n_a,) [rad or m].
+            qd_a: Measured actuated rates (n_a,).
             ref: The reference at ``t``, or ``None`` for open-loop runs.
         """
 

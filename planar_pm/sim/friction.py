@@ -72,13 +72,14 @@ class Friction:
         return self.coulomb * s + self.viscous * qd
 
     def torque(self, qd_a: np.ndarray) -> np.ndarray:
-        """Friction torque ``F_a`` (3,) [N m] at joint rates ``qd_a`` [rad/s]."""
+        """Friction ``F_a`` (n_a,) [N m or N] at joint rates ``qd_a`` [rad/s or m/s]."""
         return np.array([self.scalar(float(w)) for w in np.asarray(qd_a, dtype=float)])
 
     def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
-        """``F_o`` of eq. 17 (9,), paper order: friction at the active joints only."""
-        out = np.zeros(9)
-        out[:3] = self.torque(qd_a)
+        """``F_o`` of eq. 17 for the 3-RRR (9,), paper order: friction at the active joints only."""
+        qd = np.asarray(qd_a, dtype=float)
+        out = np.zeros(3 * qd.size)
+        out[: qd.size] = self.torque(qd)
         return out
 
     def power(self, qd_a: np.ndarray) -> float:

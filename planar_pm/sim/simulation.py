@@ -91,12 +91,12 @@ class SimResult:
 
     @property
     def e(self) -> np.ndarray:
-        """Tracking errors ``e = q_da - q_a`` (eq. 31), (N, 3) [rad]."""
+        """Tracking errors ``e = q_da - q_a`` (eq. 31), (N, n_a) [rad or m]."""
         return self.q_ref - self.q_a
 
     @property
     def e_dot(self) -> np.ndarray:
-        """Error rates ``qd_da - qd_a``, (N, 3) [rad/s]."""
+        """Error rates ``qd_da - qd_a``, (N, n_a)."""
         return self.qd_ref - self.qd_a
 
     @property
@@ -126,7 +126,7 @@ class SimResult:
 
     @property
     def X_error(self) -> np.ndarray:
-        """Platform error ``X_ref - X`` (N, 3) [m, m, rad]."""
+        """Task error ``X_ref - X`` (N, task_dim) (3-RRR: [m, m, rad])."""
         return self.X_ref - self.X
 
     @property

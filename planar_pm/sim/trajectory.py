@@ -31,18 +31,18 @@ from planar_pm.errors import InvalidInputError, InvalidParametersError
 
 @runtime_checkable
 class Trajectory(Protocol):
-    """A platform trajectory ``X(t)`` with its first two derivatives."""
+    """A task trajectory ``X(t)`` with its first two derivatives."""
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``, (3,) or (N, 3) [m, m, rad]."""
+        """``X(t)``, (m,) or (N, m) in the robot's task coordinates (m = task_dim)."""
         ...
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)``, (3,) or (N, 3)."""
+        """``Xdot(t)``, (m,) or (N, m)."""
         ...
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)``, (3,) or (N, 3)."""
+        """``Xddot(t)``, (m,) or (N, m)."""
         ...
 
 
@@ -159,8 +159,8 @@ class Line(_Move):
     zero everywhere else); use :class:`Quintic` for a smooth move.
 
     Attributes:
-        start: Pose at ``t <= t0`` (3,).
-        end: Pose at ``t >= t0 + duration`` (3,).
+        start: Pose at ``t <= t0`` (2 or 3 numbers).
+        end: Pose at ``t >= t0 + duration``, as many numbers.
         duration: Travel time [s], > 0.
         t0: Start time [s].
     """
@@ -200,8 +200,8 @@ class Quintic(_Move):
     acceleration at both ends.
 
     Attributes:
-        start: Pose at ``t <= t0`` (3,).
-        end: Pose at ``t >= t0 + duration`` (3,).
+        start: Pose at ``t <= t0`` (2 or 3 numbers).
+        end: Pose at ``t >= t0 + duration``, as many numbers.
         duration: Move time [s], > 0.
         t0: Start time [s].
     """
@@ -241,10 +241,10 @@ class ReferenceSample(NamedTuple):
 
     Attributes:
         t: Time [s].
-        q: ``q_da`` (3,) [rad].
-        qd: ``qd_da`` (3,) [rad/s].
-        qdd: ``qdd_da`` (3,) [rad/s^2].
-        X: Platform pose (3,); ``Xd``, ``Xdd`` its derivatives.
+        q: ``q_da`` (n_a,) [rad or m].
+        qd: ``qd_da`` (n_a,).
+        qdd: ``qdd_da`` (n_a,).
+        X: Task pose (task_dim,); ``Xd``, ``Xdd`` its derivatives.
     """
 
     t: float
@@ -258,7 +258,7 @@ class ReferenceSample(NamedTuple):
 
 @dataclass(frozen=True)
 class ReferenceTable:
-    """A :class:`JointReference` evaluated on a time grid (arrays (N, 3))."""
+    """A :class:`JointReference` evaluated on a time grid (arrays (N, n_a) and (N, task_dim))."""
 
     t: np.ndarray
     q: np.ndarray

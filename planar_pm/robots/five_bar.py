@@ -39,7 +39,6 @@ out". The assembly mode is ``+1`` for ``E`` left of the directed line
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from dataclasses import dataclass
@@ -54,10 +53,15 @@ from planar_pm.core.robot import KindDefaults
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,
-    NonFiniteInputError,
     UnreachablePoseError,
 )
-from planar_pm.robots._kind import KindRobot
+from planar_pm.robots._kind import (
+    KindRobot,
+    input_rows,
+    param_array,
+    param_number,
+    replace_params,
+)
 from planar_pm.robots._urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
@@ -111,25 +115,6 @@ _COLORS = {
 }
 
 
-def _number(name: str, value: Any) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number") from None
-
-
-def _points(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.full(1, np.nan)
-    if arr.shape != shape:
-        raise InvalidParametersError(name, value, f"expected shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InvalidParametersError(name, value, "must be finite")
-    return arr
-
-
 @dataclass(frozen=True)
 class FiveBarParams:
     """Geometry, inertia and gravity of an RR-RR five-bar linkage.
@@ -169,14 +154,14 @@ class FiveBarParams:
 
     def __post_init__(self) -> None:
         """Convert to floats and tuples, and validate every field."""
-        base = _points("base", self.base, (2, 2))
+        base = param_array("base", self.base, (2, 2))
         object.__setattr__(self, "base", tuple((float(x), float(y)) for x, y in base))
         for name, size in (("gravity", 3), ("home", 2)):
-            value = _points(name, getattr(self, name), (size,))
+            value = param_array(name, getattr(self, name), (size,))
             object.__setattr__(self, name, tuple(float(v) for v in value))
         positive = ("l1", "l2", "m1", "m2", "I1", "I2")
         for name in positive + ("lc1", "lc2"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            object.__setattr__(self, name, param_number(name, getattr(self, name)))
         for name in positive:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
@@ -215,13 +200,7 @@ class FiveBarParams:
 
     def replace(self, **changes: Any) -> FiveBarParams:
         """Return a copy with some fields changed (validated again)."""
-        try:
-            return dataclasses.replace(self, **changes)
-        except TypeError as exc:
-            names = ", ".join(f.name for f in dataclasses.fields(self))
-            raise InvalidParametersError(
-                "changes", sorted(changes), f"{exc}. Available: {names}"
-            ) from None
+        return replace_params(self, **changes)
 
     @property
     def total_mass(self) -> float:
@@ -240,29 +219,14 @@ class FiveBarParams:
 # -- kinematics ----------------------------------------------------------------
 
 
-def _as_array(value: object, name: str) -> np.ndarray:
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
-
-
 def _rows(value: object, name: str) -> np.ndarray:
     """``value`` as a finite (N, 2) float array."""
-    arr = _as_array(value, name)
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise InvalidInputError(name, value, f"expected shape (N, 2), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise NonFiniteInputError(name, arr)
-    return arr
+    return input_rows(value, 2, name)
 
 
 def _row(value: object, name: str) -> np.ndarray:
     """``value`` as a finite (1, 2) float array."""
-    arr = _as_array(value, name)
-    if arr.shape != (2,):
-        raise InvalidInputError(name, value, f"expected shape (2,), got {arr.shape}")
-    return _rows(arr[None, :], name)
+    return input_rows(value, 2, name, single=True)
 
 
 def _modes(modes: object) -> np.ndarray:

@@ -36,7 +36,6 @@ gravity key, Pinocchio's default gravity along -z does no work.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from dataclasses import dataclass
@@ -51,10 +50,15 @@ from planar_pm.core.robot import KindDefaults
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,
-    NonFiniteInputError,
     UnreachablePoseError,
 )
-from planar_pm.robots._kind import KindRobot
+from planar_pm.robots._kind import (
+    KindRobot,
+    input_rows,
+    param_array,
+    param_number,
+    replace_params,
+)
 from planar_pm.robots._urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
@@ -121,25 +125,6 @@ _COLORS = {
 }
 
 
-def _number(name: str, value: Any) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number") from None
-
-
-def _points(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.full(1, np.nan)
-    if arr.shape != shape:
-        raise InvalidParametersError(name, value, f"expected shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InvalidParametersError(name, value, "must be finite")
-    return arr
-
-
 @dataclass(frozen=True)
 class RPR3Params:
     """Geometry, inertia and stroke of a 3-RPR planar parallel manipulator.
@@ -188,10 +173,10 @@ class RPR3Params:
 
     def __post_init__(self) -> None:
         """Convert to floats and tuples, and validate every field."""
-        base = _points("base", self.base, (3, 2))
+        base = param_array("base", self.base, (3, 2))
         object.__setattr__(self, "base", tuple((float(x), float(y)) for x, y in base))
         for name in ("psi", "home"):
-            value = _points(name, getattr(self, name), (3,))
+            value = param_array(name, getattr(self, name), (3,))
             object.__setattr__(self, name, tuple(float(v) for v in value))
         positive = (
             "l3",
@@ -205,7 +190,7 @@ class RPR3Params:
             "stroke_max",
         )
         for name in positive + ("cylinder_com", "piston_com"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            object.__setattr__(self, name, param_number(name, getattr(self, name)))
         for name in positive:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
@@ -251,13 +236,7 @@ class RPR3Params:
 
     def replace(self, **changes: Any) -> RPR3Params:
         """Return a copy with some fields changed (validated again)."""
-        try:
-            return dataclasses.replace(self, **changes)
-        except TypeError as exc:
-            names = ", ".join(f.name for f in dataclasses.fields(self))
-            raise InvalidParametersError(
-                "changes", sorted(changes), f"{exc}. Available: {names}"
-            ) from None
+        return replace_params(self, **changes)
 
     @property
     def total_mass(self) -> float:
@@ -286,29 +265,14 @@ class RPR3Params:
 # -- kinematics ----------------------------------------------------------------
 
 
-def _as_array(value: object, name: str) -> np.ndarray:
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
-
-
 def _poses(X: object, name: str = "X") -> np.ndarray:
     """``X`` as a finite (N, 3) float array."""
-    arr = _as_array(X, name)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidInputError(name, X, f"expected shape (N, 3), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise NonFiniteInputError(name, arr)
-    return arr
+    return input_rows(X, 3, name)
 
 
 def _pose(X: object) -> np.ndarray:
     """``X`` as a finite (3,) float array."""
-    arr = _as_array(X, "X")
-    if arr.shape != (3,):
-        raise InvalidInputError("X", X, f"expected shape (3,), got {arr.shape}")
-    return _poses(arr[None, :])[0]
+    return input_rows(X, 3, "X", single=True)[0]
 
 
 def _check_modes(modes: object) -> None:

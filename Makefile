@@ -19,8 +19,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/planar-pm paper --out $(OUT)
-	$(VENV)/bin/planar-pm demo --robot 3-RPR --out $(OUT)/3-rpr
-	$(VENV)/bin/planar-pm demo --robot five-bar --out $(OUT)/five-bar
+	$(VENV)/bin/planar-pm demo --robot all --out $(OUT)
 
 # The browser test needs Chromium (Debian package): installed here when missing
 # and running as root (CI, the project's machines); elsewhere the test skips.
@@ -50,9 +49,7 @@ bench: $(STAMP)
 # Regenerates the checked-in robot files on purpose (planar-pm urdf alone
 # writes to standard output, never into the package's data).
 urdf: $(STAMP)
-	$(VENV)/bin/planar-pm urdf --robot 3-RRR --out urdf/planar_3rrr.urdf
-	$(VENV)/bin/planar-pm urdf --robot 3-RPR --out urdf/planar_3rpr.urdf
-	$(VENV)/bin/planar-pm urdf --robot five-bar --out urdf/five_bar.urdf
+	$(VENV)/bin/planar-pm urdf --robot all --out urdf
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

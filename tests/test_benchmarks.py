@@ -35,5 +35,7 @@ def test_benchmark_runs(tmp_path, script, args, result):
     data = json.loads((tmp_path / result).read_text())
     assert data["machine"]["pin"].startswith("4.")
     if script == "bench_kinds.py":  # every kind measured, and the projection exact
-        assert [k["kind"] for k in data["kinds"]] == ["3-RRR", "3-RPR", "five-bar"]
+        from planar_pm.robots import KINDS
+
+        assert [k["kind"] for k in data["kinds"]] == list(KINDS)
         assert all(k["qdd_rel_error"] < 1e-10 for k in data["kinds"])

@@ -130,3 +130,12 @@ def test_plain_callable_trajectory(name):
     np.testing.assert_allclose(res.q_ref, exact.q, atol=1e-12)
     np.testing.assert_allclose(res.qd_ref, exact.qd, atol=1e-9)
     np.testing.assert_allclose(res.qdd_ref, exact.qdd, atol=1e-6)
+
+
+def test_demo_all_runs_every_kind_but_the_paper_robot(tmp_path):
+    argv = ["demo", "--robot", "all", "--out", str(tmp_path), "--duration", "0.05"]
+    assert cli.main([*argv, "--no-figures", "--no-replay"]) == 0
+    kinds = [k for k in pp.robots.KINDS if k != "3-RRR"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(k.lower() for k in kinds)
+    for k in kinds:
+        assert pp.SimResult.load(tmp_path / k.lower() / "ctc.npz").robot().kind == k

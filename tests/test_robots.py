@@ -408,3 +408,33 @@ def test_the_3rrr_helpers_take_q_guess_too():
     assert r.kinetic_energy(q_a, [0.1, 0, 0], q_guess=q_pin) == pytest.approx(b.kinetic_energy)
     with pytest.raises(pp.InvalidInputError, match="give guess= or q_guess=, not both"):
         r.configuration(q_a, X, q_guess=q_pin)
+
+
+@pytest.mark.parametrize("name", list(pp.robots.KINDS))
+def test_checked_in_files_of_every_kind_are_the_generated_ones(name, tmp_path):
+    """``make urdf`` regenerates ``urdf/``; what is checked in must be what it writes."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "urdf"
+    file = pp.robots.kind_file_name(name)
+    written = pp.robots.write_kind_files(name, tmp_path / file)
+    assert written[0].name == file and written[1].suffix == ".yaml"
+    for w in written:
+        rel_path = w.relative_to(tmp_path)
+        assert (root / rel_path).read_text() == w.read_text(), rel_path
+    # and the kind loads from those files as a generic robot with the same dynamics
+    generic = pp.load_robot(tmp_path / file)
+    kind = pp.load_robot(name)
+    q = kind.pose_configuration(kind.defaults.start)
+    qd = np.linspace(0.1, 0.3, kind.n_active)
+    np.testing.assert_allclose(
+        generic.state_at(q, qd).inverse_dynamics(qd),
+        kind.state_at(q, qd).inverse_dynamics(qd),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+
+
+def test_a_partial_parameter_dict_is_a_library_error():
+    with pytest.raises(pp.InvalidParametersError, match=r"needs every field: missing \['base'"):
+        pp.load_robot("3-RPR", params={"l3": 0.2})

@@ -225,19 +225,28 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _slug(kind: str) -> str:
+    """A kind's folder name: ``3-RPR`` -> ``3-rpr``."""
+    return kind.lower()
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The three controllers on a robot kind's demo path."""
+    """The three controllers on a robot kind's demo path (``all``: every kind but the 3-RRR)."""
     from dataclasses import replace
 
     from planar_pm._io import write_text
     from planar_pm.app import experiments
 
-    p = experiments.demo_preset(args.robot)
-    if args.duration is not None:
-        p = replace(p, duration=args.duration)
-    out = Path(args.out)
-    table = _compare(p, args, out)
-    write_text(out / "summary.md", f"# planar_pm: {args.robot}, {p.description}\n\n{table}\n")
+    if args.robot == "all":
+        kinds = [(k, Path(args.out) / _slug(k)) for k in KINDS if k != "3-RRR"]
+    else:
+        kinds = [(args.robot, Path(args.out))]
+    for kind, out in kinds:
+        p = experiments.demo_preset(kind)
+        if args.duration is not None:
+            p = replace(p, duration=args.duration)
+        table = _compare(p, args, out)
+        write_text(out / "summary.md", f"# planar_pm: {kind}, {p.description}\n\n{table}\n")
     return 0
 
 
@@ -302,38 +311,46 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     """Write a kind's URDF and loop file (optionally with a platform payload).
 
     Without ``--out`` the URDF goes to standard output (never into the
-    package's own ``urdf/``; ``make urdf`` names those files on purpose).
+    package's own ``urdf/``; ``make urdf`` names that folder on purpose).
+    ``--robot all --out DIR`` writes every kind's files into ``DIR`` under
+    their own names.
     """
+    from planar_pm.robots import kind_class, kind_file_name, write_kind_files
     from planar_pm.robots.rrr3.params import RobotParams
-    from planar_pm.robots.rrr3.urdf import generate_urdf_text, write_urdf
 
+    if args.robot == "all":
+        if args.out is None or args.payload:
+            raise ConfigError("--robot", "command line", "all needs --out DIR and no --payload")
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ConfigError(
+                "--out", "command line", f"{out} is a file; --robot all needs a folder"
+            )
+        for kind in KINDS:
+            written = write_kind_files(kind, out / kind_file_name(kind))
+            print(f"{kind}: wrote " + ", ".join(str(w) for w in written))
+        return 0
     kind = args.robot or "3-RRR"
-    if kind not in KINDS:
-        raise ConfigError("--robot", "command line", f"unknown kind. Available: {', '.join(KINDS)}")
-    robot = load_robot(kind)
+    cls = kind_class(kind)
     # the kind's own defaults (a 3-RRR read back from its file differs by rounding)
-    params = RobotParams.paper() if kind == "3-RRR" else type(robot).params_type.default()  # type: ignore[attr-defined]
+    params = RobotParams.paper() if kind == "3-RRR" else cls.params_type.default()  # type: ignore[attr-defined]
     if args.payload:
         if not hasattr(params, "with_payload"):
             raise ConfigError("--payload", "command line", f"{kind} has no platform")
         params = params.with_payload(args.payload)
     if args.out is None:
         if kind == "3-RRR":
+            from planar_pm.robots.rrr3.urdf import generate_urdf_text
+
             sys.stdout.write(generate_urdf_text(params))
         else:
-            sys.stdout.write(type(robot).module.generate_urdf_text(params))  # type: ignore[attr-defined]
+            sys.stdout.write(cls.module.generate_urdf_text(params))  # type: ignore[attr-defined]
         return 0
     out = Path(args.out)
     if out.is_dir():
         raise ConfigError("--out", "command line", f"{out} is a directory, not a .urdf file")
-    if kind == "3-RRR":
-        path = write_urdf(params, out)
-        mesh = path.parent / "meshes" / "platform.stl"
-        print(f"wrote {path}, {path.with_suffix('.yaml')} and {mesh}")
-    else:
-        mod = type(robot).module  # type: ignore[attr-defined]
-        path, loops = mod.write_files(params, out)
-        print(f"wrote {path} and {loops}")
+    written = write_kind_files(kind, out, params)
+    print("wrote " + ", ".join(str(w) for w in written))
     return 0
 
 
@@ -399,7 +416,13 @@ def build_parser() -> argparse.ArgumentParser:
         "pose, friction and gains (the kind's defaults); one .npz per controller, figures, "
         "metrics.md, metrics.csv, replay.html and summary.md in --out.",
     )
-    p.add_argument("--robot", required=True, choices=list(KINDS), help="the robot kind")
+    p.add_argument(
+        "--robot",
+        required=True,
+        choices=[*KINDS, "all"],
+        help="the robot kind; all: every kind but the 3-RRR (its comparison is 'paper'), "
+        "each into --out/<kind>",
+    )
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--duration", type=float, help="override the run length [s]")
     _comparison_options(p)
@@ -462,7 +485,11 @@ def build_parser() -> argparse.ArgumentParser:
         "(FILE.yaml) and, for the 3-RRR, meshes/platform.stl beside it. Without --out the "
         "URDF goes to standard output.",
     )
-    p.add_argument("--robot", choices=list(KINDS), help="the kind (default: 3-RRR)")
+    p.add_argument(
+        "--robot",
+        choices=[*KINDS, "all"],
+        help="the kind (default: 3-RRR); all: every kind into --out DIR",
+    )
     p.add_argument("--out", type=Path, help="output .urdf file (default: standard output)")
     p.add_argument("--payload", type=float, default=0.0, help="payload mass at P [kg]")
     p.set_defaults(func=cmd_urdf)

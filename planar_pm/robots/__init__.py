@@ -7,12 +7,13 @@ Shipped kinds, by the names :func:`load_robot` takes:
 * ``"3-RPR"``: prismatic actuators (:mod:`planar_pm.robots.rpr3`);
 * ``"five-bar"``: RR-RR, 2 DOF, in a vertical plane (:mod:`planar_pm.robots.five_bar`).
 
-Adding a kind is one new module: a frozen parameter dataclass with
-``default()``, ``generate_urdf_text(params)`` and ``loops_yaml_text(params)``
-(the URDF of the open chain and its loop file), optionally closed-form
-kinematics, and a :class:`planar_pm.robots._kind.KindRobot` subclass naming
-them (``kind``, ``params_type``, and the hooks ``_ik_closed_form``,
-``_fk_closed_form``, ``defaults``); then one line in :data:`KINDS` below.
+Adding a kind is one new module (see the README's "Adding a kind"): a
+frozen parameter dataclass with ``default()``, ``generate_urdf_text(params)``,
+``loops_yaml_text(params)``, ``write_files(params, path)``,
+``joint_configuration(params, X)`` and ``URDF_PATH``, and a
+:class:`planar_pm.robots._kind.KindRobot` subclass naming them (``kind``,
+``params_type``, ``module``; the hooks ``_ik_closed_form``,
+``_fk_closed_form`` and ``defaults``); then one line in :data:`KIND_CLASSES`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,26 @@ from typing import Any
 
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
-from planar_pm.errors import InvalidInputError, MechanismError, UrdfError
+from planar_pm.errors import InvalidInputError, InvalidParametersError, MechanismError, UrdfError
+
+
+def _from_dict(params_type: type, params: Any) -> Any:
+    """A kind's parameters from a dict of its fields (a recorded spec), checked."""
+    if not isinstance(params, dict):
+        return params
+    import dataclasses
+
+    names = [f.name for f in dataclasses.fields(params_type)]
+    missing = [n for n in names if n not in params]
+    unknown = sorted(set(params) - set(names))
+    if missing or unknown:
+        raise InvalidParametersError(
+            "params",
+            sorted(params),
+            f"a {params_type.__name__} needs every field: missing {missing}, unknown {unknown}. "
+            f"Fields: {', '.join(names)}",
+        )
+    return params_type(**params)
 
 
 def _rrr3(params: Any = None) -> ParallelRobot:
@@ -32,33 +52,74 @@ def _rrr3(params: Any = None) -> ParallelRobot:
 
     if params is None:
         return Robot.paper()
-    if isinstance(params, dict):
-        params = RobotParams(**params)
-    return Robot.from_params(params)
+    return Robot.from_params(_from_dict(RobotParams, params))
 
 
-def _rpr3(params: Any = None) -> ParallelRobot:
-    from planar_pm.robots.rpr3 import RPR3Params, RPR3Robot
+#: The kinds built on :class:`planar_pm.robots._kind.KindRobot`, by name:
+#: ``"module:Class"``, imported on first use. A new kind is one line here.
+KIND_CLASSES: dict[str, str] = {
+    "3-RPR": "planar_pm.robots.rpr3:RPR3Robot",
+    "five-bar": "planar_pm.robots.five_bar:FiveBarRobot",
+}
 
-    if isinstance(params, dict):
-        params = RPR3Params(**params)
-    return RPR3Robot(params)
+
+def kind_class(name: str) -> type:
+    """The robot class of a shipped kind (``planar_pm.Robot`` for the 3-RRR)."""
+    if name == "3-RRR":
+        from planar_pm.robots.rrr3.robot import Robot
+
+        return Robot
+    if name not in KIND_CLASSES:
+        raise InvalidInputError(
+            "robot", name, f"unknown robot kind. Available: 3-RRR, {', '.join(KIND_CLASSES)}"
+        )
+    import importlib
+
+    module, cls = KIND_CLASSES[name].split(":")
+    return getattr(importlib.import_module(module), cls)
 
 
-def _five_bar(params: Any = None) -> ParallelRobot:
-    from planar_pm.robots.five_bar import FiveBarParams, FiveBarRobot
+def _kind_constructor(name: str) -> Callable[..., ParallelRobot]:
+    def make(params: Any = None) -> ParallelRobot:
+        cls = kind_class(name)
+        return cls(_from_dict(cls.params_type, params))  # type: ignore[attr-defined]
 
-    if isinstance(params, dict):
-        params = FiveBarParams(**params)
-    return FiveBarRobot(params)
+    make.__name__ = f"load_{name}"
+    return make
 
 
 #: Constructors of the shipped kinds by name: ``KINDS[name](params=None)``.
 KINDS: dict[str, Callable[..., ParallelRobot]] = {
     "3-RRR": _rrr3,
-    "3-RPR": _rpr3,
-    "five-bar": _five_bar,
+    **{name: _kind_constructor(name) for name in KIND_CLASSES},
 }
+
+
+def kind_file_name(name: str) -> str:
+    """The file name of a kind's checked-in URDF in ``urdf/`` (its loop file: ``.yaml``)."""
+    if name == "3-RRR":
+        return "planar_3rrr.urdf"
+    return str(kind_class(name).module.URDF_PATH.name)  # type: ignore[attr-defined]
+
+
+def write_kind_files(name: str, urdf_path: str | Path, params: Any = None) -> list[Path]:
+    """Write a kind's URDF and loop file (and meshes, if it has some) at ``urdf_path``.
+
+    ``params`` default to the kind's own defaults (the paper's for the 3-RRR).
+
+    Returns:
+        The files written.
+    """
+    path = Path(urdf_path)
+    if name == "3-RRR":
+        from planar_pm.robots.rrr3.params import RobotParams
+        from planar_pm.robots.rrr3.urdf import PLATFORM_MESH, write_urdf
+
+        write_urdf(RobotParams.paper() if params is None else params, path)
+        return [path, path.with_suffix(".yaml"), path.parent / PLATFORM_MESH]
+    cls = kind_class(name)
+    p = cls.params_type.default() if params is None else params  # type: ignore[attr-defined]
+    return list(cls.module.write_files(p, path))  # type: ignore[attr-defined]
 
 
 def load_robot(
@@ -130,4 +191,12 @@ def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
     )
 
 
-__all__ = ["KINDS", "load_robot", "robot_from_spec"]
+__all__ = [
+    "KINDS",
+    "KIND_CLASSES",
+    "kind_class",
+    "kind_file_name",
+    "load_robot",
+    "robot_from_spec",
+    "write_kind_files",
+]

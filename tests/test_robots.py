@@ -438,3 +438,25 @@ def test_checked_in_files_of_every_kind_are_the_generated_ones(name, tmp_path):
 def test_a_partial_parameter_dict_is_a_library_error():
     with pytest.raises(pp.InvalidParametersError, match=r"needs every field: missing \['base'"):
         pp.load_robot("3-RPR", params={"l3": 0.2})
+
+
+@pytest.mark.parametrize("name", ["3-RPR", "five-bar"])
+def test_kind_fast_paths_equal_the_core_newton_methods(name):
+    """The kinds' fast FK/IK against the generic core on the same files (no fast paths)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "urdf"
+    kind = pp.load_robot(name)
+    generic = pp.load_robot(root / pp.robots.kind_file_name(name))
+    assert type(generic) is ParallelRobot
+    rng = np.random.default_rng(4)
+    for X in random_poses(kind, 20, seed=23):
+        q = kind.pose_configuration(X)
+        q_a = q[kind.active_index]
+        start = q + rng.normal(0.0, 0.03, kind.nq)
+        np.testing.assert_allclose(
+            generic.full_configuration(q_a, q_guess=start),
+            kind.full_configuration(q_a, q_guess=start),
+            atol=1e-12,
+        )
+        np.testing.assert_allclose(generic.pose_configuration(X, q_guess=start), q, atol=1e-12)

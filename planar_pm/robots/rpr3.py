@@ -573,15 +573,21 @@ def write_files(params: RPR3Params, urdf_path: str | Path) -> tuple[Path, Path]:
     return write_pair(urdf_path, generate_urdf_text(params), loops_yaml_text(params))
 
 
+_TWO_PI = 2.0 * math.pi
+
 # -- the robot kind --------------------------------------------------------------
 
 
 class RPR3Robot(KindRobot):
-    """The 3-RPR on the generic core, with its closed-form inverse kinematics.
+    """The 3-RPR on the generic core: closed-form inverse kinematics, scalar FK.
 
-    Forward kinematics is the core's Newton method (the direct problem has up
-    to six solutions; Newton converges to the one of the guess). Efforts are
-    leg forces [N], actuated coordinates leg lengths [m].
+    The direct problem has up to six solutions and no closed form; forward
+    kinematics is Newton's method on ``|C_i(X) - A_i| = rho_i`` in scalar math
+    (the 3-RRR's :func:`planar_pm.kinematics.newton_fk` with the elbows at
+    the base points and ``l2 = rho_i``), from the guess's platform pose, so
+    it converges to the assembly mode of the guess as the core's Newton
+    method would, at a tenth of its cost. Efforts are leg forces [N],
+    actuated coordinates leg lengths [m].
 
     Args:
         params: :class:`RPR3Params` (default: ``RPR3Params.default()``).
@@ -591,6 +597,35 @@ class RPR3Robot(KindRobot):
     params_type = RPR3Params
     robot_name = ROBOT_NAME
     module = sys.modules[__name__]
+
+    def __init__(self, params: Any = None) -> None:
+        super().__init__(params)
+        q = self._joint_q
+        self._platform_q = [q[n] for n in PLATFORM_JOINTS]
+        self._alpha_q = [q[n] for n in PASSIVE_JOINTS]
+        p = self.params
+        self._legs0 = [(ax, ay, p.l3, psi) for (ax, ay), psi in zip(p.base, p.psi)]
+
+    def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
+        from planar_pm.errors import AssemblyError
+        from planar_pm.robots.rrr3.kinematics import FK_TOL, newton_fk
+
+        rho = q_a.tolist()
+        legs = tuple((ax, ay, 0.0, r, l3, psi) for (ax, ay, l3, psi), r in zip(self._legs0, rho))
+        g = q_guess.tolist()
+        ix, iy, iphi = self._platform_q
+        x, y, phi, alpha, res, it, reason = newton_fk(
+            legs, [0.0, 0.0, 0.0], g[ix], g[iy], g[iphi], FK_TOL, 50
+        )
+        if reason != "converged":
+            raise AssemblyError(q_a, q_guess, np.array([x, y, phi]), res, it, reason)
+        q = q_guess.copy()
+        q[self.active_index] = q_a
+        q[ix], q[iy], q[iphi] = x, y, phi
+        for k, a in zip(self._alpha_q, alpha):
+            # alpha_i = atan2(C_i - A_i), shifted by 2 pi k to the guess's
+            q[k] = a + _TWO_PI * round((g[k] - a) / _TWO_PI)
+        return q
 
     @property
     def defaults(self) -> KindDefaults:

@@ -460,3 +460,24 @@ def test_kind_fast_paths_equal_the_core_newton_methods(name):
             atol=1e-12,
         )
         np.testing.assert_allclose(generic.pose_configuration(X, q_guess=start), q, atol=1e-12)
+
+
+def test_reference_paths_into_a_singularity_or_out_of_reach_are_refused():
+    """The 3-RPR at phi = 0 over the base centroid is parallel-singular (robots.md):
+    a line there is refused at the time it gets too close; so is a leg past its stroke."""
+    r = load_robot("3-RPR")
+    x, y, _ = r.params.home
+    line = pp.Line(start=(x, y, 0.6), end=(x, y, 0.0), duration=1.0)
+    with pytest.raises(pp.ReferencePathError, match=r"fails at t = 0\.\d+ s: parallel singularity"):
+        pp.JointReference(r, line).check(1.0)
+    far = pp.Line(start=(x, y, np.pi / 2), end=(x + 0.6, y, np.pi / 2), duration=1.0)
+    with pytest.raises(
+        pp.ReferencePathError, match=r"unreachable: leg \d .*for its reach \[0\.2, 1\]"
+    ):
+        pp.JointReference(r, far).check(1.0)
+    # the five-bar stretching leg 1 out: refused at the serial singularity first
+    fb = load_robot("five-bar")
+    stretch = pp.Line(start=(0.125, 0.30), end=(0.125, 0.50), duration=1.0)
+    with pytest.raises(pp.ReferencePathError, match=r"t = 0\.9\d* s: serial singularity") as exc:
+        pp.JointReference(fb, stretch).check(1.0)
+    assert exc.value.pose[1] > 0.48

@@ -64,8 +64,12 @@ _potrs = lapack.dpotrs
 FK_TOL = 1e-14
 #: Residual accepted when Newton stalls at the rounding floor [m, rad].
 FLOOR_TOL = 1e-11
-#: Default thresholds of :meth:`ParallelRobot.check_singularity_margins`.
-SINGULAR_THRESHOLD = 1e-3
+#: Default thresholds of :meth:`ParallelRobot.check_singularity_margins`, for
+#: both margins. Calibrated on the 3-RRR: there the serial margin is about 0.6
+#: ``|sin q_p|`` and the parallel one about 0.45 times the 3-RRR's own measure,
+#: so 0.02 sits where the 3-RRR's thresholds (0.05 each) do.
+SINGULAR_THRESHOLD = 0.02
+_TWO_PI = 2.0 * math.pi
 _TASK_ROW = {"x": 0, "y": 1, "phi": 5}
 
 
@@ -422,6 +426,11 @@ class ParallelRobot:
             )
         #: Per actuated joint, whether it is prismatic (units m and N) or revolute.
         self.prismatic = tuple(prismatic)
+        self._revolute_indices = [
+            model.joints[j].idx_q
+            for j in range(1, model.njoints)
+            if "R" in model.joints[j].shortname().replace("JointModel", "")[:2]
+        ]
 
     # -- construction ------------------------------------------------------------
 
@@ -916,52 +925,99 @@ class ParallelRobot:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Actuated motion ``(q_a, qd_a, qdd_a)`` (N, n_a) of a task motion (N, task_dim).
 
-        Per sample: the configuration by :meth:`pose_configuration` (closed
-        form, or Newton from the previous sample so that the working mode is
-        kept), then ``[G; J_X] v = [0; Xdot]`` and ``[G; J_X] a = [-Gdot v;
-        Xddot - Jdot_X v]``, whose actuated rows are ``qd_a`` and ``qdd_a``.
+        Per sample: the configuration by the kind's closed form or Newton from
+        the previous sample (so that the working mode is kept), then ``[G;
+        J_X] v = [0; Xdot]`` and ``[G; J_X] a = [-Gdot v; Xddot - Jdot_X v]``,
+        whose actuated rows are ``qd_a`` and ``qdd_a``. With ``check`` the
+        singularity margins of every sample are computed at the end in one
+        batched SVD.
 
         Args:
             times: Sample times (N,) [s] (for the error messages).
             X: Task poses (N, task_dim).
             Xd: Task velocities (N, task_dim).
             Xdd: Task accelerations (N, task_dim).
-            modes: Working mode of the first sample (closed form); later
-                samples start Newton from the previous configuration.
+            modes: Working mode (the kind's closed form, every sample, each
+                revolute coordinate kept continuous); without a closed form,
+                later samples start Newton from the previous configuration.
             check: Raise :class:`planar_pm.ReferencePathError` at the first time
                 the path is out of reach or too near a singularity.
         """
         self._need_task()
         n = len(times)
-        out = [np.empty((n, self.n_active)) for _ in range(3)]
+        out = [np.full((n, self.n_active), np.nan) for _ in range(3)]
         data = self._data
         d = data.pin
         model = self.model
-        q_prev = None
-        ia = self.active_index
+        q_prev: np.ndarray | None = None
+        ia, iu = self.active_index, self.dependent_index
+        G_u = np.empty((n, len(iu), len(iu)))
+        GJ = np.empty((n, self.nv, self.nv))
+        zero_rows = np.zeros(self.closure.rank)
+        zero_v = np.zeros(model.nv)
+        failed = n  # the first sample out of reach
+        unreachable: UnreachablePoseError | None = None
         for k in range(n):
             try:
-                if q_prev is None:
-                    q = self.pose_configuration(X[k], modes, check=check)
-                else:
-                    q = self.pose_configuration(X[k], q_guess=q_prev, check=check)
-            except (UnreachablePoseError, SingularConfigurationError) as exc:
-                if check:
-                    raise ReferencePathError(float(times[k]), X[k], exc) from exc
-                for o in out:
-                    o[k] = np.nan
+                q = self._ik_closed_form(X[k], modes)  # None: no closed form
+                if q is None and q_prev is None:
+                    q = self.pose_configuration(X[k], modes, check=False)
+                elif q is None:
+                    q = self.pose_configuration(X[k], q_guess=q_prev, check=False)
+                elif q_prev is not None:
+                    q = self._unwrap(q, q_prev)
+            except UnreachablePoseError as exc:
+                if check:  # a singularity before it is the first failure, if any
+                    unreachable = exc
+                    failed = k
+                    break
+                failed = min(failed, k)
                 continue
             q_prev = q
             G = self.closure.jacobian(d, q)
             J = np.vstack((G, self._task_jacobian_from_data(d)))
-            v = np.linalg.solve(J, np.concatenate((np.zeros(G.shape[0]), Xd[k])))
+            G_u[k], GJ[k] = G[:, iu], J
+            try:
+                v = np.linalg.solve(J, np.concatenate((zero_rows, Xd[k])))
+            except np.linalg.LinAlgError:
+                GJ[k] = 0.0
+                continue
             drift = self.closure.drift(d, q, v)
-            pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
+            pin.forwardKinematics(model, d, q, v, zero_v)
             acc = pin.getFrameClassicalAcceleration(model, d, self._task_id, _LWA)
             jd = np.concatenate((acc.linear, acc.angular))[self._task_rows]
             a = np.linalg.solve(J, np.concatenate((-drift, Xdd[k] - jd)))
             out[0][k], out[1][k], out[2][k] = q.take(ia), v.take(ia), a.take(ia)
+        if check:
+            self._check_margins(times, X, G_u[:failed], GJ[:failed])
+            if unreachable is not None:
+                raise ReferencePathError(float(times[failed]), X[failed], unreachable) from None
         return out[0], out[1], out[2]
+
+    def _check_margins(
+        self, times: np.ndarray, X: np.ndarray, G_u: np.ndarray, GJ: np.ndarray
+    ) -> None:
+        """Raise :class:`planar_pm.ReferencePathError` at the first sample too near a singularity.
+
+        The measures of :meth:`check_singularity_margins`, batched.
+        """
+        if not len(G_u):
+            return
+        par = _inverse_condition_batch(G_u)
+        ser = _inverse_condition_batch(GJ)
+        bad = np.flatnonzero((par < SINGULAR_THRESHOLD) | (ser < SINGULAR_THRESHOLD))
+        if bad.size:
+            k = int(bad[0])
+            kind, m = ("parallel", par[k]) if par[k] < SINGULAR_THRESHOLD else ("serial", ser[k])
+            exc = SingularConfigurationError(kind, float(m), SINGULAR_THRESHOLD)
+            raise ReferencePathError(float(times[k]), X[k], exc)
+
+    def _unwrap(self, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """``q`` with each revolute coordinate shifted by ``2 pi k`` nearest to ``ref``."""
+        out = q.copy()
+        for i in self._revolute_indices:
+            out[i] += _TWO_PI * round((ref[i] - q[i]) / _TWO_PI)
+        return out
 
     # -- singularities ----------------------------------------------------------------------
 
@@ -1166,6 +1222,19 @@ class ParallelRobot:
         st = self.state(q.take(self.active_index), v.take(self.active_index), q_guess=q, data=data)
         assert st.v is not None
         return st.q, st.v
+
+
+def _inverse_condition_batch(A: np.ndarray) -> np.ndarray:
+    """:func:`_inverse_condition` of a stack of matrices (N, m, n), one SVD call."""
+    if A.shape[-1] == 0:
+        return np.ones(A.shape[0])
+    n = np.linalg.norm(A, axis=-2)
+    ok = (n > 0).all(axis=-1)
+    scaled = A / np.where(n > 0, n, 1.0)[:, None, :]
+    s = np.linalg.svd(scaled, compute_uv=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(s[:, 0] > 0, s[:, -1] / s[:, 0], 0.0)
+    return np.where(ok, out, 0.0)
 
 
 def _inverse_condition(A: np.ndarray) -> float:

@@ -520,6 +520,7 @@ class ParallelRobot:
             "kind": self.kind,
             "name": self.name,
             "urdf": self.urdf_text,
+            "urdf_path": None if self.urdf_path is None else str(self.urdf_path),
             "loops": self.declaration.to_yaml(),
         }
 

@@ -175,6 +175,10 @@ def load_robot(
 def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
     """Rebuild a robot from :meth:`planar_pm.ParallelRobot.spec` (e.g. a result's record).
 
+    A shipped kind from its parameters; a robot from files from its recorded
+    URDF and loop texts (from the URDF file itself while it exists unchanged,
+    so that its meshes are found).
+
     Raises:
         InvalidInputError: A spec that names no known kind and carries no URDF.
     """
@@ -185,6 +189,9 @@ def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
         return KINDS[kind](spec["params"])
     if spec.get("urdf") and spec.get("loops"):
         decl = LoopDeclaration.from_yaml_text(spec["loops"], source="<recorded loops>")
+        path = Path(spec["urdf_path"]) if spec.get("urdf_path") else None
+        if path is not None and path.is_file() and path.read_text(encoding="utf-8") == spec["urdf"]:
+            return ParallelRobot.from_urdf(path, decl)  # the same file: its meshes resolve
         return ParallelRobot.from_urdf_text(spec["urdf"], decl, name=spec.get("name"))
     raise InvalidInputError(
         "spec", spec, "a robot record needs a known kind with params, or urdf and loops texts"

@@ -139,3 +139,21 @@ def test_demo_all_runs_every_kind_but_the_paper_robot(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(k.lower() for k in kinds)
     for k in kinds:
         assert pp.SimResult.load(tmp_path / k.lower() / "ctc.npz").robot().kind == k
+
+
+def test_simulate_a_robot_from_its_files(tmp_path, capsys):
+    urdf = str(ROOT / "urdf" / "five_bar.urdf")
+    base = ["simulate", "--robot", urdf, "--controller", "ctc", "--duration", "0.3", "--no-figures"]
+    assert cli.main([*base, "--out", str(tmp_path / "a")]) == 2
+    assert (
+        "has no demo path: give trajectory.center and trajectory.radius" in capsys.readouterr().err
+    )
+    path = ["--set", "trajectory.center=[0.125, 0.3]", "--set", "trajectory.radius=0.03"]
+    assert cli.main([*base, *path, "--out", str(tmp_path / "b")]) == 0
+    res = pp.SimResult.load(tmp_path / "b" / "ctc.npz")
+    assert res.robot().kind == "urdf" and res.meta["robot"]["urdf_path"] == urdf
+    # the controller starts in the plant's assembly mode: it tracks from the first step
+    assert np.abs(res.e).max() < 0.02
+    bad = [*base, *path, "--set", "plant.mass_scale=1.2", "--out", str(tmp_path / "c")]
+    assert cli.main(bad) == 2
+    assert "robot from files: no parameters to scale" in capsys.readouterr().err

@@ -257,6 +257,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     settings: dict = {}
     if args.robot:
         settings["robot"] = args.robot
+    if args.loops:
+        settings["loops"] = args.loops
     if args.preset:
         settings["preset"] = args.preset
     if args.config:
@@ -453,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="configuration keys: " + ", ".join(SCHEMA),
     )
     p.add_argument("--controller", choices=list(CONTROLLERS), help="default: asctc")
-    p.add_argument("--robot", choices=list(KINDS), help="the robot kind (default: 3-RRR)")
+    _robot_options(p, "default: the paper's 3-RRR; a URDF needs trajectory.center and .radius")
     p.add_argument(
         "--preset",
         choices=[*PRESETS, "demo"],

@@ -52,6 +52,7 @@ from planar_pm.errors import ConfigError
 from planar_pm.robots import KINDS
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import StepDisturbance
+from planar_pm.sim.trajectory import Circle
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -65,6 +66,7 @@ VEC = "a list of numbers"
 SCHEMA: dict[str, str] = {
     "preset": STR,
     "robot": STR,
+    "loops": STR,
     "controller": STR,
     "duration": FLOAT,
     "dt": FLOAT,
@@ -158,13 +160,19 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
             setting the robot does not have (a payload on the five-bar).
     """
     robot = settings.get("robot", "3-RRR")
-    if robot not in KINDS:
+    loops = settings.get("loops")
+    from_files = robot not in KINDS
+    if from_files and not Path(robot).is_file():
         raise ConfigError(
-            "robot", "settings", f"unknown robot {robot!r}. Available: {', '.join(KINDS)}"
+            "robot",
+            "settings",
+            f"unknown robot {robot!r}. Available: {', '.join(KINDS)}, or a URDF file",
         )
+    if loops is not None and not from_files:
+        raise ConfigError("loops", "settings", f"the kind {robot!r} declares its own loops")
     name = settings.get("preset", "paper" if robot == "3-RRR" else "demo")
     if name == "demo":
-        base = demo_preset(robot)
+        base = demo_preset(robot, loops)
     elif robot != "3-RRR":
         raise ConfigError(
             "preset", "settings", f"preset {name!r} is the paper's 3-RRR; for {robot} use 'demo'"
@@ -179,7 +187,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
         )
     from planar_pm.robots import load_robot
 
-    r = load_robot(robot, params=base.model_params)
+    r = load_robot(robot, loops) if from_files else load_robot(robot, params=base.model_params)
     for key, n, what in (
         ("start.X0", r.task_dim, f"task coordinates ({', '.join(r.task_coordinates)})"),
         ("plant.disturbance.torque", r.n_active, "actuated joints"),
@@ -207,6 +215,19 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
     }
     if "trajectory.center" in settings:
         traj["center"] = tuple(settings["trajectory.center"])
+    if tr is None:  # a robot from files has no demo path: the settings give it
+        if "center" not in traj or "radius" not in traj:
+            raise ConfigError(
+                "trajectory",
+                "settings",
+                f"{robot} has no demo path: give trajectory.center and trajectory.radius "
+                "(and trajectory.omega, trajectory.phi)",
+            )
+        if "phi" in r.task_coordinates:
+            traj.setdefault("phi", 0.0)
+        else:
+            traj["phi"] = None
+        tr = Circle()
     trajectory = replace(tr, **traj) if traj else tr
     fr = base.friction
     friction = Friction(
@@ -221,6 +242,10 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
             tuple(settings.get("plant.disturbance.torque", (0.0,) * r.n_active)),
         )
     plant_params = base.plant_params
+    if from_files and any(k in settings for k in ("plant.mass_scale", "plant.payload_mass")):
+        raise ConfigError(
+            "plant", "settings", f"{robot} is a robot from files: no parameters to scale"
+        )
     if "plant.mass_scale" in settings:
         plant_params = plant_params.with_scaled_links(settings["plant.mass_scale"])
     if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:

@@ -62,7 +62,8 @@ class Preset:
         sim_dt: Plant step [s].
         torque_limit: Plant torque saturation [N m], or None.
         start: Start pose; default ``A0`` at the trajectory's orientation.
-        robot: The robot kind (a name of :data:`planar_pm.robots.KINDS`).
+        robot: The robot kind (a name of :data:`planar_pm.robots.KINDS`) or a URDF.
+        loops: The loop file of a URDF robot.
     """
 
     name: str
@@ -79,13 +80,20 @@ class Preset:
     torque_limit: float | None = None
     start: tuple[float, ...] | None = None
     robot: str = "3-RRR"
+    loops: str | None = None
 
     @property
     def X0(self) -> np.ndarray:
-        """Start pose: ``start``, or ``A0`` at the trajectory's orientation."""
+        """Start pose: ``start``, or a default.
+
+        For the 3-RRR ``A0`` at the trajectory's orientation, for any other
+        robot the trajectory's pose at ``t = 0``.
+        """
         if self.start is not None:
             return np.array(self.start, dtype=float)
-        return np.array([A0[0], A0[1], self.trajectory.phi])
+        if self.robot == "3-RRR" and self.loops is None:
+            return np.array([A0[0], A0[1], self.trajectory.phi])
+        return np.atleast_1d(np.asarray(self.trajectory.position(0.0), dtype=float))
 
     @property
     def period(self) -> float:
@@ -130,24 +138,34 @@ def preset(name: str) -> Preset:
     return all_presets[name]
 
 
-def demo_preset(robot: str) -> Preset:
-    """The comparison on a robot kind's demo path, from its defaults.
+def demo_preset(robot: str, loops: str | None = None) -> Preset:
+    """The comparison on a robot's demo path, from its defaults.
 
     The path, start pose, duration and friction of
     :attr:`planar_pm.ParallelRobot.defaults`; exact model; the three
     controllers with the kind's gains. For the 3-RRR this is the preset
-    ``paper`` (the kind's defaults are the paper's).
+    ``paper`` (the kind's defaults are the paper's). ``robot`` may also be a
+    URDF (with ``loops``): its defaults have no path and no friction, so the
+    run's configuration must give the trajectory.
 
     Raises:
-        InvalidInputError: Not a shipped kind.
+        InvalidInputError: Not a shipped kind nor a URDF file.
     """
-    if robot not in KINDS:
-        raise InvalidInputError(
-            "robot", robot, f"unknown robot kind. Available: {', '.join(KINDS)}"
-        )
-    if robot == "3-RRR":
+    if robot == "3-RRR" and loops is None:
         return preset("paper")
-    r = load_robot(robot)
+    r = load_robot(robot, loops)
+    if robot not in KINDS:
+        return Preset(
+            name="demo",
+            description=f"{r.name} ({robot})",
+            trajectory=None,
+            friction=Friction.none(),
+            plant_params=None,
+            model_params=None,
+            start=None,
+            robot=robot,
+            loops=loops,
+        )
     d = r.defaults
     fc, fv, fs = d.friction
     units = "N" if all(r.prismatic) else "N m"
@@ -180,8 +198,11 @@ def run(
     progress: bool | None = None,
 ) -> dict[str, SimResult]:
     """Simulate ``p`` with each controller; results by controller name."""
-    model = load_robot(p.robot, params=p.model_params)
-    true = load_robot(p.robot, params=p.plant_params)
+    if p.robot in KINDS and p.loops is None:
+        model = load_robot(p.robot, params=p.model_params)
+        true = load_robot(p.robot, params=p.plant_params)
+    else:  # a robot from files: no parameters to perturb
+        model, true = load_robot(p.robot, p.loops), load_robot(p.robot, p.loops)
     out = {}
     for name in controllers:
         ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))

@@ -82,6 +82,15 @@ class ComputedTorque(Controller):
         """Forget the tracked configurations."""
         self._q1 = self._q2 = None
 
+    def initialize(self, q0: np.ndarray) -> None:
+        """Start forward kinematics from the plant's configuration (its assembly mode).
+
+        Ignored when ``q0`` does not fit the nominal robot (another structure).
+        """
+        q = np.asarray(q0, dtype=float)
+        if q.shape == (self.robot.nq,) and np.isfinite(q).all():
+            self._q1, self._q2 = q.copy(), None
+
     def guess(self) -> np.ndarray | None:
         """Where forward kinematics starts: the last configuration, extrapolated one period."""
         if self._q1 is None:

@@ -35,6 +35,14 @@ class Controller(ABC):
     def reset(self) -> None:
         """Forget internal states before a new run."""
 
+    def initialize(self, q0: np.ndarray) -> None:
+        """Told the plant's full configuration at the start of a run (after :meth:`reset`).
+
+        A controller that closes the loops itself (forward kinematics of its
+        nominal robot) starts from it, and so in the plant's assembly mode; a
+        real controller knows how its robot was assembled. Default: ignored.
+        """
+
     @abstractmethod
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None

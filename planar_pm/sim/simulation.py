@@ -307,6 +307,7 @@ def simulate(
         raise InvalidParametersError("X0", X0, "give an initial pose for an open-loop run")
     plant.reset(as_vector(X0, robot.task_dim, "X0"), Xdot0, modes)
     controller.reset()
+    controller.initialize(plant.q.copy())
     info: dict[str, Any] = {
         "controller": controller.name,
         "dt": dt,

@@ -481,3 +481,139 @@ def test_reference_paths_into_a_singularity_or_out_of_reach_are_refused():
     with pytest.raises(pp.ReferencePathError, match=r"t = 0\.9\d* s: serial singularity") as exc:
         pp.JointReference(fb, stretch).check(1.0)
     assert exc.value.pose[1] > 0.48
+
+
+# -- from the review of the core: each a case that was wrong ---------------------------
+
+
+def test_own_data_keeps_two_threads_apart():
+    """Two threads on one robot, each with its own RobotData: the same answers as alone."""
+    import threading
+
+    r = load_robot("five-bar")
+    poses = random_poses(r, 20, seed=31)
+    qs = [r.pose_configuration(X) for X in poses]
+    want = [
+        r.inverse_dynamics(q[r.active_index], [0.1, -0.2], [1.0, 0.5], guess=X)
+        for q, X in zip(qs, poses)
+    ]
+    wrong = []
+
+    def work():
+        data = r.create_data()
+        for _ in range(15):
+            for q, X, w in zip(qs, poses, want):
+                st = r.state(q[r.active_index], [0.1, -0.2], guess=X, data=data)
+                if np.abs(st.inverse_dynamics([1.0, 0.5]) - w).max() > 1e-12:
+                    wrong.append(1)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not wrong
+    with pytest.raises(pp.InvalidInputError, match="a RobotData of another robot"):
+        r.state(qs[0][r.active_index], data=load_robot("3-RPR").create_data())
+    with pytest.raises(pp.InvalidInputError, match="expected a RobotData"):
+        r.state(qs[0][r.active_index], data="x")
+
+
+def test_newton_ik_accepts_its_own_tolerance_and_modes_need_a_closed_form(tmp_path):
+    from planar_pm.robots import five_bar
+
+    text = five_bar.loops_yaml_text(five_bar.FiveBarParams.default())
+    urdf, loops = _five_bar_files(tmp_path, text)
+    user = pp.load_robot(urdf, loops=loops)
+    kind = load_robot("five-bar")
+    q = kind.pose_configuration(kind.home_pose)
+    got = user.pose_configuration(kind.home_pose, q_guess=q + 0.05, tol=1e-6)
+    assert np.abs(got - q).max() < 1e-5
+    with pytest.raises(
+        pp.InvalidInputError, match="no closed-form inverse kinematics: give q_guess"
+    ):
+        user.pose_configuration(kind.home_pose, modes=(1, 1))
+    with pytest.raises(pp.InvalidInputError, match="invalid tol"):
+        user.pose_configuration(kind.home_pose, q_guess=q, tol="x")
+
+
+def test_state_methods_check_their_input():
+    r = load_robot("five-bar")
+    st = r.state_at(r.pose_configuration(r.home_pose), [0.0, 0.0])
+    with pytest.raises(pp.InvalidInputError, match=r"qdd_a: expected shape \(2,\)"):
+        st.inverse_dynamics([1.0])
+    with pytest.raises(pp.NonFiniteInputError, match="tau_a"):
+        st.forward_dynamics([np.nan, 0.0])
+
+
+def _bad_five_bar(tmp_path, yaml_text: str, extra_urdf: str = ""):
+    from planar_pm.robots import five_bar
+
+    text = five_bar.generate_urdf_text(five_bar.FiveBarParams.default())
+    urdf = tmp_path / "fb.urdf"
+    urdf.write_text(text.replace("</robot>", extra_urdf + "</robot>"))
+    loops = tmp_path / "fb.yaml"
+    loops.write_text(yaml_text)
+    return urdf, loops
+
+
+def test_loader_refuses_a_task_of_the_wrong_size_and_an_actuation_that_cannot_drive(tmp_path):
+    head = "closed_loop: [[leg1_tip, leg2_tip]]\ntype: [3d]\n"
+    urdf, loops = _bad_five_bar(
+        tmp_path,
+        head + "name_mot: [leg1_active, leg2_active]\n"
+        "planar_pm: {task_frame: leg1_tip, task_coordinates: [x]}\n",
+    )
+    with pytest.raises(pp.MechanismError, match="1 task coordinates for 2 degrees of freedom"):
+        pp.load_robot(urdf, loops=loops)
+    pendulum = """
+  <link name="bob"><inertial><origin xyz="0.05 0 0"/><mass value="0.1"/>
+    <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="2e-4"/></inertial></link>
+  <joint name="swing" type="revolute"><parent link="leg1_tip"/><child link="bob"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-9" upper="9"/>
+  </joint>"""
+    urdf, loops = _bad_five_bar(
+        tmp_path, head + "name_mot: [leg1_active, leg2_active, leg1_passive]\n", pendulum
+    )
+    with pytest.raises(pp.MechanismError, match="joints in no loop and not actuated: swing"):
+        pp.load_robot(urdf, loops=loops)
+
+
+def test_a_changed_3rrr_declaration_loads_as_generic(tmp_path):
+    from pathlib import Path
+
+    from planar_pm.robots.rrr3 import urdf as rrr3_urdf
+
+    root = Path(__file__).resolve().parent.parent / "urdf"
+    text = rrr3_urdf.loops_yaml_text() + "  gravity: [0.0, -9.81, 0.0]\n"  # not the 3-RRR's
+    (tmp_path / "l.yaml").write_text(text)
+    r = pp.load_robot(root / "planar_3rrr.urdf", loops=tmp_path / "l.yaml")
+    assert type(r) is ParallelRobot
+    np.testing.assert_allclose(r.model.gravity.linear, [0.0, -9.81, 0.0])
+
+
+def test_home_pose_of_a_robot_without_home_is_assembled(tmp_path):
+    urdf, loops = _bad_five_bar(
+        tmp_path,
+        "closed_loop: [[leg1_tip, leg2_tip]]\ntype: [3d]\nname_mot: [leg1_active, leg2_active]\n"
+        "planar_pm: {task_frame: leg1_tip, task_coordinates: [x, y]}\n",
+    )
+    r = pp.load_robot(urdf, loops=loops)  # home configuration all zero: both legs along +x
+    with pytest.raises(pp.InvalidInputError, match="the home configuration does not assemble"):
+        r.home_pose  # noqa: B018
+
+
+def test_odd_loop_files_are_refused():
+    base = "closed_loop: [[a, b]]\ntype: [3d]\nname_mot: [m]\n"
+    for extra, msg in (
+        ("planar_pm: []\n", "planar_pm: expected a mapping"),
+        (
+            "planar_pm: {home_configuration: {m: .nan}}\n",
+            "home_configuration: expected joint: value",
+        ),
+        ("planar_pm: {task_frame: 5, task_coordinates: [x]}\n", "task_frame: expected a name"),
+    ):
+        with pytest.raises(pp.MechanismError, match=msg):
+            LoopDeclaration.from_yaml_text(base + extra)
+    with pytest.raises(pp.MechanismError, match="expected the loop file's text"):
+        LoopDeclaration.from_yaml_text(5)  # type: ignore[arg-type]

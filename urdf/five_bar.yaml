@@ -9,6 +9,6 @@ joint_type: []
 planar_pm:
   kind: five-bar
   task_frame: leg1_tip
-  task_coordinates: [x, y]
+  task_coordinates: [x, "y"]
   gravity: [0.0, -9.81, 0.0]
   home: [0.125, 0.3]

@@ -9,5 +9,5 @@ joint_type: []
 planar_pm:
   kind: 3-RPR
   task_frame: platform
-  task_coordinates: [x, y, phi]
+  task_coordinates: [x, "y", phi]
   home: [0.5, 0.28867513459481287, 1.5707963267948966]

@@ -9,4 +9,4 @@ joint_type: []
 planar_pm:
   kind: 3-RRR
   task_frame: platform
-  task_coordinates: [x, y, phi]
+  task_coordinates: [x, "y", phi]

@@ -108,6 +108,39 @@ def full_residual(data: pin.Data, loops: list[LoopFrames]) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def dependent_rank(
+    model: pin.Model,
+    loops: list[LoopFrames],
+    rows: list[tuple[int, ...]],
+    dependent: np.ndarray,
+    seed: int = 0,
+    samples: int = 4,
+) -> tuple[int, list[int]]:
+    """The largest rank of ``G_u`` (kept rows, dependent columns) at random configurations.
+
+    Returns:
+        ``(rank, columns)``: the rank, and the dependent ``v`` indices whose
+        column of ``G`` vanished at every sample (joints in no loop).
+    """
+    data = model.createData()
+    rng = np.random.default_rng(seed)
+    best, zero = 0, np.ones(len(dependent), dtype=bool)
+    keep = []
+    start = 0
+    for lf, r in zip(loops, rows):
+        keep += [start + k for k in r]
+        start += 3 if lf.type == "3d" else 6
+    for _ in range(samples):
+        q = rng.uniform(-1.0, 1.0, model.nq)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        G = full_jacobian(model, data, loops)[keep][:, dependent]
+        if G.size:
+            zero &= ~(np.abs(G) > 0).any(axis=0)
+            best = max(best, int(np.linalg.matrix_rank(G, tol=RANK_TOL * np.abs(G).max())))
+    return best, [int(dependent[k]) for k in np.flatnonzero(zero)]
+
+
 def independent_rows(
     model: pin.Model, loops: list[LoopFrames], seed: int = 0, samples: int = 4
 ) -> tuple[list[tuple[int, ...]], int]:
@@ -117,7 +150,9 @@ def independent_rows(
     (uniform in ``[-1, 1]`` per coordinate, seeded); the rank is the largest
     found, and the rows are those QR pivots first at the configuration that
     reaches it. Rows of a planar loop that vanish identically are never
-    chosen.
+    chosen. This is right for planar mechanisms, whose constraint rank off
+    the closure manifold is the one on it; a spatial mechanism whose rank
+    drops on the manifold (a spherical linkage) is beyond this toolkit.
 
     Returns:
         ``(rows per loop, rank)``.

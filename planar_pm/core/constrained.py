@@ -76,9 +76,12 @@ class ConstrainedDynamics:
         the paper's order ``[q_a, q_p, X]`` (as before the generic core); for
         any other robot in Pinocchio's order.
         """
+        from planar_pm._checks import as_vector
+
         robot = self.robot
         tau = robot.actuated_vector(tau_a)
+        qv, qdv = as_vector(q, robot.nq, "q"), as_vector(qd, robot.nv, "qd")
         to_pin = getattr(robot, "to_pinocchio", None)
         if to_pin is None:
-            return self(np.asarray(q, dtype=float), np.asarray(qd, dtype=float), tau)
-        return robot.from_pinocchio(self(to_pin(q), to_pin(qd), tau))  # type: ignore[attr-defined]
+            return self(qv, qdv, tau)
+        return robot.from_pinocchio(self(to_pin(qv), to_pin(qdv), tau))  # type: ignore[attr-defined]

@@ -32,6 +32,7 @@ sits under one extra key that it ignores::
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +44,8 @@ from planar_pm.errors import MechanismError
 
 #: Loop types: ``3d`` point coincidence, ``6d`` frame coincidence.
 LOOP_TYPES = ("3d", "6d")
+_YAML11_WORDS = {"y", "n", "yes", "no", "on", "off", "true", "false", "null", "~"}
+
 #: Task coordinates a planar task frame may declare.
 TASK_COORDINATES = ("x", "y", "phi")
 
@@ -148,6 +151,10 @@ class LoopDeclaration:
         Raises:
             MechanismError: Not YAML, or keys of the wrong shape.
         """
+        if not isinstance(text, str):
+            raise MechanismError(
+                source, f"expected the loop file's text, got {type(text).__name__}"
+            )
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
@@ -178,7 +185,8 @@ class LoopDeclaration:
         mot = data.get("name_mot")
         if not isinstance(mot, list) or not all(isinstance(m, str) for m in mot):
             raise MechanismError(source, f"name_mot: expected a list of joint names, got {mot!r}")
-        extra = data.get("planar_pm") or {}
+        extra = data.get("planar_pm")
+        extra = {} if extra is None else extra
         if not isinstance(extra, dict):
             raise MechanismError(source, f"planar_pm: expected a mapping, got {extra!r}")
         known = {
@@ -209,14 +217,25 @@ class LoopDeclaration:
             return tuple(float(x) for x in v)
 
         gravity = numbers("gravity", 3)
-        home_q = extra.get("home_configuration") or {}
+        home_q = extra.get("home_configuration")
+        home_q = {} if home_q is None else home_q
         if not isinstance(home_q, dict) or not all(
-            isinstance(k, str) and isinstance(v, (int, float)) for k, v in home_q.items()
+            isinstance(k, str)
+            and isinstance(v, (int, float))
+            and not isinstance(v, bool)
+            and math.isfinite(float(v))
+            for k, v in home_q.items()
         ):
             raise MechanismError(
                 source, f"planar_pm.home_configuration: expected joint: value, got {home_q!r}"
             )
-        coords = extra.get("task_coordinates") or []
+        for key in ("kind", "task_frame"):
+            if extra.get(key) is not None and not isinstance(extra[key], str):
+                raise MechanismError(
+                    source, f"planar_pm.{key}: expected a name, got {extra[key]!r}"
+                )
+        coords = extra.get("task_coordinates")
+        coords = [] if coords is None else coords
         if not isinstance(coords, list):
             raise MechanismError(
                 source, f"planar_pm.task_coordinates: expected a list, got {coords!r}"
@@ -278,7 +297,7 @@ class LoopDeclaration:
 def _flow(value: Any) -> str:
     """A YAML flow-style rendering (lists inline, floats with full precision)."""
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {_flow(v)}" for k, v in value.items()) + "}"
+        return "{" + ", ".join(f"{_flow(str(k))}: {_flow(v)}" for k, v in value.items()) + "}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_flow(v) for v in value) + "]"
     if isinstance(value, float):
@@ -288,13 +307,17 @@ def _flow(value: Any) -> str:
             text = f"{mantissa}.0e{exponent}"
         return text
     if isinstance(value, str):
-        return value if _plain(value) else repr(value)
+        return value if _plain(value) else json.dumps(value)  # JSON strings are YAML
     return str(value)
 
 
 def _plain(s: str) -> bool:
-    """Whether ``s`` survives as a plain YAML scalar (a string, unquoted)."""
+    """Whether ``s`` survives as a plain YAML scalar (a string, unquoted), in flow style too."""
+    if not s or any(c in s for c in ",:[]{}#&*!|>'\"%@`?") or s != s.strip():
+        return False
+    if s.lower() in _YAML11_WORDS:  # booleans and nulls to some YAML 1.1 parsers
+        return False
     try:
-        return yaml.safe_load(s) == s and "," not in s and ":" not in s
+        return yaml.safe_load(s) == s
     except yaml.YAMLError:
         return False

@@ -43,7 +43,13 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from planar_pm._checks import as_vector
-from planar_pm.core.closure import Closure, Factor, LoopFrames, independent_rows
+from planar_pm.core.closure import (
+    Closure,
+    Factor,
+    LoopFrames,
+    dependent_rank,
+    independent_rows,
+)
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.errors import (
@@ -191,7 +197,7 @@ class State:
     @property
     def X(self) -> np.ndarray:
         """Task pose (robots with a task frame)."""
-        return self.robot.task_pose(self.q)
+        return self.robot.task_pose(self.q, data=self.data)
 
     @property
     def W(self) -> np.ndarray:
@@ -259,7 +265,9 @@ class State:
         (eqs. 18, 24), ``W^T`` applied as ``tau_oa - G_a^T G_u^-T tau_ou``: the
         one LU factorisation serves every solve.
         """
-        return self.robot._projected_rnea(self.data, self.q, self._need_v(), self.factor, qdd_a)
+        r = self.robot
+        qdd = as_vector(qdd_a, r.n_active, "qdd_a")
+        return r._projected_rnea(self.data, self.q, self._need_v(), self.factor, qdd)
 
     def bias(self) -> np.ndarray:
         """``C_a qd_a + g_a`` (n_a,): the effort at zero actuated acceleration."""
@@ -278,12 +286,13 @@ class State:
         Raises:
             SingularConfigurationError: ``M_a`` numerically singular.
         """
+        tau = as_vector(tau_a, self.robot.n_active, "tau_a")
         c, info = _potrf(self.M, lower=0)
         d = np.abs(np.diag(c))
         ratio = float((d.min() / d.max()) ** 2) if info == 0 and d.max() > 0 else 0.0
         if ratio <= 1e-12:  # ~ 1 / cond(M_a), from the Cholesky factor's diagonal
             raise SingularConfigurationError("serial", ratio, 1e-12, q=self.q)
-        return _potrs(c, np.asarray(tau_a, dtype=float) - self.bias(), lower=0)[0]
+        return _potrs(c, tau - self.bias(), lower=0)[0]
 
     def kinetic_energy(self) -> float:
         """``T = v^T M_o v / 2`` [J]."""
@@ -392,7 +401,8 @@ class ParallelRobot:
                 src,
                 f"the closed chain has {self.mobility} degrees of freedom (nv = {model.nv} "
                 f"minus {rank} independent closure rows of {len(loops.loops)} loops) but "
-                f"{self.n_active} actuated joints ({', '.join(loops.actuated)}): "
+                f"{self.n_active} actuated joints ({', '.join(loops.actuated)}); rank at random "
+                "configurations, right for planar mechanisms: "
                 + (
                     "declare more actuated joints or close more loops"
                     if self.mobility > self.n_active
@@ -401,10 +411,27 @@ class ParallelRobot:
                 mobility=self.mobility,
                 n_actuated=self.n_active,
             )
+        rank_u, loose = dependent_rank(model, loop_frames, rows, self.dependent_index)
+        if rank_u < len(self.dependent_index):
+            vidx = {model.joints[j].idx_v: model.names[j] for j in range(1, model.njoints)}
+            if loose:
+                why = "joints in no loop and not actuated: " + ", ".join(vidx[k] for k in loose)
+            else:
+                why = "the actuated joints do not determine the others (G_u is singular everywhere)"
+            raise MechanismError(
+                src,
+                f"the actuated joints ({', '.join(loops.actuated)}) cannot drive this chain: {why}",
+            )
         self.loop_frames = [LoopFrames(lf.a, lf.b, lf.type, r) for lf, r in zip(loop_frames, rows)]
         self.closure = Closure(model, self.loop_frames, self.active_index, self.dependent_index)
         self.task_coordinates = tuple(loops.task_coordinates)
         self.task_dim = len(self.task_coordinates)
+        if self.task_dim not in (0, self.n_active):
+            raise MechanismError(
+                src,
+                f"planar_pm.task_coordinates {list(self.task_coordinates)}: {self.task_dim} "
+                f"task coordinates for {self.n_active} degrees of freedom (they must be equal)",
+            )
         self._task_id = model.getFrameId(loops.task_frame) if loops.task_frame else None
         self._task_rows = [_TASK_ROW[c] for c in self.task_coordinates]
         self._data = RobotData(model)
@@ -442,10 +469,19 @@ class ParallelRobot:
             UrdfError: The URDF cannot be read by Pinocchio.
             MechanismError: The loop file is bad or does not fit the model.
         """
+        if not isinstance(urdf, (str, Path)):
+            raise InvalidInputError("urdf", urdf, "expected a path")
         path = Path(urdf).resolve()
         if not path.is_file():
             raise UrdfError(str(path), "no such file")
-        decl = loops if isinstance(loops, LoopDeclaration) else LoopDeclaration.from_yaml(loops)
+        if isinstance(loops, LoopDeclaration):
+            decl = loops
+        elif isinstance(loops, (str, Path)):
+            decl = LoopDeclaration.from_yaml(loops)
+        else:
+            raise InvalidInputError(
+                "loops", loops, "expected a loop file path or a LoopDeclaration"
+            )
         text = path.read_text(encoding="utf-8")
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -458,9 +494,14 @@ class ParallelRobot:
         cls, text: str, loops: LoopDeclaration | str, *, name: str | None = None
     ) -> ParallelRobot:
         """Build from URDF text and a loop declaration (object or YAML text)."""
-        decl = (
-            loops if isinstance(loops, LoopDeclaration) else LoopDeclaration.from_yaml_text(loops)
-        )
+        if isinstance(loops, LoopDeclaration):
+            decl = loops
+        elif isinstance(loops, str):
+            decl = LoopDeclaration.from_yaml_text(loops)
+        else:
+            raise InvalidInputError("loops", loops, "expected loop YAML text or a LoopDeclaration")
+        if not isinstance(text, str):
+            raise InvalidInputError("text", text, "expected the URDF's text")
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
@@ -502,7 +543,17 @@ class ParallelRobot:
         if self.declaration.home is None:
             if not self.has_task:
                 raise InvalidInputError("home_pose", None, f"{self.name} has no task frame")
-            return self.task_pose(self.home_configuration)
+            q0 = self.home_configuration
+            try:  # the home configuration's actuated joints, assembled
+                q = self.full_configuration(q0.take(self.active_index), q_guess=q0)
+            except AssemblyError as exc:
+                raise InvalidInputError(
+                    "home_pose",
+                    None,
+                    f"{self.name}: the home configuration does not assemble ({exc}); "
+                    "declare planar_pm.home or planar_pm.home_configuration",
+                ) from exc
+            return self.task_pose(q)
         return np.array(self.declaration.home, dtype=float)
 
     @property
@@ -513,6 +564,20 @@ class ParallelRobot:
     def create_data(self) -> RobotData:
         """New scratch for one user (a controller, a plant, a thread)."""
         return RobotData(self.model)
+
+    def _d(self, data: object) -> RobotData:
+        """``data`` checked to be this robot's scratch; ``None``: the robot's own.
+
+        The robot's own scratch is shared by every call that passes no
+        ``data``: two threads using one robot must each pass their own.
+        """
+        if data is None:
+            return self._data
+        if not isinstance(data, RobotData):
+            raise InvalidInputError("data", data, "expected a RobotData (robot.create_data())")
+        if data.v.shape != (self.nv,) or data.pin.oMi.__len__() != self.model.njoints:
+            raise InvalidInputError("data", data, "a RobotData of another robot")
+        return data
 
     def spec(self) -> dict[str, Any]:
         """A JSON-serialisable record from which :func:`planar_pm.robot_from_spec` rebuilds it."""
@@ -536,12 +601,12 @@ class ParallelRobot:
 
     def active_coordinates(self, q: np.ndarray) -> np.ndarray:
         """``q_a`` (n_a,) of a full configuration or velocity (Pinocchio order)."""
-        return np.asarray(q, dtype=float).take(self.active_index)
+        return as_vector(q, self.nq, "q").take(self.active_index)
 
     def actuated_vector(self, tau_a: np.ndarray) -> np.ndarray:
         """A full (nv,) vector with ``tau_a`` at the actuated joints, zero elsewhere."""
         out = np.zeros(self.nv)
-        out[self.active_index] = tau_a
+        out[self.active_index] = as_vector(tau_a, self.n_active, "tau_a")
         return out
 
     @property
@@ -584,7 +649,7 @@ class ParallelRobot:
         ``phi``: its rotation about the world z axis, ``atan2(R_10, R_00)`` [rad].
         """
         self._need_task()
-        d = (data or self._data).pin
+        d = self._d(data).pin
         qv = as_vector(q, self.nq, "q")
         pin.framesForwardKinematics(self.model, d, qv)
         return self._task_from_data(d)
@@ -609,7 +674,7 @@ class ParallelRobot:
     def task_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
         """``dX/dq`` (task_dim, nv) of the open chain at ``q`` (no closure applied)."""
         self._need_task()
-        d = (data or self._data).pin
+        d = self._d(data).pin
         pin.computeJointJacobians(self.model, d, as_vector(q, self.nq, "q"))
         return self._task_jacobian_from_data(d)
 
@@ -621,7 +686,7 @@ class ParallelRobot:
         3 rows per 3d loop (``p_A - p_B``), 6 per 6d loop (``log6``); zero when
         assembled.
         """
-        d = (data or self._data).pin
+        d = self._d(data).pin
         return self.closure.residual(d, as_vector(q, self.nq, "q"))
 
     def _residual_and_pose(self, q: np.ndarray, data: RobotData) -> tuple[float, np.ndarray]:
@@ -638,7 +703,7 @@ class ParallelRobot:
 
     def closure_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
         """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``."""
-        d = (data or self._data).pin
+        d = self._d(data).pin
         return self.closure.jacobian(d, as_vector(q, self.nq, "q"))
 
     # -- forward kinematics -----------------------------------------------------------
@@ -647,7 +712,7 @@ class ParallelRobot:
         """A kind's closed-form forward kinematics: full q near ``q_guess``, or None."""
         return None
 
-    def _start(self, guess: object, q_guess: object) -> np.ndarray:
+    def _start(self, guess: object, q_guess: object, data: RobotData | None = None) -> np.ndarray:
         """A full configuration to start Newton from (``guess`` a task pose)."""
         if q_guess is not None:
             if guess is not None:
@@ -658,7 +723,7 @@ class ParallelRobot:
         self._need_task()
         X = as_vector(guess, self.task_dim, "guess")
         try:
-            return self.pose_configuration(X, check=False)
+            return self.pose_configuration(X, check=False, data=data)
         except UnreachablePoseError:
             return self.home_configuration
 
@@ -686,7 +751,8 @@ class ParallelRobot:
                 the removed ones too) is not closed.
         """
         qa = as_vector(q_a, self.n_active, "q_a")
-        return self._assemble(qa, guess, q_guess, data or self._data, tol, max_iter)
+        tol, max_iter = _positive("tol", tol), _count("max_iter", max_iter)
+        return self._assemble(qa, guess, q_guess, self._d(data), tol, max_iter)
 
     def _assemble(
         self,
@@ -698,7 +764,7 @@ class ParallelRobot:
         max_iter: int = 50,
     ) -> np.ndarray:
         """:meth:`full_configuration` of a checked ``qa`` (a kind may override it)."""
-        q0 = self._start(guess, q_guess)
+        q0 = self._start(guess, q_guess, data)
         q0[self.active_index] = qa
         q = self._fk_closed_form(qa, q0)
         if q is not None:
@@ -716,6 +782,7 @@ class ParallelRobot:
         """
         model, d, closure = self.model, data.pin, self.closure
         iu = self.dependent_index
+        start = q.copy()
         fk = pin.framesForwardKinematics
         fk(model, d, q)
         r = closure.selected_residual(d)
@@ -753,13 +820,13 @@ class ParallelRobot:
             fk(model, d, q)
             full = closure.residual_from_data(d)
             worst = float(np.abs(full).max()) if full.size else 0.0
-            if worst > max(FLOOR_TOL, 100.0 * tol):
+            if worst > max(FLOOR_TOL, tol):
                 reason = f"a removed closure row is not closed (residual {worst:.3g})"
                 res = worst
         if reason != "converged":
             fk(model, d, q)
             X = self._task_from_data(d) if self.has_task else q
-            raise AssemblyError(qa, q, X, res, it, reason)
+            raise AssemblyError(qa, start, X, res, it, reason)
         return q
 
     def forward_kinematics(
@@ -770,14 +837,17 @@ class ParallelRobot:
         q_guess: object = None,
         tol: float = FK_TOL,
         max_iter: int = 50,
+        data: RobotData | None = None,
     ) -> np.ndarray:
         """The task pose (task_dim,) of the chain assembled at ``q_a``.
 
         See :meth:`full_configuration` for the guesses and the errors.
         """
         self._need_task()
-        q = self.full_configuration(q_a, guess, q_guess=q_guess, tol=tol, max_iter=max_iter)
-        return self.task_pose(q)
+        q = self.full_configuration(
+            q_a, guess, q_guess=q_guess, tol=tol, max_iter=max_iter, data=data
+        )
+        return self.task_pose(q, data=data)
 
     # -- inverse kinematics ---------------------------------------------------------
 
@@ -823,20 +893,25 @@ class ParallelRobot:
         """
         self._need_task()
         Xv = as_vector(X, self.task_dim, "X")
+        tol, max_iter = _positive("tol", tol), _count("max_iter", max_iter)
         q = None
         if q_guess is None:
             q = self._ik_closed_form(Xv, modes)
         elif modes is not None:
             raise InvalidInputError("modes", modes, "give modes= or q_guess=, not both")
+        if q is None and modes is not None:
+            raise InvalidInputError(
+                "modes", modes, f"{self.name} has no closed-form inverse kinematics: give q_guess="
+            )
         if q is None:
             q0 = (
                 self.home_configuration
                 if q_guess is None
                 else as_vector(q_guess, self.nq, "q_guess")
             )
-            q = self._newton_ik(Xv, q0, tol, max_iter, data or self._data)
+            q = self._newton_ik(Xv, q0, tol, max_iter, self._d(data))
         if check:
-            self.check_singularity_margins(q)
+            self.check_singularity_margins(q, data=data)
         return q
 
     def _newton_ik(
@@ -888,7 +963,7 @@ class ParallelRobot:
                 break
             q, res, r = qn, res_n, r_n
             it += 1
-        if res > FLOOR_TOL:
+        if res > max(tol, FLOOR_TOL):
             raise UnreachablePoseError(
                 X,
                 None,
@@ -898,13 +973,18 @@ class ParallelRobot:
         return q
 
     def inverse_kinematics(
-        self, X: object, modes: object = None, *, q_guess: object = None
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
     ) -> np.ndarray:
         """Actuated coordinates (n_a,) at task pose ``X``.
 
         See :meth:`pose_configuration` (no singularity check here).
         """
-        q = self.pose_configuration(X, modes, q_guess=q_guess, check=False)
+        q = self.pose_configuration(X, modes, q_guess=q_guess, check=False, data=data)
         return q.take(self.active_index)
 
     # -- velocities and motion ----------------------------------------------------------
@@ -945,7 +1025,19 @@ class ParallelRobot:
                 the path is out of reach or too near a singularity.
         """
         self._need_task()
+        times = np.asarray(times, dtype=float).reshape(-1)
         n = len(times)
+        m = self.task_dim
+        arrays = []
+        for name, arr in (("X", X), ("Xd", Xd), ("Xdd", Xdd)):
+            try:
+                a_ = np.asarray(arr, dtype=float)
+            except (TypeError, ValueError):
+                raise InvalidInputError(name, arr, "not numeric") from None
+            if a_.shape != (n, m) or not np.isfinite(a_).all():
+                raise InvalidInputError(name, arr, f"expected finite ({n}, {m}), got {a_.shape}")
+            arrays.append(a_)
+        X, Xd, Xdd = arrays
         out = [np.full((n, self.n_active), np.nan) for _ in range(3)]
         data = self._data
         d = data.pin
@@ -1026,7 +1118,7 @@ class ParallelRobot:
         self, q: np.ndarray, *, data: RobotData | None = None
     ) -> SingularityMargins:
         """:class:`SingularityMargins` at a full configuration ``q`` (Pinocchio order)."""
-        d = (data or self._data).pin
+        d = self._d(data).pin
         qv = as_vector(q, self.nq, "q")
         G = self.closure.jacobian(d, qv)
         par = _inverse_condition(G[:, self.dependent_index])
@@ -1041,24 +1133,34 @@ class ParallelRobot:
         *,
         serial_threshold: float = SINGULAR_THRESHOLD,
         parallel_threshold: float = SINGULAR_THRESHOLD,
+        data: RobotData | None = None,
     ) -> SingularityMargins:
         """Raise if ``q`` is too near a singularity; else return the margins.
 
         Raises:
             SingularConfigurationError: A margin below its threshold.
         """
-        m = self.singularity_margins(q)
+        serial_threshold = _positive("serial_threshold", serial_threshold, allow_zero=True)
+        parallel_threshold = _positive("parallel_threshold", parallel_threshold, allow_zero=True)
+        m = self.singularity_margins(q, data=data)
         if m.serial is not None and (m.serial < serial_threshold or m.serial == 0.0):
             raise SingularConfigurationError("serial", m.serial, serial_threshold, q=q)
         if m.parallel < parallel_threshold or m.parallel == 0.0:
             raise SingularConfigurationError("parallel", m.parallel, parallel_threshold, q=q)
         return m
 
-    def in_workspace(self, X: object, modes: object = None, **thresholds: float) -> bool:
+    def in_workspace(
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        data: RobotData | None = None,
+        **thresholds: float,
+    ) -> bool:
         """Whether ``X`` is reachable (in ``modes``) and clear of singularities."""
         try:
-            q = self.pose_configuration(X, modes, check=False)
-            self.check_singularity_margins(q, **thresholds)
+            q = self.pose_configuration(X, modes, check=False, data=data)
+            self.check_singularity_margins(q, data=data, **thresholds)
         except (UnreachablePoseError, SingularConfigurationError):
             return False
         return True
@@ -1082,7 +1184,7 @@ class ParallelRobot:
         """
         qa = as_vector(q_a, self.n_active, "q_a")
         qda = None if qd_a is None else as_vector(qd_a, self.n_active, "qd_a")
-        return self._state(qa, qda, guess, q_guess, data or self._data)
+        return self._state(qa, qda, guess, q_guess, self._d(data))
 
     def _state(
         self,
@@ -1118,9 +1220,10 @@ class ParallelRobot:
             AssemblyError: ``q`` does not close the loops to ``tol``.
             SingularConfigurationError: At a parallel singularity.
         """
-        data = data or self._data
+        data = self._d(data)
         qv = as_vector(q, self.nq, "q")
         if tol is not None:
+            tol = _positive("tol", tol)
             res = self.closure.residual(data.pin, qv)
             worst = float(np.abs(res).max()) if res.size else 0.0
             if worst > tol:
@@ -1138,6 +1241,7 @@ class ParallelRobot:
         guess: object = None,
         *,
         q_guess: object = None,
+        data: RobotData | None = None,
     ) -> np.ndarray:
         """``tau_a = M_a qdd_a + C_a qd_a + g_a`` (n_a,) [N m or N], frictionless.
 
@@ -1147,7 +1251,9 @@ class ParallelRobot:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
-        return self.inverse_dynamics_and_configuration(q_a, qd_a, qdd_a, guess, q_guess=q_guess)[0]
+        return self.inverse_dynamics_and_configuration(
+            q_a, qd_a, qdd_a, guess, q_guess=q_guess, data=data
+        )[0]
 
     def inverse_dynamics_and_configuration(
         self,
@@ -1168,7 +1274,7 @@ class ParallelRobot:
         qa = as_vector(q_a, n, "q_a")
         qda = as_vector(qd_a, n, "qd_a")
         qdda = as_vector(qdd_a, n, "qdd_a")
-        data = data or self._data
+        data = self._d(data)
         # the State's computation, inlined: this is every controller's one call per step
         q = self._assemble(qa, guess, q_guess, data)
         closure = self.closure
@@ -1199,6 +1305,7 @@ class ParallelRobot:
         guess: object = None,
         *,
         q_guess: object = None,
+        data: RobotData | None = None,
     ) -> np.ndarray:
         """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,), frictionless.
 
@@ -1207,7 +1314,7 @@ class ParallelRobot:
             SingularConfigurationError: At a parallel singularity, or where
                 ``M_a`` is singular.
         """
-        st = self.state(q_a, qd_a, guess, q_guess=q_guess)
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
         return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
 
     def project_state(
@@ -1219,10 +1326,30 @@ class ParallelRobot:
         kinematics from ``q``, their rates by ``W qd_a``. For integrators
         (the plant) that let the loops drift by rounding.
         """
-        data = data or self._data
-        st = self.state(q.take(self.active_index), v.take(self.active_index), q_guess=q, data=data)
+        data = self._d(data)
+        qv, vv = as_vector(q, self.nq, "q"), as_vector(v, self.nv, "v")
+        st = self.state(
+            qv.take(self.active_index), vv.take(self.active_index), q_guess=qv, data=data
+        )
         assert st.v is not None
         return st.q, st.v
+
+
+def _positive(name: str, value: object, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0), or :class:`planar_pm.InvalidInputError` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidInputError(name, value, "expected a number")
+    v = float(value)
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        raise InvalidInputError(name, value, "expected a finite number > 0")
+    return v
+
+
+def _count(name: str, value: object) -> int:
+    """An integer >= 1, or :class:`planar_pm.InvalidInputError` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidInputError(name, value, "expected an integer >= 1")
+    return int(value)
 
 
 def _inverse_condition_batch(A: np.ndarray) -> np.ndarray:

@@ -52,7 +52,10 @@ def _rrr3(params: Any = None) -> ParallelRobot:
 
     if params is None:
         return Robot.paper()
-    return Robot.from_params(_from_dict(RobotParams, params))
+    p = _from_dict(RobotParams, params)
+    if not isinstance(p, RobotParams):
+        raise InvalidParametersError("params", params, "expected RobotParams (or a dict of them)")
+    return Robot.from_params(p)
 
 
 #: The kinds built on :class:`planar_pm.robots._kind.KindRobot`, by name:
@@ -135,15 +138,20 @@ def load_robot(
         params: A kind's parameters (its dataclass, or a dict of its fields);
             default: the kind's ``default()`` (the paper's for the 3-RRR).
 
-    A URDF whose loop file says ``kind: 3-RRR`` is loaded as
-    :class:`planar_pm.Robot` (its parameters read from the file, the paper's
-    fast paths on); any other as the generic :class:`planar_pm.ParallelRobot`.
+    A URDF whose loop file is the 3-RRR's own (``urdf/planar_3rrr.yaml``) is
+    loaded as :class:`planar_pm.Robot` (its parameters read from the file, the
+    paper's fast paths on); any other, a changed 3-RRR declaration included,
+    as the generic :class:`planar_pm.ParallelRobot`.
 
     Raises:
         InvalidInputError: Unknown kind, or ``loops``/``params`` where they do not apply.
         UrdfError: The URDF cannot be read.
         MechanismError: The loop file is missing, bad, or does not fit the model.
     """
+    if not isinstance(name, (str, Path)):
+        raise InvalidInputError("robot", name, f"expected a kind ({', '.join(KINDS)}) or a path")
+    if loops is not None and not isinstance(loops, (str, Path, LoopDeclaration)):
+        raise InvalidInputError("loops", loops, "expected a loop file path or a LoopDeclaration")
     key = str(name)
     if key in KINDS:
         if loops is not None:
@@ -158,17 +166,24 @@ def load_robot(
         raise InvalidInputError("params", params, "parameters apply to shipped kinds only")
     if not path.is_file():
         raise UrdfError(str(path), "no such file")
-    loop_path = Path(loops) if loops is not None else path.with_suffix(".yaml")
-    if loops is None and not loop_path.is_file():
-        raise MechanismError(
-            str(loop_path),
-            f"no loop file given for {path} and none beside it (pass loops=PATH.yaml)",
-        )
-    decl = LoopDeclaration.from_yaml(loop_path)
+    if isinstance(loops, LoopDeclaration):
+        decl = loops
+    else:
+        loop_path = Path(loops) if loops is not None else path.with_suffix(".yaml")
+        if loops is None and not loop_path.is_file():
+            raise MechanismError(
+                str(loop_path),
+                f"no loop file given for {path} and none beside it (pass loops=PATH.yaml)",
+            )
+        decl = LoopDeclaration.from_yaml(loop_path)
     if decl.kind == "3-RRR":
-        from planar_pm.robots.rrr3.robot import Robot
+        import dataclasses
 
-        return Robot.from_urdf(path)
+        from planar_pm.robots.rrr3.robot import Robot
+        from planar_pm.robots.rrr3.urdf import LOOPS
+
+        if dataclasses.replace(decl, source=LOOPS.source) == LOOPS:
+            return Robot.from_urdf(path)  # the 3-RRR's own declaration: its fast paths
     return ParallelRobot.from_urdf(path, decl)
 
 
@@ -188,8 +203,11 @@ def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
     if kind in KINDS and "params" in spec:
         return KINDS[kind](spec["params"])
     if spec.get("urdf") and spec.get("loops"):
+        if not isinstance(spec["urdf"], str) or not isinstance(spec["loops"], str):
+            raise InvalidInputError("spec", spec, "urdf and loops must be texts")
         decl = LoopDeclaration.from_yaml_text(spec["loops"], source="<recorded loops>")
-        path = Path(spec["urdf_path"]) if spec.get("urdf_path") else None
+        up = spec.get("urdf_path")
+        path = Path(up) if isinstance(up, str) and up else None
         if path is not None and path.is_file() and path.read_text(encoding="utf-8") == spec["urdf"]:
             return ParallelRobot.from_urdf(path, decl)  # the same file: its meshes resolve
         return ParallelRobot.from_urdf_text(spec["urdf"], decl, name=spec.get("name"))

@@ -137,8 +137,14 @@ class KindRobot(ParallelRobot):
 
     def configuration_from_values(self, values: dict[str, float]) -> np.ndarray:
         """A full configuration (nq,) from joint values by name (missing: 0)."""
+        if not isinstance(values, dict):
+            raise InvalidInputError("values", values, "expected {joint name: value}")
         q = np.zeros(self.nq)
         for name, v in values.items():
+            if name not in self._joint_q:
+                raise InvalidInputError(
+                    "values", name, f"no joint {name!r}. Available: {', '.join(self._joint_q)}"
+                )
             q[self._joint_q[name]] = v
         return q
 

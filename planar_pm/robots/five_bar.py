@@ -631,9 +631,12 @@ class FiveBarRobot(KindRobot):
         h2 = p.l2 * p.l2 - 0.25 * d2
         if d2 == 0.0 or h2 < 0.0:
             gap = math.sqrt(d2) - 2.0 * p.l2
-            raise AssemblyError(
-                q_a, q_guess, q_guess, gap, 0, "the elbows are farther apart than 2 l2"
+            why = (
+                "the elbows coincide (E anywhere on a circle)"
+                if d2 == 0.0
+                else f"the elbows are {gap:.3g} m farther apart than 2 l2"
             )
+            raise AssemblyError(q_a, q_guess, np.full(2, np.nan), abs(gap), 0, why)
         k = math.sqrt(h2 / d2)
         g = q_guess.tolist()
         i1, i2 = self._passive_q

@@ -368,7 +368,12 @@ class Robot(ParallelRobot):
         return UnreachablePoseError(X, leg, r[leg], (inner[leg], outer[leg]), legs)
 
     def inverse_kinematics(
-        self, X: object, modes: object = None, *, q_guess: object = None
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
     ) -> np.ndarray:
         """Active joint angles for a platform pose (eq. 5, corrected).
 
@@ -378,6 +383,7 @@ class Robot(ParallelRobot):
                 mode, eq. 5, the default) or ``-1`` (the other branch).
             q_guess: Instead of ``modes``: Newton's method from this full
                 configuration (Pinocchio order), the generic path.
+            data: Scratch of the generic path (the closed form needs none).
 
         Returns:
             ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]``.
@@ -386,7 +392,7 @@ class Robot(ParallelRobot):
             UnreachablePoseError: A leg cannot reach its attachment point.
         """
         if q_guess is not None:
-            return super().inverse_kinematics(X, modes, q_guess=q_guess)
+            return super().inverse_kinematics(X, modes, q_guess=q_guess, data=data)
         q_a, _ = self._ik(as_vector(X, 3, "X"), as_modes(modes))
         return q_a
 
@@ -430,8 +436,9 @@ class Robot(ParallelRobot):
         q_guess: object = None,
         tol: float = kinematics.FK_TOL,
         max_iter: int = 50,
+        data: RobotData | None = None,
     ) -> np.ndarray:
-        """Platform pose for given active angles: Newton on eq. 1.
+        """Platform pose for given active angles: Newton on eq. 1 (scalar; ``data`` unused).
 
         Args:
             q_a: Active joint angles (3,) [rad].
@@ -442,6 +449,8 @@ class Robot(ParallelRobot):
                 order) whose platform coordinates are the start.
             tol: Loop-closure tolerance on ``| |C_i - B_i| - l2 |`` [m].
             max_iter: Newton iteration limit.
+            data: Unused (the scalar Newton needs no scratch); for the
+                generic signature.
 
         Returns:
             ``X`` (3,) [m, m, rad] with the loop closed to ``tol``.
@@ -663,8 +672,15 @@ class Robot(ParallelRobot):
         )
         return q
 
-    def in_workspace(self, X: object, modes: object = None, **thresholds: float) -> bool:
-        """Whether :meth:`check_pose` passes (no exception), as a bool."""
+    def in_workspace(
+        self,
+        X: object,
+        modes: object = None,
+        *,
+        data: RobotData | None = None,
+        **thresholds: float,
+    ) -> bool:
+        """Whether :meth:`check_pose` passes (no exception), as a bool (closed forms, no data)."""
         try:
             self.check_pose(X, modes, **thresholds)
         except (UnreachablePoseError, SingularConfigurationError):

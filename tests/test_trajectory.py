@@ -92,3 +92,21 @@ def test_bad_path_names_time_and_leg(robot):
     far = pp.JointReference(robot, pp.Circle(radius=2.0))
     with pytest.raises(pp.ReferencePathError, match=r"at t = 0 s, leg 1: pose .* is unreachable"):
         far.tabulate(np.linspace(0, 1.5, 151), check=True)
+
+
+def test_function_trajectory_derivatives_on_the_paper_circle():
+    """A plain t -> X, differentiated by five-point central differences (h = 2 ms):
+    the accuracy that FunctionTrajectory's docstring quotes."""
+    c = pp.Circle.paper()
+    f = pp.FunctionTrajectory(lambda t: c.position(float(t)))
+    t = np.linspace(0.0, 6.0, 601)
+    np.testing.assert_allclose(f.position(t), c.position(t), atol=0)
+    vel = np.abs(f.velocity(t) - c.velocity(t)).max()
+    acc = np.abs(f.acceleration(t) - c.acceleration(t)).max()
+    assert vel < 1e-12, vel  # measured 6e-14 m/s
+    assert acc < 1e-9, acc  # measured 7e-11 m/s^2
+    assert f.velocity(1.0).shape == (3,)
+    with pytest.raises(pp.InvalidInputError, match="is not a pose"):
+        pp.FunctionTrajectory(lambda t: "x").position(0.0)
+    with pytest.raises(pp.InvalidParametersError, match="difference step"):
+        pp.FunctionTrajectory(lambda t: t, h=0.0)

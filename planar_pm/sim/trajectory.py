@@ -288,9 +288,9 @@ class FunctionTrajectory:
 
     Their truncation errors are ``h^4 X^(5) / 30`` and ``h^4 X^(6) / 90``, the
     rounding errors about ``eps |X| / h`` and ``eps |X| / h^2``: with the
-    default ``h = 2e-3`` s and a pose of order 1 moving at a few rad/s, about
-    1e-11 in the velocity and 1e-9 in the acceleration
-    (``tests/test_trajectory.py`` measures it on the paper's circle). A
+    default ``h = 2e-3`` s, on the paper's circle (eq. 62), 6e-14 m/s in the
+    velocity and 7e-11 m/s^2 in the acceleration
+    (``tests/test_trajectory.py`` measures it). A
     trajectory with exact derivatives should subclass :class:`Trajectory`'s
     protocol instead.
 

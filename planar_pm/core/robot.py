@@ -90,8 +90,8 @@ class SingularityMargins:
             (Type 2: ``W`` does not exist).
         serial: For robots with a task frame, the inverse condition number of
             ``[G; J_X]`` (columns scaled to unit norm), 0 where the chain can
-            move with the task pose fixed (Type 1: inverse kinematics
-            degenerates); ``None`` without a task frame.
+            move with the task pose fixed (Type 1: a leg's Jacobian drops rank
+            and inverse kinematics degenerates); ``None`` without a task frame.
     """
 
     parallel: float

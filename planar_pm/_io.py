@@ -1,12 +1,38 @@
-"""Atomic writes: a temporary file in the target's directory, then a rename."""
+"""Atomic writes: a temporary file in the target's directory, then a rename.
+
+The temporary file is named ``.<target>.planar_pm-partial-XXXX<suffix>``
+(hidden, recognisable); one left behind by a killed process is removed by
+the next write of the same target once it is older than
+:data:`STALE_SECONDS`. The file written gets the user's umask, not
+``mkstemp``'s private 0600.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
+
+#: Age [s] after which a partial file of ours is taken as left by a dead writer.
+STALE_SECONDS = 600.0
+_MARK = ".planar_pm-partial-"
+
+
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _remove_stale(path: Path) -> None:
+    now = time.time()
+    for old in path.parent.glob(f".{path.name}{_MARK}*"):
+        with contextlib.suppress(OSError):
+            if now - old.stat().st_mtime > STALE_SECONDS:
+                old.unlink()
 
 
 @contextlib.contextmanager
@@ -17,10 +43,12 @@ def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    _remove_stale(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}{_MARK}", suffix=suffix)
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -32,6 +32,7 @@ from planar_pm.errors import (
     ConfigError,
     PlanarPMError,
     ReferencePathError,
+    SimulationError,
     SingularConfigurationError,
     UnreachablePoseError,
 )
@@ -157,8 +158,16 @@ def _write_outputs(results, p, out: Path, figures: bool) -> str:
     out.mkdir(parents=True, exist_ok=True)
     for name, res in results.items():
         res.save(out / f"{name}.npz")
-    rows = experiments.all_metrics(results, p.period)
+    rows = experiments.all_metrics({k: r for k, r in results.items() if len(r)}, p.period)
     table = experiments.markdown_table(rows)
+    partial = [
+        f"- **{name.upper()} is partial** ({res.status}): {res.message or 'stopped'}; "
+        f"{len(res)} of {int(round(p.duration / p.dt)) + 1} periods"
+        for name, res in results.items()
+        if res.status != "completed"
+    ]
+    note = ("\n\n" + "\n".join(partial)) if partial else ""
+    table += note
     write_text(out / "metrics.md", f"# {p.name}: {p.description}\n\n{table}\n")
     write_text(out / "metrics.csv", experiments.csv_text(rows))
     if figures:
@@ -191,9 +200,19 @@ def _compare(p, args, out: Path) -> str:
 
     print(f"\n== {p.name}: {p.description} ({p.duration:g} s) ==", flush=True)
     t0 = time.perf_counter()
-    results = experiments.run(p, args.controllers, progress=args.progress)
+    try:
+        results = experiments.run(p, args.controllers, progress=args.progress)
+    except SimulationError as exc:  # keep what was computed, then report the fault
+        done = getattr(exc, "results", {})
+        if done:
+            _write_outputs(done, p, out, False)
+            print(f"partial results written to {out}", file=sys.stderr)
+        raise
     wall = time.perf_counter() - t0
     table = _write_outputs(results, p, out, not args.no_figures)
+    if any(r.status == "interrupted" for r in results.values()):
+        print(table)
+        raise _Interrupted(f"interrupted; partial results written to {out}")
     if not args.no_replay:
         _export_replay(results.values(), out / "replay.html")
     print(table)
@@ -212,7 +231,7 @@ def cmd_paper(args: argparse.Namespace) -> int:
     from planar_pm.app import experiments
 
     names = list(experiments.presets()) if "all" in args.preset else args.preset
-    out = Path(args.out)
+    out = _check_out_dir(args.out)
     summary = ["# planar_pm: the paper's comparison", ""]
     for name in names:
         p = experiments.preset(name)
@@ -223,6 +242,23 @@ def cmd_paper(args: argparse.Namespace) -> int:
     write_text(out / "summary.md", "\n".join(summary))
     print(f"\nsummary: {out / 'summary.md'}")
     return 0
+
+
+class _Interrupted(Exception):
+    """Ctrl-C stopped a command after its partial results were saved."""
+
+
+def _check_out_dir(path: str | Path, what: str = "--out") -> Path:
+    """An output folder: absent or a folder, never a file, never inside the package."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(what, "command line", f"{out} is an existing file, not a folder")
+    package = Path(__file__).resolve().parents[1]
+    try:
+        out.resolve().relative_to(package)
+    except ValueError:
+        return out
+    raise ConfigError(what, "command line", f"{out} is inside the installed package {package}")
 
 
 def _slug(kind: str) -> str:
@@ -237,6 +273,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from planar_pm._io import write_text
     from planar_pm.app import experiments
 
+    _check_out_dir(args.out)
     if args.robot == "all":
         kinds = [(k, Path(args.out) / _slug(k)) for k in KINDS if k != "3-RRR"]
     else:
@@ -270,18 +307,27 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         settings["controller"] = args.controller
     if args.duration is not None:
         settings["duration"] = config.check_value("duration", args.duration, "--duration")
+    out = _check_out_dir(args.out)
     p, controller = config.build(settings)
     print(f"{controller.upper()} on preset {p.name!r} for {p.duration:g} s ...", flush=True)
     try:
         results = experiments.run(p, [controller], progress=args.progress)
+    except SimulationError as exc:  # keep the partial run, then report the fault
+        done = getattr(exc, "results", {})
+        if done:
+            _write_outputs(done, p, out, False)
+            print(f"partial result written to {out}", file=sys.stderr)
+        raise
     except ReferencePathError as exc:
         raise ConfigError(
             "trajectory", "settings", f"the path leaves the workspace: {exc}"
         ) from exc
     except (UnreachablePoseError, SingularConfigurationError) as exc:
         raise ConfigError("start.X0", "settings", f"cannot start there: {exc}") from exc
-    print(_write_outputs(results, p, Path(args.out), not args.no_figures))
-    print(f"written to {args.out}")
+    print(_write_outputs(results, p, out, not args.no_figures))
+    if any(r.status == "interrupted" for r in results.values()):
+        raise _Interrupted(f"interrupted; partial result written to {out}")
+    print(f"written to {out}")
     return 0
 
 
@@ -289,6 +335,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Replay result files live, or export them as one HTML file."""
     from planar_pm.viz.visualization import Visualizer, load_results
 
+    if args.html and Path(args.html).is_dir():
+        raise ConfigError("--html", "command line", f"{args.html} is a folder; give a file name")
     results = load_results(args.runs)
     fallback = _robot(args.robot, args.loops) if args.robot is not None else None
     robot = _recorded_robot(results, fallback)
@@ -499,13 +547,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; library errors print one line and exit with status 2."""
+    """Run the CLI; library errors print one line and exit with status 2, Ctrl-C with 130.
+
+    A run that fails or is interrupted saves what it computed first (its
+    ``.npz`` with status ``failed`` or ``interrupted``, and ``metrics.md``
+    marking it partial).
+    """
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
     except PlanarPMError as exc:
         print(f"planar-pm: error: {exc}", file=sys.stderr)
         return 2
+    except _Interrupted as exc:
+        print(f"planar-pm: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("planar-pm: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

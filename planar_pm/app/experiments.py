@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from planar_pm.control import CONTROLLERS, Controller
-from planar_pm.errors import InvalidInputError
+from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import KINDS, load_robot
 from planar_pm.robots.rrr3.params import RobotParams
 from planar_pm.sim.friction import Friction
@@ -197,7 +197,13 @@ def run(
     *,
     progress: bool | None = None,
 ) -> dict[str, SimResult]:
-    """Simulate ``p`` with each controller; results by controller name."""
+    """Simulate ``p`` with each controller; results by controller name.
+
+    A run interrupted by Ctrl-C ends the comparison: the results so far are
+    returned, the last one with status ``"interrupted"``. A run that fails
+    raises its :class:`planar_pm.SimulationError`, with every result so far
+    (the failed one's partial record included) as its ``results``.
+    """
     if p.robot in KINDS and p.loops is None:
         model = load_robot(p.robot, params=p.model_params)
         true = load_robot(p.robot, params=p.plant_params)
@@ -209,21 +215,29 @@ def run(
         plant = Plant(
             true, friction=p.friction, disturbance=p.disturbance, torque_limit=p.torque_limit
         )
-        out[name] = simulate(
-            plant,
-            ctl,
-            p.trajectory,
-            p.duration,
-            X0=p.X0,
-            sim_dt=p.sim_dt,
-            progress=progress,
-            meta={
-                "preset": p.name,
-                "description": p.description,
-                "controller_robot": model.spec(),
-                **_kwargs_meta(p, name),
-            },
-        )
+        try:
+            out[name] = simulate(
+                plant,
+                ctl,
+                p.trajectory,
+                p.duration,
+                X0=p.X0,
+                sim_dt=p.sim_dt,
+                progress=progress,
+                meta={
+                    "preset": p.name,
+                    "description": p.description,
+                    "controller_robot": model.spec(),
+                    **_kwargs_meta(p, name),
+                },
+            )
+        except SimulationError as exc:
+            if isinstance(exc.result, SimResult):
+                out[name] = exc.result
+            exc.results = out  # type: ignore[attr-defined]
+            raise
+        if out[name].status == "interrupted":
+            break
     return out
 
 

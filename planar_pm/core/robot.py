@@ -751,7 +751,7 @@ class ParallelRobot:
                 the removed ones too) is not closed.
         """
         qa = as_vector(q_a, self.n_active, "q_a")
-        tol, max_iter = _positive("tol", tol), _count("max_iter", max_iter)
+        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
         return self._assemble(qa, guess, q_guess, self._d(data), tol, max_iter)
 
     def _assemble(
@@ -893,7 +893,7 @@ class ParallelRobot:
         """
         self._need_task()
         Xv = as_vector(X, self.task_dim, "X")
-        tol, max_iter = _positive("tol", tol), _count("max_iter", max_iter)
+        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
         q = None
         if q_guess is None:
             q = self._ik_closed_form(Xv, modes)
@@ -1343,6 +1343,20 @@ def _positive(name: str, value: object, allow_zero: bool = False) -> float:
     if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
         raise InvalidInputError(name, value, "expected a finite number > 0")
     return v
+
+
+#: Largest closure tolerance a solve accepts [m, rad]: looser is no assembly.
+MAX_TOL = 1e-6
+
+
+def _tolerance(value: object) -> float:
+    """A solver tolerance in ``(0, MAX_TOL]``."""
+    tol = _positive("tol", value)
+    if tol > MAX_TOL:
+        raise InvalidInputError(
+            "tol", value, f"a closure tolerance above {MAX_TOL:g} assembles nothing: use <= it"
+        )
+    return tol
 
 
 def _count(name: str, value: object) -> int:

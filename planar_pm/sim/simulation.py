@@ -34,6 +34,8 @@ from planar_pm.sim.plant import Plant
 from planar_pm.sim.trajectory import JointReference, Trajectory
 
 FORMAT = "planar_pm.SimResult/1"
+#: Most controller periods of one run (1e8: 28 hours at 1 kHz, ~20 GB recorded).
+MAX_PERIODS = 100_000_000
 _ARRAYS = (
     "t",
     "q_a",
@@ -180,11 +182,17 @@ class SimResult:
         missing = [k for k in _ARRAYS if k not in data]
         if missing:
             raise ResultFileError(str(path), f"missing arrays {missing}")
+        if data["t"].ndim != 1:
+            raise ResultFileError(str(path), f"array 't' has shape {data['t'].shape}, not (N,)")
         n = data["t"].shape[0]
+        meta = header.get("meta", {}) if isinstance(header.get("meta"), dict) else {}
+        n_a = len(meta.get("actuated_joints", [None] * 3))
+        m = len(meta.get("task_coordinates", [None] * 3))
         for k in _ARRAYS:
-            if data[k].shape[0] != n:
+            want = (n,) if k in ("t", "residual") else (n, m if k in ("X", "X_ref") else n_a)
+            if data[k].shape != want:
                 raise ResultFileError(
-                    str(path), f"array {k!r} has {data[k].shape[0]} rows, t has {n}"
+                    str(path), f"array {k!r} has shape {data[k].shape}, expected {want}"
                 )
         signals = {k[len("signal/") :]: v for k, v in data.items() if k.startswith("signal/")}
         return cls(
@@ -269,8 +277,10 @@ def simulate(
 
     Raises:
         ReferencePathError: The reference leaves the workspace.
-        SimulationError: The run diverged or the plant came apart; its
-            ``result`` holds what was computed up to there.
+        SimulationError: Anything that stopped the run once it had started
+            (it diverged, the plant came apart, the controller raised its own
+            exception, which is the ``__cause__``); its ``result`` holds what
+            was computed up to there, with status ``"failed"``.
     """
     if not isinstance(plant, Plant):
         raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
@@ -290,6 +300,13 @@ def simulate(
     if n < 1:
         raise InvalidParametersError(
             "duration", duration, f"shorter than one controller period ({dt} s): nothing to run"
+        )
+    if n > MAX_PERIODS:
+        raise InvalidParametersError(
+            "duration",
+            duration,
+            f"{n} controller periods is more than {MAX_PERIODS} (the record alone would need "
+            f"{(n + 1) * 8 * (8 * 3 + 2) / 1e9:.3g} GB); split the run",
         )
     times = dt * np.arange(n + 1)
 
@@ -381,11 +398,13 @@ def simulate(
                 bar.update(100)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {rec.k * dt:.6g} s"
-    except PlanarPMError as exc:
+    except Exception as exc:  # a user's controller may raise anything: keep the run
         info["wall_time"] = time.perf_counter() - start
-        result = rec.result(info, "failed", str(exc))
+        info["projections"] = plant.projections
+        what = str(exc) if isinstance(exc, PlanarPMError) else f"{type(exc).__name__}: {exc}"
+        result = rec.result(info, "failed", what)
         raise SimulationError(
-            f"simulation stopped at t = {rec.k * dt:.6g} s: {exc}", result=result, t=rec.k * dt
+            f"simulation stopped at t = {rec.k * dt:.6g} s: {what}", result=result, t=rec.k * dt
         ) from exc
     finally:
         if bar is not None:

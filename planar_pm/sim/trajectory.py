@@ -360,6 +360,41 @@ def as_trajectory(trajectory: object) -> Trajectory:
     )
 
 
+def _evaluate(
+    tr: object, name: str, times: np.ndarray, m: int, coords: tuple[str, ...]
+) -> np.ndarray:
+    """``tr.name(times)`` as (N, m): vectorised, else one scalar time at a time.
+
+    A trajectory written for a scalar ``t`` (the natural way), or one that
+    returns the same pose for an array of times, is evaluated per time.
+    """
+    fn = getattr(tr, name)
+    try:
+        with np.errstate(all="ignore"):
+            out = np.asarray(fn(times), dtype=float)
+        if out.shape == (len(times), m):
+            return out
+    except Exception:  # a trajectory for a scalar t only: evaluated per time below
+        pass
+    rows = []
+    for t in times.tolist():
+        try:
+            row = np.asarray(fn(t), dtype=float).reshape(-1)
+        except Exception as exc:
+            raise InvalidInputError(
+                "trajectory", tr, f"{name}({t!r}) fails: {type(exc).__name__}: {exc}"
+            ) from exc
+        if row.shape != (m,):
+            raise InvalidInputError(
+                "trajectory",
+                tr,
+                f"{name}(t) gives {row.shape} at t = {t:.6g} s; the robot's task is "
+                f"({', '.join(coords)}): {m} numbers",
+            )
+        rows.append(row)
+    return np.array(rows).reshape(len(times), m)
+
+
 class JointReference:
     """The actuated-joint reference of a task-space trajectory.
 
@@ -405,17 +440,17 @@ class JointReference:
         """
         times = np.asarray(times, dtype=float).reshape(-1)
         tr = self.trajectory
-        X = np.atleast_2d(tr.position(times))
-        Xd = np.atleast_2d(tr.velocity(times))
-        Xdd = np.atleast_2d(tr.acceleration(times))
         m = self.robot.task_dim
+        X, Xd, Xdd = (
+            _evaluate(tr, name, times, m, self.robot.task_coordinates)
+            for name in ("position", "velocity", "acceleration")
+        )
         for name, arr in (("position", X), ("velocity", Xd), ("acceleration", Xdd)):
-            if arr.shape != (len(times), m):
+            bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+            if bad.size:
+                k = int(bad[0])
                 raise InvalidInputError(
-                    "trajectory",
-                    tr,
-                    f"{name}(t) gives {arr.shape[1:]} per time; the robot's task is "
-                    f"({', '.join(self.robot.task_coordinates)}): {m} numbers",
+                    "trajectory", tr, f"{name}(t) is not finite at t = {times[k]:.6g} s: {arr[k]}"
                 )
         q_a, qd_a, qdd_a = self.robot.joint_motion(times, X, Xd, Xdd, self.modes, check=check)
         return ReferenceTable(times, q_a, qd_a, qdd_a, X, Xd, Xdd)

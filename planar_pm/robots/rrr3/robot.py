@@ -459,7 +459,10 @@ class Robot(ParallelRobot):
             AssemblyError: Newton did not converge (no assembly near ``guess``,
                 or a parallel singularity).
         """
+        from planar_pm.core.robot import _count, _tolerance
+
         qa = as_vector(q_a, 3, "q_a")
+        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
         if q_guess is not None:
             if guess is not None:
                 raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")

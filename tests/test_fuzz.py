@@ -1,0 +1,578 @@
+"""Bad input at every public entry point: the library's own error, named; the CLI's
+exit codes (2 for a fault, 130 for Ctrl-C), one line, no traceback; nothing lost.
+
+A table per entry point; each row is (label, call, expected error class, message
+pattern). The interrupts are a controller that raises KeyboardInterrupt.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import planar_pm as pp
+from planar_pm import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+R3 = pp.Robot.paper()
+FB = pp.load_robot("five-bar")
+X0 = np.array([0.528, 0.368, math.pi / 2])
+QA = R3.inverse_kinematics(X0)
+FB_Q = FB.pose_configuration(FB.home_pose)
+
+
+def _plant():
+    return pp.Plant(R3)
+
+
+LIBRARY = [
+    # simulate
+    (
+        "simulate plant None",
+        lambda: pp.simulate(None, pp.CTC(R3), None, 1.0, X0=X0),
+        pp.InvalidInputError,
+        "plant",
+    ),
+    (
+        "simulate controller str",
+        lambda: pp.simulate(_plant(), "ctc", None, 1.0, X0=X0),
+        pp.InvalidInputError,
+        "controller",
+    ),
+    (
+        "simulate duration str",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, "1", X0=X0),
+        pp.InvalidParametersError,
+        "duration",
+    ),
+    (
+        "simulate duration bool",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, True, X0=X0),
+        pp.InvalidParametersError,
+        "duration",
+    ),
+    (
+        "simulate duration < 0",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, -1.0, X0=X0),
+        pp.InvalidParametersError,
+        "duration",
+    ),
+    (
+        "simulate duration nan",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, math.nan, X0=X0),
+        pp.InvalidParametersError,
+        "duration",
+    ),
+    (
+        "simulate duration tiny",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 1e-9, X0=X0),
+        pp.InvalidParametersError,
+        "nothing to run",
+    ),
+    (
+        "simulate duration huge",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 1e9, X0=X0),
+        pp.InvalidParametersError,
+        "split the run",
+    ),
+    (
+        "simulate X0 size",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 0.01, X0=[0.5, 0.3]),
+        pp.InvalidInputError,
+        "X0",
+    ),
+    (
+        "simulate X0 missing",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 0.01),
+        pp.InvalidParametersError,
+        "X0",
+    ),
+    (
+        "simulate X0 unreachable",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 0.01, X0=[3, 3, 0]),
+        pp.UnreachablePoseError,
+        "unreachable",
+    ),
+    (
+        "simulate sim_dt",
+        lambda: pp.simulate(_plant(), pp.OpenLoop(), None, 0.01, X0=X0, sim_dt=3e-4),
+        pp.InvalidParametersError,
+        "sim_dt",
+    ),
+    (
+        "simulate trajectory int",
+        lambda: pp.simulate(_plant(), pp.CTC(R3), 5, 0.01),
+        pp.InvalidInputError,
+        "trajectory",
+    ),
+    # plant
+    ("Plant robot None", lambda: pp.Plant(None), pp.InvalidInputError, "robot"),
+    ("Plant friction str", lambda: pp.Plant(R3, friction="x"), pp.InvalidInputError, "friction"),
+    (
+        "Plant friction count",
+        lambda: pp.Plant(R3, friction=[pp.Friction()]),
+        pp.InvalidInputError,
+        "3 of them",
+    ),
+    (
+        "Plant disturbance int",
+        lambda: pp.Plant(R3, disturbance=5),
+        pp.InvalidInputError,
+        "disturbance",
+    ),
+    (
+        "Plant torque_limit < 0",
+        lambda: pp.Plant(R3, torque_limit=-1.0),
+        pp.InvalidParametersError,
+        "torque_limit",
+    ),
+    (
+        "Plant torque_limit str",
+        lambda: pp.Plant(R3, torque_limit="a"),
+        pp.InvalidParametersError,
+        "torque_limit",
+    ),
+    (
+        "Plant baumgarte nan",
+        lambda: pp.Plant(R3, baumgarte=(math.nan, 0.0)),
+        pp.InvalidParametersError,
+        "baumgarte",
+    ),
+    ("Plant.step tau size", lambda: _plant().step([1.0, 2.0], 1e-3), pp.InvalidInputError, "tau_a"),
+    ("Plant.reset both", lambda: _plant().reset(X0, q0=np.zeros(9)), pp.InvalidInputError, "X0"),
+    (
+        "Plant.reset q0 open",
+        lambda: _plant().reset(q0=np.zeros(9)),
+        pp.AssemblyError,
+        "not assembled",
+    ),
+    # controllers
+    ("CTC robot str", lambda: pp.CTC("robot"), pp.InvalidParametersError, "robot"),
+    ("CTC Kp str", lambda: pp.CTC(R3, Kp="a"), pp.InvalidParametersError, "Kp"),
+    ("CTC Kp bool", lambda: pp.CTC(R3, Kp=True), pp.InvalidParametersError, "Kp"),
+    ("CTC Kp < 0", lambda: pp.CTC(R3, Kp=-1.0), pp.InvalidParametersError, "Kp"),
+    ("CTC Kv size", lambda: pp.CTC(R3, Kv=[1.0, 2.0]), pp.InvalidParametersError, "Kv"),
+    ("CTC dt 0", lambda: pp.CTC(R3, dt=0.0), pp.InvalidParametersError, "dt"),
+    ("SCTC sigma < 0", lambda: pp.SCTC(R3, sigma=-1.0), pp.InvalidParametersError, "sigma"),
+    ("ASCTC mu str", lambda: pp.ASCTC(R3, mu="x"), pp.InvalidParametersError, "mu"),
+    ("ASCTC mu < 0", lambda: pp.ASCTC(R3, mu=-1.0), pp.InvalidParametersError, "mu"),
+    ("ASCTC Q shape", lambda: pp.ASCTC(R3, Q=[[1.0]]), pp.InvalidParametersError, "Q"),
+    ("ASCTC width 0", lambda: pp.ASCTC(R3, width=0.0), pp.InvalidParametersError, "width"),
+    (
+        "CTC step no ref",
+        lambda: pp.CTC(R3).step(0.0, QA, np.zeros(3), None),
+        pp.InvalidInputError,
+        "ref",
+    ),
+    # robots
+    ("load_robot int", lambda: pp.load_robot(5), pp.InvalidInputError, "robot"),
+    ("load_robot unknown", lambda: pp.load_robot("4-RRR"), pp.InvalidInputError, "Available"),
+    ("load_robot missing urdf", lambda: pp.load_robot("nope.urdf"), pp.UrdfError, "no such file"),
+    (
+        "load_robot loops int",
+        lambda: pp.load_robot(ROOT / "urdf" / "five_bar.urdf", loops=5),
+        pp.InvalidInputError,
+        "loops",
+    ),
+    (
+        "load_robot kind loops",
+        lambda: pp.load_robot("five-bar", loops="x.yaml"),
+        pp.InvalidInputError,
+        "loops",
+    ),
+    (
+        "load_robot params int",
+        lambda: pp.load_robot("3-RRR", params=5),
+        pp.InvalidParametersError,
+        "params",
+    ),
+    (
+        "load_robot params partial",
+        lambda: pp.load_robot("five-bar", params={"l1": 0.2}),
+        pp.InvalidParametersError,
+        "missing",
+    ),
+    ("robot_from_spec str", lambda: pp.robot_from_spec("x"), pp.InvalidInputError, "spec"),
+    ("robot_from_spec empty", lambda: pp.robot_from_spec({}), pp.InvalidInputError, "spec"),
+    # kinematics
+    ("IK str", lambda: R3.inverse_kinematics("abc"), pp.InvalidInputError, "X"),
+    ("IK nan", lambda: R3.inverse_kinematics([math.nan, 0.3, 0.0]), pp.NonFiniteInputError, "X"),
+    ("IK modes", lambda: R3.inverse_kinematics(X0, modes=[2, 1, 1]), pp.InvalidInputError, "modes"),
+    (
+        "IK unreachable",
+        lambda: R3.inverse_kinematics([3.0, 3.0, 0.0]),
+        pp.UnreachablePoseError,
+        "unreachable",
+    ),
+    ("FK None", lambda: R3.forward_kinematics(None), pp.InvalidInputError, "q_a"),
+    ("FK tol 1", lambda: R3.forward_kinematics(QA, tol=1.0), pp.InvalidInputError, "tol"),
+    ("FK tol 0", lambda: R3.forward_kinematics(QA, tol=0.0), pp.InvalidInputError, "tol"),
+    (
+        "FK max_iter 0",
+        lambda: R3.forward_kinematics(QA, max_iter=0),
+        pp.InvalidInputError,
+        "max_iter",
+    ),
+    (
+        "FK guess and q_guess",
+        lambda: R3.forward_kinematics(QA, X0, q_guess=np.zeros(9)),
+        pp.InvalidInputError,
+        "guess",
+    ),
+    (
+        "FK far from assembly",
+        lambda: R3.forward_kinematics([0.0, 0.0, 0.0]),
+        pp.AssemblyError,
+        "does not assemble",
+    ),
+    (
+        "five-bar FK tol str",
+        lambda: FB.full_configuration(FB_Q[FB.active_index], tol="x"),
+        pp.InvalidInputError,
+        "tol",
+    ),
+    (
+        "five-bar IK modes",
+        lambda: FB.inverse_kinematics(FB.home_pose, modes=(3, 1)),
+        pp.InvalidInputError,
+        "modes",
+    ),
+    ("five-bar IK size", lambda: FB.inverse_kinematics([0.1, 0.2, 0.3]), pp.InvalidInputError, "X"),
+    ("task_pose size", lambda: FB.task_pose(np.zeros(3)), pp.InvalidInputError, "q"),
+    (
+        "state data str",
+        lambda: FB.state(FB_Q[FB.active_index], data="x"),
+        pp.InvalidInputError,
+        "data",
+    ),
+    ("state_at open", lambda: FB.state_at(np.zeros(4)), pp.AssemblyError, "not assembled"),
+    ("state_at tol str", lambda: FB.state_at(FB_Q, tol="x"), pp.InvalidInputError, "tol"),
+    ("project_state list", lambda: FB.project_state([1, 2], [1, 2]), pp.InvalidInputError, "q"),
+    (
+        "actuated_vector size",
+        lambda: FB.actuated_vector([1.0, 2.0, 3.0]),
+        pp.InvalidInputError,
+        "tau_a",
+    ),
+    (
+        "margins threshold str",
+        lambda: FB.check_singularity_margins(FB_Q, serial_threshold="a"),
+        pp.InvalidInputError,
+        "serial_threshold",
+    ),
+    # dynamics
+    (
+        "ID qd str",
+        lambda: R3.inverse_dynamics(QA, "x", [0, 0, 0], guess=X0),
+        pp.InvalidInputError,
+        "qd_a",
+    ),
+    (
+        "ID qdd inf",
+        lambda: R3.inverse_dynamics(QA, [0, 0, 0], [math.inf, 0, 0], guess=X0),
+        pp.NonFiniteInputError,
+        "qdd_a",
+    ),
+    (
+        "FD tau size",
+        lambda: FB.forward_dynamics(FB_Q[FB.active_index], [0, 0], [1.0], q_guess=FB_Q),
+        pp.InvalidInputError,
+        "tau_a",
+    ),
+    (
+        "State.ID size",
+        lambda: FB.state_at(FB_Q, [0, 0]).inverse_dynamics([1.0]),
+        pp.InvalidInputError,
+        "qdd_a",
+    ),
+    ("State no velocity", lambda: FB.state_at(FB_Q).C, pp.InvalidInputError, "qd_a"),
+    # references and trajectories
+    (
+        "JointReference traj int",
+        lambda: pp.JointReference(R3, 5),
+        pp.InvalidInputError,
+        "trajectory",
+    ),
+    (
+        "JointReference robot str",
+        lambda: pp.JointReference("x", pp.Circle.paper()),
+        pp.InvalidInputError,
+        "robot",
+    ),
+    (
+        "JointReference 2-D on 3-RRR",
+        lambda: pp.JointReference(R3, pp.Circle(phi=None)).tabulate(np.zeros(1)),
+        pp.InvalidInputError,
+        "3 numbers",
+    ),
+    (
+        "trajectory raises",
+        lambda: pp.JointReference(R3, lambda t: 1 / 0).tabulate(np.zeros(2)),
+        pp.InvalidInputError,
+        "ZeroDivisionError",
+    ),
+    ("Circle radius 0", lambda: pp.Circle(radius=0.0), pp.InvalidParametersError, "radius"),
+    ("Circle center size", lambda: pp.Circle(center=(1.0,)), pp.InvalidParametersError, "center"),
+    (
+        "Line sizes",
+        lambda: pp.Line(start=(0.0, 0.0), end=(1.0, 1.0, 1.0), duration=1.0),
+        pp.InvalidInputError,
+        "end",
+    ),
+    (
+        "Line duration 0",
+        lambda: pp.Line(start=(0.0, 0.0), end=(1.0, 1.0), duration=0.0),
+        pp.InvalidParametersError,
+        "duration",
+    ),
+    (
+        "FunctionTrajectory h",
+        lambda: pp.FunctionTrajectory(lambda t: t, h=-1.0),
+        pp.InvalidParametersError,
+        "h",
+    ),
+    # models
+    ("Friction < 0", lambda: pp.Friction(coulomb=-1.0), pp.InvalidParametersError, "coulomb"),
+    ("Friction str", lambda: pp.Friction(viscous="a"), pp.InvalidParametersError, "viscous"),
+    (
+        "RobotParams l1 < 0",
+        lambda: pp.RobotParams.paper().replace(l1=-0.4),
+        pp.InvalidParametersError,
+        "l1",
+    ),
+    (
+        "RobotParams unknown",
+        lambda: pp.RobotParams.paper().replace(nope=1),
+        pp.InvalidParametersError,
+        "Available",
+    ),
+    (
+        "payload < 0",
+        lambda: pp.RobotParams.paper().with_payload(-1.0),
+        pp.InvalidParametersError,
+        "mass",
+    ),
+    (
+        "LoopDeclaration text int",
+        lambda: pp.LoopDeclaration.from_yaml_text(5),
+        pp.MechanismError,
+        "text",
+    ),
+    (
+        "LoopDeclaration no mot",
+        lambda: pp.LoopDeclaration.from_yaml_text("closed_loop: []\n"),
+        pp.MechanismError,
+        "name_mot",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("label", "call", "error", "pattern"), LIBRARY, ids=[r[0] for r in LIBRARY]
+)
+def test_library_raises_its_own_error(label, call, error, pattern):
+    with pytest.raises(error, match=pattern) as exc:
+        call()
+    assert isinstance(exc.value, pp.PlanarPMError), label
+
+
+def test_result_files_of_the_wrong_shape_are_refused(tmp_path):
+    res = pp.simulate(pp.Plant(R3), pp.OpenLoop(), None, 0.01, X0=X0)
+    good = tmp_path / "good.npz"
+    res.save(good)
+    for name, mutate in (
+        ("cols", lambda d: d.update(q_a=d["q_a"][:, :2])),
+        ("scalar", lambda d: d.update(t=np.array(1.0))),
+        ("rows", lambda d: d.update(tau=d["tau"][:-1])),
+    ):
+        with np.load(good) as npz:
+            data = {k: npz[k] for k in npz.files}
+        mutate(data)
+        bad = tmp_path / f"{name}.npz"
+        np.savez(bad, **data)
+        with pytest.raises(pp.ResultFileError, match="has shape"):
+            pp.SimResult.load(bad)
+    (tmp_path / "text.npz").write_text("hello")
+    with pytest.raises(pp.ResultFileError, match="not a .npz"):
+        pp.SimResult.load(tmp_path / "text.npz")
+
+
+def test_a_controller_raising_its_own_error_keeps_the_partial_run():
+    class Broken(pp.Controller):
+        def step(self, t, q_a, qd_a, ref):
+            if t >= 0.005:
+                raise RuntimeError("my controller broke")
+            return np.zeros(3)
+
+    with pytest.raises(pp.SimulationError, match="RuntimeError: my controller broke") as exc:
+        pp.simulate(pp.Plant(R3), Broken(), None, 0.1, X0=X0)
+    assert isinstance(exc.value.__cause__, RuntimeError)
+    assert exc.value.result.status == "failed" and len(exc.value.result) == 5
+
+
+def test_files_get_the_users_umask_and_stale_partials_are_cleaned(tmp_path):
+    import os
+    import time
+
+    from planar_pm._io import STALE_SECONDS, write_text
+
+    old = os.umask(0o022)
+    try:
+        stale = tmp_path / ".x.txt.planar_pm-partial-abc.tmp"
+        stale.write_text("left by a killed writer")
+        os.utime(stale, (time.time() - 2 * STALE_SECONDS,) * 2)
+        fresh = tmp_path / ".x.txt.planar_pm-partial-def.tmp"
+        fresh.write_text("another writer, now")
+        write_text(tmp_path / "x.txt", "hello")
+        assert (os.stat(tmp_path / "x.txt").st_mode & 0o777) == 0o644
+        assert not stale.exists() and fresh.exists()
+    finally:
+        os.umask(old)
+
+
+# -- the command line -----------------------------------------------------------------
+
+
+def _cli(argv, capsys):
+    code = cli.main([str(a) for a in argv])
+    cap = capsys.readouterr()
+    return code, cap.err
+
+
+CLI = [
+    (
+        "simulate out is a file",
+        lambda p: ["simulate", "--duration", "0.01", "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "simulate bad key",
+        lambda p: ["simulate", "--set", "plant.nope=1", "--out", p / "o"],
+        "unknown key",
+    ),
+    (
+        "simulate bad type",
+        lambda p: ["simulate", "--set", "duration=[1]", "--out", p / "o"],
+        "expected number",
+    ),
+    (
+        "simulate negative duration",
+        lambda p: ["simulate", "--duration", "-1", "--out", p / "o"],
+        "duration",
+    ),
+    (
+        "simulate X0 size",
+        lambda p: ["simulate", "--set", "start.X0=[0.5]", "--out", p / "o"],
+        "start.X0",
+    ),
+    (
+        "simulate unknown robot",
+        lambda p: ["simulate", "--robot", "4-RRR", "--out", p / "o"],
+        "unknown robot",
+    ),
+    (
+        "simulate missing config",
+        lambda p: ["simulate", "--config", p / "none.toml", "--out", p / "o"],
+        "no such file",
+    ),
+    (
+        "simulate bad toml",
+        lambda p: ["simulate", "--config", p / "f", "--out", p / "o"],
+        "not valid TOML",
+    ),
+    (
+        "paper out is a file",
+        lambda p: ["paper", "--preset", "paper", "--duration", "0.01", "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "demo out is a file",
+        lambda p: ["demo", "--robot", "five-bar", "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "replay missing",
+        lambda p: ["replay", p / "none.npz", "--html", p / "r.html"],
+        "no such file",
+    ),
+    ("replay not npz", lambda p: ["replay", p / "f", "--html", p / "r.html"], "not a .npz"),
+    ("replay html is a folder", lambda p: ["replay", p / "f", "--html", p], "is a folder"),
+    ("info missing urdf", lambda p: ["info", "--robot", p / "none.urdf"], "no such file"),
+    ("info unknown kind", lambda p: ["info", "--robot", "hexapod"], "unknown robot kind"),
+    ("info loops without robot", lambda p: ["info", "--loops", p / "f"], "--loops"),
+    ("urdf out is a folder", lambda p: ["urdf", "--robot", "3-RPR", "--out", p], "is a directory"),
+    (
+        "urdf payload five-bar",
+        lambda p: ["urdf", "--robot", "five-bar", "--payload", "1"],
+        "no platform",
+    ),
+    ("urdf all without out", lambda p: ["urdf", "--robot", "all"], "needs --out"),
+    (
+        "simulate into the package",
+        lambda p: ["simulate", "--duration", "0.01", "--out", ROOT / "planar_pm" / "x"],
+        "inside the installed package",
+    ),
+]
+
+
+@pytest.mark.parametrize(("label", "argv", "pattern"), CLI, ids=[c[0] for c in CLI])
+def test_cli_faults_exit_2_with_one_line(label, argv, pattern, tmp_path, capsys):
+    (tmp_path / "f").write_text("a file [")
+    code, err = _cli(argv(tmp_path), capsys)
+    assert code == 2, (label, err)
+    assert err.startswith("planar-pm: error:") and pattern in err, err
+    assert "Traceback" not in err and err.count("\n") <= 2
+    assert not (ROOT / "planar_pm" / "x").exists()
+
+
+def test_cli_interrupt_saves_the_partial_run_and_exits_130(tmp_path, capsys, monkeypatch):
+    from planar_pm.control.ctc import CTC
+
+    step = CTC.step
+
+    def interrupted(self, t, q_a, qd_a, ref):
+        if t >= 0.05:
+            raise KeyboardInterrupt
+        return step(self, t, q_a, qd_a, ref)
+
+    monkeypatch.setattr(CTC, "step", interrupted)
+    argv = ["simulate", "--controller", "ctc", "--duration", "1", "--out", tmp_path, "--no-figures"]
+    code, err = _cli(argv, capsys)
+    assert code == 130 and "interrupted; partial result written" in err
+    res = pp.SimResult.load(tmp_path / "ctc.npz")
+    assert res.status == "interrupted" and len(res) == 50  # t = 0 .. 0.049 s
+    assert "CTC is partial** (interrupted)" in (tmp_path / "metrics.md").read_text()
+    # paper: Ctrl-C stops the whole command (no SCTC, no ASCTC after it)
+    argv = [
+        "paper",
+        "--preset",
+        "paper",
+        "--duration",
+        "1",
+        "--out",
+        tmp_path / "p",
+        "--no-figures",
+    ]
+    code, err = _cli([*argv, "--no-replay"], capsys)
+    assert code == 130
+    assert sorted(f.name for f in (tmp_path / "p" / "paper").glob("*.npz")) == ["ctc.npz"]
+
+
+def test_cli_diverged_run_saves_its_partial_result(tmp_path, capsys):
+    argv = [
+        "simulate",
+        "--controller",
+        "ctc",
+        "--set",
+        "controller_params.Kp=1e9",
+        "--duration",
+        "1",
+    ]
+    code, err = _cli([*argv, "--out", tmp_path, "--no-figures"], capsys)
+    assert code == 2 and "planar-pm: error: simulation stopped" in err
+    res = pp.SimResult.load(tmp_path / "ctc.npz")
+    assert res.status == "failed" and 0 < len(res) < 1001
+    assert "partial** (failed)" in (tmp_path / "metrics.md").read_text()

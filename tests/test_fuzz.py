@@ -28,6 +28,14 @@ def _plant():
     return pp.Plant(R3)
 
 
+def _write(name: str, text: str) -> Path:
+    import tempfile
+
+    path = Path(tempfile.mkdtemp(prefix="planar_pm_fuzz_")) / name
+    path.write_text(text)
+    return path
+
+
 LIBRARY = [
     # simulate
     (
@@ -356,6 +364,50 @@ LIBRARY = [
         "mass",
     ),
     (
+        "RobotParams coincident bases",
+        lambda: pp.RobotParams.paper().replace(base=((0, 0), (0, 0), (0.5, 0.8))),
+        pp.InvalidParametersError,
+        "coincide",
+    ),
+    (
+        "RobotParams legs too short",
+        lambda: pp.RobotParams.paper().replace(l1=0.05, l2=0.05, lc1=0.01, lc2=0.01),
+        pp.InvalidParametersError,
+        "can never hold one platform",
+    ),
+    (
+        "analytic q_a for q",
+        lambda: R3.analytic.active_dynamics(QA, np.zeros(3)),
+        pp.InvalidInputError,
+        "use Robot.active_dynamics",
+    ),
+    (
+        "analytic qd_a shape",
+        lambda: R3.analytic.active_dynamics(R3.configuration(QA, X0), np.zeros(2)),
+        pp.InvalidInputError,
+        "qd_a",
+    ),
+    (
+        "Robot.from_urdf not XML",
+        lambda: pp.Robot.from_urdf(_write("bad.urdf", "hello")),
+        pp.UrdfError,
+        "not XML",
+    ),
+    (
+        "Robot.from_urdf truncated",
+        lambda: pp.Robot.from_urdf(
+            _write("t.urdf", (ROOT / "urdf" / "planar_3rrr.urdf").read_text()[:5000])
+        ),
+        pp.UrdfError,
+        "not XML",
+    ),
+    (
+        "load_robot not a URDF",
+        lambda: pp.load_robot(_write("s.urdf", "<sdf/>"), loops=ROOT / "urdf" / "five_bar.yaml"),
+        pp.UrdfError,
+        "root element is <sdf>",
+    ),
+    (
         "LoopDeclaration text int",
         lambda: pp.LoopDeclaration.from_yaml_text(5),
         pp.MechanismError,
@@ -576,3 +628,51 @@ def test_cli_diverged_run_saves_its_partial_result(tmp_path, capsys):
     res = pp.SimResult.load(tmp_path / "ctc.npz")
     assert res.status == "failed" and 0 < len(res) < 1001
     assert "partial** (failed)" in (tmp_path / "metrics.md").read_text()
+
+
+def test_scalar_constant_and_broken_trajectories():
+    class Scalar:  # written for a scalar t, as one naturally does
+        def position(self, t):
+            return [0.49 + 0.03 * math.cos(t), 0.37 + 0.03 * math.sin(t), math.pi / 2]
+
+        def velocity(self, t):
+            return [-0.03 * math.sin(t), 0.03 * math.cos(t), 0.0]
+
+        def acceleration(self, t):
+            return [-0.03 * math.cos(t), -0.03 * math.sin(t), 0.0]
+
+    class Constant:  # one pose for any t, array or not
+        def position(self, t):
+            return np.array([0.5, 0.3, 0.1])
+
+        def velocity(self, t):
+            return np.zeros(3)
+
+        def acceleration(self, t):
+            return np.zeros(3)
+
+    class NaNMidway(Constant):
+        def position(self, t):
+            return np.array([0.5, 0.3, math.nan if 0.4 < t < 0.6 else 0.1])
+
+    t = np.linspace(0.0, 1.0, 11)
+    tab = pp.JointReference(R3, Scalar()).tabulate(t)
+    np.testing.assert_allclose(tab.X[:, 0], 0.49 + 0.03 * np.cos(t))
+    assert pp.JointReference(R3, Constant()).tabulate(t).q.shape == (11, 3)
+    with pytest.raises(pp.InvalidInputError, match=r"position\(t\) is not finite at t = 0.5 s"):
+        pp.JointReference(R3, NaNMidway()).tabulate(t)
+
+
+def test_metrics_say_what_the_settings_changed(tmp_path, capsys):
+    argv = [
+        "simulate",
+        "--controller",
+        "ctc",
+        "--set",
+        "trajectory.radius=0.02",
+        "--duration",
+        "0.05",
+    ]
+    assert cli.main([*argv, "--out", str(tmp_path), "--no-figures"]) == 0
+    head = (tmp_path / "metrics.md").read_text().splitlines()[0]
+    assert "(changed: duration, trajectory.radius)" in head

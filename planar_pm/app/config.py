@@ -247,7 +247,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
             "plant", "settings", f"{robot} is a robot from files: no parameters to scale"
         )
     if "plant.mass_scale" in settings:
-        plant_params = plant_params.with_scaled_links(settings["plant.mass_scale"])
+        plant_params = plant_params.with_scaled_masses(settings["plant.mass_scale"])
     if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:
         if not hasattr(plant_params, "with_payload"):
             raise ConfigError(
@@ -268,9 +268,12 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
                 "settings",
                 f"not a parameter of {controller}. Available: {', '.join(sorted(allowed))}",
             )
+    changed = sorted(k for k in settings if k not in ("preset", "robot", "loops", "controller"))
+    description = base.description + (f" (changed: {', '.join(changed)})" if changed else "")
     p = replace(
         base,
         name=settings.get("preset", base.name),
+        description=description,
         robot=robot,
         trajectory=trajectory,
         duration=settings.get("duration", base.duration),

@@ -118,7 +118,7 @@ def presets() -> dict[str, Preset]:
         "model_error",
         "model error: +2 kg payload, links +20 %, friction eq. 63; ASCTC mu = eta = 2000",
         Circle.paper(),
-        plant_params=RobotParams.paper().with_scaled_links(1.2).with_payload(2.0, 0.02),
+        plant_params=RobotParams.paper().with_scaled_masses(1.2).with_payload(2.0, 0.02),
         controller_kwargs={"asctc": {"mu": 2000.0, "eta": 2000.0}},
     )
     return {p.name: p for p in (paper, authors, model_error)}

@@ -483,6 +483,7 @@ class ParallelRobot:
                 "loops", loops, "expected a loop file path or a LoopDeclaration"
             )
         text = path.read_text(encoding="utf-8")
+        _check_urdf_xml(text, str(path))
         try:
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
@@ -502,6 +503,7 @@ class ParallelRobot:
             raise InvalidInputError("loops", loops, "expected loop YAML text or a LoopDeclaration")
         if not isinstance(text, str):
             raise InvalidInputError("text", text, "expected the URDF's text")
+        _check_urdf_xml(text, "<text>")
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
@@ -1333,6 +1335,22 @@ class ParallelRobot:
         )
         assert st.v is not None
         return st.q, st.v
+
+
+def _check_urdf_xml(text: str, source: str) -> None:
+    """Raise :class:`planar_pm.UrdfError` unless ``text`` is XML with a ``<robot>`` root.
+
+    Checked before Pinocchio, whose parser prints to stderr and says only
+    that the file "does not contain a valid URDF model".
+    """
+    from lxml import etree
+
+    try:
+        root = etree.fromstring(text.encode("utf-8"))
+    except etree.XMLSyntaxError as exc:
+        raise UrdfError(source, f"not XML: {exc}") from None
+    if root.tag != "robot":
+        raise UrdfError(source, f"not a URDF: the root element is <{root.tag}>, not <robot>")
 
 
 def _positive(name: str, value: object, allow_zero: bool = False) -> float:

@@ -207,7 +207,7 @@ class FiveBarParams:
         """Mass of the whole linkage [kg]."""
         return 2.0 * (self.m1 + self.m2)
 
-    def with_scaled_links(self, factor: float) -> FiveBarParams:
+    def with_scaled_masses(self, factor: float) -> FiveBarParams:
         """A copy with every link's mass and inertia times ``factor`` (> 0)."""
         if not (math.isfinite(factor) and factor > 0.0):
             raise InvalidParametersError("factor", factor, "must be > 0 and finite")

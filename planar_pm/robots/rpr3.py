@@ -250,7 +250,7 @@ class RPR3Params:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
-    def with_scaled_links(self, factor: float) -> RPR3Params:
+    def with_scaled_masses(self, factor: float) -> RPR3Params:
         """A copy with the cylinders' and pistons' masses and inertias times ``factor`` (> 0)."""
         if not (math.isfinite(factor) and factor > 0.0):
             raise InvalidParametersError("factor", factor, "must be > 0 and finite")

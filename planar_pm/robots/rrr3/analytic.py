@@ -121,6 +121,13 @@ class AnalyticDynamics:
     bias: np.ndarray
 
 
+def _array(value: object, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "not numeric") from None
+
+
 def _diag_mul(d: np.ndarray, A: np.ndarray) -> np.ndarray:
     """``diag(d) @ A`` for batches: d (N, 3), A (N, 3, k)."""
     return d[..., :, None] * A
@@ -347,8 +354,19 @@ class AnalyticModel:
                 ``J_oz`` singular (parallel singularity).
         """
         errata = errata_set(printed)
-        q = np.asarray(q, dtype=float)
-        qd_a = np.asarray(qd_a, dtype=float)
+        q = _array(q, "q")
+        qd_a = _array(qd_a, "qd_a")
+        if q.shape[-1:] != (9,):
+            raise InvalidInputError(
+                "q",
+                q,
+                f"expected the full configuration [q_a, q_p, X] (9,) or (N, 9), paper order, got "
+                f"shape {q.shape}; for (q_a, qd_a) use Robot.active_dynamics",
+            )
+        if qd_a.shape != q.shape[:-1] + (3,):
+            raise InvalidInputError(
+                "qd_a", qd_a, f"expected shape {q.shape[:-1] + (3,)} to go with q {q.shape}"
+            )
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return self._active_dynamics(q, qd_a, errata, nan_ok)
 

@@ -135,6 +135,22 @@ class RobotParams:
         for leg, v in enumerate(self.psi):
             if not math.isfinite(v):
                 raise InvalidParametersError("psi", self.psi, f"must be finite (leg {leg + 1})")
+        for i in range(3):
+            for j in range(i + 1, 3):
+                d = math.dist(base[i], base[j])
+                if d < 1e-9:
+                    raise InvalidParametersError(
+                        "base", self.base, f"base points A{i + 1} and A{j + 1} coincide"
+                    )
+                # C_i and C_j lie within l3_i + l3_j of each other on one platform
+                reach = sum(self.l1[k] + self.l2[k] + self.l3[k] for k in (i, j))
+                if d > reach:
+                    raise InvalidParametersError(
+                        "l1",
+                        self.l1,
+                        f"legs {i + 1} and {j + 1} can never hold one platform: their bases "
+                        f"are {d:.6g} m apart, more than l1 + l2 + l3 of both ({reach:.6g} m)",
+                    )
 
     @classmethod
     def paper(cls) -> RobotParams:
@@ -199,8 +215,10 @@ class RobotParams:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
-    def with_scaled_links(self, factor: float) -> RobotParams:
+    def with_scaled_masses(self, factor: float) -> RobotParams:
         """Return a copy with every link's mass and inertia times ``factor`` (> 0).
+
+        Lengths and centres of mass are unchanged (the platform too).
 
         A simple model error: the plant's links heavier (or lighter) than the
         controller's model.
@@ -213,6 +231,18 @@ class RobotParams:
             I1=tuple(factor * i for i in self.I1),
             I2=tuple(factor * i for i in self.I2),
         )
+
+    def with_scaled_links(self, factor: float) -> RobotParams:
+        """Deprecated: :meth:`with_scaled_masses` (the name said lengths; it never scaled them)."""
+        import warnings
+
+        warnings.warn(
+            "RobotParams.with_scaled_links is deprecated; use with_scaled_masses "
+            "(masses and inertias; lengths are unchanged)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.with_scaled_masses(factor)
 
     # -- numpy views used by the kinematics (computed once) ---------------
 

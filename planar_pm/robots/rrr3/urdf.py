@@ -311,10 +311,22 @@ def read_params(path: str | Path) -> RobotParams:
     path = Path(path)
     if not path.is_file():
         raise UrdfError(str(path), "no such file")
+    from lxml import etree
+
+    try:  # XML first: yourdfpy reports a non-XML file as "NoneType" and prints to stderr
+        root = etree.parse(str(path)).getroot()
+    except (etree.XMLSyntaxError, OSError) as exc:
+        raise UrdfError(str(path), f"not XML: {exc}") from None
+    if root.tag != "robot":
+        raise UrdfError(str(path), f"not a URDF: the root element is <{root.tag}>, not <robot>")
+    import contextlib
+    import io
+
     try:
-        urdf = yourdfpy.URDF.load(
-            str(path), build_scene_graph=False, load_meshes=False, filename_handler=lambda n: n
-        )
+        with contextlib.redirect_stderr(io.StringIO()):
+            urdf = yourdfpy.URDF.load(
+                str(path), build_scene_graph=False, load_meshes=False, filename_handler=lambda n: n
+            )
     except Exception as exc:  # yourdfpy and lxml raise many kinds
         raise UrdfError(str(path), f"cannot parse: {exc}") from exc
     robot = urdf.robot

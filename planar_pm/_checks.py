@@ -50,3 +50,23 @@ def as_modes(modes: object) -> np.ndarray:
             f"(the other branch), got {modes!r}",
         )
     return arr
+
+
+def as_number(
+    value: object, name: str, *, minimum: float | None = None, strict: bool = False
+) -> float:
+    """``value`` as a finite float (not a bool), at least ``minimum`` (above it if ``strict``).
+
+    Raises:
+        InvalidParametersError: Not a finite number, or out of range (the name says which).
+    """
+    from planar_pm.errors import InvalidParametersError
+
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidParametersError(name, value, "expected a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise InvalidParametersError(name, value, "must be finite")
+    if minimum is not None and (v < minimum or (strict and v == minimum)):
+        raise InvalidParametersError(name, value, f"must be {'>' if strict else '>='} {minimum:g}")
+    return v

@@ -676,3 +676,83 @@ def test_metrics_say_what_the_settings_changed(tmp_path, capsys):
     assert cli.main([*argv, "--out", str(tmp_path), "--no-figures"]) == 0
     head = (tmp_path / "metrics.md").read_text().splitlines()[0]
     assert "(changed: duration, trajectory.radius)" in head
+
+
+# -- every entry point x every kind of bad value: the library's error or a result ----------
+
+RP = pp.load_robot("3-RPR")
+BAD_VALUES = [None, "x", True, math.nan, [1.0], np.zeros((2, 2)), -1.0, object()]
+SWEEP = {
+    "R3.inverse_kinematics": lambda v: R3.inverse_kinematics(v),
+    "R3.forward_kinematics": lambda v: R3.forward_kinematics(v),
+    "R3.configuration": lambda v: R3.configuration(v),
+    "R3.jacobians": lambda v: R3.jacobians(v),
+    "R3.singularity_measures": lambda v: R3.singularity_measures(v),
+    "R3.check_pose": lambda v: R3.check_pose(v),
+    "R3.in_workspace": lambda v: R3.in_workspace(v),
+    "R3.reach_margin": lambda v: R3.reach_margin(v),
+    "R3.passive_angles": lambda v: R3.passive_angles(v, X0),
+    "R3.velocity_map": lambda v: R3.velocity_map(v),
+    "R3.constraint_drift": lambda v: R3.constraint_drift(v, np.zeros(9)),
+    "R3.open_chain_dynamics": lambda v: R3.open_chain_dynamics(v, np.zeros(9)),
+    "R3.active_dynamics": lambda v: R3.active_dynamics(v, [0, 0, 0]),
+    "R3.projected_dynamics": lambda v: R3.projected_dynamics(v, [0, 0, 0]),
+    "R3.kinetic_energy": lambda v: R3.kinetic_energy(QA, v),
+    "R3.assemble": lambda v: R3.assemble(v),
+    "R3.jacobian_oz_rate": lambda v: R3.jacobian_oz_rate(R3.configuration(QA, X0), v),
+    "FB.inverse_kinematics": lambda v: FB.inverse_kinematics(v),
+    "FB.forward_kinematics": lambda v: FB.forward_kinematics(v),
+    "FB.state": lambda v: FB.state(v),
+    "FB.state_at": lambda v: FB.state_at(v),
+    "FB.singularity_margins": lambda v: FB.singularity_margins(v),
+    "FB.task_velocity_map": lambda v: FB.task_velocity_map(v),
+    "FB.in_workspace": lambda v: FB.in_workspace(v),
+    "FB.home guess": lambda v: FB.full_configuration(FB.inverse_kinematics(FB.home_pose), guess=v),
+    "RP.inverse_kinematics": lambda v: RP.inverse_kinematics(v),
+    "RP.forward_kinematics": lambda v: RP.forward_kinematics(v),
+    "Friction": lambda v: pp.Friction(v),
+    "Friction.torque": lambda v: pp.Friction().torque(v),
+    "StepDisturbance": lambda v: pp.StepDisturbance(v)(1.0),
+    "ConstantDisturbance": lambda v: pp.ConstantDisturbance(v)(1.0),
+    "Circle center": lambda v: pp.Circle(center=v),
+    "Circle omega": lambda v: pp.Circle(omega=v),
+    "Quintic": lambda v: pp.Quintic(start=v, end=(0, 0, 0), duration=1.0),
+    "Line duration": lambda v: pp.Line(start=(0, 0, 0), end=(1, 0, 0), duration=v),
+    "JointReference.check": lambda v: pp.JointReference(R3, pp.Circle.paper()).check(v),
+    "OpenLoop": lambda v: pp.simulate(pp.Plant(R3), pp.OpenLoop(v), None, 0.005, X0=X0),
+    "Plant.reset": lambda v: pp.Plant(R3).reset(v),
+    "Plant.step dt": lambda v: (lambda p: (p.reset(X0), p.step([0, 0, 0], v)))(pp.Plant(R3)),
+    "SimResult.load": lambda v: pp.SimResult.load(v),
+    "RobotParams.with_payload": lambda v: pp.RobotParams.paper().with_payload(v),
+    "RobotParams.with_scaled_masses": lambda v: pp.RobotParams.paper().with_scaled_masses(v),
+    "Robot.from_params": lambda v: pp.Robot.from_params(v),
+    "ConstrainedDynamics": lambda v: pp.ConstrainedDynamics(v),
+    "simulate Xdot0": lambda v: pp.simulate(
+        pp.Plant(R3), pp.OpenLoop(), None, 0.005, X0=X0, Xdot0=v
+    ),
+    "simulate meta": lambda v: pp.simulate(pp.Plant(R3), pp.OpenLoop(), None, 0.005, X0=X0, meta=v),
+    "simulate progress": lambda v: pp.simulate(
+        pp.Plant(R3), pp.OpenLoop(), None, 0.005, X0=X0, progress=v
+    ),
+    "ASCTC centers": lambda v: pp.ASCTC(R3, centers=v),
+    "ASCTC w0": lambda v: pp.ASCTC(R3, w0=v),
+    "SCTC sigma": lambda v: pp.SCTC(R3, sigma=v),
+    "CTC dt": lambda v: pp.CTC(R3, dt=v),
+    "LoopDeclaration.from_yaml": lambda v: pp.LoopDeclaration.from_yaml(v),
+    "robot_from_spec": lambda v: pp.robot_from_spec({"kind": "five-bar", "params": v}),
+}
+
+
+@pytest.mark.parametrize("entry", sorted(SWEEP))
+def test_bad_values_at_every_entry_point_raise_library_errors(entry):
+    """Each bad value either works (some are valid for some entries) or raises a
+    PlanarPMError; never a raw TypeError/AttributeError/IndexError/ValueError."""
+    raw = []
+    for value in BAD_VALUES:
+        try:
+            SWEEP[entry](value)
+        except pp.PlanarPMError:
+            pass
+        except Exception as exc:  # what this test is looking for
+            raw.append(f"{value!r:.30}: {type(exc).__name__}: {exc}")
+    assert not raw, "\n".join(raw)

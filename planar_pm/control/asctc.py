@@ -89,6 +89,10 @@ class ASCTC(SCTC):
             raise InvalidParametersError("robot", robot, "expected a planar_pm robot")
         d = robot.defaults
         n = robot.n_active
+        from planar_pm._checks import as_number
+
+        if w0 is not None:
+            w0 = as_number(w0, "w0")
         self.rbf = RBFBank(
             centers=grid_centers(d.rbf_grid) if centers is None else centers,
             width=d.rbf_width if width is None else width,

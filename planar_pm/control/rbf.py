@@ -43,7 +43,12 @@ class RBFBank:
         n: int = 3,
         w0: float = 0.01,
     ) -> None:
-        c = grid_centers() if centers is None else np.asarray(centers, dtype=float)
+        try:
+            c = grid_centers() if centers is None else np.asarray(centers, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidParametersError(
+                "centers", centers, "expected a finite (L, d) array"
+            ) from None
         if c.ndim != 2 or c.shape[0] < 1 or not np.isfinite(c).all():
             raise InvalidParametersError("centers", centers, "expected a finite (L, d) array")
         self.centers = c

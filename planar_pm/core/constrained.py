@@ -38,6 +38,10 @@ class ConstrainedDynamics:
         mu: float = 1e-10,
         max_iter: int = 100,
     ) -> None:
+        if not isinstance(robot, ParallelRobot):
+            from planar_pm.errors import InvalidInputError
+
+            raise InvalidInputError("robot", robot, "expected a planar_pm robot")
         model = robot.model
         self.robot = robot
         self.model = model

@@ -139,6 +139,8 @@ class LoopDeclaration:
         Raises:
             MechanismError: Missing or unreadable file, or malformed content.
         """
+        if not isinstance(path, (str, Path)):
+            raise MechanismError(repr(path), "expected the loop file's path")
         path = Path(path)
         if not path.is_file():
             raise MechanismError(str(path), "no such loop file")

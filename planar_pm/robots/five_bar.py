@@ -209,8 +209,9 @@ class FiveBarParams:
 
     def with_scaled_masses(self, factor: float) -> FiveBarParams:
         """A copy with every link's mass and inertia times ``factor`` (> 0)."""
-        if not (math.isfinite(factor) and factor > 0.0):
-            raise InvalidParametersError("factor", factor, "must be > 0 and finite")
+        from planar_pm._checks import as_number
+
+        factor = as_number(factor, "factor", minimum=0.0, strict=True)
         return self.replace(
             m1=factor * self.m1, m2=factor * self.m2, I1=factor * self.I1, I2=factor * self.I2
         )

@@ -245,15 +245,19 @@ class RPR3Params:
 
     def with_payload(self, mass: float, inertia: float = 0.0) -> RPR3Params:
         """A copy with a payload at the platform centre ``P`` [kg, kg m^2], both >= 0."""
+        from planar_pm._checks import as_number
+
+        mass, inertia = as_number(mass, "mass"), as_number(inertia, "inertia")
         for name, v in (("mass", mass), ("inertia", inertia)):
-            if not (math.isfinite(v) and v >= 0.0):
+            if v < 0.0:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
     def with_scaled_masses(self, factor: float) -> RPR3Params:
         """A copy with the cylinders' and pistons' masses and inertias times ``factor`` (> 0)."""
-        if not (math.isfinite(factor) and factor > 0.0):
-            raise InvalidParametersError("factor", factor, "must be > 0 and finite")
+        from planar_pm._checks import as_number
+
+        factor = as_number(factor, "factor", minimum=0.0, strict=True)
         return self.replace(
             cylinder_mass=factor * self.cylinder_mass,
             cylinder_inertia=factor * self.cylinder_inertia,

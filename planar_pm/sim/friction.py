@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planar_pm.errors import InvalidParametersError
+from planar_pm.errors import InvalidInputError, InvalidParametersError
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,13 @@ class Friction:
 
     def torque(self, qd_a: np.ndarray) -> np.ndarray:
         """Friction ``F_a`` (n_a,) [N m or N] at joint rates ``qd_a`` [rad/s or m/s]."""
-        return np.array([self.scalar(float(w)) for w in np.asarray(qd_a, dtype=float)])
+        try:
+            qd = np.asarray(qd_a, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InvalidInputError("qd_a", qd_a, "not numeric") from None
+        if not np.isfinite(qd).all():
+            raise InvalidInputError("qd_a", qd_a, "must be finite")
+        return np.array([self.scalar(w) for w in qd.tolist()])
 
     def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
         """``F_o`` of eq. 17 for the 3-RRR (9,), paper order: friction at the active joints only."""

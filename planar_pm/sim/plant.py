@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from planar_pm._checks import as_vector
+from planar_pm._checks import as_number, as_vector
 from planar_pm.core.constrained import ConstrainedDynamics
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import (
@@ -74,6 +74,11 @@ class StepDisturbance:
     t0: float = 0.5
     torque: tuple[float, ...] = (0.001, 0.001, 0.001)
 
+    def __post_init__(self) -> None:
+        """Validate."""
+        object.__setattr__(self, "t0", as_number(self.t0, "t0"))
+        object.__setattr__(self, "torque", _efforts(self.torque))
+
     def __call__(self, t: float) -> np.ndarray:
         """``d_a(t)`` (n_a,)."""
         return np.array(self.torque) if t >= self.t0 else np.zeros(len(self.torque))
@@ -85,9 +90,26 @@ class ConstantDisturbance:
 
     torque: tuple[float, ...] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        """Validate."""
+        object.__setattr__(self, "torque", _efforts(self.torque))
+
     def __call__(self, t: float) -> np.ndarray:
         """``d_a(t)`` (n_a,)."""
         return np.array(self.torque)
+
+
+def _efforts(value: object) -> tuple[float, ...]:
+    """A disturbance's efforts as a tuple of finite floats."""
+    try:
+        arr = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidParametersError(
+            "torque", value, "expected one number per actuated joint"
+        ) from None
+    if arr.size == 0 or not np.isfinite(arr).all():
+        raise InvalidParametersError("torque", value, "expected finite numbers, one per joint")
+    return tuple(float(x) for x in arr)
 
 
 class Plant:
@@ -294,6 +316,7 @@ class Plant:
             SimulationError: Non-finite state, or the loop came apart.
         """
         tau = self.applied_torque(as_vector(tau_a, self.n_active, "tau_a"))
+        dt = as_number(dt, "dt", minimum=0.0, strict=True)
         self.last_applied = tau
         q, v, t = self.q, self.v, self.t
         f = self.acceleration

@@ -159,6 +159,8 @@ class SimResult:
         Raises:
             ResultFileError: Missing, unreadable, truncated, or not a SimResult.
         """
+        if not isinstance(path, (str, Path)):
+            raise InvalidInputError("path", path, "expected a file path")
         path = Path(path)
         if not path.is_file():
             raise ResultFileError(str(path), "no such file")
@@ -301,6 +303,8 @@ def simulate(
         raise InvalidParametersError(
             "duration", duration, f"shorter than one controller period ({dt} s): nothing to run"
         )
+    if meta is not None and not isinstance(meta, dict):
+        raise InvalidInputError("meta", meta, "expected a dict of extra record entries")
     if n > MAX_PERIODS:
         raise InvalidParametersError(
             "duration",

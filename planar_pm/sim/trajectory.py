@@ -24,7 +24,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from planar_pm._checks import as_vector
+from planar_pm._checks import as_number, as_vector
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
@@ -80,16 +80,17 @@ class Circle:
 
     def __post_init__(self) -> None:
         """Validate."""
-        c = np.asarray(self.center, dtype=float)
+        try:
+            c = np.asarray(self.center, dtype=float)
+        except (TypeError, ValueError):
+            c = np.full(1, np.nan)
         if c.shape != (2,) or not np.isfinite(c).all():
             raise InvalidParametersError("center", self.center, "expected a finite (x, y)")
-        if not (math.isfinite(self.radius) and self.radius > 0):
-            raise InvalidParametersError("radius", self.radius, "must be > 0 and finite")
+        as_number(self.radius, "radius", minimum=0.0, strict=True)
         for name in ("omega", "phi", "phase"):
             if name == "phi" and self.phi is None:
                 continue
-            if not math.isfinite(getattr(self, name)):
-                raise InvalidParametersError(name, getattr(self, name), "must be finite")
+            as_number(getattr(self, name), name)
 
     @classmethod
     def paper(cls) -> Circle:
@@ -132,8 +133,7 @@ def _pose_pair(start: object, end: object, duration: float) -> tuple[np.ndarray,
     if n not in (2, 3):
         raise InvalidParametersError("start", start, "expected a task pose of 2 or 3 numbers")
     a, b = as_vector(start, n, "start"), as_vector(end, n, "end")
-    if not (math.isfinite(duration) and duration > 0):
-        raise InvalidParametersError("duration", duration, "must be > 0 and finite")
+    as_number(duration, "duration", minimum=0.0, strict=True)
     return a, b
 
 
@@ -461,5 +461,9 @@ class JointReference:
         Raises:
             ReferencePathError: With the first failing time, pose and leg.
         """
+        duration = as_number(duration, "duration", minimum=0.0, strict=True)
+        dt = as_number(dt, "dt", minimum=0.0, strict=True)
         n = int(round(duration / dt))
-        self.tabulate(t0 + dt * np.arange(n + 1), check=True)
+        if n > 100_000_000:
+            raise InvalidParametersError("duration", duration, f"{n} samples: check a shorter span")
+        self.tabulate(as_number(t0, "t0") + dt * np.arange(n + 1), check=True)

@@ -210,8 +210,11 @@ class RobotParams:
             mass: Payload mass [kg], >= 0.
             inertia: Payload moment of inertia about ``P`` [kg m^2], >= 0.
         """
+        from planar_pm._checks import as_number
+
+        mass, inertia = as_number(mass, "mass"), as_number(inertia, "inertia")
         for name, v in (("mass", mass), ("inertia", inertia)):
-            if not (math.isfinite(v) and v >= 0.0):
+            if v < 0.0:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
@@ -223,8 +226,9 @@ class RobotParams:
         A simple model error: the plant's links heavier (or lighter) than the
         controller's model.
         """
-        if not (math.isfinite(factor) and factor > 0.0):
-            raise InvalidParametersError("factor", factor, "must be > 0 and finite")
+        from planar_pm._checks import as_number
+
+        factor = as_number(factor, "factor", minimum=0.0, strict=True)
         return self.replace(
             m1=tuple(factor * m for m in self.m1),
             m2=tuple(factor * m for m in self.m2),

@@ -220,6 +220,8 @@ class Robot(ParallelRobot):
         Use it for model error: the plant's true robot and the controller's
         nominal one are two parameter sets.
         """
+        if not isinstance(params, RobotParams):
+            raise InvalidInputError("params", params, "expected planar_pm.RobotParams")
         text = generate_urdf_text(params)
         model = pin.buildModelFromXML(text)
         return cls(model, params, urdf_text=text)

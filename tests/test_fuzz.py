@@ -570,6 +570,25 @@ CLI = [
 ]
 
 
+CLI += [
+    (
+        "urdf into the package",
+        lambda p: ["urdf", "--robot", "3-RPR", "--out", ROOT / "planar_pm" / "x" / "r.urdf"],
+        "inside the installed package",
+    ),
+    (
+        "urdf all onto a file",
+        lambda p: ["urdf", "--robot", "all", "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "replay html into the package",
+        lambda p: ["replay", p / "f", "--html", ROOT / "planar_pm" / "r.html"],
+        "inside the installed package",
+    ),
+]
+
+
 @pytest.mark.parametrize(("label", "argv", "pattern"), CLI, ids=[c[0] for c in CLI])
 def test_cli_faults_exit_2_with_one_line(label, argv, pattern, tmp_path, capsys):
     (tmp_path / "f").write_text("a file [")

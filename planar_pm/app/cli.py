@@ -337,6 +337,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     if args.html and Path(args.html).is_dir():
         raise ConfigError("--html", "command line", f"{args.html} is a folder; give a file name")
+    if args.html:
+        _check_out_dir(Path(args.html).parent, "--html")
     results = load_results(args.runs)
     fallback = _robot(args.robot, args.loops) if args.robot is not None else None
     robot = _recorded_robot(results, fallback)
@@ -371,11 +373,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     if args.robot == "all":
         if args.out is None or args.payload:
             raise ConfigError("--robot", "command line", "all needs --out DIR and no --payload")
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise ConfigError(
-                "--out", "command line", f"{out} is a file; --robot all needs a folder"
-            )
+        out = _check_out_dir(args.out)
         for kind in KINDS:
             written = write_kind_files(kind, out / kind_file_name(kind))
             print(f"{kind}: wrote " + ", ".join(str(w) for w in written))
@@ -399,6 +397,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.is_dir():
         raise ConfigError("--out", "command line", f"{out} is a directory, not a .urdf file")
+    _check_out_dir(out.parent)
     written = write_kind_files(kind, out, params)
     print("wrote " + ", ".join(str(w) for w in written))
     return 0

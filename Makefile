@@ -12,7 +12,7 @@ OUT    ?= out
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev,viz]"
+	$(PY) -m pip install --quiet -e ".[dev,viz,study]"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -403,6 +403,59 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study_run(args: argparse.Namespace) -> int:
+    """Run (or resume) a study into its folder."""
+    from planar_pm import study as st
+
+    out = _check_out_dir(args.out)
+    if isinstance(args.workers, int) and args.workers < 1:
+        raise ConfigError("--workers", "command line", "expected an integer >= 1")
+    s = st.Study.from_toml(args.study)
+    bar = None
+    if args.progress or (args.progress is None and sys.stderr.isatty()):
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(st.configs(s)), unit="run", file=sys.stderr)
+
+    def progress(done: int, total: int, failed: int) -> None:
+        if bar is not None:
+            bar.n = done
+            bar.set_postfix(failed=failed)
+            bar.refresh()
+
+    t0 = time.perf_counter()
+    try:
+        counts = st.run_study(
+            s, out, workers=args.workers, force=args.force, traces=args.traces, progress=progress
+        )
+    except KeyboardInterrupt:
+        raise _Interrupted(
+            f"interrupted; {len(st.done_hashes(out))} finished runs are in {out} "
+            "(run again to resume)"
+        ) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    print(
+        f"{counts['run']} runs in {wall:.1f} s ({counts['skipped']} done before, "
+        f"{counts['failed']} failed) of {counts['total']}; rows in {out / 'runs'}"
+    )
+    print(st.report(out))
+    return 0
+
+
+def cmd_study_report(args: argparse.Namespace) -> int:
+    """Merge a study's rows and print the summary."""
+    from planar_pm import study as st
+
+    out = Path(args.out)
+    if not (out / "study.json").is_file():
+        raise ConfigError("DIR", str(out), "not a study folder (no study.json)")
+    print(st.report(out, metric=args.metric))
+    return 0
+
+
 def _robot_options(p: argparse.ArgumentParser, what: str) -> None:
     kinds = ", ".join(KINDS)
     p.add_argument("--robot", help=f"{kinds}, or a URDF of the open chain ({what})")
@@ -521,6 +574,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser(
+        "study",
+        help="studies: many runs over a design (grid, Monte Carlo), resumable",
+        description="Run a study (a base configuration and a design over its keys, TOML; "
+        "see planar_pm.study) into a folder, one Parquet row per finished run, resumable; "
+        "or report a study folder.",
+    )
+    ssub = p.add_subparsers(dest="study_command", required=True)
+    q = ssub.add_parser("run", help="run or resume a study")
+    q.add_argument("study", help="the study file (TOML)")
+    q.add_argument("--out", required=True, help="the study folder")
+    q.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    q.add_argument("--force", action="store_true", help="reuse a folder of another study")
+    q.add_argument("--traces", action="store_true", help="also save every run's .npz")
+    q.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
+    q.set_defaults(func=cmd_study_run)
+    q = ssub.add_parser("report", help="merge a study's rows: results.parquet, summary.md")
+    q.add_argument("out", help="the study folder")
+    q.add_argument("--metric", default="late_joint_rms", help="the metric to summarise")
+    q.set_defaults(func=cmd_study_report)
 
     p = sub.add_parser("info", help="structure, kinematics round trip, loop closure on a path")
     _robot_options(p, "default: the paper's 3-RRR")

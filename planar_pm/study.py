@@ -1,0 +1,590 @@
+"""Studies: many runs over a design of the run configuration, one row each, resumable.
+
+A study is a base run configuration (the keys of ``planar-pm simulate``:
+robot, preset, controller parameters, trajectory, plant, duration) and a
+design over named keys of it, written as TOML::
+
+    name = "asctc-vs-sctc"
+    [base]                                  # any key of planar-pm simulate
+    preset = "paper"
+    duration = 8.0
+    [design]
+    controllers = ["sctc", "asctc"]         # paired: every sample runs each
+    replicates = 1                          # seeds per sample (run["seed"])
+    seed = 2026                             # the master seed
+    samples = 20                            # random samples (with [design.random])
+    [design.grid]                           # cartesian product
+    "plant.payload_mass" = [0.0, 1.0, 2.0]
+    [design.random]                         # one draw per sample
+    "plant.mass_scale" = {dist = "uniform", low = 1.0, high = 1.3}
+    "controller_params.mu" = {dist = "loguniform", low = 1e-3, high = 1e4}
+    "plant.friction.coulomb" = {dist = "normal", mean = 0.5, std = 0.05}
+    "trajectory.radius" = {dist = "choice", values = [0.02, 0.03]}
+    "plant.inertia_perturbation" = 0.2      # every mass and inertia x (1 + U(-0.2, 0.2))
+    [report]
+    transient = 6.0                         # metrics also from this time on [s]
+
+The runs are the product grid x samples x replicates x controllers; every
+draw comes from ``numpy.random.default_rng([seed, sample])``, so a run's
+configuration does not depend on the order the runs execute in. Each run
+is identified by the hash of its full configuration and reduces to one row
+(:func:`run_one`): the varied keys, the status and message, the metrics over
+the whole run and after the transient, the wall time. Rows are written one
+Parquet file per finished run (atomically), so an interrupted study loses
+only the runs in flight and a second ``run_study`` in the same folder runs
+only what is missing; :func:`load_rows` merges them.
+
+Execution: serial in this process (``workers=1``) or local processes
+(``workers=N``); every run rebuilds its robots from the configuration, so a
+worker needs nothing but the installed package.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planar_pm._io import atomic_path, write_text
+from planar_pm.errors import ConfigError, PlanarPMError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: Distributions of ``[design.random]``, with their parameters.
+DISTRIBUTIONS = {
+    "uniform": ("low", "high"),
+    "loguniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "choice": ("values",),
+}
+#: The design key that perturbs every inertial parameter of the plant's robot.
+INERTIA_KEY = "plant.inertia_perturbation"
+FORMAT = "planar_pm.study/1"
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study definition (see the module docstring).
+
+    Attributes:
+        name: A name for reports.
+        base: The base run configuration (dotted keys of ``planar-pm simulate``).
+        controllers: Controller names; every sample runs each (paired design).
+        grid: Values per key, combined as a cartesian product.
+        random: A distribution per key (a dict), or a number for
+            :data:`INERTIA_KEY`.
+        samples: Random samples per grid point (1 without ``random``).
+        replicates: Seeds per sample.
+        seed: The master seed.
+        transient: Metrics are also taken from this time on [s] (``None``: the
+            preset's first lap, or half the run).
+    """
+
+    name: str
+    base: dict[str, Any]
+    controllers: tuple[str, ...] = ("ctc", "sctc", "asctc")
+    grid: dict[str, list[Any]] = field(default_factory=dict)
+    random: dict[str, Any] = field(default_factory=dict)
+    samples: int = 1
+    replicates: int = 1
+    seed: int = 0
+    transient: float | None = None
+
+    def __post_init__(self) -> None:
+        """Validate what needs no robot (the keys themselves are checked by :func:`configs`)."""
+        from planar_pm.control import CONTROLLERS
+
+        bad = [c for c in self.controllers if c not in CONTROLLERS]
+        if bad or not self.controllers:
+            raise ConfigError(
+                "design.controllers",
+                self.name,
+                f"unknown controllers {bad}. Available: {', '.join(CONTROLLERS)}",
+            )
+        for key, values in self.grid.items():
+            if not isinstance(values, list) or not values:
+                raise ConfigError(f"design.grid.{key}", self.name, "expected a non-empty list")
+        for key, spec in self.random.items():
+            if key == INERTIA_KEY:
+                if not isinstance(spec, (int, float)) or not 0 <= spec < 1:
+                    raise ConfigError(key, self.name, "expected a relative amount in [0, 1)")
+                continue
+            if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
+                raise ConfigError(
+                    f"design.random.{key}",
+                    self.name,
+                    f"expected {{dist = ...}} with dist one of {', '.join(DISTRIBUTIONS)}",
+                )
+            need = DISTRIBUTIONS[spec["dist"]]
+            missing = [k for k in need if k not in spec]
+            if missing:
+                raise ConfigError(f"design.random.{key}", self.name, f"missing {missing}")
+        for name, v in (("samples", self.samples), ("replicates", self.replicates)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"design.{name}", self.name, "expected an integer >= 1")
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Study:
+        """Read a study file.
+
+        Raises:
+            ConfigError: Missing file, not TOML, or malformed tables.
+        """
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError("", str(path), "no such study file") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError("", str(path), f"not valid TOML: {exc}") from None
+        return cls.from_dict(data, str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "<study>") -> Study:
+        """Build from the parsed mapping of a study file."""
+        from planar_pm.app.config import _flatten, check_value
+
+        unknown = sorted(set(data) - {"name", "base", "design", "report"})
+        if unknown:
+            raise ConfigError(
+                unknown[0], source, "unknown table. Known: name, base, design, report"
+            )
+        base_raw = data.get("base", {})
+        if not isinstance(base_raw, dict):
+            raise ConfigError("base", source, "expected a table of run settings")
+        base = {k: check_value(k, v, source) for k, v in _flatten(base_raw).items()}
+        design = data.get("design", {})
+        report = data.get("report", {})
+        if not isinstance(design, dict) or not isinstance(report, dict):
+            raise ConfigError("design", source, "expected tables [design] and [report]")
+        known = {"controllers", "grid", "random", "samples", "replicates", "seed"}
+        unknown = sorted(set(design) - known)
+        if unknown:
+            raise ConfigError(
+                f"design.{unknown[0]}", source, f"unknown key. Known: {sorted(known)}"
+            )
+        grid = design.get("grid", {})
+        random = design.get("random", {})
+        if not isinstance(grid, dict) or not isinstance(random, dict):
+            raise ConfigError("design", source, "grid and random must be tables")
+        grid = {k: v for k, v in _flatten_design(grid).items()}
+        random = _flatten_design(random, leaf=lambda v: isinstance(v, dict) and "dist" in v)
+        for key, values in grid.items():
+            if not isinstance(values, list) or not values:
+                raise ConfigError(f"design.grid.{key}", source, "expected a non-empty list")
+        for key, spec in random.items():
+            ok = key == INERTIA_KEY or (
+                isinstance(spec, dict) and spec.get("dist") in DISTRIBUTIONS
+            )
+            if not ok:
+                raise ConfigError(
+                    f"design.random.{key}",
+                    source,
+                    f"expected {{dist = ...}} with dist one of {', '.join(DISTRIBUTIONS)}",
+                )
+            missing = (
+                []
+                if key == INERTIA_KEY
+                else [k for k in DISTRIBUTIONS[spec["dist"]] if k not in spec]
+            )
+            if missing:
+                raise ConfigError(f"design.random.{key}", source, f"missing {missing}")
+        for key in (*grid, *random):
+            if key != INERTIA_KEY:
+                check_value(key, _example(grid.get(key), random.get(key)), source)
+        transient = report.get("transient")
+        return cls(
+            name=str(data.get("name", Path(source).stem)),
+            base=base,
+            controllers=tuple(design.get("controllers", ("ctc", "sctc", "asctc"))),
+            grid=grid,
+            random=random,
+            samples=design.get("samples", 1 if not random else 10),
+            replicates=design.get("replicates", 1),
+            seed=int(design.get("seed", 0)),
+            transient=None if transient is None else float(transient),
+        )
+
+    def to_json(self) -> str:
+        """The definition as canonical JSON (what identifies a study's folder)."""
+        return json.dumps(
+            {
+                "format": FORMAT,
+                "name": self.name,
+                "base": self.base,
+                "controllers": list(self.controllers),
+                "grid": self.grid,
+                "random": self.random,
+                "samples": self.samples,
+                "replicates": self.replicates,
+                "seed": self.seed,
+                "transient": self.transient,
+            },
+            sort_keys=True,
+        )
+
+
+def _flatten_design(
+    table: dict[str, Any], prefix: str = "", leaf: Callable[[Any], bool] | None = None
+) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and not (leaf is not None and leaf(v)):
+            out.update(_flatten_design(v, key + ".", leaf))
+        else:
+            out[key] = v
+    return out
+
+
+def _example(grid_values: Any, spec: Any) -> Any:
+    """A value of the key's type, to check the key against the configuration schema."""
+    if grid_values is not None:
+        return grid_values[0]
+    if spec["dist"] == "choice":
+        return spec["values"][0]
+    return float(spec.get("low", spec.get("mean", 0.0)))
+
+
+# -- the runs -------------------------------------------------------------------------------
+
+
+def _draw(spec: Any, rng: np.random.Generator) -> Any:
+    d = spec["dist"]
+    if d == "uniform":
+        return float(rng.uniform(spec["low"], spec["high"]))
+    if d == "loguniform":
+        return float(math.exp(rng.uniform(math.log(spec["low"]), math.log(spec["high"]))))
+    if d == "normal":
+        return float(rng.normal(spec["mean"], spec["std"]))
+    values = spec["values"]
+    return values[int(rng.integers(len(values)))]
+
+
+def configs(study: Study) -> list[dict[str, Any]]:
+    """Every run of ``study``: its full configuration, varied keys and hash, in a fixed order.
+
+    Each entry has ``settings`` (the run configuration), ``varied`` (the
+    design's keys and values), ``controller``, ``sample``, ``replicate``,
+    ``seed`` and ``hash`` (of everything that defines the run).
+    """
+    from planar_pm.control import controller_parameters
+
+    keys = list(study.grid)
+    points = list(itertools.product(*(study.grid[k] for k in keys))) or [()]
+    out = []
+    for gi, point in enumerate(points):
+        for sample in range(study.samples):
+            rng = np.random.default_rng([study.seed, gi, sample])
+            varied: dict[str, Any] = dict(zip(keys, point))
+            for key in sorted(study.random):
+                spec = study.random[key]
+                if key == INERTIA_KEY:
+                    varied[key] = float(spec)
+                    varied["inertia_seed"] = int(rng.integers(2**31))
+                else:
+                    varied[key] = _draw(spec, rng)
+            for rep in range(study.replicates):
+                seed = int(np.random.default_rng([study.seed, gi, sample, rep]).integers(2**31))
+                for controller in study.controllers:
+                    own = set(controller_parameters(controller))
+                    settings = {**study.base, **{k: v for k, v in varied.items() if "." in k}}
+                    settings.pop(INERTIA_KEY, None)
+                    # a paired design varies one law's parameters: the others ignore them
+                    for k in [k for k in settings if k.startswith("controller_params.")]:
+                        if k.split(".", 1)[1] not in own:
+                            del settings[k]
+                    settings["controller"] = controller
+                    run = {
+                        "settings": settings,
+                        "varied": varied,
+                        "controller": controller,
+                        "grid_point": gi,
+                        "sample": sample,
+                        "replicate": rep,
+                        "seed": seed,
+                        "transient": study.transient,
+                    }
+                    blob = json.dumps(run, sort_keys=True, default=float)
+                    run["hash"] = hashlib.sha256(blob.encode()).hexdigest()[:16]
+                    out.append(run)
+    return out
+
+
+def _perturb_inertia(params: Any, rel: float, seed: int) -> Any:
+    """Every mass and inertia of a kind's parameters times ``1 + U(-rel, rel)``, seeded."""
+    import dataclasses
+    import re
+
+    rng = np.random.default_rng(seed)
+    changes: dict[str, Any] = {}
+    for f in dataclasses.fields(params):
+        if not re.fullmatch(r"(m\d|mp|I\d|Ip)", f.name) and not re.search("mass|inertia", f.name):
+            continue
+        v = getattr(params, f.name)
+        if isinstance(v, tuple):
+            changes[f.name] = tuple(float(x * (1 + rng.uniform(-rel, rel))) for x in v)
+        else:
+            changes[f.name] = float(v * (1 + rng.uniform(-rel, rel)))
+    return dataclasses.replace(params, **changes)
+
+
+def run_one(run: dict[str, Any], trace_dir: str | None = None) -> dict[str, Any]:
+    """Simulate one run of :func:`configs` and reduce it to a row (never raises a run's fault).
+
+    Returns:
+        The row: ``hash``, ``controller``, ``sample``, ``replicate``, ``seed``,
+        the varied keys, ``status`` (``completed``, ``failed``, ``interrupted``),
+        ``message``, the metrics, ``wall_time``.
+    """
+    from planar_pm.app import config, experiments
+    from planar_pm.errors import SimulationError
+
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {
+        "hash": run["hash"],
+        "controller": run["controller"],
+        "grid_point": run["grid_point"],
+        "sample": run["sample"],
+        "replicate": run["replicate"],
+        "seed": run["seed"],
+        **{f"x:{k}": v for k, v in run["varied"].items()},
+    }
+    result: Any = None
+    p: Any = None
+    try:
+        p, controller = config.build(dict(run["settings"]))
+        rel = run["varied"].get(INERTIA_KEY)
+        if rel:
+            p = replace(
+                p, plant_params=_perturb_inertia(p.plant_params, rel, run["varied"]["inertia_seed"])
+            )
+        results = experiments.run(p, [controller], progress=False)
+        result = results[controller]
+        row["status"], row["message"] = result.status, result.message
+    except SimulationError as exc:
+        result = exc.result
+        row["status"], row["message"] = "failed", str(exc)
+    except PlanarPMError as exc:
+        row["status"], row["message"] = "failed", str(exc)
+    if result is not None and p is not None and len(result) > 1:
+        row.update(_metrics(result, run["transient"], p))
+        if trace_dir is not None:
+            result.save(Path(trace_dir) / f"{run['hash']}.npz")
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+def _metrics(result: Any, transient: float | None, preset: Any) -> dict[str, float]:
+    """The numbers of one run: errors whole and after the transient, efforts, energy."""
+    out: dict[str, float] = {}
+    t_from = transient if transient is not None else min(preset.period, 0.5 * preset.duration)
+    for label, t in (("", 0.0), ("late_", t_from)):
+        k = result.t >= t - 1e-12
+        if not k.any():
+            continue
+        e, ex = result.e[k], result.X_error[k]
+        for i in range(e.shape[1]):
+            out[f"{label}joint{i + 1}_rms"] = float(np.sqrt(np.mean(e[:, i] ** 2)))
+            out[f"{label}joint{i + 1}_max"] = float(np.abs(e[:, i]).max())
+        out[f"{label}joint_rms"] = float(np.sqrt(np.mean(e**2)))
+        out[f"{label}xy_rms"] = float(np.sqrt(np.mean(ex[:, :2] ** 2)))
+        out[f"{label}xy_max"] = float(np.abs(ex[:, :2]).max())
+        out[f"{label}sync_rms"] = float(np.sqrt(np.mean(result.sync[k] ** 2)))
+    dt = float(result.meta.get("dt", 1e-3))
+    out["tau_max"] = float(np.abs(result.tau).max())
+    out["energy"] = float(np.abs(result.tau * result.qd_a).sum() * dt)  # control effort [J]
+    out["t_end"] = float(result.t[-1])
+    return out
+
+
+# -- a study in a folder ----------------------------------------------------------------------
+
+
+def _write_row(out: Path, row: dict[str, Any]) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pylist([{k: _plain(v) for k, v in row.items()}])
+    path = out / "runs" / f"{row['hash']}.parquet"
+    with atomic_path(path, suffix=".parquet") as tmp:
+        pq.write_table(table, tmp)
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (list, dict, tuple)):
+        return json.dumps(v)
+    return v
+
+
+def done_hashes(out: str | Path) -> set[str]:
+    """The runs already written in a study folder."""
+    return {p.stem for p in (Path(out) / "runs").glob("*.parquet")}
+
+
+def run_study(
+    study: Study,
+    out: str | Path,
+    *,
+    workers: int = 1,
+    force: bool = False,
+    traces: bool = False,
+    progress: Callable[[int, int, int], None] | None = None,
+) -> dict[str, int]:
+    """Run every missing run of ``study`` into the folder ``out``.
+
+    Args:
+        study: The definition.
+        out: The study folder: ``study.json`` (the definition), ``runs/``
+            (one Parquet row per finished run), ``traces/`` (``.npz``, with
+            ``traces``).
+        workers: 1 runs in this process; N > 1 in N local processes.
+        force: Run in a folder of another study (its rows are removed first).
+        traces: Also save every run's full record.
+        progress: Called as ``progress(done, total, failed)`` after each run.
+
+    Returns:
+        Counts: ``total``, ``skipped`` (done before), ``run``, ``failed``.
+
+    Raises:
+        ConfigError: ``out`` holds another study and ``force`` is not set.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError("out", str(out), "an existing file, not a folder")
+    defn = out / "study.json"
+    text = study.to_json()
+    if defn.is_file() and defn.read_text(encoding="utf-8") != text:
+        if not force:
+            raise ConfigError(
+                "out",
+                str(out),
+                "holds another study (its study.json differs): use a new folder or force",
+            )
+        for old in (out / "runs").glob("*.parquet"):
+            old.unlink()
+    write_text(defn, text)
+    runs = configs(study)
+    done = done_hashes(out)
+    todo = [r for r in runs if r["hash"] not in done]
+    trace_dir = str(out / "traces") if traces else None
+    if trace_dir is not None:
+        Path(trace_dir).mkdir(parents=True, exist_ok=True)
+    counts = {"total": len(runs), "skipped": len(runs) - len(todo), "run": 0, "failed": 0}
+
+    def finish(row: dict[str, Any]) -> None:
+        _write_row(out, row)
+        counts["run"] += 1
+        counts["failed"] += row["status"] != "completed"
+        if progress is not None:
+            progress(counts["run"] + counts["skipped"], counts["total"], counts["failed"])
+
+    if workers <= 1:
+        for run in todo:
+            finish(run_one(run, trace_dir))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(run_one, run, trace_dir) for run in todo]
+            try:
+                for fut in as_completed(futures):
+                    finish(fut.result())
+            except KeyboardInterrupt:
+                for fut in futures:
+                    fut.cancel()
+                raise
+    return counts
+
+
+def load_rows(out: str | Path) -> list[dict[str, Any]]:
+    """Every row of a study folder, in the order of the study's runs."""
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    rows = {p.stem: pq.read_table(p).to_pylist()[0] for p in (out / "runs").glob("*.parquet")}
+    order = {}
+    defn = out / "study.json"
+    if defn.is_file():
+        data = json.loads(defn.read_text(encoding="utf-8"))
+        study = Study(
+            name=data["name"],
+            base=data["base"],
+            controllers=tuple(data["controllers"]),
+            grid=data["grid"],
+            random=data["random"],
+            samples=data["samples"],
+            replicates=data["replicates"],
+            seed=data["seed"],
+            transient=data["transient"],
+        )
+        order = {r["hash"]: i for i, r in enumerate(configs(study))}
+    return sorted(rows.values(), key=lambda r: order.get(r["hash"], len(order)))
+
+
+def report(out: str | Path, metric: str = "late_joint_rms") -> str:
+    """``results.parquet`` (every row) and ``summary.md`` (percentiles per controller).
+
+    Returns:
+        The markdown summary.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    rows = load_rows(out)
+    if not rows:
+        raise ConfigError("out", str(out), "no finished runs in this folder")
+    with atomic_path(out / "results.parquet", suffix=".parquet") as tmp:
+        pq.write_table(pa.Table.from_pylist(rows), tmp)
+    lines = [
+        f"# Study {out.name}: {len(rows)} runs",
+        "",
+        f"| controller | runs | failed | median {metric} | p10 | p90 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in dict.fromkeys(r["controller"] for r in rows):
+        mine = [r for r in rows if r["controller"] == c]
+        vals = np.array([r.get(metric) for r in mine if r.get(metric) is not None], dtype=float)
+        failed = sum(r["status"] != "completed" for r in mine)
+        if vals.size:
+            p10, med, p90 = np.percentile(vals, [10, 50, 90])
+            stats = f"{med:.4g} | {p10:.4g} | {p90:.4g}"
+        else:
+            stats = "- | - | -"
+        lines.append(f"| {c.upper()} | {len(mine)} | {failed} | {stats} |")
+    text = "\n".join(lines) + "\n"
+    write_text(out / "summary.md", text)
+    return text
+
+
+def study_rows_equal(a: Iterable[dict[str, Any]], b: Iterable[dict[str, Any]]) -> bool:
+    """Whether two lists of rows are identical but for their wall times."""
+    strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in a]
+    other = [{k: v for k, v in r.items() if k != "wall_time"} for r in b]
+    return strip == other
+
+
+__all__ = [
+    "DISTRIBUTIONS",
+    "INERTIA_KEY",
+    "Study",
+    "configs",
+    "done_hashes",
+    "load_rows",
+    "report",
+    "run_one",
+    "run_study",
+    "study_rows_equal",
+]

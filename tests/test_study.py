@@ -1,0 +1,181 @@
+"""Studies: the design's runs, one row each, resumable, the same serially and in processes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planar_pm as pp
+from planar_pm import cli
+from planar_pm import study as st
+
+TINY = """
+name = "tiny"
+[base]
+preset = "paper"
+duration = 0.15
+[design]
+controllers = ["sctc", "asctc"]
+seed = 7
+samples = 2
+[design.grid]
+"plant.payload_mass" = [0.0, 1.0]
+[design.random]
+"controller_params.mu" = {dist = "loguniform", low = 1e-3, high = 1e3}
+"plant.inertia_perturbation" = 0.2
+[report]
+transient = 0.1
+"""
+
+
+@pytest.fixture()
+def tiny(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return st.Study.from_toml(path)
+
+
+def test_the_design_expands_to_paired_seeded_runs(tiny):
+    runs = st.configs(tiny)
+    assert len(runs) == 2 * 2 * 1 * 2  # grid x samples x replicates x controllers
+    assert len({r["hash"] for r in runs}) == len(runs)
+    assert st.configs(tiny) == runs  # deterministic
+    sctc, asctc = runs[0], runs[1]  # the same sample, both controllers (paired)
+    assert sctc["varied"] == asctc["varied"] and sctc["seed"] == asctc["seed"]
+    assert "controller_params.mu" not in sctc["settings"]  # not a parameter of SCTC
+    assert asctc["settings"]["controller_params.mu"] == asctc["varied"]["controller_params.mu"]
+    mu = [r["varied"]["controller_params.mu"] for r in runs]
+    assert all(1e-3 <= m <= 1e3 for m in mu)
+    # a sample's draws do not depend on how many samples there are
+    more = st.configs(
+        st.Study.from_dict({**_dict(tiny), "design": {**_design(tiny), "samples": 3}})
+    )
+    assert [r["hash"] for r in more if r["sample"] < 2] == [r["hash"] for r in runs]
+
+
+def _dict(s):
+    return {"name": s.name, "base": s.base, "report": {"transient": s.transient}}
+
+
+def _design(s):
+    return {
+        "controllers": list(s.controllers),
+        "grid": s.grid,
+        "random": s.random,
+        "samples": s.samples,
+        "seed": s.seed,
+    }
+
+
+def test_rows_are_identical_serially_and_in_processes_and_resume(tiny, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    counts = st.run_study(tiny, a)
+    assert counts == {"total": 8, "skipped": 0, "run": 8, "failed": 0}
+    st.run_study(tiny, b, workers=2)
+    rows_a, rows_b = st.load_rows(a), st.load_rows(b)
+    assert st.study_rows_equal(rows_a, rows_b)
+    assert all(r["status"] == "completed" for r in rows_a)
+    assert {"late_joint_rms", "xy_rms", "tau_max", "energy", "sync_rms"} <= set(rows_a[0])
+    # resume: nothing to do; one row lost (a run in flight): only it runs again
+    assert st.run_study(tiny, a)["run"] == 0
+    next((a / "runs").glob("*.parquet")).unlink()
+    assert st.run_study(tiny, a) == {"total": 8, "skipped": 7, "run": 1, "failed": 0}
+    assert st.study_rows_equal(st.load_rows(a), rows_b)
+    # the perturbation is applied: the same grid point, two samples, other errors
+    s0 = [r for r in rows_a if r["grid_point"] == 0 and r["controller"] == "sctc"]
+    assert s0[0]["x:inertia_seed"] != s0[1]["x:inertia_seed"]
+    assert s0[0]["late_joint_rms"] != s0[1]["late_joint_rms"]
+
+
+def test_a_changed_study_is_refused_unless_forced(tiny, tmp_path):
+    st.run_study(tiny, tmp_path / "o")
+    other = st.Study.from_dict({**_dict(tiny), "design": {**_design(tiny), "seed": 8}})
+    with pytest.raises(pp.ConfigError, match="holds another study"):
+        st.run_study(other, tmp_path / "o")
+    assert st.run_study(other, tmp_path / "o", force=True)["skipped"] == 0
+
+
+def test_a_failing_run_is_a_row_not_the_end(tmp_path):
+    s = st.Study.from_dict(
+        {
+            "name": "f",
+            "base": {"preset": "paper", "duration": 0.05},
+            "design": {
+                "controllers": ["ctc"],
+                "grid": {"start.X0": [[0.528, 0.368, 1.5708], [3.0, 3.0, 0.0]]},
+            },
+        }
+    )
+    st.run_study(s, tmp_path)
+    rows = st.load_rows(tmp_path)
+    assert [r["status"] for r in rows] == ["completed", "failed"]
+    assert "unreachable" in rows[1]["message"]
+    assert "| CTC | 2 | 1 |" in st.report(tmp_path)
+    assert (tmp_path / "results.parquet").is_file() and (tmp_path / "summary.md").is_file()
+
+
+def test_inertia_perturbation_is_seeded_and_bounded():
+    p = pp.RobotParams.paper()
+    a = st._perturb_inertia(p, 0.2, 5)
+    assert a == st._perturb_inertia(p, 0.2, 5) and a != st._perturb_inertia(p, 0.2, 6)
+    for name in ("m1", "m2", "I1", "I2"):
+        ratio = np.array(getattr(a, name)) / np.array(getattr(p, name))
+        assert np.all((0.8 <= ratio) & (ratio <= 1.2)) and not np.allclose(ratio, 1.0)
+    assert a.l1 == p.l1 and 0.8 <= a.mp / p.mp <= 1.2
+    fb = st._perturb_inertia(pp.load_robot("five-bar").params, 0.3, 1)
+    assert fb.l1 == 0.2 and fb.m1 != 0.4
+
+
+BAD = [
+    ("", "no such study file"),
+    ("name = [", "not valid TOML"),
+    ("[design]\ncontrollers = ['pid']", "unknown controllers"),
+    ("[design.random]\n'plant.mass_scale' = {dist = 'beta'}", "dist one of"),
+    ("[design.random]\n'plant.mass_scale' = {dist = 'uniform', low = 1.0}", "missing"),
+    ("[design.grid]\n'plant.nope' = [1.0]", "unknown key"),
+    ("[design.grid]\n'plant.mass_scale' = 2.0", "non-empty list"),
+    ("[design]\nsamples = 0", "integer >= 1"),
+    ("[base]\nduration = 'long'", "expected number"),
+    ("[oops]\na = 1", "unknown table"),
+]
+
+
+@pytest.mark.parametrize(("text", "pattern"), BAD)
+def test_bad_study_files(text, pattern, tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    if text:
+        path.write_text(text)
+    with pytest.raises(pp.ConfigError, match=pattern):
+        st.Study.from_toml(path)
+    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("planar-pm: error:") and pattern in err and "Traceback" not in err
+
+
+def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "8 runs in" in out and "| ASCTC | 4 | 0 |" in out
+    assert cli.main(["study", "report", str(tmp_path / "o"), "--metric", "xy_rms"]) == 0
+    assert "median xy_rms" in capsys.readouterr().out
+    assert cli.main(["study", "report", str(tmp_path)]) == 2
+    assert "not a study folder" in capsys.readouterr().err
+    # Ctrl-C after two runs: they are kept, the command exits 130, a rerun resumes
+    calls = {"n": 0}
+    real = st.run_one
+
+    def interrupted(run, trace_dir=None):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(run, trace_dir)
+
+    monkeypatch.setattr(st, "run_one", interrupted)
+    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 130
+    assert "2 finished runs are in" in capsys.readouterr().err
+    assert len(st.done_hashes(tmp_path / "p")) == 2
+    monkeypatch.setattr(st, "run_one", real)
+    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 0
+    assert "6 runs in" in capsys.readouterr().out

@@ -34,9 +34,11 @@ Parquet file per finished run (atomically), so an interrupted study loses
 only the runs in flight and a second ``run_study`` in the same folder runs
 only what is missing; :func:`load_rows` merges them.
 
-Execution: serial in this process (``workers=1``) or local processes
-(``workers=N``); every run rebuilds its robots from the configuration, so a
-worker needs nothing but the installed package.
+Execution: serial in this process (``workers=1``), local processes
+(``workers=N``), a Dask ``LocalCluster`` (``dask=True``) or an existing
+Dask cluster (``client=``); every run rebuilds its robots from the
+configuration, so a worker needs nothing but the installed package, and the
+rows are the same whichever runs them (wall times aside).
 """
 
 from __future__ import annotations
@@ -443,6 +445,8 @@ def run_study(
     force: bool = False,
     traces: bool = False,
     progress: Callable[[int, int, int], None] | None = None,
+    client: Any = None,
+    dask: bool = False,
 ) -> dict[str, int]:
     """Run every missing run of ``study`` into the folder ``out``.
 
@@ -451,10 +455,16 @@ def run_study(
         out: The study folder: ``study.json`` (the definition), ``runs/``
             (one Parquet row per finished run), ``traces/`` (``.npz``, with
             ``traces``).
-        workers: 1 runs in this process; N > 1 in N local processes.
+        workers: 1 runs in this process; N > 1 in N local processes (or,
+            with ``dask``, a ``LocalCluster`` of N single-threaded workers).
         force: Run in a folder of another study (its rows are removed first).
         traces: Also save every run's full record.
         progress: Called as ``progress(done, total, failed)`` after each run.
+        client: A ``distributed.Client`` of an existing Dask cluster (how a
+            study outgrows one machine): every run is a task, retried twice
+            if its worker is lost, then recorded as failed.
+        dask: Without ``client``: start a ``distributed.LocalCluster`` (on
+            127.0.0.1, ``workers`` processes, default one per core) for the study.
 
     Returns:
         Counts: ``total``, ``skipped`` (done before), ``run``, ``failed``.
@@ -492,7 +502,9 @@ def run_study(
         if progress is not None:
             progress(counts["run"] + counts["skipped"], counts["total"], counts["failed"])
 
-    if workers <= 1:
+    if client is not None or dask:
+        _run_dask(todo, trace_dir, finish, client, workers)
+    elif workers <= 1:
         for run in todo:
             finish(run_one(run, trace_dir))
     else:
@@ -506,6 +518,70 @@ def run_study(
                     fut.cancel()
                 raise
     return counts
+
+
+def _lost(run: dict[str, Any], exc: BaseException) -> dict[str, Any]:
+    """The row of a run whose task kept failing (a worker lost twice, say)."""
+    return {
+        "hash": run["hash"],
+        "controller": run["controller"],
+        "grid_point": run["grid_point"],
+        "sample": run["sample"],
+        "replicate": run["replicate"],
+        "seed": run["seed"],
+        **{f"x:{k}": v for k, v in run["varied"].items()},
+        "status": "failed",
+        "message": f"task failed: {type(exc).__name__}: {exc}",
+        "wall_time": float("nan"),
+    }
+
+
+def _run_dask(
+    todo: list[dict[str, Any]],
+    trace_dir: str | None,
+    finish: Callable[[dict[str, Any]], None],
+    client: Any,
+    workers: int,
+) -> None:
+    """The runs as Dask tasks, each row written as it arrives."""
+    import os
+
+    from distributed import Client, LocalCluster
+    from distributed import as_completed as dask_completed
+
+    own = None
+    if client is None:
+        n = workers if workers > 1 else (os.cpu_count() or 1)
+        own = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+        client = Client(own)
+    try:
+        futures = {
+            client.submit(
+                run_one, run, trace_dir, pure=False, retries=2, key=f"run-{run['hash']}"
+            ): run
+            for run in todo
+        }
+        for fut in dask_completed(list(futures)):
+            try:
+                row = fut.result()
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:  # the task, not the run, failed: still a row
+                row = _lost(futures[fut], exc)
+            finish(row)
+    except KeyboardInterrupt:
+        client.cancel(list(futures))
+        raise
+    finally:
+        if own is not None:
+            client.close()
+            own.close()
 
 
 def load_rows(out: str | Path) -> list[dict[str, Any]]:

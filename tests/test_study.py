@@ -179,3 +179,83 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(st, "run_one", real)
     assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 0
     assert "6 runs in" in capsys.readouterr().out
+
+
+def test_a_dask_local_cluster_gives_the_same_rows(tiny, tmp_path):
+    """A real distributed.LocalCluster (processes, 127.0.0.1), through the API's client=."""
+    from distributed import Client, LocalCluster
+
+    st.run_study(tiny, tmp_path / "serial")
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        counts = st.run_study(tiny, tmp_path / "dask", client=client)
+    assert counts["run"] == 8 and counts["failed"] == 0
+    assert st.study_rows_equal(st.load_rows(tmp_path / "serial"), st.load_rows(tmp_path / "dask"))
+
+
+def test_an_existing_cluster_by_its_address(tiny, tmp_path, capsys):
+    """``dask scheduler`` and ``dask worker`` as subprocesses; ``--scheduler tcp://...``."""
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    scheduler = subprocess.Popen(
+        [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    worker = None
+    try:
+        time.sleep(1.0)
+        worker = subprocess.Popen(
+            [dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        path = tmp_path / "tiny.toml"
+        path.write_text(TINY)
+        argv = ["study", "run", str(path), "--out", str(tmp_path / "o"), "--scheduler", address]
+        assert cli.main(argv) == 0, capsys.readouterr().err
+        assert "8 runs in" in capsys.readouterr().out
+        st.run_study(tiny, tmp_path / "serial")
+        assert st.study_rows_equal(st.load_rows(tmp_path / "o"), st.load_rows(tmp_path / "serial"))
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    argv = [
+        "study",
+        "run",
+        str(path),
+        "--out",
+        str(tmp_path / "o"),
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+    ]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "key '--scheduler': cannot reach tcp://127.0.0.1:9" in err and "Traceback" not in err

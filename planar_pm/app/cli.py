@@ -423,10 +423,27 @@ def cmd_study_run(args: argparse.Namespace) -> int:
             bar.set_postfix(failed=failed)
             bar.refresh()
 
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+
+            client = Client(args.scheduler, timeout="3s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(
+                "--scheduler", "command line", f"cannot reach {args.scheduler}: {exc}"
+            ) from None
     t0 = time.perf_counter()
     try:
         counts = st.run_study(
-            s, out, workers=args.workers, force=args.force, traces=args.traces, progress=progress
+            s,
+            out,
+            workers=args.workers,
+            force=args.force,
+            traces=args.traces,
+            progress=progress,
+            client=client,
+            dask=args.dask,
         )
     except KeyboardInterrupt:
         raise _Interrupted(
@@ -436,6 +453,8 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        if client is not None:
+            client.close()
     wall = time.perf_counter() - t0
     print(
         f"{counts['run']} runs in {wall:.1f} s ({counts['skipped']} done before, "
@@ -586,7 +605,11 @@ def build_parser() -> argparse.ArgumentParser:
     q = ssub.add_parser("run", help="run or resume a study")
     q.add_argument("study", help="the study file (TOML)")
     q.add_argument("--out", required=True, help="the study folder")
-    q.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    q.add_argument(
+        "--workers", type=int, default=1, help="local processes, or Dask workers (default 1)"
+    )
+    q.add_argument("--dask", action="store_true", help="run on a Dask LocalCluster (127.0.0.1)")
+    q.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT")
     q.add_argument("--force", action="store_true", help="reuse a folder of another study")
     q.add_argument("--traces", action="store_true", help="also save every run's .npz")
     q.add_argument("--progress", action="store_true", default=None, help="show a progress bar")

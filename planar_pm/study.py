@@ -15,6 +15,7 @@ design over named keys of it, written as TOML::
     samples = 20                            # random samples (with [design.random])
     [design.grid]                           # cartesian product
     "plant.payload_mass" = [0.0, 1.0, 2.0]
+    "controller_params.mu+controller_params.eta" = [1e-3, 1.0, 1e3]   # both at once
     [design.random]                         # one draw per sample
     "plant.mass_scale" = {dist = "uniform", low = 1.0, high = 1.3}
     "controller_params.mu" = {dist = "loguniform", low = 1e-3, high = 1e4}
@@ -205,8 +206,13 @@ class Study:
             if missing:
                 raise ConfigError(f"design.random.{key}", source, f"missing {missing}")
         for key in (*grid, *random):
-            if key != INERTIA_KEY:
-                check_value(key, _example(grid.get(key), random.get(key)), source)
+            if key == INERTIA_KEY:
+                continue
+            example = _example(grid.get(key), random.get(key))
+            parts = key.split("+")
+            for i, part in enumerate(parts):  # "a+b": one value for both, or one each
+                each = example[i] if len(parts) > 1 and isinstance(example, list) else example
+                check_value(part, each, source)
         transient = report.get("transient")
         return cls(
             name=str(data.get("name", Path(source).stem)),
@@ -303,7 +309,7 @@ def configs(study: Study) -> list[dict[str, Any]]:
                 seed = int(np.random.default_rng([study.seed, gi, sample, rep]).integers(2**31))
                 for controller in study.controllers:
                     own = set(controller_parameters(controller))
-                    settings = {**study.base, **{k: v for k, v in varied.items() if "." in k}}
+                    settings = {**study.base, **_expand(varied)}
                     settings.pop(INERTIA_KEY, None)
                     # a paired design varies one law's parameters: the others ignore them
                     for k in [k for k in settings if k.startswith("controller_params.")]:
@@ -323,6 +329,22 @@ def configs(study: Study) -> list[dict[str, Any]]:
                     blob = json.dumps(run, sort_keys=True, default=float)
                     run["hash"] = hashlib.sha256(blob.encode()).hexdigest()[:16]
                     out.append(run)
+    return out
+
+
+def _expand(varied: dict[str, Any]) -> dict[str, Any]:
+    """The run settings of the varied keys: ``"a+b" = v`` sets both (v, or v[i] for each)."""
+    out: dict[str, Any] = {}
+    for key, value in varied.items():
+        if "." not in key:
+            continue
+        parts = key.split("+")
+        if len(parts) == 1:
+            out[key] = value
+        elif isinstance(value, list) and len(value) == len(parts):
+            out.update(zip(parts, value))
+        else:
+            out.update({k: value for k in parts})
     return out
 
 
@@ -645,6 +667,101 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
     return text
 
 
+def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
+    """The report's figures, PNG, in ``out``: what a person would rather look at than read.
+
+    * ``box_<metric>.png``: the metric per controller (box plot, all runs);
+    * ``heatmap_<metric>.png``: for a grid of two keys, the median metric of
+      each controller over them, and the ratio of the last controller to the
+      first (e.g. ASCTC / SCTC);
+    * ``vs_<key>_<metric>.png``: for one swept key, the metric against it per
+      controller, the spread of its samples and replicates as a band.
+
+    Returns:
+        The files written.
+    """
+    from planar_pm.viz.figures import COLORS, LABELS, _plt, save
+
+    plt = _plt()
+    out = Path(out)
+    rows = [r for r in load_rows(out) if r.get(metric) is not None]
+    if not rows:
+        raise ConfigError("out", str(out), f"no finished run has the metric {metric!r}")
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    written = []
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    data = [[r[metric] for r in rows if r["controller"] == c] for c in controllers]
+    box = ax.boxplot(data, patch_artist=True)
+    ax.set_xticks(range(1, len(controllers) + 1), [LABELS.get(c, c) for c in controllers])
+    for patch, c in zip(box["boxes"], controllers):
+        patch.set_facecolor(COLORS.get(c, "tab:gray"))
+        patch.set_alpha(0.5)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{metric} per controller, {len(rows)} runs", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    written.append(save(fig, out / f"box_{metric}.png"))
+    keys = [k for k in rows[0] if k.startswith("x:")]
+    swept = [k for k in keys if len({json.dumps(r.get(k)) for r in rows}) > 1]
+    if len(swept) == 2 and len(controllers) >= 2:
+        kx, ky = swept
+        xs = sorted({r[kx] for r in rows})
+        ys = sorted({r[ky] for r in rows})
+
+        def grid_of(c: str) -> np.ndarray:
+            g = np.full((len(ys), len(xs)), np.nan)
+            for i, y in enumerate(ys):
+                for j, x in enumerate(xs):
+                    v = [
+                        r[metric]
+                        for r in rows
+                        if r["controller"] == c and r[kx] == x and r[ky] == y
+                    ]
+                    if v:
+                        g[i, j] = float(np.median(v))
+            return g
+
+        first, last = controllers[0], controllers[-1]
+        ratio = grid_of(last) / grid_of(first)
+        fig, ax = plt.subplots(figsize=(7.0, 4.8))
+        im = ax.imshow(ratio, origin="lower", cmap="RdBu_r", vmin=0.0, vmax=2.0, aspect="auto")
+        ax.set_xticks(range(len(xs)), [_label(x) for x in xs], rotation=45)
+        ax.set_yticks(range(len(ys)), [_label(y) for y in ys])
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                if np.isfinite(ratio[i, j]):
+                    ax.text(j, i, f"{ratio[i, j]:.2f}", ha="center", va="center", fontsize=7)
+        ax.set_xlabel(kx[2:])
+        ax.set_ylabel(ky[2:])
+        fig.colorbar(im, ax=ax, label=f"{last.upper()} / {first.upper()}")
+        ax.set_title(f"{metric}: {last.upper()} / {first.upper()} (< 1: {last.upper()} better)")
+        fig.tight_layout()
+        written.append(save(fig, out / f"heatmap_{metric}.png"))
+    elif len(swept) == 1:
+        k = swept[0]
+        xs = sorted({r[k] for r in rows})
+        fig, ax = plt.subplots(figsize=(6.5, 4.0))
+        for c in controllers:
+            vals = [[r[metric] for r in rows if r["controller"] == c and r[k] == x] for x in xs]
+            med = [np.median(v) if v else np.nan for v in vals]
+            lo = [np.min(v) if v else np.nan for v in vals]
+            hi = [np.max(v) if v else np.nan for v in vals]
+            color = COLORS.get(c, None)
+            ax.plot(xs, med, "o-", color=color, label=LABELS.get(c, c))
+            ax.fill_between(xs, lo, hi, color=color, alpha=0.2)
+        ax.set_xlabel(k[2:])
+        ax.set_ylabel(metric)
+        ax.legend()
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        written.append(save(fig, out / f"vs_{k[2:]}_{metric}.png"))
+    return written
+
+
+def _label(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, (int, float)) else str(v)
+
+
 def study_rows_equal(a: Iterable[dict[str, Any]], b: Iterable[dict[str, Any]]) -> bool:
     """Whether two lists of rows are identical but for their wall times."""
     strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in a]
@@ -658,6 +775,7 @@ __all__ = [
     "Study",
     "configs",
     "done_hashes",
+    "plots",
     "load_rows",
     "report",
     "run_one",

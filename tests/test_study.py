@@ -259,3 +259,38 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert "key '--scheduler': cannot reach tcp://127.0.0.1:9" in err and "Traceback" not in err
+
+
+def test_joint_keys_and_the_report_plots(tmp_path, capsys):
+    s = st.Study.from_dict(
+        {
+            "name": "joint",
+            "base": {"preset": "paper", "duration": 0.12},
+            "design": {
+                "controllers": ["sctc", "asctc"],
+                "grid": {
+                    "controller_params.mu+controller_params.eta": [1e-3, 1e3],
+                    "plant.payload_mass+plant.mass_scale": [[0.0, 1.0], [1.0, 1.2]],
+                },
+            },
+            "report": {"transient": 0.05},
+        }
+    )
+    runs = st.configs(s)
+    asctc = [r for r in runs if r["controller"] == "asctc"][-1]["settings"]
+    assert asctc["controller_params.mu"] == asctc["controller_params.eta"] == 1e3
+    assert asctc["plant.payload_mass"] == 1.0 and asctc["plant.mass_scale"] == 1.2
+    st.run_study(s, tmp_path)
+    files = st.plots(tmp_path)
+    assert [f.name for f in files] == ["box_late_joint_rms.png", "heatmap_late_joint_rms.png"]
+    from matplotlib.image import imread
+
+    for f in files:
+        img = imread(f)
+        assert img.shape[0] > 200 and len(np.unique(img.reshape(-1, img.shape[2]), axis=0)) > 50
+    with pytest.raises(pp.ConfigError, match="expected number"):
+        st.Study.from_dict(
+            {"design": {"grid": {"plant.payload_mass+plant.mass_scale": [["a", 1]]}}}
+        )
+    assert cli.main(["study", "report", str(tmp_path)]) == 0
+    assert "heatmap_late_joint_rms.png" in capsys.readouterr().out

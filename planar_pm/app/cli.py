@@ -472,6 +472,9 @@ def cmd_study_report(args: argparse.Namespace) -> int:
     if not (out / "study.json").is_file():
         raise ConfigError("DIR", str(out), "not a study folder (no study.json)")
     print(st.report(out, metric=args.metric))
+    if not args.no_figures:
+        for path in st.plots(out, metric=args.metric):
+            print(f"wrote {path}")
     return 0
 
 
@@ -617,6 +620,7 @@ def build_parser() -> argparse.ArgumentParser:
     q = ssub.add_parser("report", help="merge a study's rows: results.parquet, summary.md")
     q.add_argument("out", help="the study folder")
     q.add_argument("--metric", default="late_joint_rms", help="the metric to summarise")
+    q.add_argument("--no-figures", action="store_true", help="skip the PNG plots")
     q.set_defaults(func=cmd_study_report)
 
     p = sub.add_parser("info", help="structure, kinematics round trip, loop closure on a path")

@@ -481,10 +481,13 @@ def run_study(
             with ``dask``, a ``LocalCluster`` of N single-threaded workers).
         force: Run in a folder of another study (its rows are removed first).
         traces: Also save every run's full record.
-        progress: Called as ``progress(done, total, failed)`` after each run.
+        progress: Called as ``progress(done, total, failed)`` once before the
+            first run (``done``: the runs done before) and after each run.
         client: A ``distributed.Client`` of an existing Dask cluster (how a
-            study outgrows one machine): every run is a task, retried twice
-            if its worker is lost, then recorded as failed.
+            study outgrows one machine): every run is a task; a task whose
+            worker dies goes to another worker (up to Dask's
+            ``distributed.scheduler.allowed-failures``, 3 by default), one that
+            raises is retried twice; then it is recorded as a failed row.
         dask: Without ``client``: start a ``distributed.LocalCluster`` (on
             127.0.0.1, ``workers`` processes, default one per core) for the study.
 
@@ -516,6 +519,8 @@ def run_study(
     if trace_dir is not None:
         Path(trace_dir).mkdir(parents=True, exist_ok=True)
     counts = {"total": len(runs), "skipped": len(runs) - len(todo), "run": 0, "failed": 0}
+    if progress is not None:
+        progress(counts["skipped"], counts["total"], 0)
 
     def finish(row: dict[str, Any]) -> None:
         _write_row(out, row)
@@ -662,9 +667,57 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
         else:
             stats = "- | - | -"
         lines.append(f"| {c.upper()} | {len(mine)} | {failed} | {stats} |")
+    lines += _paired(rows, metric)
     text = "\n".join(lines) + "\n"
     write_text(out / "summary.md", text)
     return text
+
+
+def _paired_ratios(rows: list[dict[str, Any]], metric: str) -> dict[str, np.ndarray]:
+    """Each later controller's metric over the first's, on the same samples."""
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    by = {
+        (r["controller"], r["grid_point"], r["sample"], r["replicate"]): r[metric]
+        for r in rows
+        if r.get(metric) is not None and np.isfinite(r[metric])
+    }
+    first = controllers[0]
+    out = {}
+    for c in controllers[1:]:
+        pairs = [
+            (v, by[(first, *k[1:])]) for k, v in by.items() if k[0] == c and (first, *k[1:]) in by
+        ]
+        ratios = np.array([a / b for a, b in pairs if b > 0])
+        if ratios.size:
+            out[c] = ratios
+    return out
+
+
+def _paired(rows: list[dict[str, Any]], metric: str) -> list[str]:
+    """Each controller against the first on the same samples: ratio and sign test."""
+    from scipy.stats import binomtest
+
+    first = rows[0]["controller"]
+    lines: list[str] = []
+    for c, ratios in _paired_ratios(rows, metric).items():
+        if not lines:
+            lines = [
+                "",
+                f"Paired, on the same samples: {metric} of each controller / {first.upper()}'s",
+                "",
+                "| controller | pairs | median ratio | p10 | p90 | better in | sign test p |",
+                "|---|---|---|---|---|---|---|",
+            ]
+        wins = int(np.sum(ratios < 1.0))
+        ties = int(np.sum(ratios == 1.0))
+        n = ratios.size - ties
+        p = binomtest(wins, n).pvalue if n else float("nan")
+        p10, med, p90 = np.percentile(ratios, [10, 50, 90])
+        lines.append(
+            f"| {c.upper()} | {ratios.size} | {med:.3f} | {p10:.3f} | {p90:.3f} "
+            f"| {wins}/{ratios.size} | {p:.2g} |"
+        )
+    return lines
 
 
 def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
@@ -689,7 +742,10 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
         raise ConfigError("out", str(out), f"no finished run has the metric {metric!r}")
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     written = []
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    ratios = _paired_ratios(rows, metric)
+    fig, axes = plt.subplots(1, 2 if ratios else 1, figsize=(10.0 if ratios else 6.0, 4.0))
+    axes = np.atleast_1d(axes)
+    ax = axes[0]
     data = [[r[metric] for r in rows if r["controller"] == c] for c in controllers]
     box = ax.boxplot(data, patch_artist=True)
     ax.set_xticks(range(1, len(controllers) + 1), [LABELS.get(c, c) for c in controllers])
@@ -699,6 +755,20 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     ax.set_ylabel(metric)
     ax.set_title(f"{metric} per controller, {len(rows)} runs", fontsize=10)
     ax.grid(alpha=0.3)
+    if ratios:
+        ax = axes[1]
+        box = ax.boxplot(list(ratios.values()), patch_artist=True)
+        ax.set_xticks(range(1, len(ratios) + 1), [LABELS.get(c, c) for c in ratios])
+        for patch, c in zip(box["boxes"], ratios):
+            patch.set_facecolor(COLORS.get(c, "tab:gray"))
+            patch.set_alpha(0.5)
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        first = controllers[0]
+        ax.set_ylabel(f"{metric} / {LABELS.get(first, first)}'s, same sample")
+        ax.set_title(
+            f"paired: each controller / {LABELS.get(first, first)} (< 1: better)", fontsize=10
+        )
+        ax.grid(alpha=0.3)
     fig.tight_layout()
     written.append(save(fig, out / f"box_{metric}.png"))
     keys = [k for k in rows[0] if k.startswith("x:")]

@@ -2,6 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -158,6 +167,7 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "8 runs in" in out and "| ASCTC | 4 | 0 |" in out
+    assert "Paired, on the same samples" in out and "/ SCTC's" in out
     assert cli.main(["study", "report", str(tmp_path / "o"), "--metric", "xy_rms"]) == 0
     assert "median xy_rms" in capsys.readouterr().out
     assert cli.main(["study", "report", str(tmp_path)]) == 2
@@ -177,8 +187,17 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert "2 finished runs are in" in capsys.readouterr().err
     assert len(st.done_hashes(tmp_path / "p")) == 2
     monkeypatch.setattr(st, "run_one", real)
-    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 0
-    assert "6 runs in" in capsys.readouterr().out
+    seen = []
+    st.run_study(st.Study.from_toml(path), tmp_path / "q", progress=lambda *a: seen.append(a))
+    assert seen[0] == (0, 8, 0) and seen[-1] == (8, 8, 0) and len(seen) == 9
+    # the resumed run's bar starts at the 2 done before and counts this session's 6
+    assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p"), "--progress"]) == 0
+    res = capsys.readouterr()
+    assert "6 runs in" in res.out
+    bar = res.err.replace("\r", "\n").strip().splitlines()
+    assert any(line.lstrip().startswith("25%") and "2/8" in line for line in bar)
+    assert not any("1/8" in line for line in bar)  # no count from 0 through the old runs
+    assert "8/8" in bar[-1] and "failed=0" in bar[-1] and "run/s" in bar[-1]
 
 
 def test_a_dask_local_cluster_gives_the_same_rows(tiny, tmp_path):
@@ -201,47 +220,78 @@ def test_a_dask_local_cluster_gives_the_same_rows(tiny, tmp_path):
     assert st.study_rows_equal(st.load_rows(tmp_path / "serial"), st.load_rows(tmp_path / "dask"))
 
 
-def test_an_existing_cluster_by_its_address(tiny, tmp_path, capsys):
-    """``dask scheduler`` and ``dask worker`` as subprocesses; ``--scheduler tcp://...``."""
-    import socket
-    import subprocess
-    import sys
-    import time
-    from pathlib import Path
-
+@contextlib.contextmanager
+def _cluster(n_workers):
+    """``dask scheduler`` and ``n_workers`` ``dask worker`` processes (no nanny) on 127.0.0.1."""
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
     address = f"tcp://127.0.0.1:{port}"
     dask = str(Path(sys.executable).parent / "dask")
-    scheduler = subprocess.Popen(
-        [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    worker = None
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    procs = [
+        subprocess.Popen(
+            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            **quiet,
+        )
+    ]
     try:
         time.sleep(1.0)
-        worker = subprocess.Popen(
-            [dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
+        worker = [dask, "worker", address, "--no-nanny", "--nthreads", "1", "--no-dashboard"]
+        procs += [subprocess.Popen(worker, **quiet) for _ in range(n_workers)]
+        yield address, procs[1:]
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def test_an_existing_cluster_by_its_address(tiny, tmp_path, capsys):
+    """``dask scheduler`` and ``dask worker`` as subprocesses; ``--scheduler tcp://...``."""
+    with _cluster(1) as (address, _):
         path = tmp_path / "tiny.toml"
         path.write_text(TINY)
         argv = ["study", "run", str(path), "--out", str(tmp_path / "o"), "--scheduler", address]
         assert cli.main(argv) == 0, capsys.readouterr().err
         assert "8 runs in" in capsys.readouterr().out
-        st.run_study(tiny, tmp_path / "serial")
-        assert st.study_rows_equal(st.load_rows(tmp_path / "o"), st.load_rows(tmp_path / "serial"))
-    finally:
-        for proc in (worker, scheduler):
-            if proc is not None:
-                proc.terminate()
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
+    st.run_study(tiny, tmp_path / "serial")
+    assert st.study_rows_equal(st.load_rows(tmp_path / "o"), st.load_rows(tmp_path / "serial"))
+
+
+def test_a_worker_killed_mid_study_loses_nothing(tiny, tmp_path):
+    """kill -9 of one of two workers while it runs a task: the scheduler gives its
+    tasks to the other, every row arrives once, and the rows are the serial ones."""
+    from distributed import Client
+
+    longer = st.Study.from_dict(
+        {**_dict(tiny), "base": {**tiny.base, "duration": 0.6}, "design": _design(tiny)}
+    )
+    out = tmp_path / "o"
+    with _cluster(2) as (address, workers), Client(address, timeout="10s") as client:
+        client.wait_for_workers(2, timeout=30)
+        result = {}
+        thread = threading.Thread(
+            target=lambda: result.update(st.run_study(longer, out, client=client))
+        )
+        thread.start()
+        deadline = time.monotonic() + 60
+        while len(st.done_hashes(out)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        workers[0].kill()  # SIGKILL: no goodbye to the scheduler
+        thread.join(timeout=120)
+        assert not thread.is_alive()
+    assert workers[0].wait(timeout=5) == -signal.SIGKILL
+    assert 2 <= len(st.done_hashes(out)) and result == {
+        "total": 8,
+        "skipped": 0,
+        "run": 8,
+        "failed": 0,
+    }
+    st.run_study(longer, tmp_path / "serial")
+    assert st.study_rows_equal(st.load_rows(out), st.load_rows(tmp_path / "serial"))
 
 
 def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
@@ -294,3 +344,15 @@ def test_joint_keys_and_the_report_plots(tmp_path, capsys):
         )
     assert cli.main(["study", "report", str(tmp_path)]) == 0
     assert "heatmap_late_joint_rms.png" in capsys.readouterr().out
+
+
+def test_the_paired_table_pairs_by_sample():
+    rows = [
+        {"controller": c, "grid_point": 0, "sample": k, "replicate": 0, "m": v}
+        for c, vals in (("ctc", [1.0, 2.0, 4.0, 3.0]), ("sctc", [0.5, 3.0, 2.0, 1.5]))
+        for k, v in enumerate(vals)
+    ]
+    rows[-1]["m"] = float("nan")  # a failed run's metric: its pair is left out
+    lines = st._paired(rows, "m")
+    assert lines[-1].startswith("| SCTC | 3 | 0.500 |") and "| 2/3 |" in lines[-1]
+    assert st._paired_ratios(rows, "m")["sctc"].tolist() == [0.5, 1.5, 0.5]

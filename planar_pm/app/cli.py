@@ -415,13 +415,19 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     if args.progress or (args.progress is None and sys.stderr.isatty()):
         from tqdm import tqdm
 
-        bar = tqdm(total=len(st.configs(s)), unit="run", file=sys.stderr)
+        bar = tqdm(total=len(st.configs(s)), unit="run", file=sys.stderr, smoothing=0.1)
+    started = False
 
     def progress(done: int, total: int, failed: int) -> None:
-        if bar is not None:
-            bar.n = done
-            bar.set_postfix(failed=failed)
-            bar.refresh()
+        nonlocal started
+        if bar is None:
+            return
+        if not started:  # the runs done before: the bar's start, not its rate
+            started = True
+            bar.initial = bar.n = bar.last_print_n = done
+        elif done > bar.n:
+            bar.update(done - bar.n)
+        bar.set_postfix(failed=failed, refresh=True)
 
     client = None
     if args.scheduler:

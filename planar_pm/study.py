@@ -684,10 +684,8 @@ def _paired_ratios(rows: list[dict[str, Any]], metric: str) -> dict[str, np.ndar
     first = controllers[0]
     out = {}
     for c in controllers[1:]:
-        pairs = [
-            (v, by[(first, *k[1:])]) for k, v in by.items() if k[0] == c and (first, *k[1:]) in by
-        ]
-        ratios = np.array([a / b for a, b in pairs if b > 0])
+        pairs = [(v, by.get((first,) + k[1:])) for k, v in by.items() if k[0] == c]
+        ratios = np.array([a / b for a, b in pairs if b is not None and b > 0])
         if ratios.size:
             out[c] = ratios
     return out

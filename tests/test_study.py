@@ -356,3 +356,27 @@ def test_the_paired_table_pairs_by_sample():
     lines = st._paired(rows, "m")
     assert lines[-1].startswith("| SCTC | 3 | 0.500 |") and "| 2/3 |" in lines[-1]
     assert st._paired_ratios(rows, "m")["sctc"].tolist() == [0.5, 1.5, 0.5]
+
+
+STUDIES = sorted((Path(__file__).resolve().parents[1] / "studies").glob("*.toml"))
+SIZES = {"asctc_vs_sctc": 80, "robustness_3rrr": 600, "robustness_five_bar": 600}
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])
+def test_the_shipped_studies_load_and_a_tiny_version_runs(path, tmp_path):
+    """Each study of ``studies/`` as shipped (its size, as its README numbers say) and
+    cut to its first grid point, one sample and 0.1 s, run to completed rows."""
+    import dataclasses
+
+    s = st.Study.from_toml(path)
+    assert len(st.configs(s)) == SIZES[path.stem]
+    tiny = dataclasses.replace(
+        s,
+        base={**s.base, "duration": 0.1},
+        grid={k: v[:1] for k, v in s.grid.items()},
+        samples=1,
+        transient=0.05,
+    )
+    counts = st.run_study(tiny, tmp_path)
+    assert counts["run"] == len(s.controllers) and counts["failed"] == 0
+    assert "Paired" in st.report(tmp_path)

@@ -589,6 +589,34 @@ CLI += [
 ]
 
 
+STUDY = ROOT / "studies" / "asctc_vs_sctc.toml"
+CLI += [
+    (
+        "study missing file",
+        lambda p: ["study", "run", p / "none.toml", "--out", p / "o"],
+        "no such study file",
+    ),
+    ("study bad toml", lambda p: ["study", "run", p / "f", "--out", p / "o"], "not valid TOML"),
+    (
+        "study out is a file",
+        lambda p: ["study", "run", STUDY, "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "study workers 0",
+        lambda p: ["study", "run", STUDY, "--out", p / "o", "--workers", "0"],
+        "--workers",
+    ),
+    (
+        "study into the package",
+        lambda p: ["study", "run", STUDY, "--out", ROOT / "planar_pm" / "x"],
+        "inside the installed package",
+    ),
+    ("study report of nothing", lambda p: ["study", "report", p / "none"], "not a study folder"),
+    ("study report of a file", lambda p: ["study", "report", p / "f"], "not a study folder"),
+]
+
+
 @pytest.mark.parametrize(("label", "argv", "pattern"), CLI, ids=[c[0] for c in CLI])
 def test_cli_faults_exit_2_with_one_line(label, argv, pattern, tmp_path, capsys):
     (tmp_path / "f").write_text("a file [")

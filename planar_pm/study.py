@@ -722,9 +722,9 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     """The report's figures, PNG, in ``out``: what a person would rather look at than read.
 
     * ``box_<metric>.png``: the metric per controller (box plot, all runs);
-    * ``heatmap_<metric>.png``: for a grid of two keys, the median metric of
-      each controller over them, and the ratio of the last controller to the
-      first (e.g. ASCTC / SCTC);
+    * ``heatmap_<metric>.png``: for a grid of two keys, the ratio of the
+      last controller's median metric to the first's over them (e.g. ASCTC /
+      SCTC); with a third key, one panel per value of it;
     * ``vs_<key>_<metric>.png``: for one swept key, the metric against it per
       controller, the spread of its samples and replicates as a band.
 
@@ -771,39 +771,53 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     written.append(save(fig, out / f"box_{metric}.png"))
     keys = [k for k in rows[0] if k.startswith("x:")]
     swept = [k for k in keys if len({json.dumps(r.get(k)) for r in rows}) > 1]
-    if len(swept) == 2 and len(controllers) >= 2:
-        kx, ky = swept
+    if len(swept) in (2, 3) and len(controllers) >= 2:
+        kx, ky = swept[:2]
+        kf = swept[2] if len(swept) == 3 else None  # a third key: one panel per value
         xs = sorted({r[kx] for r in rows})
         ys = sorted({r[ky] for r in rows})
+        fs = sorted({r[kf] for r in rows}) if kf else [None]
 
-        def grid_of(c: str) -> np.ndarray:
+        def grid_of(c: str, f: Any) -> np.ndarray:
             g = np.full((len(ys), len(xs)), np.nan)
             for i, y in enumerate(ys):
                 for j, x in enumerate(xs):
                     v = [
                         r[metric]
                         for r in rows
-                        if r["controller"] == c and r[kx] == x and r[ky] == y
+                        if r["controller"] == c
+                        and r[kx] == x
+                        and r[ky] == y
+                        and (kf is None or r[kf] == f)
                     ]
                     if v:
                         g[i, j] = float(np.median(v))
             return g
 
         first, last = controllers[0], controllers[-1]
-        ratio = grid_of(last) / grid_of(first)
-        fig, ax = plt.subplots(figsize=(7.0, 4.8))
-        im = ax.imshow(ratio, origin="lower", cmap="RdBu_r", vmin=0.0, vmax=2.0, aspect="auto")
-        ax.set_xticks(range(len(xs)), [_label(x) for x in xs], rotation=45)
-        ax.set_yticks(range(len(ys)), [_label(y) for y in ys])
-        for i in range(len(ys)):
-            for j in range(len(xs)):
-                if np.isfinite(ratio[i, j]):
-                    ax.text(j, i, f"{ratio[i, j]:.2f}", ha="center", va="center", fontsize=7)
-        ax.set_xlabel(kx[2:])
-        ax.set_ylabel(ky[2:])
-        fig.colorbar(im, ax=ax, label=f"{last.upper()} / {first.upper()}")
-        ax.set_title(f"{metric}: {last.upper()} / {first.upper()} (< 1: {last.upper()} better)")
-        fig.tight_layout()
+        fig, axes = plt.subplots(
+            1,
+            len(fs),
+            figsize=(1.5 + 6.0 * len(fs), 5.0),
+            sharey=True,
+            squeeze=False,
+            layout="constrained",
+        )
+        for ax, f in zip(axes[0], fs):
+            ratio = grid_of(last, f) / grid_of(first, f)
+            im = ax.imshow(ratio, origin="lower", cmap="RdBu_r", vmin=0.0, vmax=2.0, aspect="auto")
+            ax.set_xticks(range(len(xs)), [_label(x) for x in xs], rotation=45)
+            ax.set_yticks(range(len(ys)), [_label(y) for y in ys])
+            for i in range(len(ys)):
+                for j in range(len(xs)):
+                    if np.isfinite(ratio[i, j]):
+                        ax.text(j, i, f"{ratio[i, j]:.2f}", ha="center", va="center", fontsize=7)
+            ax.set_xlabel(kx[2:])
+            if kf is not None:
+                ax.set_title(f"{kf[2:]} = {_label(f)}", fontsize=10)
+        axes[0][0].set_ylabel(ky[2:])
+        fig.colorbar(im, ax=list(axes[0]), label=f"{last.upper()} / {first.upper()}")
+        fig.suptitle(f"{metric}: {last.upper()} / {first.upper()} (< 1: {last.upper()} better)")
         written.append(save(fig, out / f"heatmap_{metric}.png"))
     elif len(swept) == 1:
         k = swept[0]

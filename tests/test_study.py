@@ -344,6 +344,12 @@ def test_joint_keys_and_the_report_plots(tmp_path, capsys):
         )
     assert cli.main(["study", "report", str(tmp_path)]) == 0
     assert "heatmap_late_joint_rms.png" in capsys.readouterr().out
+    # a third swept key: one heatmap panel per value of it
+    wide = dict(s.grid, **{"controller_params.width": [0.25, 0.5]})
+    three = st.Study.from_dict({**_dict(s), "design": {**_design(s), "grid": wide}})
+    st.run_study(three, tmp_path / "three")
+    heat = st.plots(tmp_path / "three")[1]
+    assert imread(heat).shape[1] > 1.5 * imread(files[1]).shape[1]
 
 
 def test_the_paired_table_pairs_by_sample():
@@ -359,7 +365,7 @@ def test_the_paired_table_pairs_by_sample():
 
 
 STUDIES = sorted((Path(__file__).resolve().parents[1] / "studies").glob("*.toml"))
-SIZES = {"asctc_vs_sctc": 80, "robustness_3rrr": 600, "robustness_five_bar": 600}
+SIZES = {"asctc_vs_sctc": 240, "robustness_3rrr": 600, "robustness_five_bar": 600}
 
 
 @pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])

@@ -443,9 +443,13 @@ def _write_row(out: Path, row: dict[str, Any]) -> None:
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist([{k: _plain(v) for k, v in row.items()}])
-    path = out / "runs" / f"{row['hash']}.parquet"
+    # a lost task's row is kept as <hash>.lost.parquet: shown, but run again on resume
+    lost = out / "runs" / f"{row['hash']}.lost.parquet"
+    path = lost if row.get("lost") else out / "runs" / f"{row['hash']}.parquet"
     with atomic_path(path, suffix=".parquet") as tmp:
         pq.write_table(table, tmp)
+    if path != lost:
+        lost.unlink(missing_ok=True)
 
 
 def _plain(v: Any) -> Any:
@@ -455,8 +459,8 @@ def _plain(v: Any) -> Any:
 
 
 def done_hashes(out: str | Path) -> set[str]:
-    """The runs already written in a study folder."""
-    return {p.stem for p in (Path(out) / "runs").glob("*.parquet")}
+    """The runs already written in a study folder (a lost task's row is not done)."""
+    return {p.stem for p in (Path(out) / "runs").glob("*.parquet") if "." not in p.stem}
 
 
 def run_study(
@@ -560,6 +564,7 @@ def _lost(run: dict[str, Any], exc: BaseException) -> dict[str, Any]:
         "status": "failed",
         "message": f"task failed: {type(exc).__name__}: {exc}",
         "wall_time": float("nan"),
+        "lost": True,
     }
 
 
@@ -587,10 +592,14 @@ def _run_dask(
             dashboard_address=None,
         )
         client = Client(own)
+    import uuid
+
+    # a key per call: a cluster may still hold an earlier call's erred task of a run
+    call = uuid.uuid4().hex[:8]
     try:
         futures = {
             client.submit(
-                run_one, run, trace_dir, pure=False, retries=2, key=f"run-{run['hash']}"
+                run_one, run, trace_dir, pure=False, retries=2, key=f"run-{run['hash']}-{call}"
             ): run
             for run in todo
         }
@@ -616,7 +625,10 @@ def load_rows(out: str | Path) -> list[dict[str, Any]]:
     import pyarrow.parquet as pq
 
     out = Path(out)
-    rows = {p.stem: pq.read_table(p).to_pylist()[0] for p in (out / "runs").glob("*.parquet")}
+    rows: dict[str, dict[str, Any]] = {}
+    for p in sorted((out / "runs").glob("*.parquet"), key=lambda p: -len(p.name)):
+        row = pq.read_table(p).to_pylist()[0]
+        rows[row["hash"]] = row  # a finished row replaces a lost one (sorted after it)
     order = {}
     defn = out / "study.json"
     if defn.is_file():
@@ -650,7 +662,9 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
     if not rows:
         raise ConfigError("out", str(out), "no finished runs in this folder")
     with atomic_path(out / "results.parquet", suffix=".parquet") as tmp:
-        pq.write_table(pa.Table.from_pylist(rows), tmp)
+        # every column of every row (from_pylist alone takes the first row's)
+        columns = list(dict.fromkeys(k for r in rows for k in r))
+        pq.write_table(pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]), tmp)
     lines = [
         f"# Study {out.name}: {len(rows)} runs",
         "",

@@ -111,16 +111,21 @@ def test_a_failing_run_is_a_row_not_the_end(tmp_path):
             "base": {"preset": "paper", "duration": 0.05},
             "design": {
                 "controllers": ["ctc"],
-                "grid": {"start.X0": [[0.528, 0.368, 1.5708], [3.0, 3.0, 0.0]]},
+                "grid": {"start.X0": [[3.0, 3.0, 0.0], [0.528, 0.368, 1.5708]]},
             },
         }
     )
     st.run_study(s, tmp_path)
     rows = st.load_rows(tmp_path)
-    assert [r["status"] for r in rows] == ["completed", "failed"]
-    assert "unreachable" in rows[1]["message"]
+    assert [r["status"] for r in rows] == ["failed", "completed"]
+    assert "unreachable" in rows[0]["message"]
     assert "| CTC | 2 | 1 |" in st.report(tmp_path)
-    assert (tmp_path / "results.parquet").is_file() and (tmp_path / "summary.md").is_file()
+    assert (tmp_path / "summary.md").is_file()
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(tmp_path / "results.parquet").to_pylist()  # the failed row first
+    assert table[0]["late_joint_rms"] is None
+    assert table[1]["late_joint_rms"] == rows[1]["late_joint_rms"] > 0
 
 
 def test_inertia_perturbation_is_seeded_and_bounded():
@@ -221,8 +226,11 @@ def test_a_dask_local_cluster_gives_the_same_rows(tiny, tmp_path):
 
 
 @contextlib.contextmanager
-def _cluster(n_workers):
-    """``dask scheduler`` and ``n_workers`` ``dask worker`` processes (no nanny) on 127.0.0.1."""
+def _cluster(n_workers, **config):
+    """``dask scheduler`` (``config``: its Dask settings) and ``n_workers`` ``dask worker``
+    processes (no nanny) on 127.0.0.1."""
+    import os
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
@@ -232,6 +240,10 @@ def _cluster(n_workers):
     procs = [
         subprocess.Popen(
             [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            env={
+                **os.environ,
+                **{f"DASK_DISTRIBUTED__SCHEDULER__{k.upper()}": v for k, v in config.items()},
+            },
             **quiet,
         )
     ]
@@ -386,3 +398,43 @@ def test_the_shipped_studies_load_and_a_tiny_version_runs(path, tmp_path):
     counts = st.run_study(tiny, tmp_path)
     assert counts["run"] == len(s.controllers) and counts["failed"] == 0
     assert "Paired" in st.report(tmp_path)
+
+
+def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(tiny, tmp_path):
+    """With ``allowed-failures = 0`` a task whose worker dies fails at once (KilledWorker):
+    it is a failed row, kept as ``<hash>.lost.parquet``, and the next run of the study
+    runs it again and replaces the row."""
+    from distributed import Client
+
+    longer = st.Study.from_dict(
+        {**_dict(tiny), "base": {**tiny.base, "duration": 0.6}, "design": _design(tiny)}
+    )
+    out = tmp_path / "o"
+    with (
+        _cluster(2, allowed_failures="0") as (address, workers),
+        Client(address, timeout="10s") as client,
+    ):
+        client.wait_for_workers(2, timeout=30)
+        result = {}
+        thread = threading.Thread(
+            target=lambda: result.update(st.run_study(longer, out, client=client))
+        )
+        thread.start()
+        deadline = time.monotonic() + 60
+        while len(st.done_hashes(out)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        workers[0].kill()
+        thread.join(timeout=120)
+        assert not thread.is_alive()
+        assert result["run"] == 8 and result["failed"] >= 1
+        rows = st.load_rows(out)
+        lost = [r for r in rows if r["status"] == "failed"]
+        assert len(rows) == 8 and len(lost) == result["failed"]
+        assert all("task failed: KilledWorker" in r["message"] for r in lost)
+        assert len(list((out / "runs").glob("*.lost.parquet"))) == len(lost)
+        assert f"| {len(lost)} |" in st.report(out)
+        again = st.run_study(longer, out, client=client)  # the lost ones only
+    assert again == {"total": 8, "skipped": 8 - len(lost), "run": len(lost), "failed": 0}
+    assert not list((out / "runs").glob("*.lost.parquet"))
+    st.run_study(longer, tmp_path / "serial")
+    assert st.study_rows_equal(st.load_rows(out), st.load_rows(tmp_path / "serial"))

@@ -261,6 +261,23 @@ def _cluster(n_workers, **config):
                 proc.kill()
 
 
+def _kill_a_busy_worker(client, workers):
+    """SIGKILL (no goodbye to the scheduler) a worker process while it has a task."""
+    import os
+
+    procs = {p.pid: p for p in workers}
+    pid_of = client.run(os.getpid)  # {worker address: its pid}
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        busy = [w for w, keys in client.processing().items() if keys and w in pid_of]
+        if busy and pid_of[busy[0]] in procs:
+            proc = procs[pid_of[busy[0]]]
+            proc.kill()
+            return proc
+        time.sleep(0.005)
+    raise AssertionError("no worker had a task")
+
+
 def test_an_existing_cluster_by_its_address(tiny, tmp_path, capsys):
     """``dask scheduler`` and ``dask worker`` as subprocesses; ``--scheduler tcp://...``."""
     with _cluster(1) as (address, _):
@@ -292,10 +309,10 @@ def test_a_worker_killed_mid_study_loses_nothing(tiny, tmp_path):
         deadline = time.monotonic() + 60
         while len(st.done_hashes(out)) < 2 and time.monotonic() < deadline:
             time.sleep(0.02)
-        workers[0].kill()  # SIGKILL: no goodbye to the scheduler
+        killed = _kill_a_busy_worker(client, workers)
         thread.join(timeout=120)
         assert not thread.is_alive()
-    assert workers[0].wait(timeout=5) == -signal.SIGKILL
+    assert killed.wait(timeout=5) == -signal.SIGKILL
     assert 2 <= len(st.done_hashes(out)) and result == {
         "total": 8,
         "skipped": 0,
@@ -423,7 +440,7 @@ def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(t
         deadline = time.monotonic() + 60
         while len(st.done_hashes(out)) < 2 and time.monotonic() < deadline:
             time.sleep(0.02)
-        workers[0].kill()
+        _kill_a_busy_worker(client, workers)
         thread.join(timeout=120)
         assert not thread.is_alive()
         assert result["run"] == 8 and result["failed"] >= 1

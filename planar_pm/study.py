@@ -784,7 +784,11 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     fig.tight_layout()
     written.append(save(fig, out / f"box_{metric}.png"))
     keys = [k for k in rows[0] if k.startswith("x:")]
-    swept = [k for k in keys if len({json.dumps(r.get(k)) for r in rows}) > 1]
+    defn = out / "study.json"
+    if defn.is_file():  # the grid's keys: random draws are not axes of a heatmap
+        grid = json.loads(defn.read_text(encoding="utf-8"))["grid"]
+        keys = [k for k in keys if k[2:] in grid]
+    swept = [k for k in keys if 1 < len({json.dumps(r.get(k)) for r in rows}) <= 50]
     if len(swept) in (2, 3) and len(controllers) >= 2:
         kx, ky = swept[:2]
         kf = swept[2] if len(swept) == 3 else None  # a third key: one panel per value

@@ -175,6 +175,9 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert "Paired, on the same samples" in out and "/ SCTC's" in out
     assert cli.main(["study", "report", str(tmp_path / "o"), "--metric", "xy_rms"]) == 0
     assert "median xy_rms" in capsys.readouterr().out
+    # the random draws (mu, the inertia seed) are not axes: one grid key, one line plot
+    names = [f.name for f in st.plots(tmp_path / "o")]
+    assert names == ["box_late_joint_rms.png", "vs_plant.payload_mass_late_joint_rms.png"]
     assert cli.main(["study", "report", str(tmp_path)]) == 2
     assert "not a study folder" in capsys.readouterr().err
     # Ctrl-C after two runs: they are kept, the command exits 130, a rerun resumes

@@ -7,9 +7,9 @@ in one process, on the paper's 3-RRR (preset ``paper``):
   the trajectory's radius, CTC) serially (``workers=1``) and on a
   ``distributed.LocalCluster`` of 2 single-threaded process workers: wall
   times and the speed-up (the rows are checked identical);
-* the study machinery's own overhead per run: the serial study's wall time
-  per run against ``planar_pm.simulate`` of the same configuration called
-  directly (median of a few), as a fraction;
+* the study machinery's own overhead per run: ``run_one`` and its row file
+  against building and simulating the same configuration directly, in
+  interleaved pairs (median of the differences), as a fraction;
 * runs per minute of the paper's 20 s run serially, and what a 64-core
   cluster would give (linear in workers, from the measured per-worker rate
   and the cluster's measured efficiency).
@@ -43,14 +43,40 @@ def make_study(runs: int, seconds: float) -> st.Study:
     )
 
 
-def direct_run(seconds: float) -> float:
-    """Wall time of one simulate() of the study's first configuration [s]."""
+def direct_run(seconds: float, settings: dict | None = None) -> float:
+    """Wall time of building and simulating one configuration directly [s]."""
     from planar_pm.app import config, experiments
 
-    p, c = config.build({"preset": "paper", "duration": seconds, "controller": "ctc"})
     t0 = time.perf_counter()
+    p, c = config.build(settings or {"preset": "paper", "duration": seconds, "controller": "ctc"})
     experiments.run(p, [c], progress=False)
     return time.perf_counter() - t0
+
+
+def study_run(run: dict, out: Path) -> float:
+    """Wall time of the study machinery's path for one run: run_one and its row file [s]."""
+    t0 = time.perf_counter()
+    st._write_row(out, st.run_one(run))
+    return time.perf_counter() - t0
+
+
+def overhead(s: st.Study, pairs: int) -> tuple[float, float]:
+    """Median (study path - direct) and median direct over interleaved pairs, same configs."""
+    runs = st.configs(s)[:pairs]
+    diffs, directs = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "runs").mkdir()
+        study_run(runs[0], Path(tmp))  # imports and caches warm
+        for k, run in enumerate(runs):
+            if k % 2:  # alternate the order within a pair
+                a = study_run(run, Path(tmp))
+                b = direct_run(0.0, run["settings"])
+            else:
+                b = direct_run(0.0, run["settings"])
+                a = study_run(run, Path(tmp))
+            diffs.append(a - b)
+            directs.append(b)
+    return statistics.median(diffs), statistics.median(directs)
 
 
 def main() -> None:
@@ -83,9 +109,8 @@ def main() -> None:
         same = st.study_rows_equal(
             st.load_rows(Path(tmp) / "serial"), st.load_rows(Path(tmp) / "dask")
         )
-    direct = statistics.median(direct_run(args.seconds) for _ in range(3))
-    per_run = serial / args.runs
-    overhead = (per_run - direct) / direct
+    extra, direct = overhead(s, min(args.runs, 9))
+    frac = extra / direct
     paper = statistics.median(direct_run(20.0) for _ in range(args.paper_runs))
     efficiency = (serial / dask) / 2.0
     rows = [
@@ -93,9 +118,15 @@ def main() -> None:
         ["same on a 2-worker LocalCluster", f"{dask:.1f} s", f"{serial / dask:.2f}x"],
         ["rows identical (wall times aside)", str(same), "-"],
         [
-            f"study overhead per run (vs simulate() of a {args.seconds:g} s run)",
-            f"{1e3 * (per_run - direct):.0f} ms",
-            f"{100 * overhead:.1f} %",
+            f"study overhead per run (run_one + row file vs build + simulate, "
+            f"{args.seconds:g} s runs, median of interleaved pairs)",
+            f"{1e3 * extra:.1f} ms",
+            f"{100 * frac:.1f} %",
+        ],
+        [
+            "serial study wall time per run (start-up and imports included)",
+            f"{1e3 * serial / args.runs:.0f} ms",
+            f"{serial / args.runs / direct:.2f}x the direct run",
         ],
         ["paper's 20 s run, serial: runs per minute", f"{60 / paper:.1f}", "-"],
         [
@@ -118,7 +149,8 @@ def main() -> None:
             "dask_s": dask,
             "speedup": serial / dask,
             "identical": same,
-            "overhead": overhead,
+            "overhead": frac,
+            "overhead_s": extra,
             "paper_run_s": paper,
         },
     )

@@ -180,6 +180,12 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert names == ["box_late_joint_rms.png", "vs_plant.payload_mass_late_joint_rms.png"]
     assert cli.main(["study", "report", str(tmp_path)]) == 2
     assert "not a study folder" in capsys.readouterr().err
+    other = tmp_path / "other.toml"
+    other.write_text(TINY.replace("seed = 7", "seed = 8"))
+    assert cli.main(["study", "run", str(other), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "holds another study" in err and "Traceback" not in err
+    assert len(st.done_hashes(tmp_path / "o")) == 8  # and nothing of it removed
     # Ctrl-C after two runs: they are kept, the command exits 130, a rerun resumes
     calls = {"n": 0}
     real = st.run_one

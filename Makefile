@@ -20,6 +20,9 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/planar-pm paper --out $(OUT)
 	$(VENV)/bin/planar-pm demo --robot all --out $(OUT)
+	$(VENV)/bin/planar-pm workspace --robot 3-RRR --phi 0 --phi-range -0.35 0.35 --out $(OUT)/maps/3-rrr
+	$(VENV)/bin/planar-pm workspace --robot 3-RPR --out $(OUT)/maps/3-rpr
+	$(VENV)/bin/planar-pm workspace --robot five-bar --out $(OUT)/maps/five-bar
 
 # The browser test needs Chromium (Debian package): installed here when missing
 # and running as root (CI, the project's machines); elsewhere the test skips.
@@ -45,6 +48,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_dynamics.py
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_kinds.py
+	$(PY) benchmarks/bench_analysis.py
 
 # Regenerates the checked-in robot files on purpose (planar-pm urdf alone
 # writes to standard output, never into the package's data).

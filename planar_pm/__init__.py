@@ -9,8 +9,10 @@ from planar_pm.core import (
     SingularityMargins,
     State,
 )
+from planar_pm.core.analysis import KinematicSolution, Solutions
 from planar_pm.core.constrained import ConstrainedDynamics
 from planar_pm.core.dynamics import ActiveDynamics
+from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 from planar_pm.errors import (
     AssemblyError,
     ConfigError,
@@ -98,12 +100,15 @@ __all__ = [
     "JointReference",
     "KindDefaults",
     "KinematicJacobians",
+    "KinematicSolution",
     "Line",
     "LoopDeclaration",
     "MechanismError",
     "NonFiniteInputError",
     "OpenLoop",
+    "OrientationWorkspace",
     "ParallelRobot",
+    "PathCheck",
     "PlanarPMError",
     "Plant",
     "Quintic",
@@ -120,11 +125,13 @@ __all__ = [
     "SingularConfigurationError",
     "SingularityMargins",
     "SingularityMeasures",
+    "Solutions",
     "State",
     "StepDisturbance",
     "Trajectory",
     "UnreachablePoseError",
     "UrdfError",
+    "WorkspaceMap",
     "__version__",
     "load_robot",
     "robot_from_spec",

@@ -24,6 +24,7 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
         ("bench_simulation.py", ["--duration", "0.2"], "simulation.json"),
         ("bench_kinds.py", ["--states", "3", "--run-seconds", "0.05", "--no-readme"], "kinds.json"),
         ("bench_study.py", ["--runs", "4", "--seconds", "0.05", "--paper-runs", "1"], "study.json"),
+        ("bench_analysis.py", ["--resolution", "24", "--calls", "4"], "analysis.json"),
     ],
 )
 def test_benchmark_runs(tmp_path, script, args, result):

@@ -616,6 +616,48 @@ CLI += [
     ("study report of a file", lambda p: ["study", "report", p / "f"], "not a study folder"),
 ]
 
+CLI += [
+    (
+        "workspace out is a file",
+        lambda p: ["workspace", "--robot", "five-bar", "--out", p / "f"],
+        "is an existing file",
+    ),
+    (
+        "workspace into the package",
+        lambda p: ["workspace", "--robot", "five-bar", "--out", ROOT / "planar_pm" / "x"],
+        "inside the installed package",
+    ),
+    (
+        "workspace phi of a 2-DOF robot",
+        lambda p: ["workspace", "--robot", "five-bar", "--phi", "0.1", "--out", p / "o"],
+        "no orientation",
+    ),
+    (
+        "workspace bad mode",
+        lambda p: ["workspace", "--mode", "+x+", "--out", p / "o"],
+        "--mode",
+    ),
+    (
+        "workspace mode of the wrong size",
+        lambda p: ["workspace", "--mode", "++", "--out", p / "o"],
+        "--mode",
+    ),
+    (
+        "workspace resolution",
+        lambda p: ["workspace", "--resolution", "2", "--out", p / "o"],
+        "--resolution",
+    ),
+    (
+        "workspace phi range reversed",
+        lambda p: ["workspace", "--phi-range", "1", "0", "--resolution", "16", "--out", p / "o"],
+        "--phi-range",
+    ),
+    ("check-path unknown kind", lambda p: ["check-path", "--robot", "hexapod"], "unknown robot"),
+    ("check-path samples", lambda p: ["check-path", "--samples", "1"], "--samples"),
+    ("check-path bad mode", lambda p: ["check-path", "--mode", "1,2,3"], "--mode"),
+    ("check-path missing config", lambda p: ["check-path", "--config", p / "none.toml"], "none"),
+]
+
 
 @pytest.mark.parametrize(("label", "argv", "pattern"), CLI, ids=[c[0] for c in CLI])
 def test_cli_faults_exit_2_with_one_line(label, argv, pattern, tmp_path, capsys):
@@ -787,6 +829,21 @@ SWEEP = {
     "CTC dt": lambda v: pp.CTC(R3, dt=v),
     "LoopDeclaration.from_yaml": lambda v: pp.LoopDeclaration.from_yaml(v),
     "robot_from_spec": lambda v: pp.robot_from_spec({"kind": "five-bar", "params": v}),
+    "R3.assembly_modes": lambda v: R3.assembly_modes(v),
+    "FB.assembly_modes starts": lambda v: FB.assembly_modes(FB_Q[FB.active_index], starts=v),
+    "R3.working_modes": lambda v: R3.working_modes(v),
+    "RP.working_modes starts": lambda v: RP.working_modes(RP.home_pose, starts=v),
+    "FB.workspace phi": lambda v: FB.workspace(phi=v, resolution=16),
+    "R3.workspace resolution": lambda v: R3.workspace(resolution=v),
+    "R3.workspace bounds": lambda v: R3.workspace(bounds=v, resolution=16),
+    "R3.workspace modes": lambda v: R3.workspace(modes=v, resolution=16),
+    "R3.orientation_workspace": lambda v: R3.orientation_workspace(v, resolution=16, n_phi=2),
+    "R3.orientation_workspace n_phi": lambda v: R3.orientation_workspace(
+        (0, 1), n_phi=v, resolution=16
+    ),
+    "R3.check_path": lambda v: R3.check_path(v),
+    "FB.check_path times": lambda v: FB.check_path([[0.125, 0.3]], v),
+    "FB.check_path threshold": lambda v: FB.check_path([[0.125, 0.3]], threshold=v),
 }
 
 

@@ -458,7 +458,8 @@ def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(t
         assert len(rows) == 8 and len(lost) == result["failed"]
         assert all("task failed: KilledWorker" in r["message"] for r in lost)
         assert len(list((out / "runs").glob("*.lost.parquet"))) == len(lost)
-        assert f"| {len(lost)} |" in st.report(out)
+        table = st.report(out).split("\n\n")[1].splitlines()[2:]  # controller | runs | failed
+        assert sum(int(row.split("|")[3]) for row in table) == len(lost), table
         again = st.run_study(longer, out, client=client)  # the lost ones only
     assert again == {"total": 8, "skipped": 8 - len(lost), "run": len(lost), "failed": 0}
     assert not list((out / "runs").glob("*.lost.parquet"))

@@ -12,6 +12,12 @@ Commands:
     info      the robot's structure, a kinematics round trip, and the
               loop-closure residual along its demo path.
     urdf      write the URDF of a kind's open chain and its loop file.
+    workspace the kinematic maps of a robot (reachable set, singularity
+              curves, conditioning, effort) for one orientation and working
+              mode: PNGs with the base, home and the demo path, and the .npz.
+    check-path the singularity margins and the assembly mode along a run's
+              task path (the settings of ``simulate``); ``simulate`` prints
+              the same check before it runs.
 
 ``--robot`` takes a kind (``3-RRR``, ``3-RPR``, ``five-bar``) or a URDF path
 (with ``--loops PATH.yaml``, default the ``.yaml`` beside it).
@@ -324,6 +330,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ) from exc
     except (UnreachablePoseError, SingularConfigurationError) as exc:
         raise ConfigError("start.X0", "settings", f"cannot start there: {exc}") from exc
+    pc = next(iter(results.values())).meta.get("path_check") if results else None
+    if pc:
+        print(
+            f"path check ({pc['samples']} samples): parallel margin >= {pc['parallel_min']:.3g} "
+            f"(t = {pc['parallel_min_t']:.3g} s), serial >= {pc['serial_min']:.3g} "
+            f"(t = {pc['serial_min_t']:.3g} s), assembly mode {pc['assembly_mode'] + 1} of "
+            f"{pc['assembly_modes']}" + (", kept" if pc["stays_in_mode"] else ", CHANGES")
+        )
     print(_write_outputs(results, p, out, not args.no_figures))
     if any(r.status == "interrupted" for r in results.values()):
         raise _Interrupted(f"interrupted; partial result written to {out}")
@@ -401,6 +415,146 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     written = write_kind_files(kind, out, params)
     print("wrote " + ", ".join(str(w) for w in written))
     return 0
+
+
+def _parse_mode(text: str | None, robot: ParallelRobot) -> object:
+    """``--mode``: ``+1,-1,+1``, ``+-+`` or ``default``; ``None`` keeps the kind's default."""
+    if text is None or text == "default":
+        return None
+    t = text.replace(" ", "")
+    try:
+        if set(t) <= {"+", "-"}:
+            vals = [1 if c == "+" else -1 for c in t]
+        else:
+            vals = [int(v) for v in t.split(",")]
+    except ValueError:
+        raise ConfigError("--mode", "command line", f"expected e.g. +1,-1,+1 or +-+, got {text!r}")
+    if robot._ik_batch(np.zeros((1, robot.task_dim)), None) is None:
+        raise ConfigError("--mode", "command line", f"{robot.name} has no working-mode labels")
+    try:
+        robot._ik_batch(np.zeros((1, robot.task_dim)), tuple(vals))
+    except PlanarPMError as exc:
+        raise ConfigError("--mode", "command line", str(exc)) from None
+    return tuple(vals)
+
+
+def _demo_path(robot: ParallelRobot, samples: int = 600) -> tuple[np.ndarray, np.ndarray] | None:
+    """The kind's demo path sampled (times, X), or None."""
+    d = robot.defaults
+    if d.demo is None:
+        return None
+    t = np.linspace(0.0, float(d.demo_duration), samples)
+    X = np.asarray(d.demo.position(t), dtype=float).reshape(samples, -1)
+    return t, X
+
+
+def cmd_workspace(args: argparse.Namespace) -> int:
+    """Workspace, singularity and performance maps: PNGs and an .npz in ``--out``."""
+    from planar_pm.core import maps
+    from planar_pm.viz.maps import save_maps
+
+    out = _check_out_dir(args.out)
+    robot = _robot(args.robot, args.loops)
+    if not robot.has_task:
+        raise ConfigError("--robot", "command line", f"{robot.name} declares no task frame")
+    if args.resolution < 8 or args.resolution > 2000:
+        raise ConfigError("--resolution", "command line", "expected 8 <= N <= 2000")
+    modes = _parse_mode(args.mode, robot)
+    has_phi = "phi" in robot.task_coordinates
+    demo = None if args.no_path else _demo_path(robot)
+    phi = args.phi
+    if phi is not None and not has_phi:
+        raise ConfigError("--phi", "command line", f"{robot.name} has no orientation coordinate")
+    if phi is None and has_phi:
+        phi = float(demo[1][0, 2]) if demo is not None else float(robot.home_pose[2])
+    if args.phi_range is not None and not has_phi:
+        raise ConfigError("--phi-range", "command line", f"{robot.name} has no orientation")
+    if phi is not None and not np.isfinite(phi):
+        raise ConfigError("--phi", "command line", "must be finite")
+    t0 = time.perf_counter()
+    wmap = maps.workspace(
+        robot, phi, modes, resolution=args.resolution, dynamic=not args.no_dynamic
+    )
+    t_map = time.perf_counter() - t0
+    ows = None
+    if args.phi_range is not None:
+        lo, hi = args.phi_range
+        if not (np.isfinite(lo) and np.isfinite(hi)) or hi < lo:
+            raise ConfigError("--phi-range", "command line", "expected finite LO <= HI")
+        ows = maps.orientation_workspace(
+            robot, (lo, hi), modes, n_phi=args.n_phi, resolution=min(args.resolution, 200)
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    written = [wmap.save(out / "maps.npz")]
+    if ows is not None:
+        from planar_pm._io import atomic_path
+
+        with atomic_path(out / "orientation.npz", suffix=".npz") as tmp:
+            np.savez_compressed(
+                tmp,
+                x=ows.x,
+                y=ows.y,
+                phis=ows.phis,
+                fraction=ows.fraction,
+                total=ows.total,
+                maximal=ows.maximal,
+            )
+        written.append(out / "orientation.npz")
+    path_xy = None if demo is None else demo[1][:, :2]
+    written += save_maps(robot, wmap, out, path_xy, ows)
+    n = args.resolution
+    print(
+        f"{robot.name}: {n} x {n} maps in {t_map:.2f} s"
+        + ("" if phi is None else f" at phi = {phi:.4g} rad")
+        + f", working mode {'default' if modes is None else modes}"
+    )
+    print(
+        f"  reachable area {wmap.reachable_area:.4g} m^2; singularity-free region about home "
+        f"{wmap.free_area:.4g} m^2, largest disc r = {wmap.free_radius:.4g} m"
+    )
+    print(
+        f"  parallel singularity curves: {len(wmap.curves('parallel'))}; "
+        f"serial (inside the reachable set): {len(wmap.curves('serial'))}"
+    )
+    if demo is not None:
+        chk = maps.check_path(robot, demo[1], demo[0], modes)
+        print("  demo " + chk.summary().replace("\n", "\n  "))
+    for w in written:
+        print(f"wrote {w}")
+    return 0
+
+
+def cmd_check_path(args: argparse.Namespace) -> int:
+    """Margins to the singularities and the assembly mode along a run's task path."""
+    from planar_pm.app import config
+
+    settings: dict = {}
+    if args.robot:
+        settings["robot"] = args.robot
+    if args.loops:
+        settings["loops"] = args.loops
+    if args.preset:
+        settings["preset"] = args.preset
+    if args.config:
+        settings.update(config.load_toml(args.config))
+    for item in args.set:
+        key, value = config.parse_set(item)
+        settings[key] = value
+    if args.duration is not None:
+        settings["duration"] = config.check_value("duration", args.duration, "--duration")
+    if args.samples < 2 or args.samples > 10**6:
+        raise ConfigError("--samples", "command line", "expected 2 <= N <= 1000000")
+    p, _ = config.build(settings)
+    robot = (
+        load_robot(p.robot, params=p.model_params)
+        if p.loops is None and p.robot in KINDS
+        else load_robot(p.robot, p.loops)
+    )
+    modes = _parse_mode(args.mode, robot)
+    t = np.linspace(0.0, p.duration, args.samples)
+    chk = robot.check_path(p.trajectory, t, modes)
+    print(f"{robot.name}, preset {p.name!r}: " + chk.summary())
+    return 0 if chk.ok else 1
 
 
 def cmd_study_run(args: argparse.Namespace) -> int:
@@ -649,6 +803,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output .urdf file (default: standard output)")
     p.add_argument("--payload", type=float, default=0.0, help="payload mass at P [kg]")
     p.set_defaults(func=cmd_urdf)
+
+    p = sub.add_parser(
+        "workspace",
+        help="workspace, singularity and performance maps (PNG and .npz)",
+        description="Reachable set, parallel and serial singularity curves, the "
+        "singularity-free region about home, kinematic conditioning and effort maps of one "
+        "orientation and working mode, with the base, home and the demo path drawn.",
+    )
+    _robot_options(p, "default: the paper's 3-RRR")
+    p.add_argument("--phi", type=float, help="orientation [rad] (default: the demo path's)")
+    p.add_argument("--mode", help="working mode, e.g. +1,+1,-1 or ++- (default: the kind's)")
+    p.add_argument(
+        "--phi-range",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="also the total and maximal workspaces over this range [rad]",
+    )
+    p.add_argument("--n-phi", type=int, default=19, help="orientations in --phi-range (19)")
+    p.add_argument("--resolution", type=int, default=400, help="grid points per axis (400)")
+    p.add_argument("--no-dynamic", action="store_true", help="skip the effort map")
+    p.add_argument("--no-path", action="store_true", help="do not draw or check the demo path")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser(
+        "check-path",
+        help="singularity margins and assembly mode along a run's task path",
+        description="The path of the settings simulate would run (preset, --config, --set), "
+        "sampled: the margins to the parallel and serial singularities, where they are "
+        "smallest, and whether it stays in one assembly mode. Exit status 1 if not ok.",
+    )
+    _robot_options(p, "default: the paper's 3-RRR")
+    p.add_argument("--preset", choices=[*PRESETS, "demo"], help="base settings (as simulate)")
+    p.add_argument("--config", help="TOML file of settings (as simulate)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one setting (as simulate)",
+    )
+    p.add_argument("--duration", type=float, help="length of the path [s]")
+    p.add_argument("--samples", type=int, default=2001, help="samples along it (2001)")
+    p.add_argument("--mode", help="working mode (default: the kind's)")
+    p.set_defaults(func=cmd_check_path)
     return parser
 
 

@@ -36,7 +36,7 @@ import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -61,6 +61,10 @@ from planar_pm.errors import (
     UnreachablePoseError,
     UrdfError,
 )
+
+if TYPE_CHECKING:
+    from planar_pm.core.analysis import Solutions
+    from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _gesv = lapack.dgesv
@@ -988,6 +992,183 @@ class ParallelRobot:
         """
         q = self.pose_configuration(X, modes, q_guess=q_guess, check=False, data=data)
         return q.take(self.active_index)
+
+    # -- every solution: assembly and working modes ----------------------------------------
+
+    def _assembly_candidates(self, q_a: np.ndarray, data: RobotData) -> list[np.ndarray] | None:
+        """A kind's exact candidates for :meth:`assembly_modes` (full q's), or None."""
+        return None
+
+    def _working_candidates(self, X: np.ndarray, data: RobotData) -> list[np.ndarray] | None:
+        """A kind's exact candidates for :meth:`working_modes` (full q's), or None."""
+        return None
+
+    def _mode_labels(self, q: np.ndarray, data: RobotData) -> tuple[tuple[int, ...], int]:
+        """``(working-mode label, assembly label)`` of an assembled ``q``.
+
+        Generic: no working-mode label, the sign of the parallel determinant.
+        """
+        from planar_pm.core.analysis import parallel_determinant
+
+        det = parallel_determinant(self, q, data)
+        return (), int(np.sign(det)) if abs(det) > 1e-12 else 0
+
+    def assembly_modes(
+        self,
+        q_a: object,
+        *,
+        starts: int = 256,
+        seed: int = 0,
+        data: RobotData | None = None,
+    ) -> Solutions:
+        """Every real configuration of the chain at ``q_a`` (forward kinematics, all solutions).
+
+        The kind's exact method (the 3-RRR's and 3-RPR's degree-10 eliminant,
+        at most six real roots; the five-bar's two circle intersections),
+        else Newton's method from ``starts`` random dependent coordinates
+        (seeded; probabilistic). Every solution closes every loop to
+        :data:`planar_pm.core.analysis.SOLUTION_TOL` and keeps ``q_a``; two
+        modes merging at a parallel singularity are one solution of
+        multiplicity 2. Sorted by task pose (orientation first); see
+        :mod:`planar_pm.core.analysis`.
+
+        Args:
+            q_a: Actuated coordinates (n_a,).
+            starts: Random starts of the generic method.
+            seed: Their seed.
+            data: Scratch to compute on (default: the robot's).
+
+        Returns:
+            :class:`planar_pm.core.analysis.Solutions`, empty where the chain
+            does not close, or flagged ``continuum`` where the solutions are
+            not isolated (the five-bar with coincident elbows).
+        """
+        from planar_pm.core import analysis
+
+        qa = as_vector(q_a, self.n_active, "q_a")
+        starts = _count("starts", starts)
+        d = self._d(data)
+        try:
+            cands = self._assembly_candidates(qa, d)
+        except analysis.ContinuumError as exc:
+            return analysis.Solutions((), "assembly", self._exact_method, qa.copy(), exc.why)
+        method = "multi-start" if cands is None else self._exact_method
+        if cands is None:
+            cands = analysis.multistart_assembly(self, qa, starts, int(seed), d)
+        return analysis.finish(self, cands, qa, "assembly", method, d)
+
+    def working_modes(
+        self,
+        X: object,
+        *,
+        starts: int = 256,
+        seed: int = 0,
+        data: RobotData | None = None,
+    ) -> Solutions:
+        """Every configuration at task pose ``X`` (inverse kinematics, all solutions).
+
+        The kind's closed form in every working mode (3-RRR: up to 8,
+        five-bar: up to 4, 3-RPR: 1), else Newton's method on ``[closure;
+        task - X]`` from ``starts`` random configurations. Two branches of a
+        leg meeting at its serial singularity are one solution of
+        multiplicity 2. See :meth:`assembly_modes` for the rest.
+        """
+        from planar_pm.core import analysis
+
+        self._need_task()
+        Xv = as_vector(X, self.task_dim, "X")
+        starts = _count("starts", starts)
+        d = self._d(data)
+        cands = self._working_candidates(Xv, d)
+        method = "multi-start" if cands is None else "closed form"
+        if cands is None:
+            cands = analysis.multistart_working(self, Xv, starts, int(seed), d)
+        return analysis.finish(self, cands, Xv, "working", method, d)
+
+    def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray | None:
+        """A kind's batched closed-form inverse kinematics: (N, nq) with NaN rows, or None."""
+        return None
+
+    @property
+    def characteristic_length(self) -> float:
+        """Length [m] that makes the task orientation commensurate with positions.
+
+        The maps' condition number uses ``d(x, y, L phi)``. Generic: the
+        mean distance at the home configuration from the task frame to the
+        loop frames carried by the same body (a platform's radius), else 1 m.
+        """
+        if "phi" not in self.task_coordinates or self._task_id is None:
+            return 1.0
+        d = self.model.createData()
+        pin.framesForwardKinematics(self.model, d, self.home_configuration)
+        body = self.model.frames[self._task_id].parentJoint
+        p0 = d.oMf[self._task_id].translation
+        dist = [
+            float(np.linalg.norm(d.oMf[f].translation[:2] - p0[:2]))
+            for lf in self.loop_frames
+            for f in (lf.a, lf.b)
+            if self.model.frames[f].parentJoint == body
+        ]
+        dist = [x for x in dist if x > 1e-9]
+        return float(np.mean(dist)) if dist else 1.0
+
+    def workspace(
+        self,
+        phi: float | None = None,
+        modes: object = None,
+        *,
+        resolution: int = 400,
+        bounds: tuple[float, float, float, float] | None = None,
+        dynamic: bool = False,
+    ) -> WorkspaceMap:
+        """Reachability, singularity and performance maps of one orientation and working mode.
+
+        See :func:`planar_pm.core.maps.workspace`; draw them with
+        :func:`planar_pm.viz.figures.plot_workspace`.
+        """
+        from planar_pm.core import maps
+
+        return maps.workspace(
+            self, phi, modes, resolution=resolution, bounds=bounds, dynamic=dynamic
+        )
+
+    def orientation_workspace(
+        self,
+        phi_range: tuple[float, float],
+        modes: object = None,
+        *,
+        n_phi: int = 19,
+        resolution: int = 200,
+        bounds: tuple[float, float, float, float] | None = None,
+    ) -> OrientationWorkspace:
+        """Total and maximal workspaces over an orientation range.
+
+        See :func:`planar_pm.core.maps.orientation_workspace`.
+        """
+        from planar_pm.core import maps
+
+        return maps.orientation_workspace(
+            self, phi_range, modes, n_phi=n_phi, resolution=resolution, bounds=bounds
+        )
+
+    def check_path(
+        self,
+        X: object,
+        times: object = None,
+        modes: object = None,
+        *,
+        threshold: float | None = None,
+    ) -> PathCheck:
+        """Singularity margins and assembly mode along a task path.
+
+        See :func:`planar_pm.core.maps.check_path`.
+        """
+        from planar_pm.core import maps
+
+        return maps.check_path(self, X, times, modes, threshold=threshold)
+
+    #: How a kind's :meth:`_assembly_candidates` finds them (for the record).
+    _exact_method = "polynomial"
 
     # -- velocities and motion ----------------------------------------------------------
 

@@ -613,6 +613,81 @@ class FiveBarRobot(KindRobot):
             demo_duration=8.0,
         )
 
+    # -- every solution (planar_pm.core.analysis) ---------------------------------------
+
+    _exact_method = "closed form"
+
+    def _configuration_at(self, q_a: np.ndarray, E: np.ndarray) -> np.ndarray:
+        """The configuration with the end point at ``E``: ``beta_i = atan2(E - B_i) - theta_i``."""
+        B = elbow_points(self.params, q_a)
+        d = E[None, :] - B
+        q = np.zeros(self.nq)
+        q[self.active_index] = q_a
+        q[list(self._passive_q)] = _wrap(np.arctan2(d[:, 1], d[:, 0]) - q_a)
+        return q
+
+    def _assembly_candidates(self, q_a: np.ndarray, data: Any) -> list[np.ndarray]:
+        """Both circle intersections; where the circles touch (to rounding), the point twice.
+
+        Raises:
+            ContinuumError: The elbows coincide (to 1e-9 m): the end point
+                may be anywhere on a circle about them.
+        """
+        from planar_pm.core.analysis import ContinuumError
+
+        l2 = self.params.l2
+        B = elbow_points(self.params, q_a)
+        u = B[1] - B[0]
+        dist = float(np.hypot(u[0], u[1]))
+        if dist <= 1e-9:
+            raise ContinuumError(
+                q_a,
+                f"the elbows coincide: E is anywhere on the circle of radius {l2:g} m about them",
+            )
+        h2 = l2 * l2 - 0.25 * dist * dist
+        if h2 < -1e-12 * l2 * l2:
+            return []
+        h = math.sqrt(max(h2, 0.0))
+        n = np.array([-u[1], u[0]]) / dist
+        mid = B[0] + 0.5 * u
+        return [self._configuration_at(q_a, mid + s * h * n) for s in (1.0, -1.0)]
+
+    def _working_candidates(self, X: np.ndarray, data: Any) -> list[np.ndarray]:
+        """The closed form in each of the four working modes that reaches ``X``."""
+        out = []
+        for modes in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            try:
+                out.append(self._ik_closed_form(X, modes))
+            except UnreachablePoseError:
+                pass
+        return out
+
+    def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray:
+        """Full configurations (N, nq) of end points (N, 2), closed form; NaN rows out of reach."""
+        theta = inverse_kinematics_batch(self.params, X, modes)
+        Q = np.full((X.shape[0], self.nq), np.nan)
+        Q[:, self.active_index] = theta
+        Q[:, list(self._passive_q)] = passive_coordinates_batch(self.params, X, modes)
+        Q[np.isnan(theta).any(axis=1)] = np.nan
+        return Q
+
+    def _mode_labels(self, q: np.ndarray, data: Any) -> tuple[tuple[int, ...], int]:
+        """Elbows (+1 out, -1 in, 0 on the line) and the assembly side of ``B1 -> B2``."""
+        qa = q[self.active_index]
+        theta = qa
+        beta = q[list(self._passive_q)]
+        B = elbow_points(self.params, qa)
+        E = B[0] + self.params.l2 * np.array(
+            [math.cos(theta[0] + beta[0]), math.sin(theta[0] + beta[0])]
+        )
+        tol = 1e-12
+        w = working_modes(self.params, E, qa)
+        A = np.array(self.params.base)
+        cross = _cross(E[None, :] - A, B - A) * np.array([1.0, -1.0])
+        w = np.where(np.abs(cross) <= tol, 0.0, w)
+        c = _cross(E - B[0], E - B[1])
+        return tuple(int(v) for v in w), (0 if abs(c) <= tol else int(np.sign(c)))
+
     def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
         """Both circle intersections (scalar math), the one nearest to ``q_guess``.
 

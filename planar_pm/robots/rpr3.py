@@ -631,6 +631,58 @@ class RPR3Robot(KindRobot):
             q[k] = a + _TWO_PI * round((g[k] - a) / _TWO_PI)
         return q
 
+    # -- every solution (planar_pm.core.analysis) ---------------------------------------
+
+    def _platform_points(self) -> np.ndarray:
+        p = self.params
+        return np.array([[p.l3 * math.cos(a), p.l3 * math.sin(a)] for a in p.psi])
+
+    def _configuration_at(self, q_a: np.ndarray, X: tuple[float, float, float]) -> np.ndarray:
+        """The full configuration of an assembled pose: leg directions from ``C_i - A_i``."""
+        q = np.zeros(self.nq)
+        q[self.active_index] = q_a
+        q[self._platform_q] = X
+        C = attachment_points(self.params, np.array(X)) - np.array(self.params.base)
+        q[self._alpha_q] = np.arctan2(C[:, 1], C[:, 0])
+        return q
+
+    def _assembly_candidates(self, q_a: np.ndarray, data: Any) -> list[np.ndarray]:
+        """The roots of the eliminant (:func:`planar_pm.core.analysis.planar_platform_direct`).
+
+        The base pivots are the fixed points, the leg lengths the distances.
+        """
+        from planar_pm.core.analysis import planar_platform_direct
+
+        poses = planar_platform_direct(np.array(self.params.base), self._platform_points(), q_a)
+        return [self._configuration_at(q_a, X) for X in poses]
+
+    def _working_candidates(self, X: np.ndarray, data: Any) -> list[np.ndarray]:
+        """The one branch of the closed form (none out of the strokes)."""
+        try:
+            return [self._ik_closed_form(X, None)]
+        except UnreachablePoseError:
+            return []
+
+    def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray:
+        """Full configurations (N, nq) of poses (N, 3), closed form; NaN rows out of stroke."""
+        rho = inverse_kinematics_batch(self.params, X, modes)
+        Q = np.full((X.shape[0], self.nq), np.nan)
+        Q[:, self.active_index] = rho
+        Q[:, self._alpha_q] = passive_coordinates_batch(self.params, X, modes)
+        Q[:, self._platform_q] = X
+        Q[np.isnan(rho).any(axis=1)] = np.nan
+        return Q
+
+    @property
+    def characteristic_length(self) -> float:
+        """The platform's radius ``l3`` [m] (turns ``phi`` into a length in the maps)."""
+        return float(self.params.l3)
+
+    def _mode_labels(self, q: np.ndarray, data: Any) -> tuple[tuple[int, ...], int]:
+        """One branch per leg (``(1, 1, 1)``, 0 for a leg of zero length); assembly: det sign."""
+        _, assembly = super()._mode_labels(q, data)
+        return tuple(int(r > 0.0) for r in q[self.active_index]), assembly
+
     @property
     def defaults(self) -> KindDefaults:
         """The paper's gains; friction 0.75 N + 0.6 N s/m per leg; RBF centres in metres.

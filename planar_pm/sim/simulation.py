@@ -316,12 +316,14 @@ def simulate(
 
     table = None
     modes = None
+    path_check: dict[str, Any] | None = None
     if reference is not None:
         if not isinstance(reference, JointReference):
             ref_robot = getattr(controller, "robot", robot)
             reference = JointReference(ref_robot, reference)
         modes = reference.modes
         table = reference.tabulate(times, check=True)
+        path_check = _path_check(reference.robot, times, table.X, modes)
         if X0 is None:
             X0 = table.X[0]
     if X0 is None:
@@ -335,6 +337,7 @@ def simulate(
         "sim_dt": h,
         "duration": n * dt,
         "X0": [float(x) for x in np.asarray(X0, dtype=float)],
+        "path_check": path_check,
         "friction": {
             "coulomb": plant.friction.coulomb,
             "viscous": plant.friction.viscous,
@@ -450,3 +453,26 @@ def _progress(progress: bool | None, n: int) -> Any:
     from tqdm import tqdm
 
     return tqdm(total=n, unit="step", delay=1.0, leave=False, file=sys.stderr)
+
+
+def _path_check(robot: Any, times: np.ndarray, X: np.ndarray, modes: object) -> dict[str, Any]:
+    """The reference path's singularity margins and assembly mode (at most 501 samples).
+
+    :meth:`planar_pm.ParallelRobot.check_path`; the run refuses a path out of
+    reach or too near a singularity before this (the table's check).
+    """
+    stride = max(1, -(-len(times) // 501))
+    chk = robot.check_path(X[::stride], times[::stride], modes)
+    par, t_par = chk.worst("parallel")
+    ser, t_ser = chk.worst("serial")
+    return {
+        "ok": chk.ok,
+        "stays_in_mode": chk.stays_in_mode,
+        "parallel_min": par,
+        "parallel_min_t": t_par,
+        "serial_min": ser,
+        "serial_min_t": t_ser,
+        "assembly_mode": chk.start_mode,
+        "assembly_modes": chk.n_assembly_modes,
+        "samples": len(chk.times),
+    }

@@ -299,6 +299,60 @@ class Robot(ParallelRobot):
             g = self._home_pose if guess is None else as_vector(guess, 3, "guess")
         return self._newton_pin(qa, g, tol, max_iter)[0]
 
+    # -- every solution (planar_pm.core.analysis) ---------------------------------------
+
+    def _assembly_candidates(self, q_a: np.ndarray, data: RobotData) -> list[np.ndarray]:
+        """The roots of the eliminant with the elbows as fixed points and ``l2`` as distances.
+
+        At fixed ``q_a`` each leg holds its platform point at ``l2_i`` from its
+        elbow ``B_i``: the 3-RPR's direct problem
+        (:func:`planar_pm.core.analysis.planar_platform_direct`), six real
+        solutions at most.
+        """
+        from planar_pm.core.analysis import planar_platform_direct
+
+        g = self.geometry
+        B = kinematics.elbow_points(g, q_a)
+        c = np.column_stack((g.l3 * np.cos(g.psi), g.l3 * np.sin(g.psi)))
+        out = []
+        for X in planar_platform_direct(B, c, g.l2):
+            Xv = np.array(X)
+            q_p = kinematics.passive_angles(g, q_a, Xv)
+            out.append(self.to_pinocchio(np.concatenate((q_a, q_p, Xv))))
+        return out
+
+    def _working_candidates(self, X: np.ndarray, data: RobotData) -> list[np.ndarray]:
+        """The closed form (eq. 5, corrected) in each of the eight elbow branches."""
+        from planar_pm.core.analysis import leg_branches
+
+        out = []
+        for modes in leg_branches(3):
+            q_a, q_p = self._ik(X, np.array(modes, dtype=float))
+            if np.isfinite(q_a).all():
+                out.append(self.to_pinocchio(np.concatenate((q_a, q_p, X))))
+        return out
+
+    def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray:
+        """Full configurations (N, 9), Pinocchio order, of poses (N, 3); NaN rows out of reach."""
+        q_a, q_p = kinematics.inverse_kinematics_batch(self.geometry, X, as_modes(modes))
+        Q = np.empty((X.shape[0], 9))
+        Q[:, self.pinocchio_index] = np.concatenate((q_a, q_p, X), axis=1)
+        Q[np.isnan(q_a).any(axis=1)] = np.nan
+        return Q
+
+    @property
+    def characteristic_length(self) -> float:
+        """The platform's mean radius ``l3`` [m] (turns ``phi`` into a length in the maps)."""
+        return float(self.geometry.l3.mean())
+
+    def _mode_labels(self, q: np.ndarray, data: RobotData) -> tuple[tuple[int, ...], int]:
+        """Elbow branch per leg, ``s_i = -sign(q_pi)`` (eq. 5: +1 has ``q_p`` in ``(-pi, 0)``)."""
+        _, assembly = super()._mode_labels(q, data)
+        q_p = np.asarray(q)[self.pinocchio_index[3:6]]
+        s = np.sin(q_p)
+        labels = tuple(0 if abs(v) <= 1e-12 else (1 if v < 0 else -1) for v in s.tolist())
+        return labels, assembly
+
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         q_a, q_p = self._ik(X, as_modes(modes))
         return self.to_pinocchio(np.concatenate((q_a, q_p, X)))

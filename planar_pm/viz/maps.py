@@ -1,0 +1,277 @@
+"""Figures of the kinematic analysis: workspace and singularity maps, performance maps.
+
+* :func:`plot_workspace`: the reachable set of one orientation and working
+  mode, shaded by ``|parallel determinant|``, with the parallel (Type 2)
+  singularity curves, the workspace boundary (where a leg of the RRR kinds
+  reaches its serial singularity), the singularity-free region around home
+  and its largest disc, the base joints, the home pose and a path.
+* :func:`plot_performance`: the kinematic condition map and, when computed,
+  the effort map.
+* :func:`plot_orientation`: the share of an orientation range reachable at
+  each point, with the total and maximal workspaces' outlines.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planar_pm.viz.figures import _plt, save
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from planar_pm.core.maps import OrientationWorkspace, WorkspaceMap
+    from planar_pm.core.robot import ParallelRobot
+
+
+def base_points(robot: ParallelRobot) -> np.ndarray:
+    """World positions (k, 2) of the joints on the ground, but massless virtual sliders.
+
+    (A platform's ``x``/``y`` coordinates are prismatic joints on the
+    ground with no mass: not base joints of the mechanism.)
+    """
+    m = robot.model
+    pts = [
+        m.jointPlacements[j].translation[:2]
+        for j in range(1, m.njoints)
+        if m.parents[j] == 0
+        and not (m.inertias[j].mass == 0.0 and "P" in m.joints[j].shortname()[10:12])
+    ]
+    return np.array(pts).reshape(-1, 2)
+
+
+def _extent(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:
+    dx, dy = (x[1] - x[0]) / 2.0, (y[1] - y[0]) / 2.0
+    return (x[0] - dx, x[-1] + dx, y[0] - dy, y[-1] + dy)
+
+
+def _decorate(ax: Any, wmap: Any, robot: ParallelRobot | None, path: np.ndarray | None) -> None:
+    b = base_points(robot) if robot is not None else np.zeros((0, 2))
+    if len(b):
+        ax.plot(b[:, 0], b[:, 1], "ks", ms=7, label="base joints")
+    ax.plot(wmap.home[0], wmap.home[1], "*", color="gold", mec="k", ms=13, label="home")
+    if path is not None:
+        ax.plot(path[:, 0], path[:, 1], "-", color="tab:blue", lw=2, label="path")
+    if robot is not None and len(b):  # show the base joints even outside the grid
+        pad = 0.04 * max(wmap.x[-1] - wmap.x[0], wmap.y[-1] - wmap.y[0])
+        ax.set_xlim(min(wmap.x[0], b[:, 0].min() - pad), max(wmap.x[-1], b[:, 0].max() + pad))
+        ax.set_ylim(min(wmap.y[0], b[:, 1].min() - pad), max(wmap.y[-1], b[:, 1].max() + pad))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+
+
+def _title(wmap: WorkspaceMap, what: str) -> str:
+    mode = "default" if wmap.modes is None else str(tuple(np.asarray(wmap.modes).tolist()))
+    phi = "" if wmap.phi is None else f", phi = {wmap.phi:.3g} rad"
+    return f"{wmap.robot}: {what}{phi}, working mode {mode}"
+
+
+def plot_workspace(
+    wmap: WorkspaceMap,
+    robot: ParallelRobot | None = None,
+    path: np.ndarray | None = None,
+    ax: Any = None,
+) -> Figure:
+    """The reachable set, singularity curves and singularity-free region (see the module)."""
+    plt = _plt()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.5, 7.2))
+    else:
+        fig = ax.figure
+    shade = np.ma.masked_invalid(np.abs(wmap.parallel))
+    im = ax.imshow(
+        shade,
+        origin="lower",
+        extent=_extent(wmap.x, wmap.y),
+        cmap="viridis",
+        vmin=0.0,
+        vmax=max(float(shade.max()) if shade.count() else 1.0, 1e-9),
+        interpolation="nearest",
+    )
+    fig.colorbar(im, ax=ax, label="|parallel determinant| (0: Type 2 singular)", shrink=0.8)
+    if wmap.free.any():
+        ax.contour(
+            wmap.x,
+            wmap.y,
+            wmap.free.astype(float),
+            [0.5],
+            colors="tab:cyan",
+            linewidths=1.6,
+            linestyles="--",
+        )
+        ax.plot(
+            [],
+            [],
+            "--",
+            color="tab:cyan",
+            label=f"singularity-free region about home ({wmap.free_area:.3g} m^2)",
+        )
+        circ = plt.Circle(
+            wmap.home[:2], wmap.free_radius, fill=False, color="tab:orange", lw=1.4, ls=":"
+        )
+        ax.add_patch(circ)
+        ax.plot(
+            [],
+            [],
+            ":",
+            color="tab:orange",
+            label=f"largest disc about home, r = {wmap.free_radius:.3g} m",
+        )
+    for k, line in enumerate(wmap.boundary()):
+        ax.plot(
+            line[:, 0], line[:, 1], "k-", lw=1.2, label="workspace boundary" if k == 0 else None
+        )
+    for k, line in enumerate(wmap.curves("parallel")):
+        ax.plot(
+            line[:, 0],
+            line[:, 1],
+            "r-",
+            lw=1.8,
+            label="parallel (Type 2) singularity" if k == 0 else None,
+        )
+    for k, line in enumerate(wmap.curves("serial")):
+        ax.plot(
+            line[:, 0],
+            line[:, 1],
+            "m-",
+            lw=1.8,
+            label="serial (Type 1) singularity" if k == 0 else None,
+        )
+    _decorate(ax, wmap, robot, path)
+    ax.set_facecolor("0.85")
+    ax.set_title(_title(wmap, "workspace and singularities"), fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_performance(
+    wmap: WorkspaceMap, robot: ParallelRobot | None = None, path: np.ndarray | None = None
+) -> Figure:
+    """The kinematic condition map and, if computed, the effort map."""
+    plt = _plt()
+    n = 2 if wmap.effort is not None else 1
+    fig, axes = plt.subplots(1, n, figsize=(6.8 * n, 6.6), squeeze=False)
+    ax = axes[0, 0]
+    im = ax.imshow(
+        np.ma.masked_invalid(wmap.condition),
+        origin="lower",
+        extent=_extent(wmap.x, wmap.y),
+        cmap="magma",
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
+    fig.colorbar(
+        im, ax=ax, label=f"1 / cond(dq_a / d(x, y, L phi)), L = {wmap.length:.3g} m", shrink=0.8
+    )
+    _decorate(ax, wmap, robot, path)
+    ax.set_facecolor("0.85")
+    ax.set_title(_title(wmap, "kinematic conditioning"), fontsize=9)
+    if wmap.effort is not None:
+        ax = axes[0, 1]
+        e = np.ma.masked_invalid(wmap.effort)
+        hi = float(np.nanpercentile(wmap.effort, 95)) if e.count() else 1.0
+        im = ax.imshow(
+            e,
+            origin="lower",
+            extent=_extent(wmap.x, wmap.y),
+            cmap="cividis_r",
+            vmin=0.0,
+            vmax=hi,
+            interpolation="nearest",
+        )
+        fig.colorbar(
+            im,
+            ax=ax,
+            shrink=0.8,
+            label=f"largest effort per unit task acceleration [{wmap.effort_unit}]",
+        )
+        _decorate(ax, wmap, robot, path)
+        ax.set_facecolor("0.85")
+        ax.set_title(_title(wmap, "effort at rest (dark: weak)"), fontsize=9)
+    for a in axes.ravel():
+        a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_orientation(
+    ows: OrientationWorkspace, robot: ParallelRobot | None = None, title: str = ""
+) -> Figure:
+    """Share of the orientation range reachable per point; total and maximal outlines."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.0, 6.2))
+    im = ax.imshow(
+        np.ma.masked_equal(ows.fraction, 0.0),
+        origin="lower",
+        extent=_extent(ows.x, ows.y),
+        cmap="Blues",
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
+    fig.colorbar(im, ax=ax, label="share of the orientations reachable", shrink=0.8)
+    for field, style, label in (
+        (ows.total, "k-", "total orientation"),
+        (ows.maximal, "k--", "maximal"),
+    ):
+        if field.any():
+            ax.contour(
+                ows.x,
+                ows.y,
+                field.astype(float),
+                [0.5],
+                colors="k",
+                linestyles=style[1:],
+                linewidths=1.2,
+            )
+            ax.plot([], [], style, label=f"{label} workspace")
+    if robot is not None:
+        b = base_points(robot)
+        ax.plot(b[:, 0], b[:, 1], "ks", ms=7, label="base joints")
+        if len(b):
+            pad = 0.04 * max(ows.x[-1] - ows.x[0], ows.y[-1] - ows.y[0])
+            ax.set_xlim(min(ows.x[0], b[:, 0].min() - pad), max(ows.x[-1], b[:, 0].max() + pad))
+            ax.set_ylim(min(ows.y[0], b[:, 1].min() - pad), max(ows.y[-1], b[:, 1].max() + pad))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    lo, hi = float(ows.phis[0]), float(ows.phis[-1])
+    ax.set_title(
+        title
+        or f"orientation workspace, phi in [{lo:.3g}, {hi:.3g}] rad ({len(ows.phis)} samples)",
+        fontsize=10,
+    )
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save_maps(
+    robot: ParallelRobot,
+    wmap: WorkspaceMap,
+    out_dir: str | Path,
+    path: np.ndarray | None = None,
+    ows: OrientationWorkspace | None = None,
+    stem: str = "",
+) -> list[Path]:
+    """Write the PNGs of :func:`plot_workspace`, :func:`plot_performance` (and orientation)."""
+    out = Path(out_dir)
+    plt = _plt()
+    written = []
+    for name, fig in (
+        ("workspace", plot_workspace(wmap, robot, path)),
+        ("performance", plot_performance(wmap, robot, path)),
+    ):
+        written.append(save(fig, out / f"{stem}{name}.png"))
+        plt.close(fig)
+    if ows is not None:
+        fig = plot_orientation(ows, robot)
+        written.append(save(fig, out / f"{stem}orientation.png"))
+        plt.close(fig)
+    return written

@@ -501,7 +501,10 @@ def cmd_workspace(args: argparse.Namespace) -> int:
             )
         written.append(out / "orientation.npz")
     path_xy = None if demo is None else demo[1][:, :2]
-    written += save_maps(robot, wmap, out, path_xy, ows)
+    label = "demo path"
+    if demo is not None and has_phi and np.abs(demo[1][:, 2] - phi).max() > 1e-9:
+        label = f"demo path (at phi {demo[1][0, 2]:.3g} rad, not the map's)"
+    written += save_maps(robot, wmap, out, path_xy, ows, path_label=label)
     n = args.resolution
     print(
         f"{robot.name}: {n} x {n} maps in {t_map:.2f} s"

@@ -165,13 +165,24 @@ class WorkspaceMap:
 
 
 def _contour(x: np.ndarray, y: np.ndarray, z: np.ndarray, level: float) -> list[np.ndarray]:
+    """Level lines of ``z``, without pieces shorter than 3 grid steps.
+
+    Where a curve meets the boundary a determinant near zero changes sign
+    from cell to cell: those fragments are grid noise.
+    """
     import contourpy
 
     zm = np.ma.masked_invalid(z)
     if zm.count() == 0:
         return []
     gen = contourpy.contour_generator(x, y, zm, line_type=contourpy.LineType.Separate)
-    return [np.asarray(line) for line in gen.lines(level) if len(line) > 1]
+    step = max(float(x[1] - x[0]), float(y[1] - y[0]))
+    out = []
+    for line in gen.lines(level):
+        pts = np.asarray(line)
+        if len(pts) > 1 and np.hypot(*np.diff(pts, axis=0).T).sum() >= 3.0 * step:
+            out.append(pts)
+    return out
 
 
 # -- evaluation on N poses ------------------------------------------------------------------

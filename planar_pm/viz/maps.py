@@ -48,13 +48,15 @@ def _extent(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:
     return (x[0] - dx, x[-1] + dx, y[0] - dy, y[-1] + dy)
 
 
-def _decorate(ax: Any, wmap: Any, robot: ParallelRobot | None, path: np.ndarray | None) -> None:
+def _decorate(
+    ax: Any, wmap: Any, robot: ParallelRobot | None, path: np.ndarray | None, label: str = "path"
+) -> None:
     b = base_points(robot) if robot is not None else np.zeros((0, 2))
     if len(b):
         ax.plot(b[:, 0], b[:, 1], "ks", ms=7, label="base joints")
     ax.plot(wmap.home[0], wmap.home[1], "*", color="gold", mec="k", ms=13, label="home")
     if path is not None:
-        ax.plot(path[:, 0], path[:, 1], "-", color="tab:blue", lw=2, label="path")
+        ax.plot(path[:, 0], path[:, 1], "-", color="tab:blue", lw=2, label=label)
     if robot is not None and len(b):  # show the base joints even outside the grid
         pad = 0.04 * max(wmap.x[-1] - wmap.x[0], wmap.y[-1] - wmap.y[0])
         ax.set_xlim(min(wmap.x[0], b[:, 0].min() - pad), max(wmap.x[-1], b[:, 0].max() + pad))
@@ -75,8 +77,13 @@ def plot_workspace(
     robot: ParallelRobot | None = None,
     path: np.ndarray | None = None,
     ax: Any = None,
+    path_label: str = "path",
 ) -> Figure:
-    """The reachable set, singularity curves and singularity-free region (see the module)."""
+    """The reachable set, singularity curves and singularity-free region (see the module).
+
+    ``path`` (k, 2) is drawn with ``path_label`` (say its orientation if it
+    differs from the map's).
+    """
     plt = _plt()
     if ax is None:
         fig, ax = plt.subplots(figsize=(7.5, 7.2))
@@ -141,7 +148,7 @@ def plot_workspace(
             lw=1.8,
             label="serial (Type 1) singularity" if k == 0 else None,
         )
-    _decorate(ax, wmap, robot, path)
+    _decorate(ax, wmap, robot, path, path_label)
     ax.set_facecolor("0.85")
     ax.set_title(_title(wmap, "workspace and singularities"), fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7)
@@ -150,7 +157,10 @@ def plot_workspace(
 
 
 def plot_performance(
-    wmap: WorkspaceMap, robot: ParallelRobot | None = None, path: np.ndarray | None = None
+    wmap: WorkspaceMap,
+    robot: ParallelRobot | None = None,
+    path: np.ndarray | None = None,
+    path_label: str = "path",
 ) -> Figure:
     """The kinematic condition map and, if computed, the effort map."""
     plt = _plt()
@@ -169,20 +179,26 @@ def plot_performance(
     fig.colorbar(
         im, ax=ax, label=f"1 / cond(dq_a / d(x, y, L phi)), L = {wmap.length:.3g} m", shrink=0.8
     )
-    _decorate(ax, wmap, robot, path)
+    _decorate(ax, wmap, robot, path, path_label)
     ax.set_facecolor("0.85")
     ax.set_title(_title(wmap, "kinematic conditioning"), fontsize=9)
     if wmap.effort is not None:
         ax = axes[0, 1]
+        from matplotlib.colors import LogNorm
+
         e = np.ma.masked_invalid(wmap.effort)
-        hi = float(np.nanpercentile(wmap.effort, 95)) if e.count() else 1.0
+        lo, hi = (
+            (float(np.nanpercentile(wmap.effort, 1)), float(np.nanpercentile(wmap.effort, 99)))
+            if e.count()
+            else (1.0, 10.0)
+        )
+        lo = max(lo, 1e-12)
         im = ax.imshow(
             e,
             origin="lower",
             extent=_extent(wmap.x, wmap.y),
             cmap="cividis_r",
-            vmin=0.0,
-            vmax=hi,
+            norm=LogNorm(vmin=lo, vmax=max(hi, 2.0 * lo)),
             interpolation="nearest",
         )
         fig.colorbar(
@@ -191,7 +207,7 @@ def plot_performance(
             shrink=0.8,
             label=f"largest effort per unit task acceleration [{wmap.effort_unit}]",
         )
-        _decorate(ax, wmap, robot, path)
+        _decorate(ax, wmap, robot, path, path_label)
         ax.set_facecolor("0.85")
         ax.set_title(_title(wmap, "effort at rest (dark: weak)"), fontsize=9)
     for a in axes.ravel():
@@ -259,14 +275,15 @@ def save_maps(
     path: np.ndarray | None = None,
     ows: OrientationWorkspace | None = None,
     stem: str = "",
+    path_label: str = "path",
 ) -> list[Path]:
     """Write the PNGs of :func:`plot_workspace`, :func:`plot_performance` (and orientation)."""
     out = Path(out_dir)
     plt = _plt()
     written = []
     for name, fig in (
-        ("workspace", plot_workspace(wmap, robot, path)),
-        ("performance", plot_performance(wmap, robot, path)),
+        ("workspace", plot_workspace(wmap, robot, path, path_label=path_label)),
+        ("performance", plot_performance(wmap, robot, path, path_label)),
     ):
         written.append(save(fig, out / f"{stem}{name}.png"))
         plt.close(fig)

@@ -315,6 +315,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         settings["duration"] = config.check_value("duration", args.duration, "--duration")
     out = _check_out_dir(args.out)
     p, controller = config.build(settings)
+    _print_path_check(p)
     print(f"{controller.upper()} on preset {p.name!r} for {p.duration:g} s ...", flush=True)
     try:
         results = experiments.run(p, [controller], progress=args.progress)
@@ -330,19 +331,41 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ) from exc
     except (UnreachablePoseError, SingularConfigurationError) as exc:
         raise ConfigError("start.X0", "settings", f"cannot start there: {exc}") from exc
-    pc = next(iter(results.values())).meta.get("path_check") if results else None
-    if pc:
-        print(
-            f"path check ({pc['samples']} samples): parallel margin >= {pc['parallel_min']:.3g} "
-            f"(t = {pc['parallel_min_t']:.3g} s), serial >= {pc['serial_min']:.3g} "
-            f"(t = {pc['serial_min_t']:.3g} s), assembly mode {pc['assembly_mode'] + 1} of "
-            f"{pc['assembly_modes']}" + (", kept" if pc["stays_in_mode"] else ", CHANGES")
-        )
     print(_write_outputs(results, p, out, not args.no_figures))
     if any(r.status == "interrupted" for r in results.values()):
         raise _Interrupted(f"interrupted; partial result written to {out}")
     print(f"written to {out}")
     return 0
+
+
+def _print_path_check(p: object) -> None:
+    """The reference path's check (:meth:`ParallelRobot.check_path`), one line, before a run."""
+    from planar_pm.app.experiments import Preset
+
+    assert isinstance(p, Preset)
+    if p.robot in KINDS and p.loops is None:
+        robot = load_robot(p.robot, params=p.model_params)
+    else:
+        robot = load_robot(p.robot, p.loops)
+    t = np.linspace(0.0, p.duration, min(2001, max(2, int(p.duration / p.dt) + 1)))
+    try:
+        chk = robot.check_path(p.trajectory, t)
+    except PlanarPMError as exc:  # the run itself says what is wrong
+        print(f"path check: not possible ({exc})")
+        return
+    par, t_par = chk.worst("parallel")
+    ser, t_ser = chk.worst("serial")
+    mode = (
+        f"assembly mode {chk.start_mode + 1} of {chk.n_assembly_modes}, "
+        + ("kept" if chk.stays_in_mode else "CHANGES")
+        if chk.start_mode >= 0
+        else "starts out of reach"
+    )
+    print(
+        f"path check ({len(t)} samples): parallel margin >= {par:.3g} (t = {t_par:.3g} s), "
+        f"serial >= {ser:.3g} (t = {t_ser:.3g} s), {mode}"
+        + ("" if chk.reachable.all() else f"; out of reach at {int((~chk.reachable).sum())}")
+    )
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

@@ -525,3 +525,75 @@ def test_cli_check_path_exit_status(capsys):
     assert "stays in it" in capsys.readouterr().out
     assert cli.main(["check-path", "--samples", "101", "--set", "trajectory.radius=0.7"]) == 1
     assert "NOT ok" in capsys.readouterr().out
+
+
+# -- found in review: continua, limits, robots from files, exact singular inputs -------------------
+
+
+def _congruent_3rrr_qa(robot):
+    """q_a where the elbow triangle is the platform's, translated: distal links parallel."""
+    from scipy.optimize import fsolve
+
+    g = robot.geometry
+    c = np.column_stack((g.l3 * np.cos(g.psi), g.l3 * np.sin(g.psi)))
+    t = g.l2[0] * np.array([1.0, 0.0])  # every distal link along +x
+
+    def closure(v):
+        R = np.array([[math.cos(v[2]), -math.sin(v[2])], [math.sin(v[2]), math.cos(v[2])]])
+        B = v[:2] + c @ R.T - t
+        return np.hypot(*(B - g.A).T) - g.l1
+
+    v = fsolve(closure, [0.5, 0.29, 0.0], xtol=1e-15)
+    assert np.abs(closure(v)).max() < 1e-14
+    R = np.array([[math.cos(v[2]), -math.sin(v[2])], [math.sin(v[2]), math.cos(v[2])]])
+    B = v[:2] + c @ R.T - t
+    return np.arctan2(B[:, 1] - g.A[:, 1], B[:, 0] - g.A[:, 0]), v
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_a_translational_continuum_is_said_not_lost():
+    robot = pp.load_robot("3-RRR")
+    qa, X = _congruent_3rrr_qa(robot)
+    sols = robot.assembly_modes(qa)
+    assert sols.continuum and "curve of solutions" in sols.continuum
+    # every pose of the family closes: the platform translated along the circle
+    for a in (0.7, 2.0):
+        Xs = X + np.r_[robot.geometry.l2[0] * np.array([math.cos(a) - 1.0, math.sin(a)]), 0.0]
+        q = robot.to_pinocchio(np.concatenate((qa, robot.passive_angles(qa, Xs), Xs)))
+        assert np.abs(robot.loop_residual(q)).max() < 1e-12
+    # one step away from it: isolated solutions again, no continuum
+    assert not robot.assembly_modes(qa + np.array([1e-3, 0.0, 0.0])).continuum
+
+
+def test_solutions_outside_the_strokes_are_left_out():
+    robot = pp.load_robot("3-RPR")
+    assert len(robot.assembly_modes([-0.5, 0.6, 0.6])) == 0  # a leg of negative length
+    generic = _generic("3-RPR")
+    assert all(0.2 <= r <= 1.0 for s in generic.working_modes(robot.home_pose) for r in s.q_a)
+
+
+def test_robots_from_files_map_from_their_home_pose():
+    for name in ("3-RPR", "five-bar"):  # their loop files declare a home pose
+        k, g = pp.load_robot(name), _generic(name)
+        gm = g.workspace(resolution=40)
+        km = k.workspace(resolution=40, bounds=(gm.x[0], gm.x[-1], gm.y[0], gm.y[-1]))
+        assert gm.reachable.sum() >= 0.99 * km.reachable.sum() > 0, name
+    with pytest.raises(pp.InvalidInputError, match="start configuration"):
+        _generic("3-RRR").workspace(resolution=16)  # no home declared in its file
+
+
+def test_the_five_bar_stretched_leg_has_its_two_branches_merged():
+    robot = pp.load_robot("five-bar")
+    p = robot.params
+    E = np.array(p.base[0]) + (p.l1 + p.l2) * np.array([math.cos(1.2), math.sin(1.2)])
+    sols = robot.working_modes(E)
+    assert len(sols) == 2 and sols.count == 4
+    assert all(s.working_mode[0] == 0 and s.multiplicity == 2 for s in sols)
+
+
+def test_check_path_labels_are_the_assembly_modes_labels():
+    robot = pp.load_robot("five-bar")
+    qa = robot.inverse_kinematics(robot.home_pose)
+    up = [s for s in robot.assembly_modes(qa) if np.allclose(s.X, robot.home_pose)][0]
+    chk = robot.check_path([robot.home_pose])
+    assert chk.assembly[0] == up.assembly_mode == 1

@@ -656,6 +656,7 @@ CLI += [
     ("check-path samples", lambda p: ["check-path", "--samples", "1"], "--samples"),
     ("check-path bad mode", lambda p: ["check-path", "--mode", "1,2,3"], "--mode"),
     ("check-path missing config", lambda p: ["check-path", "--config", p / "none.toml"], "none"),
+    ("check-path duration -1", lambda p: ["check-path", "--duration", "-1"], "duration"),
 ]
 
 
@@ -770,6 +771,7 @@ def test_metrics_say_what_the_settings_changed(tmp_path, capsys):
 # -- every entry point x every kind of bad value: the library's error or a result ----------
 
 RP = pp.load_robot("3-RPR")
+FB_MAP = FB.workspace(resolution=16)
 BAD_VALUES = [None, "x", True, math.nan, [1.0], np.zeros((2, 2)), -1.0, object()]
 SWEEP = {
     "R3.inverse_kinematics": lambda v: R3.inverse_kinematics(v),
@@ -844,6 +846,15 @@ SWEEP = {
     "R3.check_path": lambda v: R3.check_path(v),
     "FB.check_path times": lambda v: FB.check_path([[0.125, 0.3]], v),
     "FB.check_path threshold": lambda v: FB.check_path([[0.125, 0.3]], threshold=v),
+    "R3.orientation_workspace resolution": lambda v: R3.orientation_workspace(
+        (0, 1), n_phi=1, resolution=v
+    ),
+    "R3.orientation_workspace bounds": lambda v: R3.orientation_workspace(
+        (0, 1), n_phi=1, resolution=16, bounds=v
+    ),
+    "FB.workspace dynamic": lambda v: FB.workspace(resolution=16, dynamic=v),
+    "WorkspaceMap.at": lambda v: FB_MAP.at(v),
+    "FB.assembly_modes seed": lambda v: FB.assembly_modes(FB_Q[FB.active_index], seed=v),
 }
 
 

@@ -544,7 +544,8 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     )
     if demo is not None:
         chk = maps.check_path(robot, demo[1], demo[0], modes)
-        print("  demo " + chk.summary().replace("\n", "\n  "))
+        own = " (at its own orientation)" if label != "demo path" else ""
+        print(f"  demo{own} " + chk.summary().replace("\n", "\n  "))
     for w in written:
         print(f"wrote {w}")
     return 0
@@ -571,6 +572,8 @@ def cmd_check_path(args: argparse.Namespace) -> int:
     if args.samples < 2 or args.samples > 10**6:
         raise ConfigError("--samples", "command line", "expected 2 <= N <= 1000000")
     p, _ = config.build(settings)
+    if not p.duration > 0:
+        raise ConfigError("duration", "settings", f"expected a length > 0 s, got {p.duration}")
     robot = (
         load_robot(p.robot, params=p.model_params)
         if p.loops is None and p.robot in KINDS

@@ -40,7 +40,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterator
+from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -58,6 +58,10 @@ SAME_TOL = 1e-6
 #: Singularity margin below which a multi-start solution counts twice (two
 #: modes merged at a singularity).
 MERGE_MARGIN = 1e-6
+#: A label is 0 (at the singularity) where its sine or normalised determinant
+#: is below this: at a double root the coordinates are only good to about
+#: sqrt(eps) ~ 1e-8.
+LABEL_TOL = 1e-7
 _TWO_PI = 2.0 * math.pi
 
 
@@ -123,9 +127,11 @@ class Solutions:
             ``"closed form"`` or ``"multi-start"`` (probabilistic: more
             starts find more of the rare solutions).
         given: The actuated coordinates or the task pose it was asked for.
-        continuum: Empty, or why the solutions form a continuum here (the
+        continuum: Empty, or where the solutions form a continuum (the
             five-bar with its elbows on one point: the end point turns on a
-            circle); then ``solutions`` is empty, as no list can hold them.
+            circle; a 3-RRR whose elbow triangle is congruent to its platform,
+            the distal links parallel). No list can hold a continuum: its
+            points are left out of ``solutions`` and the isolated ones kept.
     """
 
     solutions: tuple[KinematicSolution, ...]
@@ -166,13 +172,15 @@ class Solutions:
         return any(s.merged for s in self.solutions)
 
     def __repr__(self) -> str:
-        if self.continuum:
-            return f"Solutions({self.problem}, a continuum: {self.continuum})"
-        tags = ", ".join(
-            f"{s.X.round(4).tolist() if s.X.size else '-'}{' x2' if s.merged else ''}"
-            for s in self.solutions
-        )
-        return f"Solutions({self.problem}, {len(self)} by {self.method}: {tags})"
+        extra = f"; and a continuum: {self.continuum}" if self.continuum else ""
+        if self.problem == "working":
+            tags = ", ".join(f"{s.working_mode}{' x2' if s.merged else ''}" for s in self.solutions)
+        else:
+            tags = ", ".join(
+                f"{s.X.round(4).tolist() if s.X.size else '-'}{' x2' if s.merged else ''}"
+                for s in self.solutions
+            )
+        return f"Solutions({self.problem}, {len(self)} by {self.method}: {tags}{extra})"
 
 
 # -- the 3-RPR-like direct problem ----------------------------------------------------------
@@ -195,12 +203,15 @@ def planar_platform_direct(
         L: Distances (3,) [m].
     """
     phis = np.arange(16) * (_TWO_PI / 16.0)
-    F = _eliminant(b, c, L, phis)[0]
+    F, D, Nx, Ny, _, v1 = _eliminant(b, c, L, phis)
     f = np.fft.fft(F) / 16.0  # f[n] = coefficient of e^{i n phi}, n mod 16
     coeffs = np.array([f[n % 16] for n in range(5, -6, -1)])  # z^10 .. z^0
     scale = np.abs(coeffs).max()
-    if scale == 0.0:
-        return []
+    terms = float(np.max(Nx**2 + Ny**2 + D**2 * (1.0 + (v1 * v1).sum(axis=1) + L[0] ** 2)))
+    if scale <= 1e-13 * terms or terms == 0.0:
+        raise ContinuumError(
+            L, "the eliminant vanishes for every orientation: the platform moves with q_a fixed"
+        )
     nz = np.flatnonzero(np.abs(coeffs) > 1e-13 * scale)
     coeffs = coeffs[nz[0] : nz[-1] + 1]
     roots = np.roots(coeffs) if coeffs.size > 1 else np.zeros(0)
@@ -209,33 +220,53 @@ def planar_platform_direct(
     if not near.size:
         return out
     ph = np.angle(near)
-    _, D, Nx, Ny, a2, h2, v1 = _eliminant(b, c, L, ph)
+    _, D, Nx, Ny, rows, v1 = _eliminant(b, c, L, ph)
+    size = (float(np.abs(b).max()) + float(np.abs(c).max()) + float(np.abs(L).max())) ** 2
     for k, phi in enumerate(ph.tolist()):
         dk = D[k]
-        if abs(dk) > 1e-9 * (np.abs(a2[k]).max() ** 2 + 1e-300):
+        if abs(dk) > 1e-6 * size:
             out.append((Nx[k] / dk, Ny[k] / dk, phi))
             continue
-        # D(phi) = 0: the two difference equations are one line; meet it with circle 1.
-        a, h = a2[k], h2[k]
+        # D(phi) ~ 0: Cramer's rule is ill-conditioned (a root of D, or a
+        # multiple root where the platform may move): candidates from the
+        # line of the difference equations and from pairs of circles, all
+        # polished and checked by the caller
+        a, h = max(((r[0][k], r[1][k]) for r in rows), key=lambda ah: float(ah[0] @ ah[0]))
         na = float(a @ a)
-        if na == 0.0:
-            continue
-        p0 = a * (h / na)  # foot of the line a . P = h
-        t = np.array([-a[1], a[0]]) / math.sqrt(na)
-        w = p0 + v1[k]  # |p0 + s t + v1|^2 = L1^2
-        bq, cq = float(w @ t), float(w @ w) - float(L[0]) ** 2
-        disc = bq * bq - cq
-        if disc < 0.0:
-            continue
-        for s in (-bq - math.sqrt(disc), -bq + math.sqrt(disc)):
-            P = p0 + s * t
-            out.append((float(P[0]), float(P[1]), phi))
+        if na > 1e-24 * size:
+            p0 = a * (h / na)  # foot of the line a . P = h
+            t = np.array([-a[1], a[0]]) / math.sqrt(na)
+            w = p0 + v1[k]  # |p0 + s t + v1|^2 = L1^2
+            bq, cq = float(w @ t), float(w @ w) - float(L[0]) ** 2
+            if bq * bq >= cq:
+                for s_ in (-bq - math.sqrt(bq * bq - cq), -bq + math.sqrt(bq * bq - cq)):
+                    P = p0 + s_ * t
+                    out.append((float(P[0]), float(P[1]), phi))
+        cs, sn = math.cos(phi), math.sin(phi)
+        centres = -(np.column_stack((cs * c[:, 0] - sn * c[:, 1], sn * c[:, 0] + cs * c[:, 1])) - b)
+        for i, j in ((0, 1), (0, 2)):
+            for P in _circle_points(centres[i], float(L[i]), centres[j], float(L[j])):
+                out.append((float(P[0]), float(P[1]), phi))
     return out
 
 
-def _eliminant(
-    b: np.ndarray, c: np.ndarray, L: np.ndarray, phis: np.ndarray
-) -> tuple[np.ndarray, ...]:
+def _circle_points(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> list[np.ndarray]:
+    """Intersections of two circles; two points of the first if they (nearly) coincide."""
+    u = c2 - c1
+    d = float(np.hypot(u[0], u[1]))
+    if d <= 1e-9 * max(r1, 1e-300):
+        return [c1 + np.array([r1, 0.0]), c1 + np.array([0.0, r1])]
+    x = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
+    h2 = r1 * r1 - x * x
+    if h2 < -1e-12 * r1 * r1:
+        return []
+    h = math.sqrt(max(h2, 0.0))
+    e = u / d
+    n = np.array([-e[1], e[0]])
+    return [c1 + x * e + h * n, c1 + x * e - h * n]
+
+
+def _eliminant(b: np.ndarray, c: np.ndarray, L: np.ndarray, phis: np.ndarray) -> tuple[Any, ...]:
     """``F(phi) = Nx^2 + Ny^2 + 2 D (N . v_1) + D^2 (|v_1|^2 - L_1^2)`` and its parts."""
     cs, sn = np.cos(phis), np.sin(phis)
     # v_i = R(phi) c_i - b_i, shape (k, 3, 2)
@@ -250,7 +281,7 @@ def _eliminant(
     Ny = a2[:, 0] * h3 - a3[:, 0] * h2
     v1 = v[:, 0]
     F = Nx**2 + Ny**2 + 2.0 * D * (Nx * v1[:, 0] + Ny * v1[:, 1]) + D**2 * e[:, 0]
-    return F, D, Nx, Ny, a2, h2, v1
+    return F, D, Nx, Ny, ((a2, h2), (a3, h3)), v1
 
 
 # -- polish, merge, label ------------------------------------------------------------------
@@ -269,56 +300,85 @@ def _wrap_revolute(robot: ParallelRobot, q: np.ndarray, keep: np.ndarray | None 
 
 
 def polish_assembly(
-    robot: ParallelRobot, qa: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 30
+    robot: ParallelRobot, qa: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 60
 ) -> tuple[np.ndarray, float]:
-    """Newton (least-squares steps) on the kept closure rows over the dependent coordinates.
+    """Newton on the kept closure rows over the dependent coordinates (see :func:`_damped_newton`).
 
     Returns:
         The configuration and the max-norm of every closure row there.
     """
-    model, d, closure, iu = robot.model, data.pin, robot.closure, robot.dependent_index
-    q = q.copy()
-    q[robot.active_index] = qa
-    best = (math.inf, q)
-    for _ in range(max_iter):
-        pin.framesForwardKinematics(model, d, q)
+    model, d, closure = robot.model, data.pin, robot.closure
+
+    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        pin.framesForwardKinematics(model, d, qq)
         full = closure.residual_from_data(d)
         res = float(np.abs(full).max()) if full.size else 0.0
-        if res < best[0]:
-            best = (res, q.copy())
-        if res <= 1e-15 or not np.isfinite(res):
-            break
-        r = closure.selected_residual(d)
-        G = closure.jacobian(d, q)
-        step = np.linalg.lstsq(G[:, iu], r, rcond=1e-13)[0]
-        q[iu] -= step
-    return best[1], best[0]
+        return res, closure.selected_residual(d), closure.jacobian(d, qq)
+
+    q = q.copy()
+    q[robot.active_index] = qa
+    return _damped_newton(evaluate, q, robot.dependent_index, max_iter)
 
 
 def polish_working(
-    robot: ParallelRobot, X: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 30
+    robot: ParallelRobot, X: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 60
 ) -> tuple[np.ndarray, float]:
-    """Newton (least-squares steps) on ``[closure; task(q) - X]`` over all coordinates."""
+    """Newton on ``[closure; task(q) - X]`` over all coordinates (see :func:`_damped_newton`)."""
     model, d, closure = robot.model, data.pin, robot.closure
     phi = [k for k, cn in enumerate(robot.task_coordinates) if cn == "phi"]
-    q = q.copy()
-    best = (math.inf, q)
-    for _ in range(max_iter):
-        pin.framesForwardKinematics(model, d, q)
+
+    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        pin.framesForwardKinematics(model, d, qq)
         e = robot._task_from_data(d) - X
         for k in phi:
             e[k] = (e[k] + math.pi) % _TWO_PI - math.pi
         full = closure.residual_from_data(d)
         res = float(max(np.abs(full).max() if full.size else 0.0, np.abs(e).max()))
-        if res < best[0]:
-            best = (res, q.copy())
+        G = closure.jacobian(d, qq)
+        J = np.vstack((G, robot._task_jacobian_from_data(d)))
+        return res, np.concatenate((closure.selected_residual(d), e)), J
+
+    return _damped_newton(evaluate, q.copy(), np.arange(robot.nv), max_iter)
+
+
+def _damped_newton(
+    evaluate: Any, q: np.ndarray, cols: np.ndarray, max_iter: int
+) -> tuple[np.ndarray, float]:
+    """Levenberg-Marquardt on ``r(q) = 0`` over ``q[cols]``: Newton where ``J`` is regular.
+
+    ``evaluate(q)`` gives (max-norm of every row, the rows solved, their
+    Jacobian). The damping starts negligible (quadratic convergence at a
+    simple root) and grows tenfold when a step does not reduce ``|r|``, so at
+    a double root (two modes merging, ``J`` singular) it still converges,
+    linearly, to the rounding floor.
+    """
+    res, r, J = evaluate(q)
+    mu = 1e-12
+    eye = np.eye(len(cols))
+    for _ in range(max_iter):
         if res <= 1e-15 or not np.isfinite(res):
             break
-        r = np.concatenate((closure.selected_residual(d), e))
-        G = closure.jacobian(d, q)
-        J = np.vstack((G, robot._task_jacobian_from_data(d)))
-        q -= np.linalg.lstsq(J, r, rcond=1e-13)[0]
-    return best[1], best[0]
+        A = J[:, cols]
+        H, g = A.T @ A, A.T @ r
+        scale = max(float(np.max(np.diag(H))), 1e-300) if H.size else 1.0
+        norm = float(r @ r)
+        for _ in range(16):
+            try:
+                step = np.linalg.solve(H + (mu * scale) * eye, g)
+            except np.linalg.LinAlgError:
+                mu *= 10.0
+                continue
+            qn = q.copy()
+            qn[cols] -= step
+            res_n, r_n, J_n = evaluate(qn)
+            if float(r_n @ r_n) < norm:
+                q, res, r, J = qn, res_n, r_n, J_n
+                mu = max(mu / 10.0, 1e-15)
+                break
+            mu *= 10.0
+        else:
+            break
+    return q, res
 
 
 def parallel_determinant(robot: ParallelRobot, q: np.ndarray, data: RobotData) -> float:
@@ -357,7 +417,15 @@ def finish(
     method: str,
     data: RobotData,
 ) -> Solutions:
-    """Polish, merge, label and sort candidate configurations (steps 2-4 of the module)."""
+    """Polish, merge, label and sort candidate configurations (steps 2-4 of the module).
+
+    Solutions outside the URDF's position limits are dropped
+    (:func:`planar_pm.core.maps.within_limits`: the 3-RPR's strokes). A
+    singular solution through which a curve of solutions passes (a
+    continuum) is not listed; :attr:`Solutions.continuum` says where.
+    """
+    from planar_pm.core.maps import within_limits
+
     exact = method != "multi-start"
     kept: list[tuple[np.ndarray, float, int]] = []
     for q0 in candidates:
@@ -367,7 +435,7 @@ def finish(
             q, res = polish_assembly(robot, given, q0, data)
         else:
             q, res = polish_working(robot, given, q0, data)
-        if res > SOLUTION_TOL:
+        if res > SOLUTION_TOL or not within_limits(robot, q[None, :])[0]:
             continue
         _wrap_revolute(robot, q, robot.active_index if problem == "assembly" else None)
         for k, (qk, rk, mk) in enumerate(kept):
@@ -377,13 +445,22 @@ def finish(
         else:
             kept.append((q, res, 1))
     sols = []
+    continuum = ""
     for q, res, mult in kept:
         margins = robot.singularity_margins(q, data=data)
-        working, assembly = robot._mode_labels(q, data)
-        if not exact:
-            m = margins.parallel if problem == "assembly" else margins.serial
-            mult = 2 if m is not None and m < MERGE_MARGIN else 1
+        m = margins.parallel if problem == "assembly" else margins.serial
+        singular = m is not None and m < MERGE_MARGIN
         X = robot.task_pose(q, data=data) if robot.has_task else np.zeros(0)
+        if singular and _on_a_continuum(robot, given, q, problem, data):
+            where = X.round(6).tolist() if X.size else q.round(6).tolist()
+            continuum = f"a curve of solutions passes through {where}: the " + (
+                "chain moves with q_a fixed" if problem == "assembly" else "legs move with X fixed"
+            )
+            continue
+        if not exact:  # two modes merged, unless the partner was found on its own
+            alone = all(_wrapped_gap(robot, q, o) > 1e-3 for o, _, _ in kept if o is not q)
+            mult = 2 if singular and alone else 1
+        working, assembly = robot._mode_labels(q, data)
         sols.append(
             KinematicSolution(
                 q=q,
@@ -397,13 +474,43 @@ def finish(
                 residual=res,
             )
         )
-    sols.sort(key=lambda s: _sort_key(robot, s))
-    return Solutions(tuple(sols), problem, method, given.copy())
+    sols.sort(key=lambda s: _sort_key(robot, s, problem))
+    return Solutions(tuple(sols), problem, method, given.copy(), continuum)
 
 
-def _sort_key(robot: ParallelRobot, s: KinematicSolution) -> tuple[float, ...]:
-    if not s.X.size:
-        return tuple(np.round(s.q, 9).tolist())
+def _on_a_continuum(
+    robot: ParallelRobot, given: np.ndarray, q: np.ndarray, problem: str, data: RobotData
+) -> bool:
+    """Whether a singular solution lies on a curve of solutions (not an isolated double root).
+
+    Step 1e-3 along the null direction of ``G_u`` (assembly) or ``[G; J_X]``
+    (working) and polish again: on a continuum Newton stays there, about
+    the step away; at an isolated double root it comes back or fails.
+    """
+    G = robot.closure.jacobian(data.pin, q)
+    if problem == "assembly":
+        cols = robot.dependent_index
+        A = G[:, cols]
+    else:
+        cols = np.arange(robot.nv)
+        A = np.vstack((G, robot._task_jacobian_from_data(data.pin)))
+    if A.size == 0:
+        return False
+    n = np.linalg.svd(A)[2][-1]
+    delta = 1e-3
+    q1 = q.copy()
+    q1[cols] += delta * n
+    if problem == "assembly":
+        q2, res = polish_assembly(robot, given, q1, data)
+    else:
+        q2, res = polish_working(robot, given, q1, data)
+    return res <= SOLUTION_TOL and _wrapped_gap(robot, q2, q) > 0.3 * delta
+
+
+def _sort_key(robot: ParallelRobot, s: KinematicSolution, problem: str) -> tuple[float, ...]:
+    """Assembly: by task pose (orientation first); working: by label (+1 first), then q."""
+    if problem == "working" or not s.X.size:
+        return tuple([-float(w) for w in s.working_mode] + np.round(s.q, 9).tolist())
     vals = dict(zip(robot.task_coordinates, s.X.tolist()))
     key = []
     if "phi" in vals:

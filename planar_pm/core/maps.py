@@ -43,7 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_pm.core import analysis
-from planar_pm.errors import InvalidInputError
+from planar_pm.errors import InvalidInputError, UnreachablePoseError
 
 if TYPE_CHECKING:
     from planar_pm.core.robot import ParallelRobot
@@ -120,8 +120,10 @@ class WorkspaceMap:
         return _contour(self.x, self.y, self.reachable.astype(float), 0.5)
 
     def at(self, X: object) -> dict[str, float]:
-        """The maps' values at the grid point nearest to the task pose ``X``."""
-        Xv = np.asarray(X, dtype=float)
+        """The maps' values at the grid point nearest to the task pose ``X`` (its x, y)."""
+        Xv = _float_array("X", X).reshape(-1)
+        if Xv.size < 2 or not np.isfinite(Xv[:2]).all():
+            raise InvalidInputError("X", X, "expected a task pose (x, y, ...)")
         j = int(np.abs(self.x - Xv[0]).argmin())
         i = int(np.abs(self.y - Xv[1]).argmin())
         out = {
@@ -207,11 +209,7 @@ def configurations(
     Q = robot._ik_batch(X, modes)
     if Q is not None:
         return Q
-    start = robot.home_configuration if modes is None else np.asarray(modes, dtype=float)
-    if start.shape != (robot.nq,) or not np.isfinite(start).all():
-        raise InvalidInputError(
-            "modes", modes, f"{robot.name} has no working-mode labels: give a start q (nq,)"
-        )
+    start = start_configuration(robot, modes)
     chain = analysis.planar_chain(robot)
     if grid is not None:
         Q = _march(robot, chain, X, start, grid)
@@ -240,6 +238,48 @@ def within_limits(robot: ParallelRobot, Q: np.ndarray) -> np.ndarray:
                 continue
             ok &= (Q[:, i] >= lo[i] - 1e-12) & (Q[:, i] <= hi[i] + 1e-12)
     return ok
+
+
+def start_configuration(robot: ParallelRobot, modes: object) -> np.ndarray:
+    """The start of a robot without closed forms: ``modes`` (a q), or the home pose's q.
+
+    The home pose's configuration: of its working modes
+    (:meth:`ParallelRobot.working_modes`, inside the position limits), the
+    one nearest to the home configuration (the declaration's, or zero).
+
+    Raises:
+        InvalidInputError: ``modes`` is not a configuration (nq,), or the robot
+            has no home pose to start from.
+    """
+    if modes is not None:
+        try:
+            start = np.array(modes, dtype=float)
+        except (TypeError, ValueError):
+            start = np.full(1, np.nan)
+        if start.shape != (robot.nq,) or not np.isfinite(start).all():
+            raise InvalidInputError(
+                "modes",
+                modes,
+                f"{robot.name} has no working-mode labels: give a start configuration q "
+                f"({robot.nq},), Pinocchio order",
+            )
+        return start
+    try:
+        X0 = robot.home_pose
+        sols = robot.working_modes(X0)
+        if not len(sols):
+            raise UnreachablePoseError(
+                X0, None, reason="no configuration at the home pose within the joint limits"
+            )
+        q0 = robot.home_configuration
+        return min(sols, key=lambda s: analysis._wrapped_gap(robot, s.q, q0)).q.copy()
+    except (InvalidInputError, UnreachablePoseError) as exc:
+        raise InvalidInputError(
+            "modes",
+            None,
+            f"{robot.name}: no home pose to start from ({exc}); give modes= a start "
+            f"configuration q ({robot.nq},), or declare planar_pm.home in the loop file",
+        ) from None
 
 
 def _solve_from(
@@ -433,20 +473,17 @@ def workspace(
         raise InvalidInputError(
             "robot", robot.name, "maps need task coordinates starting with x, y"
         )
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
-        raise InvalidInputError("resolution", resolution, "expected an integer >= 8")
-    if resolution < 8 or resolution > 4000:
-        raise InvalidInputError("resolution", resolution, "expected 8 <= resolution <= 4000")
+    resolution = _resolution(resolution)
+    if not isinstance(dynamic, (bool, np.bool_)):
+        raise InvalidInputError("dynamic", dynamic, "expected True or False")
     has_phi = "phi" in robot.task_coordinates
     if has_phi:
-        phi = float(robot.home_pose[2]) if phi is None else _finite("phi", phi)
+        phi = float(_home(robot, modes)[2]) if phi is None else _finite("phi", phi)
     elif phi is not None:
         raise InvalidInputError("phi", phi, f"{robot.name} has no orientation coordinate")
-    b = _float_array("bounds", default_bounds(robot, phi, modes) if bounds is None else bounds)
-    if b.shape != (4,) or not np.isfinite(b).all() or b[1] <= b[0] or b[3] <= b[2]:
-        raise InvalidInputError(
-            "bounds", bounds, "expected finite (x0, x1, y0, y1), x0 < x1, y0 < y1"
-        )
+    if bounds is not None:
+        _bounds(bounds)  # before the coarse pass
+    b = _bounds(default_bounds(robot, phi, modes) if bounds is None else bounds)
     xs = np.linspace(b[0], b[1], resolution)
     ys = np.linspace(b[2], b[3], resolution)
     Xg = _grid_poses(robot, xs, ys, phi)
@@ -488,10 +525,24 @@ def _home(robot: ParallelRobot, modes: object) -> np.ndarray:
     try:
         return np.array(robot.home_pose, dtype=float)
     except InvalidInputError:
-        start = np.asarray(modes, dtype=float) if modes is not None else None
-        if start is None or start.shape != (robot.nq,):
-            raise
-        return robot.task_pose(start)
+        return robot.task_pose(start_configuration(robot, modes))
+
+
+def _resolution(resolution: object) -> int:
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
+        raise InvalidInputError("resolution", resolution, "expected an integer, 8 to 4000")
+    if resolution < 8 or resolution > 4000:
+        raise InvalidInputError("resolution", resolution, "expected 8 <= resolution <= 4000")
+    return int(resolution)
+
+
+def _bounds(bounds: object) -> np.ndarray:
+    b = _float_array("bounds", bounds)
+    if b.shape != (4,) or not np.isfinite(b).all() or b[1] <= b[0] or b[3] <= b[2]:
+        raise InvalidInputError(
+            "bounds", bounds, "expected finite (x0, x1, y0, y1), x0 < x1, y0 < y1"
+        )
+    return b
 
 
 def _finite(name: str, v: object) -> float:
@@ -582,11 +633,13 @@ def orientation_workspace(
     if isinstance(n_phi, bool) or not isinstance(n_phi, (int, np.integer)) or n_phi < 1:
         raise InvalidInputError("n_phi", n_phi, "expected an integer >= 1")
     phis = np.linspace(lo, hi, int(n_phi))
+    resolution = _resolution(resolution)
     if bounds is None:
         boxes = np.array([default_bounds(robot, p, modes) for p in (lo, 0.5 * (lo + hi), hi)])
         bounds = (boxes[:, 0].min(), boxes[:, 1].max(), boxes[:, 2].min(), boxes[:, 3].max())
-    xs = np.linspace(bounds[0], bounds[1], resolution)
-    ys = np.linspace(bounds[2], bounds[3], resolution)
+    b = _bounds(bounds)
+    xs = np.linspace(b[0], b[1], resolution)
+    ys = np.linspace(b[2], b[3], resolution)
     count = np.zeros(resolution * resolution)
     for p in phis:
         Q = configurations(
@@ -611,7 +664,9 @@ class PathCheck:
         reachable: Inverse kinematics has a solution in the working mode (N,).
         parallel: Parallel margin of :class:`planar_pm.SingularityMargins` (N,).
         serial: Serial margin (N,).
-        assembly: Sign of the parallel determinant (N,); 0 where unreachable.
+        assembly: The assembly label (N,) (:attr:`KinematicSolution.assembly_mode`:
+            the parallel determinant's sign, the five-bar's own side); 0
+            where unreachable or singular.
         start_mode: Index of the start among ``assembly_modes(q_a(t0))``
             (sorted), -1 if unreachable.
         n_assembly_modes: How many assembly modes the start's ``q_a`` has.
@@ -663,6 +718,9 @@ class PathCheck:
             )
         for which in ("parallel", "serial"):
             m, t = self.worst(which)
+            if math.isnan(m):
+                lines.append(f"  {which} margin: no reachable sample")
+                continue
             flag = "" if m >= self.threshold else f"  BELOW the threshold {self.threshold:g}"
             lines.append(f"  {which} margin: min {m:.4g} at t = {t:.4g} s{flag}")
         if self.start_mode >= 0:
@@ -724,7 +782,7 @@ def check_path(
     if ok.any():
         vals = measures(robot, Q[ok], margins=True)
         par[ok], ser[ok] = vals["parallel_margin"], vals["serial_margin"]
-        asm[ok] = np.sign(vals["parallel"]).astype(int)
+        asm[ok] = robot._assembly_labels(Q[ok], vals["parallel"])
         k0 = int(np.flatnonzero(ok)[0])
         sols = robot.assembly_modes(Q[k0][robot.active_index])
         count = len(sols)
@@ -746,10 +804,8 @@ def _path_configurations(robot: ParallelRobot, X: np.ndarray, modes: object) -> 
     Q = robot._ik_batch(X, modes)
     if Q is not None:
         return Q
-    from planar_pm.errors import UnreachablePoseError
-
     out = np.full((len(X), robot.nq), np.nan)
-    prev = robot.home_configuration if modes is None else np.asarray(modes, dtype=float)
+    prev = start_configuration(robot, modes)
     for k, Xk in enumerate(X):
         try:
             q = robot.pose_configuration(Xk, q_guess=prev, check=False)

@@ -1011,7 +1011,17 @@ class ParallelRobot:
         from planar_pm.core.analysis import parallel_determinant
 
         det = parallel_determinant(self, q, data)
-        return (), int(np.sign(det)) if abs(det) > 1e-12 else 0
+        return (), int(self._assembly_labels(q[None, :], np.array([det]))[0])
+
+    def _assembly_labels(self, Q: np.ndarray, parallel_det: np.ndarray) -> np.ndarray:
+        """Assembly labels (N,) of configurations (N, nq) with their parallel determinants.
+
+        Generic: the determinant's sign, 0 within
+        :data:`planar_pm.core.analysis.LABEL_TOL`; a kind may have its own.
+        """
+        from planar_pm.core.analysis import LABEL_TOL
+
+        return np.where(np.abs(parallel_det) <= LABEL_TOL, 0, np.sign(parallel_det)).astype(int)
 
     def assembly_modes(
         self,
@@ -1040,13 +1050,16 @@ class ParallelRobot:
 
         Returns:
             :class:`planar_pm.core.analysis.Solutions`, empty where the chain
-            does not close, or flagged ``continuum`` where the solutions are
-            not isolated (the five-bar with coincident elbows).
+            does not close. Solutions outside the URDF's position limits (the
+            3-RPR's strokes) are left out; where a curve of solutions passes
+            (the five-bar with coincident elbows, a 3-RRR with parallel
+            distal links and its elbow triangle congruent to its platform),
+            ``continuum`` says where.
         """
         from planar_pm.core import analysis
 
         qa = as_vector(q_a, self.n_active, "q_a")
-        starts = _count("starts", starts)
+        starts, seed = _starts(starts, seed)
         d = self._d(data)
         try:
             cands = self._assembly_candidates(qa, d)
@@ -1054,7 +1067,7 @@ class ParallelRobot:
             return analysis.Solutions((), "assembly", self._exact_method, qa.copy(), exc.why)
         method = "multi-start" if cands is None else self._exact_method
         if cands is None:
-            cands = analysis.multistart_assembly(self, qa, starts, int(seed), d)
+            cands = analysis.multistart_assembly(self, qa, starts, seed, d)
         return analysis.finish(self, cands, qa, "assembly", method, d)
 
     def working_modes(
@@ -1077,12 +1090,12 @@ class ParallelRobot:
 
         self._need_task()
         Xv = as_vector(X, self.task_dim, "X")
-        starts = _count("starts", starts)
+        starts, seed = _starts(starts, seed)
         d = self._d(data)
         cands = self._working_candidates(Xv, d)
         method = "multi-start" if cands is None else "closed form"
         if cands is None:
-            cands = analysis.multistart_working(self, Xv, starts, int(seed), d)
+            cands = analysis.multistart_working(self, Xv, starts, seed, d)
         return analysis.finish(self, cands, Xv, "working", method, d)
 
     def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray | None:
@@ -1124,7 +1137,7 @@ class ParallelRobot:
         """Reachability, singularity and performance maps of one orientation and working mode.
 
         See :func:`planar_pm.core.maps.workspace`; draw them with
-        :func:`planar_pm.viz.figures.plot_workspace`.
+        :func:`planar_pm.viz.maps.plot_workspace`.
         """
         from planar_pm.core import maps
 
@@ -1563,6 +1576,16 @@ def _count(name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidInputError(name, value, "expected an integer >= 1")
     return int(value)
+
+
+def _starts(starts: object, seed: object) -> tuple[int, int]:
+    """``starts`` (1 to 100 000) and ``seed`` (an integer >= 0) of the multi-start methods."""
+    n = _count("starts", starts)
+    if n > 100_000:
+        raise InvalidInputError("starts", starts, "expected at most 100000")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidInputError("seed", seed, "expected an integer >= 0")
+    return n, int(seed)
 
 
 def _inverse_condition_batch(A: np.ndarray) -> np.ndarray:

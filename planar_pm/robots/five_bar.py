@@ -304,8 +304,8 @@ def inverse_kinematics_batch(params: FiveBarParams, X: object, modes: object = N
     r = np.hypot(d[..., 0], d[..., 1])
     with np.errstate(divide="ignore", invalid="ignore"):
         c = (params.l1**2 + r**2 - params.l2**2) / (2.0 * params.l1 * r)
-    reach = (r > 0.0) & (np.abs(c) <= 1.0)
-    gamma = np.arccos(np.where(reach, c, 1.0))
+    reach = (r > 0.0) & (np.abs(c) <= 1.0 + 1e-12)  # a leg stretched or folded, to rounding
+    gamma = np.arccos(np.where(reach, np.clip(c, -1.0, 1.0), 1.0))
     theta = _wrap(np.arctan2(d[..., 1], d[..., 0]) + side[None, :] * gamma)
     return np.where(reach, theta, np.nan)
 
@@ -671,22 +671,36 @@ class FiveBarRobot(KindRobot):
         Q[np.isnan(theta).any(axis=1)] = np.nan
         return Q
 
+    def _labels_batch(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Working labels (N, 2) and assembly labels (N,) of configurations (N, nq).
+
+        Signs of the normalised cross products (sines of the angles): 0 within
+        :data:`planar_pm.core.analysis.LABEL_TOL` of a singularity.
+        """
+        from planar_pm.core.analysis import LABEL_TOL
+
+        qa = Q[:, self.active_index]
+        beta = Q[:, list(self._passive_q)]
+        B = elbow_points_batch(self.params, qa)
+        a = qa[:, 0] + beta[:, 0]
+        E = B[:, 0] + self.params.l2 * np.stack([np.cos(a), np.sin(a)], axis=-1)
+        A = np.array(self.params.base)[None]
+        u, v = E[:, None, :] - A, B - A
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = _cross(u, v) / (np.linalg.norm(u, axis=-1) * np.linalg.norm(v, axis=-1))
+            s *= np.array([1.0, -1.0])
+            c = _cross(E - B[:, 0], E - B[:, 1]) / self.params.l2**2
+        w = np.where(np.abs(s) <= LABEL_TOL, 0, np.sign(s)).astype(int)
+        return w, np.where(np.abs(c) <= LABEL_TOL, 0, np.sign(c)).astype(int)
+
     def _mode_labels(self, q: np.ndarray, data: Any) -> tuple[tuple[int, ...], int]:
         """Elbows (+1 out, -1 in, 0 on the line) and the assembly side of ``B1 -> B2``."""
-        qa = q[self.active_index]
-        theta = qa
-        beta = q[list(self._passive_q)]
-        B = elbow_points(self.params, qa)
-        E = B[0] + self.params.l2 * np.array(
-            [math.cos(theta[0] + beta[0]), math.sin(theta[0] + beta[0])]
-        )
-        tol = 1e-12
-        w = working_modes(self.params, E, qa)
-        A = np.array(self.params.base)
-        cross = _cross(E[None, :] - A, B - A) * np.array([1.0, -1.0])
-        w = np.where(np.abs(cross) <= tol, 0.0, w)
-        c = _cross(E - B[0], E - B[1])
-        return tuple(int(v) for v in w), (0 if abs(c) <= tol else int(np.sign(c)))
+        w, a = self._labels_batch(q[None, :])
+        return tuple(int(v) for v in w[0]), int(a[0])
+
+    def _assembly_labels(self, Q: np.ndarray, parallel_det: np.ndarray) -> np.ndarray:
+        """The five-bar's own assembly labels (``E`` left of ``B1 -> B2``: +1)."""
+        return self._labels_batch(Q)[1]
 
     def _fk_closed_form(self, q_a: np.ndarray, q_guess: np.ndarray) -> np.ndarray:
         """Both circle intersections (scalar math), the one nearest to ``q_guess``.

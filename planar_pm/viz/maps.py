@@ -150,6 +150,8 @@ def plot_workspace(
         )
     _decorate(ax, wmap, robot, path, path_label)
     ax.set_facecolor("0.85")
+    if not wmap.reachable.any():
+        ax.text(0.5, 0.5, "nothing reachable here", transform=ax.transAxes, ha="center")
     ax.set_title(_title(wmap, "workspace and singularities"), fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7)
     fig.tight_layout()
@@ -176,9 +178,12 @@ def plot_performance(
         vmax=1.0,
         interpolation="nearest",
     )
-    fig.colorbar(
-        im, ax=ax, label=f"1 / cond(dq_a / d(x, y, L phi)), L = {wmap.length:.3g} m", shrink=0.8
+    what = (
+        "1 / cond(dq_a / d(x, y))"
+        if wmap.phi is None
+        else f"1 / cond(dq_a / d(x, y, L phi)), L = {wmap.length:.3g} m"
     )
+    fig.colorbar(im, ax=ax, label=what, shrink=0.8)
     _decorate(ax, wmap, robot, path, path_label)
     ax.set_facecolor("0.85")
     ax.set_title(_title(wmap, "kinematic conditioning"), fontsize=9)
@@ -260,7 +265,8 @@ def plot_orientation(
     lo, hi = float(ows.phis[0]), float(ows.phis[-1])
     ax.set_title(
         title
-        or f"orientation workspace, phi in [{lo:.3g}, {hi:.3g}] rad ({len(ows.phis)} samples)",
+        or (f"{robot.name}: " if robot is not None else "")
+        + f"orientation workspace, phi in [{lo:.3g}, {hi:.3g}] rad ({len(ows.phis)} samples)",
         fontsize=10,
     )
     ax.legend(loc="upper right", fontsize=8)

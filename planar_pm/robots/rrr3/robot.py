@@ -350,7 +350,9 @@ class Robot(ParallelRobot):
         _, assembly = super()._mode_labels(q, data)
         q_p = np.asarray(q)[self.pinocchio_index[3:6]]
         s = np.sin(q_p)
-        labels = tuple(0 if abs(v) <= 1e-12 else (1 if v < 0 else -1) for v in s.tolist())
+        from planar_pm.core.analysis import LABEL_TOL
+
+        labels = tuple(0 if abs(v) <= LABEL_TOL else (1 if v < 0 else -1) for v in s.tolist())
         return labels, assembly
 
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:

@@ -9,10 +9,17 @@ OUT    ?= out
 
 .PHONY: install browser demo test lint bench urdf clean
 
-$(STAMP): pyproject.toml
+# The compiled core is built by the editable install (scikit-build-core and
+# CMake, about a minute on 2 cores). Its build requirements (pyproject.toml's
+# [build-system]) go into the environment first and the build runs without
+# isolation, so that it compiles against the very pin wheel that runs it.
+BUILD_REQS := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4" "pin==4.1.0"
+
+$(STAMP): pyproject.toml CMakeLists.txt csrc/closed_chain.cpp
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev,viz,study]"
+	$(PY) -m pip install --quiet $(BUILD_REQS)
+	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -56,4 +63,4 @@ urdf: $(STAMP)
 	$(VENV)/bin/planar-pm urdf --robot all --out urdf
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) build planar_pm/_compiled*.so .pytest_cache .mypy_cache .ruff_cache

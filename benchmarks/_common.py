@@ -51,7 +51,17 @@ def machine() -> dict[str, str]:
             info[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             info[pkg] = "absent"
+    from planar_pm.core import compiled
+
+    info["hot_path"] = compiled.describe()
     return info
+
+
+def print_hot_path() -> None:
+    """Say which path runs the closed-chain hot path (compiled or Python), first."""
+    from planar_pm.core import compiled
+
+    print(f"planar_pm hot path: {compiled.describe()}\n")
 
 
 def write_json(name: str, payload: dict) -> Path:

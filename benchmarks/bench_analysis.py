@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, markdown_table, write_json  # noqa: E402
+from _common import machine, markdown_table, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
 from planar_pm.core import analysis  # noqa: E402
@@ -66,6 +66,7 @@ def _random_qa(robot, n: int, rng: np.random.Generator) -> list[np.ndarray]:
 
 
 def main() -> None:
+    print_hot_path()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--resolution", type=int, default=400)
     ap.add_argument("--calls", type=int, default=200, help="random inputs per kind")

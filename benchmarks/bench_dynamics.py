@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, markdown_table, median_us, write_json  # noqa: E402
+from _common import machine, markdown_table, median_us, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
 
@@ -52,6 +52,7 @@ def rel(a, b) -> float:
 
 
 def main() -> None:
+    print_hot_path()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=200, help="random states (default 200)")
     parser.add_argument("--no-readme", action="store_true", help="do not update README.md")

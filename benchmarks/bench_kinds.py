@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, markdown_table, median_us, write_json  # noqa: E402
+from _common import machine, markdown_table, median_us, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
 
@@ -59,6 +59,8 @@ def states(robot: pp.ParallelRobot, n: int, seed: int = 2026) -> list[tuple]:
 def bench_kind(name: str, n: int, run_seconds: float) -> dict:
     robot = pp.load_robot(name)
     data = robot.create_data()
+    data_py = robot.create_data()
+    data_py.compiled = False  # this user's calls take the Python path (the reference)
     cd = pp.ConstrainedDynamics(robot)
     ss = states(robot, n)
     ia = robot.active_index
@@ -81,6 +83,11 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
         "inverse_dynamics": timed(
             lambda q, qp, v, tf, qd, qdd, tau: robot.inverse_dynamics_and_configuration(
                 q[ia], qd, qdd, q_guess=qp, data=data
+            )
+        ),
+        "inverse_dynamics_python": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.inverse_dynamics_and_configuration(
+                q[ia], qd, qdd, q_guess=qp, data=data_py
             )
         ),
         "state_inverse": timed(
@@ -115,7 +122,8 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
 
 LABELS = [
     ("constraintDynamics", "pin.constraintDynamics (reference, assembled)"),
-    ("inverse_dynamics", "inverse_dynamics from q_a (FK from 1 ms before)"),
+    ("inverse_dynamics", "inverse_dynamics from q_a (FK from 1 ms before), hot path"),
+    ("inverse_dynamics_python", "same, Python path (the reference)"),
     ("state_inverse", "State.inverse_dynamics (assembled state)"),
     ("forward_dynamics", "forward_dynamics from q_a"),
     ("state_dynamics", "State.dynamics(): M_a, C_a, g_a, W, Wdot"),
@@ -124,6 +132,7 @@ LABELS = [
 
 
 def main() -> None:
+    print_hot_path()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=100, help="random states (default 100)")
     parser.add_argument("--run-seconds", type=float, default=4.0, help="CTC run [s] (default 4)")

@@ -14,13 +14,14 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, markdown_table, median_us, write_json  # noqa: E402
+from _common import machine, markdown_table, median_us, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
 from planar_pm import kinematics  # noqa: E402
 
 
 def main() -> None:
+    print_hot_path()
     robot = pp.Robot.paper()
     X = np.array([0.528, 0.368, np.pi / 2])
     q = robot.configuration_from_pose(X)

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, markdown_table, write_json  # noqa: E402
+from _common import machine, markdown_table, print_hot_path, write_json  # noqa: E402
 
 from planar_pm import study as st  # noqa: E402
 
@@ -80,6 +80,7 @@ def overhead(s: st.Study, pairs: int) -> tuple[float, float]:
 
 
 def main() -> None:
+    print_hot_path()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=32, help="runs of the study (default 32)")
     parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per run")

@@ -64,6 +64,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     if not isinstance(robot, Robot):
         return _info_generic(robot, args.samples)
     print(f"planar_pm: {robot!r}  (URDF: {robot.urdf_path})")
+    print(f"  hot path: {_backend(robot)}")
     print("\nParameters")
     rows = robot.params.table()
     w = [max(len(r[k]) for r in rows) for k in range(4)]
@@ -106,10 +107,20 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _backend(robot: ParallelRobot) -> str:
+    """Which path runs this robot's inverse dynamics (:mod:`planar_pm.core.compiled`)."""
+    from planar_pm.core import compiled
+
+    if compiled.BACKEND == "compiled" and robot._compiled_chain(robot.create_data()) is None:
+        return "python (a 6d loop: not compiled yet)"
+    return compiled.describe()
+
+
 def _info_generic(robot: ParallelRobot, samples: int) -> int:
     """``info`` for any robot of the core."""
     m = robot.model
     print(f"planar_pm: {robot!r}")
+    print(f"  hot path: {_backend(robot)}")
     print(f"  kind {robot.kind}; nq = {robot.nq}; mobility {robot.mobility}")
     units = ", ".join(robot.actuated_units)
     print(f"  actuated joints: {', '.join(robot.active_joints)} ({units})")

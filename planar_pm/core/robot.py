@@ -141,13 +141,16 @@ class RobotData:
     Never share one between two users (a controller and a plant, two threads).
     """
 
-    __slots__ = ("pin", "v", "a", "tau")
+    __slots__ = ("pin", "v", "a", "tau", "compiled")
 
     def __init__(self, model: pin.Model) -> None:
         self.pin = model.createData()
         self.v = np.zeros(model.nv)
         self.a = np.zeros(model.nv)
         self.tau = np.zeros(model.nv)
+        #: This user's compiled closed chain (:mod:`planar_pm.core.compiled`),
+        #: made on first use; ``False`` for the Python path.
+        self.compiled: Any = None
 
 
 class State:
@@ -1471,6 +1474,14 @@ class ParallelRobot:
         qda = as_vector(qd_a, n, "qd_a")
         qdda = as_vector(qdd_a, n, "qdd_a")
         data = self._d(data)
+        if q_guess is not None and guess is None:
+            cc = self._compiled_chain(data)
+            if cc is not None:  # the compiled core: assembly from q_guess and the projection
+                qg = as_vector(q_guess, self.nq, "q_guess")
+                tau_c, q_c, status = cc.inverse_dynamics(qa, qda, qdda, qg, FK_TOL, 50)
+                if status == 0:
+                    return tau_c, q_c
+                # else the Python path below raises the library's error
         # the State's computation, inlined: this is every controller's one call per step
         q = self._assemble(qa, guess, q_guess, data)
         closure = self.closure
@@ -1479,6 +1490,15 @@ class ParallelRobot:
         v[self.active_index] = qda
         v[self.dependent_index] = f.dependent_velocity(qda)
         return self._projected_rnea(data, q, v, f, qdda), q
+
+    def _compiled_chain(self, data: RobotData) -> Any:
+        """``data``'s compiled closed chain, made on first use; ``None``: the Python path."""
+        cc = data.compiled
+        if cc is None:
+            from planar_pm.core import compiled
+
+            cc = data.compiled = compiled.closed_chain(self) or False
+        return cc or None
 
     def _projected_rnea(
         self, data: RobotData, q: np.ndarray, v: np.ndarray, f: Factor, qdd_a: np.ndarray

@@ -1,0 +1,259 @@
+// The closed-chain hot path on Pinocchio's C++ API (planar_pm._compiled).
+//
+// One ClosedChain per robot: the open chain's pinocchio::Model (handed over
+// from Python by Pinocchio's own serialisation, so that no URDF parser is
+// needed here), the 3d loops with the closure rows the Python core kept, and
+// the actuated / dependent index sets. It does what the Python reference
+// (planar_pm/core/robot.py, closure.py) does, step for step:
+//
+//   assemble:          Newton on the kept closure rows over the dependent
+//                      coordinates, each step halved until the max-norm of
+//                      the rows falls; the full residual (every row) checked
+//                      at the end;
+//   inverse_dynamics:  v = W qd_a from the LU of G_u; the drift of a trial
+//                      [qdd_a; 0] from the frames' classical accelerations;
+//                      qdd_u = -G_u^-1 (drift); tau = RNEA(q, v, qdd);
+//                      tau_a = tau_oa - G_a^T G_u^-T tau_ou   (paper eqs. 18-27).
+//
+// Failures (no convergence, a singular G_u) return a status instead of
+// throwing: the Python side then runs its own path, which raises the
+// library's error with every detail, so both paths fail alike.
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+#include <pinocchio/serialization/model.hpp>
+
+#include <Eigen/LU>
+#include <cmath>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace nb = nanobind;
+namespace pin = pinocchio;
+
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using RefVec = nb::DRef<const Eigen::VectorXd>;
+
+namespace {
+
+constexpr double kFloorTol = 1e-11;  // FLOOR_TOL of planar_pm.core.robot
+constexpr double kPivotRatio = 1e-10;  // LU_PIVOT_RATIO of planar_pm.core.closure
+
+struct Loop {
+  pin::FrameIndex a, b;
+  std::vector<int> rows;  // kept rows of p_a - p_b (0: x, 1: y, 2: z)
+  int first;              // first of its rows in the stacked kept rows
+};
+
+class ClosedChain {
+ public:
+  ClosedChain(const std::string& model_text, const std::vector<std::tuple<int, int, std::vector<int>>>& loops,
+              const std::vector<int>& active, const std::vector<int>& dependent)
+      : active_(active), dependent_(dependent) {
+    model_.loadFromString(model_text);
+    data_ = pin::Data(model_);
+    int k = 0;
+    for (const auto& [a, b, rows] : loops) {
+      loops_.push_back(Loop{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), rows, k});
+      k += static_cast<int>(rows.size());
+    }
+    rank_ = k;
+    if (rank_ != static_cast<int>(dependent_.size()))
+      throw std::invalid_argument("the kept closure rows must be as many as the dependent coordinates");
+    G_.resize(rank_, model_.nv);
+    Jf_.resize(6, model_.nv);
+    Jg_.resize(6, model_.nv);
+  }
+
+  int nq() const { return model_.nq; }
+  int nv() const { return model_.nv; }
+
+  // Newton on the kept rows; returns (q, status): 0 converged, 1 no convergence,
+  // 2 singular G_u, 3 a removed row not closed.
+  std::tuple<Vec, int> assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter) {
+    Vec q = q_guess;
+    for (size_t i = 0; i < active_.size(); ++i) q[active_[i]] = q_a[i];
+    int status = newton(q, tol, max_iter);
+    return {q, status};
+  }
+
+  // (tau_a, q, status) at (q_a, qd_a, qdd_a), assembled from q_guess.
+  std::tuple<Vec, Vec, int> inverse_dynamics(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol,
+                                             int max_iter) {
+    Vec q = q_guess;
+    const int na = static_cast<int>(active_.size());
+    for (int i = 0; i < na; ++i) q[active_[i]] = q_a[i];
+    int status = newton(q, tol, max_iter);
+    Vec tau_a = Vec::Zero(na);
+    if (status != 0) return {tau_a, q, status};
+    jacobian(q);  // G at the assembled q, and the joint placements
+    Mat Gu(rank_, rank_), Ga(rank_, na);
+    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
+    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
+    Eigen::PartialPivLU<Mat> lu(Gu);
+    if (!pivots_ok(lu)) return {tau_a, q, 2};
+    Vec v(model_.nv), a(model_.nv);
+    for (int i = 0; i < na; ++i) v[active_[i]] = qd_a[i];
+    Vec vu = lu.solve(-(Ga * qd_a));
+    for (int j = 0; j < rank_; ++j) v[dependent_[j]] = vu[j];
+    for (int i = 0; i < na; ++i) a[active_[i]] = qdd_a[i];
+    for (int j = 0; j < rank_; ++j) a[dependent_[j]] = 0.0;
+    pin::forwardKinematics(model_, data_, q, v, a);
+    Vec drift(rank_);
+    for (const Loop& lp : loops_) {
+      const auto acc_a = pin::getFrameClassicalAcceleration(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED);
+      const auto acc_b = pin::getFrameClassicalAcceleration(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED);
+      const Eigen::Vector3d d = acc_a.linear() - acc_b.linear();
+      for (size_t r = 0; r < lp.rows.size(); ++r) drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+    }
+    Vec au = lu.solve(-drift);
+    for (int j = 0; j < rank_; ++j) a[dependent_[j]] = au[j];
+    const Vec& tau = pin::rnea(model_, data_, q, v, a);
+    Vec tau_u(rank_);
+    for (int j = 0; j < rank_; ++j) tau_u[j] = tau[dependent_[j]];
+    Vec lam = lu.transpose().solve(tau_u);
+    for (int i = 0; i < na; ++i) tau_a[i] = tau[active_[i]];
+    tau_a -= Ga.transpose() * lam;
+    return {tau_a, q, 0};
+  }
+
+ private:
+  bool pivots_ok(const Eigen::PartialPivLU<Mat>& lu) const {
+    const Vec d = lu.matrixLU().diagonal().cwiseAbs();
+    if (d.size() == 0) return true;
+    const double top = d.maxCoeff();
+    return top > 0.0 && d.minCoeff() / top >= kPivotRatio;
+  }
+
+  // The kept rows of the residual at the frame placements in data_, and their max-norm.
+  double selected_residual(Vec& r) {
+    r.resize(rank_);
+    for (const Loop& lp : loops_) {
+      const Eigen::Vector3d d = data_.oMf[lp.a].translation() - data_.oMf[lp.b].translation();
+      for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
+    }
+    return r.size() ? r.cwiseAbs().maxCoeff() : 0.0;
+  }
+
+  double full_residual() {
+    double worst = 0.0;
+    for (const Loop& lp : loops_) {
+      const Eigen::Vector3d d = data_.oMf[lp.a].translation() - data_.oMf[lp.b].translation();
+      worst = std::max(worst, d.cwiseAbs().maxCoeff());
+    }
+    return worst;
+  }
+
+  void jacobian(const Vec& q) {
+    pin::computeJointJacobians(model_, data_, q);
+    for (const Loop& lp : loops_) {
+      Jf_.setZero();
+      Jg_.setZero();
+      pin::getFrameJacobian(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED, Jf_);
+      pin::getFrameJacobian(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED, Jg_);
+      for (size_t k = 0; k < lp.rows.size(); ++k)
+        G_.row(lp.first + static_cast<int>(k)) = Jf_.row(lp.rows[k]) - Jg_.row(lp.rows[k]);
+    }
+  }
+
+  // Joint placements, and the placements of the loops' frames only (a robot's
+  // URDF has many more frames than loops; updating them all doubles the cost).
+  void place(const Vec& q) {
+    pin::forwardKinematics(model_, data_, q);
+    for (const Loop& lp : loops_) {
+      pin::updateFramePlacement(model_, data_, lp.a);
+      pin::updateFramePlacement(model_, data_, lp.b);
+    }
+  }
+
+  int newton(Vec& q, double tol, int max_iter) {
+    Vec r, rn;
+    place(q);
+    double res = selected_residual(r);
+    int it = 0, status = 1;
+    Mat Gu(rank_, rank_);
+    while (true) {
+      if (res <= tol) {
+        status = 0;
+        break;
+      }
+      if (it == max_iter) break;
+      jacobian(q);
+      for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
+      Eigen::PartialPivLU<Mat> lu(Gu);
+      if (lu.matrixLU().diagonal().cwiseAbs().minCoeff() == 0.0) {
+        status = 2;
+        break;
+      }
+      const Vec step = lu.solve(r);
+      double t = 1.0;
+      bool descended = false;
+      Vec qn;
+      double res_n = res;
+      for (int h = 0; h < 30; ++h) {
+        qn = q;
+        for (int j = 0; j < rank_; ++j) qn[dependent_[j]] -= t * step[j];
+        place(qn);
+        res_n = selected_residual(rn);
+        if (res_n < res || res_n <= tol) {
+          descended = true;
+          break;
+        }
+        t *= 0.5;
+      }
+      if (!descended) {
+        place(q);  // the placements of q again, for the floor check below
+        break;
+      }
+      q = qn;
+      res = res_n;
+      r = rn;
+      ++it;
+    }
+    if (status != 0 && status != 2 && res <= kFloorTol) status = 0;
+    if (status == 0) {
+      // data_ holds the placements of q: the last evaluation was q itself
+      if (full_residual() > std::max(kFloorTol, tol)) status = 3;
+    }
+    return status;
+  }
+
+  pin::Model model_;
+  pin::Data data_;
+  std::vector<Loop> loops_;
+  std::vector<int> active_, dependent_;
+  int rank_ = 0;
+  Mat G_;
+  pin::Data::Matrix6x Jf_, Jg_;
+};
+
+}  // namespace
+
+NB_MODULE(_compiled, m) {
+  m.doc() = "planar_pm's compiled closed-chain core (Pinocchio C++ API); see planar_pm.core.compiled";
+  m.attr("pinocchio_version") = PINOCCHIO_VERSION;
+  m.attr("eigen_version") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                            std::to_string(EIGEN_MINOR_VERSION);
+  nb::class_<ClosedChain>(m, "ClosedChain")
+      .def(nb::init<const std::string&, const std::vector<std::tuple<int, int, std::vector<int>>>&,
+                    const std::vector<int>&, const std::vector<int>&>(),
+           nb::arg("model"), nb::arg("loops"), nb::arg("active"), nb::arg("dependent"))
+      .def_prop_ro("nq", &ClosedChain::nq)
+      .def_prop_ro("nv", &ClosedChain::nv)
+      .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),
+           nb::arg("max_iter"))
+      .def("inverse_dynamics", &ClosedChain::inverse_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"),
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
+}

@@ -1,0 +1,94 @@
+"""Which path runs the closed-chain hot path: the compiled core or the Python reference.
+
+The compiled core (``planar_pm._compiled``, ``csrc/closed_chain.cpp``) is
+built with the package by scikit-build-core against the Pinocchio C++
+library of the installed ``pin`` wheel. It implements, for robots whose
+loops are all ``3d``, the controllers' one call per step: assembly by Newton
+on the kept closure rows from the previous configuration and the projected
+inverse dynamics (paper eqs. 18-27). The Python implementation
+(:mod:`planar_pm.core.robot`) stays the reference; the tests compare both on
+every shipped robot and on a robot loaded from its files.
+
+The Python path runs instead:
+
+* when the extension is not built (a source install without a C++
+  compiler): one warning at import;
+* when it was built against another Pinocchio than the one imported (the
+  C++ objects would not match): one warning naming both versions;
+* when ``PLANAR_PM_BACKEND=python`` is set (no warning): the reference, for
+  comparisons;
+* for a robot with a ``6d`` loop (not compiled yet), and when the compiled
+  Newton method does not converge (the Python path then raises the
+  library's error with every detail).
+
+:data:`BACKEND` says which (``"compiled"`` or ``"python"``) and
+:data:`REASON` why; ``planar-pm info`` and the benchmarks print both.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from typing import Any
+
+import pinocchio as pin
+
+_module: Any = None
+#: ``"compiled"`` or ``"python"``.
+BACKEND = "python"
+#: Why the Python path runs (empty when the compiled one does).
+REASON = ""
+
+if os.environ.get("PLANAR_PM_BACKEND", "").strip().lower() == "python":
+    REASON = "PLANAR_PM_BACKEND=python"
+else:
+    try:
+        import importlib
+
+        _compiled: Any = importlib.import_module("planar_pm._compiled")
+    except ImportError as exc:
+        REASON = f"the compiled core is not built ({exc})"
+        warnings.warn(
+            f"planar_pm: {REASON}; running the Python path (install with a C++ compiler "
+            "to build it)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    else:
+        if _compiled.pinocchio_version != pin.__version__:
+            REASON = (
+                f"the compiled core was built against Pinocchio {_compiled.pinocchio_version}, "
+                f"this is Pinocchio {pin.__version__}"
+            )
+            warnings.warn(
+                f"planar_pm: {REASON}; running the Python path (reinstall planar_pm to rebuild it)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+        else:
+            _module = _compiled
+            BACKEND = "compiled"
+
+
+def describe() -> str:
+    """One line: the backend, and why or against which Pinocchio."""
+    if BACKEND == "compiled":
+        return f"compiled (Pinocchio {_module.pinocchio_version}, Eigen {_module.eigen_version})"
+    return f"python ({REASON})"
+
+
+def closed_chain(robot: Any) -> Any:
+    """A new compiled ``ClosedChain`` of ``robot``, or ``None`` (Python path)."""
+    if _module is None:
+        return None
+    loops = []
+    for lf in robot.loop_frames:
+        if lf.type != "3d":
+            return None
+        loops.append((int(lf.a), int(lf.b), [int(r) for r in lf.rows]))
+    return _module.ClosedChain(
+        robot.model.saveToString(),
+        loops,
+        [int(i) for i in robot.active_index],
+        [int(i) for i in robot.dependent_index],
+    )

@@ -1,0 +1,152 @@
+"""The compiled core against the Python reference, and the choice between them.
+
+Both paths on every shipped robot and on a robot loaded from its files, at
+random states, to 1e-12 relative; the fallbacks (not built, another
+Pinocchio, PLANAR_PM_BACKEND=python, a 6d loop, no convergence) each checked
+in a fresh interpreter where they depend on import time.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import planar_pm as pp
+from planar_pm.core import compiled
+
+ROOT = Path(__file__).resolve().parent.parent
+FILES = {"3-RRR": "planar_3rrr", "3-RPR": "planar_3rpr", "five-bar": "five_bar"}
+ON_PYTHON = os.environ.get("PLANAR_PM_BACKEND", "").lower() == "python"
+needs_compiled = pytest.mark.skipif(
+    compiled.BACKEND != "compiled", reason=f"compiled core not in use: {compiled.REASON}"
+)
+
+
+def test_the_compiled_core_is_built_where_a_compiler_is():
+    """make test installs with the build: on a machine with a C++ compiler it must be there."""
+    if ON_PYTHON or shutil.which("c++") is None:
+        pytest.skip("Python path asked for, or no C++ compiler")
+    assert compiled.BACKEND == "compiled", compiled.REASON
+    assert "Pinocchio" in compiled.describe()
+
+
+def _robots():
+    out = [(name, pp.load_robot(name)) for name in FILES]
+    stem = ROOT / "urdf" / FILES["five-bar"]
+    out.append(("five-bar files", pp.ParallelRobot.from_urdf(f"{stem}.urdf", f"{stem}.yaml")))
+    return out
+
+
+@needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_compiled_inverse_dynamics_equals_the_python_path(label, robot):
+    rng = np.random.default_rng(4)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q0 = robot.pose_configuration(X0, check=False)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    for _ in range(25):
+        q = robot.full_configuration(
+            q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
+        )
+        qa = q[robot.active_index]
+        qd, qdd = rng.normal(0, 1, robot.n_active), rng.normal(0, 3, robot.n_active)
+        guess = q + rng.normal(0, 1e-3, robot.nq)  # a control period away
+        tau_c, q_c = robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=guess, data=d_c)
+        st = robot.state(qa, qd, q_guess=guess, data=d_p)  # the Python path
+        tau_p = st.inverse_dynamics(qdd)
+        assert np.abs(tau_c - tau_p).max() <= 1e-12 * np.abs(tau_p).max()
+        gap = q_c - st.q
+        gap[robot._revolute_indices] = (gap[robot._revolute_indices] + np.pi) % (2 * np.pi) - np.pi
+        assert np.abs(gap).max() <= 1e-12
+    assert d_c.compiled is not None and d_c.compiled is not False
+
+
+@needs_compiled
+def test_where_the_compiled_newton_fails_the_python_path_raises_the_library_error():
+    robot = pp.load_robot("five-bar")
+    q = robot.pose_configuration(robot.home_pose)
+    with pytest.raises(pp.AssemblyError):
+        robot.inverse_dynamics_and_configuration([np.pi, 0.0], [0, 0], [0, 0], q_guess=q)
+
+
+def test_a_6d_loop_stays_on_the_python_path():
+    from planar_pm.core.closure import LoopFrames
+
+    fake = types.SimpleNamespace(loop_frames=[LoopFrames(1, 2, "6d", (0, 1, 5))])
+    assert compiled.closed_chain(fake) is None
+
+
+def _fresh(code: str, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-W", "always", "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, **env},
+    )
+
+
+def test_the_backend_can_be_forced_to_python_without_a_warning():
+    res = _fresh(
+        "from planar_pm.core import compiled; print(compiled.BACKEND, '|', compiled.REASON)",
+        PLANAR_PM_BACKEND="python",
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "python | PLANAR_PM_BACKEND=python"
+    assert "RuntimeWarning" not in res.stderr
+
+
+def test_an_extension_of_another_pinocchio_is_refused_with_one_warning():
+    code = (
+        "import sys, types\n"
+        "fake = types.ModuleType('planar_pm._compiled')\n"
+        "fake.pinocchio_version = '3.0.0'\n"
+        "sys.modules['planar_pm._compiled'] = fake\n"
+        "from planar_pm.core import compiled\n"
+        "import planar_pm as pp\n"
+        "r = pp.load_robot('five-bar')\n"
+        "q = r.pose_configuration(r.home_pose)\n"
+        "r.inverse_dynamics_and_configuration(q[r.active_index], [0, 0], [0, 0], q_guess=q)\n"
+        "print(compiled.BACKEND)\n"
+    )
+    res = _fresh(code, PLANAR_PM_BACKEND="")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "python"
+    assert res.stderr.count("RuntimeWarning") == 1
+    assert "Pinocchio 3.0.0" in res.stderr and "this is Pinocchio 4." in res.stderr
+
+
+def test_a_missing_extension_runs_the_python_path_with_one_warning():
+    code = (
+        "import sys\n"
+        "sys.modules['planar_pm._compiled'] = None  # import fails, as when not built\n"
+        "from planar_pm.core import compiled\n"
+        "import planar_pm as pp\n"
+        "r = pp.load_robot('3-RPR')\n"
+        "q = r.pose_configuration(r.home_pose)\n"
+        "print(r.inverse_dynamics_and_configuration(q[r.active_index], [0] * 3, [0] * 3,"
+        " q_guess=q)[0].shape, compiled.BACKEND)\n"
+    )
+    res = _fresh(code, PLANAR_PM_BACKEND="")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "(3,) python"
+    assert res.stderr.count("RuntimeWarning") == 1 and "not built" in res.stderr
+
+
+def test_info_says_which_path_runs():
+    res = subprocess.run(
+        [sys.executable, "-m", "planar_pm.app.cli", "info", "--robot", "five-bar"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert res.returncode == 0, res.stderr
+    line = [x for x in res.stdout.splitlines() if "hot path" in x][0]
+    assert ("compiled (Pinocchio" in line) == (compiled.BACKEND == "compiled"), line

@@ -55,6 +55,7 @@ struct Loop {
   pin::FrameIndex a, b;
   std::vector<int> rows;  // kept rows of p_a - p_b (0: x, 1: y, 2: z)
   int first;              // first of its rows in the stacked kept rows
+  std::vector<int> cols_a, cols_b;  // v indices of the joints supporting each frame
 };
 
 class ClosedChain {
@@ -66,15 +67,16 @@ class ClosedChain {
     data_ = pin::Data(model_);
     int k = 0;
     for (const auto& [a, b, rows] : loops) {
-      loops_.push_back(Loop{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), rows, k});
+      Loop lp{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), rows, k, {}, {}};
+      lp.cols_a = support(lp.a);
+      lp.cols_b = support(lp.b);
+      loops_.push_back(lp);
       k += static_cast<int>(rows.size());
     }
     rank_ = k;
     if (rank_ != static_cast<int>(dependent_.size()))
       throw std::invalid_argument("the kept closure rows must be as many as the dependent coordinates");
     G_.resize(rank_, model_.nv);
-    Jf_.resize(6, model_.nv);
-    Jg_.resize(6, model_.nv);
   }
 
   int nq() const { return model_.nq; }
@@ -156,15 +158,34 @@ class ClosedChain {
     return worst;
   }
 
+  std::vector<int> support(pin::FrameIndex f) const {
+    std::vector<int> cols;
+    for (pin::JointIndex j : model_.supports[model_.frames[f].parentJoint])
+      if (j > 0) cols.push_back(model_.joints[j].idx_v());
+    return cols;
+  }
+
+  // G: the kept rows of J_a - J_b, the frames' origin velocities in world
+  // axes (LOCAL_WORLD_ALIGNED linear rows). From the joint Jacobians in the
+  // world frame, column j of a point p's velocity is J_j.linear + J_j.angular x p
+  // for the joints supporting it: the same numbers as getFrameJacobian's,
+  // without forming two 6 x nv matrices per loop.
   void jacobian(const Vec& q) {
     pin::computeJointJacobians(model_, data_, q);
+    G_.setZero();
     for (const Loop& lp : loops_) {
-      Jf_.setZero();
-      Jg_.setZero();
-      pin::getFrameJacobian(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED, Jf_);
-      pin::getFrameJacobian(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED, Jg_);
-      for (size_t k = 0; k < lp.rows.size(); ++k)
-        G_.row(lp.first + static_cast<int>(k)) = Jf_.row(lp.rows[k]) - Jg_.row(lp.rows[k]);
+      pin::updateFramePlacement(model_, data_, lp.a);
+      pin::updateFramePlacement(model_, data_, lp.b);
+      add_point_columns(lp, lp.cols_a, data_.oMf[lp.a].translation(), 1.0);
+      add_point_columns(lp, lp.cols_b, data_.oMf[lp.b].translation(), -1.0);
+    }
+  }
+
+  void add_point_columns(const Loop& lp, const std::vector<int>& cols, const Eigen::Vector3d& p, double sign) {
+    for (int c : cols) {
+      const auto Jc = data_.J.col(c);
+      const Eigen::Vector3d vel = Jc.head<3>() + Jc.tail<3>().cross(p);
+      for (size_t k = 0; k < lp.rows.size(); ++k) G_(lp.first + static_cast<int>(k), c) += sign * vel[lp.rows[k]];
     }
   }
 
@@ -236,7 +257,6 @@ class ClosedChain {
   std::vector<int> active_, dependent_;
   int rank_ = 0;
   Mat G_;
-  pin::Data::Matrix6x Jf_, Jg_;
 };
 
 }  // namespace

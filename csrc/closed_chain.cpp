@@ -13,7 +13,10 @@
 //   inverse_dynamics:  v = W qd_a from the LU of G_u; the drift of a trial
 //                      [qdd_a; 0] from the frames' classical accelerations;
 //                      qdd_u = -G_u^-1 (drift); tau = RNEA(q, v, qdd);
-//                      tau_a = tau_oa - G_a^T G_u^-T tau_ou   (paper eqs. 18-27).
+//                      tau_a = tau_oa - G_a^T G_u^-T tau_ou   (paper eqs. 18-27);
+//   forward_dynamics:  M_a = W^T M_o W (CRBA, eq. 27) and the bias
+//                      C_a qd_a + g_a (inverse dynamics at qdd_a = 0), then
+//                      qdd_a = M_a^-1 (tau_a - bias) by Cholesky.
 //
 // Failures (no convergence, a singular G_u) return a status instead of
 // throwing: the Python side then runs its own path, which raises the
@@ -25,6 +28,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
@@ -33,6 +37,7 @@
 #include <pinocchio/multibody/model.hpp>
 #include <pinocchio/serialization/model.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cmath>
 #include <string>
@@ -129,6 +134,37 @@ class ClosedChain {
     for (int i = 0; i < na; ++i) tau_a[i] = tau[active_[i]];
     tau_a -= Ga.transpose() * lam;
     return {tau_a, q, 0};
+  }
+
+  // (qdd_a, q, status) for the efforts tau_a at (q_a, qd_a), assembled from q_guess:
+  // qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a), M_a = W^T M_o W (CRBA), the bias by the
+  // projected RNEA at qdd_a = 0. Status 4: M_a numerically singular (the Python
+  // path then raises SingularConfigurationError).
+  std::tuple<Vec, Vec, int> forward_dynamics(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol,
+                                             int max_iter) {
+    const int na = static_cast<int>(active_.size());
+    const Vec zero = Vec::Zero(na);
+    auto [bias, q, status] = inverse_dynamics(q_a, qd_a, zero, q_guess, tol, max_iter);
+    Vec qdd = Vec::Zero(na);
+    if (status != 0) return {qdd, q, status};
+    // W = dq/dq_a from the LU of G_u at q (G_ is the Jacobian at q from inverse_dynamics)
+    Mat Gu(rank_, rank_), Ga(rank_, na);
+    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
+    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
+    const Mat Wu = Eigen::PartialPivLU<Mat>(Gu).solve(-Ga);
+    Mat W = Mat::Zero(model_.nv, na);
+    for (int i = 0; i < na; ++i) W(active_[i], i) = 1.0;
+    for (int j = 0; j < rank_; ++j) W.row(dependent_[j]) = Wu.row(j);
+    pin::crba(model_, data_, q);
+    data_.M.triangularView<Eigen::StrictlyLower>() = data_.M.transpose().triangularView<Eigen::StrictlyLower>();
+    const Mat Ma = W.transpose() * data_.M * W;
+    Eigen::LLT<Mat> llt(Ma);
+    if (llt.info() != Eigen::Success) return {qdd, q, 4};
+    const Vec d = Mat(llt.matrixU()).diagonal().cwiseAbs();
+    const double ratio = d.maxCoeff() > 0.0 ? std::pow(d.minCoeff() / d.maxCoeff(), 2) : 0.0;
+    if (ratio <= 1e-12) return {qdd, q, 4};  // the threshold of State.forward_dynamics
+    qdd = llt.solve(tau_a - bias);
+    return {qdd, q, 0};
   }
 
  private:
@@ -275,5 +311,7 @@ NB_MODULE(_compiled, m) {
       .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),
            nb::arg("max_iter"))
       .def("inverse_dynamics", &ClosedChain::inverse_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"),
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"))
+      .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
 }

@@ -69,6 +69,33 @@ def test_compiled_inverse_dynamics_equals_the_python_path(label, robot):
 
 
 @needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_compiled_forward_dynamics_equals_the_python_path(label, robot):
+    rng = np.random.default_rng(5)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q0 = robot.pose_configuration(X0, check=False)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False  # this user's calls take the Python path
+    for _ in range(25):
+        q = robot.full_configuration(
+            q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
+        )
+        qa, qd, tau = (
+            q[robot.active_index],
+            rng.normal(0, 1, robot.n_active),
+            rng.normal(0, 2, robot.n_active),
+        )
+        guess = q + rng.normal(0, 1e-3, robot.nq)
+        qdd_c = robot.forward_dynamics(qa, qd, tau, q_guess=guess, data=d_c)
+        qdd_p = robot.forward_dynamics(qa, qd, tau, q_guess=guess, data=d_p)
+        assert np.abs(qdd_c - qdd_p).max() <= 1e-12 * np.abs(qdd_p).max()
+        # and back: the compiled inverse dynamics of it is tau
+        tau_back = robot.inverse_dynamics(qa, qd, qdd_c, q_guess=guess, data=d_c)
+        assert np.abs(tau_back - tau).max() <= 1e-11 * max(1.0, np.abs(tau).max())
+    assert d_p.compiled is False
+
+
+@needs_compiled
 def test_where_the_compiled_newton_fails_the_python_path_raises_the_library_error():
     robot = pp.load_robot("five-bar")
     q = robot.pose_configuration(robot.home_pose)

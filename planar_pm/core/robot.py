@@ -1530,6 +1530,21 @@ class ParallelRobot:
             SingularConfigurationError: At a parallel singularity, or where
                 ``M_a`` is singular.
         """
+        if q_guess is not None and guess is None:
+            d = self._d(data)
+            cc = self._compiled_chain(d)
+            if cc is not None:  # the compiled core; on a failure the Python path raises
+                n = self.n_active
+                qdd, _, status = cc.forward_dynamics(
+                    as_vector(q_a, n, "q_a"),
+                    as_vector(qd_a, n, "qd_a"),
+                    as_vector(tau_a, n, "tau_a"),
+                    as_vector(q_guess, self.nq, "q_guess"),
+                    FK_TOL,
+                    50,
+                )
+                if status == 0:
+                    return qdd
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
         return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
 

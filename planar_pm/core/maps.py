@@ -463,8 +463,10 @@ def workspace(
     Args:
         robot: The robot (its task must have ``x`` and ``y``).
         phi: Orientation [rad] for 3-DOF robots (default: the home pose's).
-        modes: Working mode, as the kind's inverse kinematics takes it.
-        resolution: Grid points per axis (>= 8).
+        modes: Working mode, as the kind's inverse kinematics takes it; for a
+            robot from files, a start configuration ``q`` (nq,) (default: its
+            home pose's, :func:`start_configuration`).
+        resolution: Grid points per axis (8 to 4000).
         bounds: ``(x0, x1, y0, y1)`` [m]; default :func:`default_bounds`.
         dynamic: Also the effort map (``M_o`` per point: slower).
     """

@@ -105,12 +105,37 @@ class ClosedChain {
     int status = newton(q, tol, max_iter);
     Vec tau_a = Vec::Zero(na);
     if (status != 0) return {tau_a, q, status};
+    status = projected_id(q, qd_a, qdd_a, tau_a);
+    return {tau_a, q, status};
+  }
+
+  // Inverse dynamics of N assembled states at once: rows of Q (N, nq), QD_a and
+  // QDD_a (N, n_a); returns tau_a (N, n_a) and a status per row (0 or 2).
+  std::tuple<Mat, Eigen::VectorXi> inverse_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
+                                                          nb::DRef<const Mat> QDD) {
+    const int n = static_cast<int>(Q.rows()), na = static_cast<int>(active_.size());
+    Mat out = Mat::Zero(n, na);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
+    Vec q, tau(na);
+    for (int k = 0; k < n; ++k) {
+      q = Q.row(k).transpose();
+      status[k] = projected_id(q, QD.row(k).transpose(), QDD.row(k).transpose(), tau);
+      out.row(k) = tau.transpose();
+    }
+    return {out, status};
+  }
+
+ private:
+  // tau_a at an assembled q (the part of inverse_dynamics after assembly); 2: singular G_u.
+  int projected_id(const Vec& q, const Eigen::Ref<const Vec>& qd_a, const Eigen::Ref<const Vec>& qdd_a,
+                   Vec& tau_a) {
+    const int na = static_cast<int>(active_.size());
     jacobian(q);  // G at the assembled q, and the joint placements
     Mat Gu(rank_, rank_), Ga(rank_, na);
     for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
     for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
     Eigen::PartialPivLU<Mat> lu(Gu);
-    if (!pivots_ok(lu)) return {tau_a, q, 2};
+    if (!pivots_ok(lu)) return 2;
     Vec v(model_.nv), a(model_.nv);
     for (int i = 0; i < na; ++i) v[active_[i]] = qd_a[i];
     Vec vu = lu.solve(-(Ga * qd_a));
@@ -131,10 +156,13 @@ class ClosedChain {
     Vec tau_u(rank_);
     for (int j = 0; j < rank_; ++j) tau_u[j] = tau[dependent_[j]];
     Vec lam = lu.transpose().solve(tau_u);
+    tau_a.resize(na);
     for (int i = 0; i < na; ++i) tau_a[i] = tau[active_[i]];
     tau_a -= Ga.transpose() * lam;
-    return {tau_a, q, 0};
+    return 0;
   }
+
+ public:
 
   // (qdd_a, q, status) for the efforts tau_a at (q_a, qd_a), assembled from q_guess:
   // qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a), M_a = W^T M_o W (CRBA), the bias by the
@@ -312,6 +340,8 @@ NB_MODULE(_compiled, m) {
            nb::arg("max_iter"))
       .def("inverse_dynamics", &ClosedChain::inverse_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"))
+      .def("inverse_dynamics_batch", &ClosedChain::inverse_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
+           nb::arg("QDD_a"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
 }

@@ -95,6 +95,40 @@ def test_compiled_forward_dynamics_equals_the_python_path(label, robot):
     assert d_p.compiled is False
 
 
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_batched_inverse_dynamics_equals_one_state_at_a_time(label, robot):
+    rng = np.random.default_rng(6)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q0 = robot.pose_configuration(X0, check=False)
+    Q = np.array(
+        [
+            robot.full_configuration(
+                q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
+            )
+            for _ in range(40)
+        ]
+    )
+    QD, QDD = rng.normal(size=(40, robot.n_active)), rng.normal(size=(40, robot.n_active))
+    tau = robot.inverse_dynamics_batch(Q, QD, QDD)
+    for k in (0, 17, 39):  # the reference: a State per row
+        ref = robot.state_at(Q[k], QD[k]).inverse_dynamics(QDD[k])
+        assert np.abs(tau[k] - ref).max() <= 1e-12 * np.abs(ref).max()
+    d = robot.create_data()
+    d.compiled = False
+    assert (
+        np.abs(robot.inverse_dynamics_batch(Q, QD, QDD, data=d) - tau).max()
+        <= 1e-12 * np.abs(tau).max()
+    )
+    bad = Q.copy()
+    bad[5, robot.dependent_index[0]] += 0.1
+    with pytest.raises(pp.AssemblyError, match="row 5"):
+        robot.inverse_dynamics_batch(bad, QD, QDD)
+    with pytest.raises(pp.InvalidInputError):
+        robot.inverse_dynamics_batch(Q, QD[:3], QDD)
+    with pytest.raises(pp.InvalidInputError):
+        robot.inverse_dynamics_batch(Q[:, :2], QD, QDD)
+
+
 @needs_compiled
 def test_where_the_compiled_newton_fails_the_python_path_raises_the_library_error():
     robot = pp.load_robot("five-bar")

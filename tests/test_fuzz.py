@@ -855,6 +855,11 @@ SWEEP = {
     "FB.workspace dynamic": lambda v: FB.workspace(resolution=16, dynamic=v),
     "WorkspaceMap.at": lambda v: FB_MAP.at(v),
     "FB.assembly_modes seed": lambda v: FB.assembly_modes(FB_Q[FB.active_index], seed=v),
+    "FB.inverse_dynamics_batch Q": lambda v: FB.inverse_dynamics_batch(v, [[0, 0]], [[0, 0]]),
+    "FB.inverse_dynamics_batch qdd": lambda v: FB.inverse_dynamics_batch([FB_Q], [[0, 0]], v),
+    "FB.inverse_dynamics_batch tol": lambda v: FB.inverse_dynamics_batch(
+        [FB_Q], [[0, 0]], [[0, 0]], tol=v
+    ),
 }
 
 

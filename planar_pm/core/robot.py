@@ -1454,6 +1454,72 @@ class ParallelRobot:
             q_a, qd_a, qdd_a, guess, q_guess=q_guess, data=data
         )[0]
 
+    def inverse_dynamics_batch(
+        self,
+        Q: object,
+        qd_a: object,
+        qdd_a: object,
+        *,
+        tol: float | None = 1e-9,
+        data: RobotData | None = None,
+    ) -> np.ndarray:
+        """``tau_a`` (N, n_a) of N assembled states at once (:meth:`State.inverse_dynamics`).
+
+        The compiled core loops over the rows in C++; the Python path
+        (the reference) builds a :meth:`state_at` per row.
+
+        Args:
+            Q: Full configurations (N, nq), Pinocchio order, loops closed.
+            qd_a: Actuated rates (N, n_a).
+            qdd_a: Actuated accelerations (N, n_a).
+            tol: Closure tolerance checked on every row first [m, rad];
+                ``None`` skips the check.
+            data: Scratch to compute on (default: the robot's).
+
+        Raises:
+            AssemblyError: A row does not close the loops to ``tol``.
+            SingularConfigurationError: A row is at a parallel singularity.
+        """
+        arrays = []
+        for name, value, width in (
+            ("Q", Q, self.nq),
+            ("qd_a", qd_a, self.n_active),
+            ("qdd_a", qdd_a, self.n_active),
+        ):
+            try:
+                a_ = np.array(value, dtype=float, order="C")
+            except (TypeError, ValueError):
+                raise InvalidInputError(name, value, "not numeric") from None
+            if a_.ndim != 2 or a_.shape[1] != width or not np.isfinite(a_).all():
+                raise InvalidInputError(
+                    name, value, f"expected finite (N, {width}), got {a_.shape}"
+                )
+            arrays.append(a_)
+        Qa, QD, QDD = arrays
+        if not len(Qa) == len(QD) == len(QDD):
+            raise InvalidInputError("qd_a", qd_a, "Q, qd_a and qdd_a need as many rows")
+        d = self._d(data)
+        if tol is not None:
+            tol = _positive("tol", tol)
+            for k, q in enumerate(Qa):
+                res = self.closure.residual(d.pin, q)
+                worst = float(np.abs(res).max()) if res.size else 0.0
+                if worst > tol:
+                    raise AssemblyError(
+                        q.take(self.active_index), q, q, worst, 0, f"row {k} of Q is not assembled"
+                    )
+        cc = self._compiled_chain(d)
+        if cc is not None:
+            tau, status = cc.inverse_dynamics_batch(Qa, QD, QDD)
+            bad = np.flatnonzero(status)
+            if not bad.size:
+                return tau
+        out = np.empty((len(Qa), self.n_active))
+        for k in range(len(Qa)):  # the Python path, and the compiled one's errors
+            st = self.state_at(Qa[k], QD[k], data=d, tol=None)
+            out[k] = st.inverse_dynamics(QDD[k])
+        return out
+
     def inverse_dynamics_and_configuration(
         self,
         q_a: object,

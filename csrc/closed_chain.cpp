@@ -18,6 +18,11 @@
 //                      C_a qd_a + g_a (inverse dynamics at qdd_a = 0), then
 //                      qdd_a = M_a^-1 (tau_a - bias) by Cholesky.
 //
+//   dynamics:          at an assembled q: W, Wdot (G_u Wdot_u = -Gdot W, from the
+//                      frames' Jacobian time variations), M_o (CRBA), C_o
+//                      (computeCoriolisMatrix), M_a, C_a = W^T M_o Wdot + W^T C_o W
+//                      and g_a = W^T g_o (eq. 27).
+//
 // Failures (no convergence, a singular G_u) return a status instead of
 // throwing: the Python side then runs its own path, which raises the
 // library's error with every detail, so both paths fail alike.
@@ -163,6 +168,46 @@ class ClosedChain {
   }
 
  public:
+
+  // (W, Wdot, M_o, C_o, M_a, C_a, g_a, status) at an assembled q and qd_a; 2: singular G_u.
+  std::tuple<Mat, Mat, Mat, Mat, Mat, Mat, Vec, int> dynamics(RefVec q_in, RefVec qd_a) {
+    const int na = static_cast<int>(active_.size()), nv = model_.nv;
+    const Vec q = q_in;
+    jacobian(q);
+    Mat Gu(rank_, rank_), Ga(rank_, na);
+    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
+    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
+    Eigen::PartialPivLU<Mat> lu(Gu);
+    Mat W = Mat::Zero(nv, na), Wd = Mat::Zero(nv, na);
+    if (!pivots_ok(lu)) return {W, Wd, Mat(), Mat(), Mat(), Mat(), Vec(), 2};
+    const Mat Wu = lu.solve(-Ga);
+    for (int i = 0; i < na; ++i) W(active_[i], i) = 1.0;
+    for (int j = 0; j < rank_; ++j) W.row(dependent_[j]) = Wu.row(j);
+    const Vec v = W * qd_a;
+    pin::computeJointJacobiansTimeVariation(model_, data_, q, v);
+    Mat Gd = Mat::Zero(rank_, nv);
+    pin::Data::Matrix6x dJa(6, nv), dJb(6, nv);
+    for (const Loop& lp : loops_) {
+      dJa.setZero();
+      dJb.setZero();
+      pin::getFrameJacobianTimeVariation(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED, dJa);
+      pin::getFrameJacobianTimeVariation(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED, dJb);
+      for (size_t k = 0; k < lp.rows.size(); ++k)
+        Gd.row(lp.first + static_cast<int>(k)) = dJa.row(lp.rows[k]) - dJb.row(lp.rows[k]);
+    }
+    const Mat Wdu = lu.solve(-(Gd * W));
+    for (int j = 0; j < rank_; ++j) Wd.row(dependent_[j]) = Wdu.row(j);
+    pin::crba(model_, data_, q);
+    data_.M.triangularView<Eigen::StrictlyLower>() = data_.M.transpose().triangularView<Eigen::StrictlyLower>();
+    const Mat M = data_.M;
+    const Mat C = pin::computeCoriolisMatrix(model_, data_, q, v);
+    const Vec g = pin::computeGeneralizedGravity(model_, data_, q);
+    const Mat MW = M * W;
+    const Mat Ma = W.transpose() * MW;
+    const Mat Ca = MW.transpose() * Wd + W.transpose() * (C * W);
+    const Vec ga = W.transpose() * g;
+    return {W, Wd, M, C, Ma, Ca, ga, 0};
+  }
 
   // (qdd_a, q, status) for the efforts tau_a at (q_a, qd_a), assembled from q_guess:
   // qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a), M_a = W^T M_o W (CRBA), the bias by the
@@ -342,6 +387,7 @@ NB_MODULE(_compiled, m) {
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"))
       .def("inverse_dynamics_batch", &ClosedChain::inverse_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
            nb::arg("QDD_a"))
+      .def("dynamics", &ClosedChain::dynamics, nb::arg("q"), nb::arg("qd_a"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
 }

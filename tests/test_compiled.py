@@ -130,6 +130,28 @@ def test_batched_inverse_dynamics_equals_one_state_at_a_time(label, robot):
 
 
 @needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_compiled_matrices_equal_the_python_path(label, robot):
+    """W, Wdot, M_a, C_a, g_a (and M_o, C_o) of State.dynamics(), both paths."""
+    rng = np.random.default_rng(7)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q0 = robot.pose_configuration(X0, check=False)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    for _ in range(10):
+        q = robot.full_configuration(
+            q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
+        )
+        qd = rng.normal(0, 1, robot.n_active)
+        a = robot.state_at(q, qd, data=d_c).dynamics()
+        b = robot.state_at(q, qd, data=d_p).dynamics()
+        for name in ("W", "Wdot", "M", "C", "g", "_M_o", "_C_o", "qd"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.abs(x - y).max() <= 1e-12 * max(np.abs(y).max(), 1.0), name
+    assert d_c.compiled is not None and d_c.compiled is not False
+
+
+@needs_compiled
 def test_where_the_compiled_newton_fails_the_python_path_raises_the_library_error():
     robot = pp.load_robot("five-bar")
     q = robot.pose_configuration(robot.home_pose)

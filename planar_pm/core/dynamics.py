@@ -69,15 +69,20 @@ class ActiveDynamics:
         """
         r = state.robot
         idx = np.arange(r.nv) if index is None else np.asarray(index)
-        W, Wd = state.W, state.Wdot
         v = state._need_v()
-        M = state.M_o
-        C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
-        MW = M @ W
-        M_a = W.T @ MW
-        C_a = MW.T @ Wd + W.T @ (C @ W)
-        g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
         assert state.qd_a is not None
+        cc = r._compiled_chain(state.data)
+        out = cc.dynamics(state.q, state.qd_a) if cc is not None else None
+        if out is not None and out[-1] == 0:  # the compiled core: the same matrices
+            W, Wd, M, C, M_a, C_a, g, _ = out
+        else:
+            W, Wd = state.W, state.Wdot
+            M = state.M_o
+            C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
+            MW = M @ W
+            M_a = W.T @ MW
+            C_a = MW.T @ Wd + W.T @ (C @ W)
+            g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
         return cls(
             q=state.q[idx],
             qd=v[idx],

@@ -33,6 +33,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <pinocchio/algorithm/constrained-dynamics.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -368,6 +369,82 @@ class ClosedChain {
   Mat G_;
 };
 
+// The plant's RK4 step over pinocchio::constraintDynamics (planar_pm.sim.plant.Plant.step),
+// with the friction laws of planar_pm.Friction and the step or constant disturbance at the
+// actuated joints, the effort held over the step (ZOH).
+class PlantStepper {
+ public:
+  // loops: (6d?, joint1, placement1 (4x4), joint2, placement2 (4x4)); friction: (coulomb,
+  // viscous, smoothing) per actuated joint; disturbance: 0 none, 1 constant, 2 from t0 on.
+  PlantStepper(const std::string& model_text, const std::vector<std::tuple<bool, int, Mat, int, Mat>>& loops,
+               double kp, double kd, double accuracy, double mu, int max_iter, const std::vector<int>& active,
+               const std::vector<std::tuple<double, double, double>>& friction, int disturbance, double t0,
+               const std::vector<double>& torque)
+      : active_(active), friction_(friction), disturbance_(disturbance), t0_(t0), torque_(torque),
+        prox_(accuracy, mu, max_iter) {
+    model_.loadFromString(model_text);
+    data_ = pin::Data(model_);
+    for (const auto& [six, j1, M1, j2, M2] : loops) {
+      const pin::SE3 p1(Eigen::Matrix3d(M1.topLeftCorner<3, 3>()), Eigen::Vector3d(M1.topRightCorner<3, 1>()));
+      const pin::SE3 p2(Eigen::Matrix3d(M2.topLeftCorner<3, 3>()), Eigen::Vector3d(M2.topRightCorner<3, 1>()));
+      pin::RigidConstraintModel cm(six ? pin::CONTACT_6D : pin::CONTACT_3D, model_, static_cast<pin::JointIndex>(j1),
+                                   p1, static_cast<pin::JointIndex>(j2), p2,
+                                   six ? pin::LOCAL : pin::LOCAL_WORLD_ALIGNED);
+      cm.setBaumgarteCorrectorParameters(pin::BaumgarteCorrectorParametersTpl<double>(kp, kd));
+      models_.push_back(cm);
+    }
+    for (const auto& cm : models_) datas_.push_back(pin::RigidConstraintData(cm));
+    pin::initConstraintDynamics(model_, data_, models_, datas_);
+    tau_ = Vec::Zero(model_.nv);
+  }
+
+  Vec acceleration(const Vec& q, const Vec& v, const Eigen::Ref<const Vec>& tau_a, double t) {
+    const bool on = disturbance_ == 1 || (disturbance_ == 2 && t >= t0_);
+    for (size_t k = 0; k < active_.size(); ++k) {
+      const auto& [fc, fv, fs] = friction_[k];
+      const double w = v[active_[k]];
+      double s;
+      if (fs > 0.0) {
+        s = w / fs;
+        s = s > 1.0 ? 1.0 : (s < -1.0 ? -1.0 : s);
+      } else {
+        s = w > 0.0 ? 1.0 : (w < 0.0 ? -1.0 : 0.0);
+      }
+      const double load = tau_a[k] - (fc * s + fv * w);
+      tau_[active_[k]] = on ? load - torque_[k] : load;
+    }
+    return pin::constraintDynamics(model_, data_, q, v, tau_, models_, datas_, prox_);
+  }
+
+  // One RK4 step of h from (q, v, t): the same stages as Plant.step.
+  std::tuple<Vec, Vec> step(RefVec q, RefVec v, RefVec tau_a, double t, double h) {
+    const Vec q0 = q, v0 = v;
+    const Vec k1 = acceleration(q0, v0, tau_a, t);
+    const Vec v2 = v0 + (0.5 * h) * k1;
+    const Vec k2 = acceleration(q0 + (0.5 * h) * v0, v2, tau_a, t + 0.5 * h);
+    const Vec v3 = v0 + (0.5 * h) * k2;
+    const Vec k3 = acceleration(q0 + (0.5 * h) * v2, v3, tau_a, t + 0.5 * h);
+    const Vec v4 = v0 + h * k3;
+    const Vec k4 = acceleration(q0 + h * v3, v4, tau_a, t + h);
+    const Vec q_new = q0 + (h / 6.0) * (v0 + 2.0 * (v2 + v3) + v4);
+    const Vec v_new = v0 + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+    return {q_new, v_new};
+  }
+
+ private:
+  pin::Model model_;
+  pin::Data data_;
+  PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(pin::RigidConstraintModel) models_;
+  PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(pin::RigidConstraintData) datas_;
+  std::vector<int> active_;
+  std::vector<std::tuple<double, double, double>> friction_;
+  int disturbance_;
+  double t0_;
+  std::vector<double> torque_;
+  pin::ProximalSettings prox_;
+  Vec tau_;
+};
+
 }  // namespace
 
 NB_MODULE(_compiled, m) {
@@ -390,4 +467,10 @@ NB_MODULE(_compiled, m) {
       .def("dynamics", &ClosedChain::dynamics, nb::arg("q"), nb::arg("qd_a"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
+  nb::class_<PlantStepper>(m, "PlantStepper")
+      .def(nb::init<const std::string&, const std::vector<std::tuple<bool, int, Mat, int, Mat>>&, double, double,
+                    double, double, int, const std::vector<int>&,
+                    const std::vector<std::tuple<double, double, double>>&, int, double,
+                    const std::vector<double>&>())
+      .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"));
 }

@@ -233,3 +233,36 @@ def test_info_says_which_path_runs():
     assert res.returncode == 0, res.stderr
     line = [x for x in res.stdout.splitlines() if "hot path" in x][0]
     assert ("compiled (Pinocchio" in line) == (compiled.BACKEND == "compiled"), line
+
+
+@needs_compiled
+@pytest.mark.parametrize("name", list(FILES))
+def test_the_compiled_plant_step_equals_the_python_step(name):
+    robot = pp.load_robot(name)
+    d = robot.defaults
+    for fr, dist in (
+        (pp.Friction(*d.friction), None),
+        (pp.Friction(0.4, 0.5, 0.01), pp.StepDisturbance(0.05, tuple([0.01] * robot.n_active))),
+        (pp.Friction.paper(), pp.ConstantDisturbance(tuple([-0.02] * robot.n_active))),
+    ):
+        a = pp.Plant(robot, friction=fr, disturbance=dist)
+        b = pp.Plant(robot, friction=fr, disturbance=dist)
+        b._stepper = None  # the Python RK4, the reference
+        assert a._stepper is not None
+        for p in (a, b):
+            p.reset(np.array(d.start))
+        tau = np.linspace(0.2, -0.3, robot.n_active)
+        for _ in range(120):
+            a.step(tau, 1e-3)
+            b.step(tau, 1e-3)
+        assert np.abs(a.q - b.q).max() <= 1e-13
+        assert np.abs(a.v - b.v).max() <= 1e-12 * max(np.abs(b.v).max(), 1.0)
+
+
+def test_a_disturbance_of_ones_own_runs_the_python_step():
+    robot = pp.load_robot("five-bar")
+    plant = pp.Plant(robot, disturbance=lambda t: np.array([0.01 * t, 0.0]))
+    assert plant._stepper is None
+    plant.reset(robot.home_pose)
+    plant.step([0.0, 0.0], 1e-3)
+    assert np.isfinite(plant.q).all()

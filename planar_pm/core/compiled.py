@@ -92,3 +92,32 @@ def closed_chain(robot: Any) -> Any:
         [int(i) for i in robot.active_index],
         [int(i) for i in robot.dependent_index],
     )
+
+
+def plant_stepper(
+    model: Any,
+    loops: list,
+    baumgarte: tuple[float, float],
+    prox: tuple[float, float, int],
+    active: list[int],
+    friction: list[tuple[float, float, float]],
+    disturbance: tuple[int, float, list[float]],
+) -> Any:
+    """A compiled RK4 step of a plant (:class:`planar_pm.Plant`), or ``None`` (Python path)."""
+    if _module is None:
+        return None
+    kind, t0, torque = disturbance
+    return _module.PlantStepper(
+        model.saveToString(),
+        loops,
+        float(baumgarte[0]),
+        float(baumgarte[1]),
+        float(prox[0]),
+        float(prox[1]),
+        int(prox[2]),
+        [int(i) for i in active],
+        friction,
+        int(kind),
+        float(t0),
+        torque,
+    )

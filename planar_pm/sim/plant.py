@@ -199,6 +199,8 @@ class Plant:
         self._ia_list = [int(j) for j in self._ia]
         self._friction_laws = [f.scalar for f in self.frictions]
         self._tau = np.zeros(model.nv)
+        #: The compiled RK4 step (planar_pm.core.compiled), or None: the Python one.
+        self._stepper = self._compiled_stepper()
         self.q = robot.home_configuration  # Pinocchio order
         self.v = np.zeros(model.nv)
         self.t = 0.0
@@ -309,6 +311,53 @@ class Plant:
             tau[j] = load if d is None else load - d[k]
         return self._dynamics(q, v, tau)
 
+    def _compiled_stepper(self) -> object:
+        """The compiled step of this plant, when the core is built and the laws are known ones.
+
+        Friction is always a :class:`planar_pm.Friction` per joint; the
+        disturbance must be ``None``, a :class:`StepDisturbance` or a
+        :class:`ConstantDisturbance` (any other callable runs the Python step).
+        """
+        from planar_pm.core import compiled
+
+        if compiled.BACKEND != "compiled":
+            return None
+        d = self.disturbance
+        if d is None:
+            kind, t0, torque = 0, 0.0, [0.0] * self.n_active
+        elif type(d) is StepDisturbance:
+            kind, t0, torque = 2, d.t0, list(d.torque)
+        elif type(d) is ConstantDisturbance:
+            kind, t0, torque = 1, 0.0, list(d.torque)
+        else:
+            return None
+        if len(torque) != self.n_active:
+            return None  # the Python step reports the mismatch
+        model = self._model
+        loops = []
+        for loop in self.robot.declaration.loops:
+            fa = model.frames[model.getFrameId(loop.frame_a)]
+            fb = model.frames[model.getFrameId(loop.frame_b)]
+            loops.append(
+                (
+                    loop.type == "6d",
+                    int(fa.parentJoint),
+                    fa.placement.homogeneous,
+                    int(fb.parentJoint),
+                    fb.placement.homogeneous,
+                )
+            )
+        cd = self._dynamics
+        return compiled.plant_stepper(
+            model,
+            loops,
+            self.baumgarte,
+            (cd.prox.absolute_accuracy, cd.prox.mu, cd.prox.max_iter),
+            self._ia_list,
+            [(f.coulomb, f.viscous, f.smoothing) for f in self.frictions],
+            (kind, float(t0), [float(x) for x in torque]),
+        )
+
     def step(self, tau_a: object, dt: float) -> None:
         """Advance ``dt`` seconds by one RK4 step with ``tau_a`` held (ZOH).
 
@@ -319,19 +368,22 @@ class Plant:
         dt = as_number(dt, "dt", minimum=0.0, strict=True)
         self.last_applied = tau
         q, v, t = self.q, self.v, self.t
-        f = self.acceleration
         h = dt
-        # Every joint has one coordinate (the core checks nq == nv per joint),
-        # so the configuration space is Euclidean: q + v dt integrates.
-        k1 = f(q, v, tau, t)
-        v2 = v + (0.5 * h) * k1
-        k2 = f(q + (0.5 * h) * v, v2, tau, t + 0.5 * h)
-        v3 = v + (0.5 * h) * k2
-        k3 = f(q + (0.5 * h) * v2, v3, tau, t + 0.5 * h)
-        v4 = v + h * k3
-        k4 = f(q + h * v3, v4, tau, t + h)
-        q_new = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-        v_new = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        if self._stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
+            q_new, v_new = self._stepper.step(q, v, tau, t, h)  # type: ignore[attr-defined]
+        else:
+            f = self.acceleration
+            # Every joint has one coordinate (the core checks nq == nv per joint),
+            # so the configuration space is Euclidean: q + v dt integrates.
+            k1 = f(q, v, tau, t)
+            v2 = v + (0.5 * h) * k1
+            k2 = f(q + (0.5 * h) * v, v2, tau, t + 0.5 * h)
+            v3 = v + (0.5 * h) * k2
+            k3 = f(q + (0.5 * h) * v2, v3, tau, t + 0.5 * h)
+            v4 = v + h * k3
+            k4 = f(q + h * v3, v4, tau, t + h)
+            q_new = q + (h / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+            v_new = v + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
         if not (math.isfinite(q_new.sum()) and math.isfinite(v_new.sum())):
             raise SimulationError(f"non-finite plant state at t = {t + h:.6g} s", t=t + h)
         self.q, self.v, self.t = q_new, v_new, t + h

@@ -266,3 +266,51 @@ def test_a_disturbance_of_ones_own_runs_the_python_step():
     plant.reset(robot.home_pose)
     plant.step([0.0, 0.0], 1e-3)
     assert np.isfinite(plant.q).all()
+
+
+SPLIT_LINK = """
+  <link name="half"><inertial><origin xyz="0.075 0 0"/><mass value="0.1"/>
+    <inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.0005" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="e_joint" type="revolute"><parent link="leg1_tip"/><child link="half"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit effort="1" velocity="1" lower="-12" upper="12"/>
+  </joint>
+  <link name="half_end"/>
+  <joint name="half_end_joint" type="fixed"><parent link="half"/><child link="half_end"/>
+    <origin xyz="0.15 0 0" rpy="0 0 0"/></joint>
+  <link name="leg2_mid"/>
+  <joint name="leg2_mid_joint" type="fixed"><parent link="leg2_distal"/><child link="leg2_mid"/>
+    <origin xyz="0.15 0 0" rpy="0 0 3.141592653589793"/></joint>
+</robot>"""
+
+
+@needs_compiled
+def test_a_6d_loop_plant_step_is_compiled_and_equal(tmp_path):
+    """The five-bar with distal link 2 split and welded (a 6d cut, as in test_robots): the
+    controllers' path stays in Python; the plant step is compiled and equals Python's."""
+    from planar_pm.robots import five_bar
+
+    urdf = tmp_path / "fb6.urdf"
+    text = five_bar.generate_urdf_text(five_bar.FiveBarParams.default())
+    urdf.write_text(text.replace("</robot>", SPLIT_LINK))
+    decl = pp.LoopDeclaration.from_yaml_text(
+        "closed_loop: [[half_end, leg2_mid]]\ntype: [6d]\nname_mot: [leg1_active, leg2_active]\n"
+        "planar_pm: {task_frame: leg1_tip, task_coordinates: [x, y], gravity: [0.0, -9.81, 0.0]}\n"
+    )
+    r = pp.ParallelRobot.from_urdf(urdf, decl)
+    kind = pp.load_robot("five-bar")
+    qk = kind.pose_configuration(kind.home_pose)
+    q0 = np.zeros(r.nq)
+    for name in ("leg1_active", "leg1_passive", "leg2_active", "leg2_passive"):
+        q0[r.model.joints[r.model.getJointId(name)].idx_q] = qk[
+            kind.model.joints[kind.model.getJointId(name)].idx_q
+        ]
+    q = r.full_configuration(q0[r.active_index], q_guess=q0 + 0.01)
+    a, b = pp.Plant(r), pp.Plant(r)
+    b._stepper = None
+    assert a._stepper is not None and r._compiled_chain(r.create_data()) is None
+    for p in (a, b):
+        p.q, p.v, p.t = q.copy(), np.zeros(r.nv), 0.0
+    for _ in range(100):
+        a.step([0.01, -0.02], 1e-3)
+        b.step([0.01, -0.02], 1e-3)
+    assert np.abs(a.q - b.q).max() <= 1e-13 and np.abs(a.v - b.v).max() <= 1e-12

@@ -2,12 +2,15 @@
 
 The compiled core (``planar_pm._compiled``, ``csrc/closed_chain.cpp``) is
 built with the package by scikit-build-core against the Pinocchio C++
-library of the installed ``pin`` wheel. It implements, for robots whose
-loops are all ``3d``, the controllers' one call per step: assembly by Newton
-on the kept closure rows from the previous configuration and the projected
-inverse dynamics (paper eqs. 18-27). The Python implementation
-(:mod:`planar_pm.core.robot`) stays the reference; the tests compare both on
-every shipped robot and on a robot loaded from its files.
+library of the installed ``pin`` wheel. For robots whose loops are all
+``3d`` it implements assembly by Newton on the kept closure rows, the
+projected inverse dynamics (paper eqs. 18-27: the controllers' one call per
+step), forward dynamics, the matrices of :meth:`planar_pm.core.State.dynamics`
+and batched inverse dynamics; for every robot, the plant's RK4 step over
+``constraintDynamics`` (:class:`planar_pm.Plant`). The Python
+implementation (:mod:`planar_pm.core.robot`, :mod:`planar_pm.sim.plant`)
+stays the reference; the tests compare both on every shipped robot and on a
+robot loaded from its files.
 
 The Python path runs instead:
 

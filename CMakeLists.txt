@@ -39,7 +39,9 @@ endforeach()
 find_package(nanobind CONFIG REQUIRED)
 find_package(pinocchio REQUIRED)
 
-nanobind_add_module(_compiled NB_STATIC csrc/closed_chain.cpp)
+# NOMINSIZE: nanobind adds -Os by default, which costs Eigen and Pinocchio a factor of
+# two; the hot path wants -O3
+nanobind_add_module(_compiled NB_STATIC NOMINSIZE csrc/closed_chain.cpp)
 # pinocchio::pinocchio brings the compile definitions its headers need
 target_link_libraries(_compiled PRIVATE pinocchio::pinocchio)
 # no -march=native: Eigen's alignment must match the prebuilt libpinocchio

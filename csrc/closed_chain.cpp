@@ -9,23 +9,32 @@
 //   assemble:          Newton on the kept closure rows over the dependent
 //                      coordinates, each step halved until the max-norm of
 //                      the rows falls; the full residual (every row) checked
-//                      at the end;
-//   inverse_dynamics:  v = W qd_a from the LU of G_u; the drift of a trial
-//                      [qdd_a; 0] from the frames' classical accelerations;
-//                      qdd_u = -G_u^-1 (drift); tau = RNEA(q, v, qdd);
+//                      at the end; one kinematic pass (joint placements and
+//                      Jacobians) per evaluation. When q_guess is the
+//                      configuration the last call returned, the dependent
+//                      coordinates first move along its W (a first-order
+//                      prediction, one iteration fewer);
+//   inverse_dynamics:  v = W qd_a from the LU of G_u; one RNEA at the trial
+//                      [qdd_a; 0], whose joint accelerations give the drift
+//                      (the frames' classical accelerations); qdd_u =
+//                      -G_u^-1 (drift); tau = tau0 + M_o [0; qdd_u] (CRBA);
 //                      tau_a = tau_oa - G_a^T G_u^-T tau_ou   (paper eqs. 18-27);
 //   forward_dynamics:  M_a = W^T M_o W (CRBA, eq. 27) and the bias
 //                      C_a qd_a + g_a (inverse dynamics at qdd_a = 0), then
-//                      qdd_a = M_a^-1 (tau_a - bias) by Cholesky.
-//
+//                      qdd_a = M_a^-1 (tau_a - bias) by Cholesky;
 //   dynamics:          at an assembled q: W, Wdot (G_u Wdot_u = -Gdot W, from the
 //                      frames' Jacobian time variations), M_o (CRBA), C_o
 //                      (computeCoriolisMatrix), M_a, C_a = W^T M_o Wdot + W^T C_o W
-//                      and g_a = W^T g_o (eq. 27).
+//                      and g_a = W^T g_o (eq. 27);
+//   *_batch:           the same over N assembled states, rows shared among
+//                      threads (one scratch each), the GIL released.
 //
-// Failures (no convergence, a singular G_u) return a status instead of
-// throwing: the Python side then runs its own path, which raises the
-// library's error with every detail, so both paths fail alike.
+// Every work vector and matrix is sized once (struct Work); the single-state
+// calls write into arrays the caller passes, since a returned Eigen object
+// costs nanobind about 0.8 us. Failures (no convergence, a singular G_u, bad
+// input) return a status instead of throwing: the Python side then runs its
+// own path, which raises the library's error with every detail, so both
+// paths fail alike.
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -45,7 +54,12 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <limits>
+#include <memory>
+#include <thread>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -56,6 +70,8 @@ namespace pin = pinocchio;
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 using RefVec = nb::DRef<const Eigen::VectorXd>;
+using OutVec = nb::DRef<Eigen::VectorXd>;
+using OutMat = nb::DRef<Eigen::MatrixXd>;
 
 namespace {
 
@@ -69,13 +85,33 @@ struct Loop {
   std::vector<int> cols_a, cols_b;  // v indices of the joints supporting each frame
 };
 
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Status codes, shared with planar_pm.core.compiled.
+constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5;
+
+// One thread's scratch: Pinocchio's Data and every work vector and matrix,
+// sized once, so that a call allocates nothing but what it returns.
+struct Work {
+  pin::Data data;
+  Vec q, qn, v, a, r, rn, step, rhs, vu, au, drift, tau_u, lam, tau_a, bias, dqa, zero_a, tau, du;
+  Mat G, Gu, Ga, Wu, W, MW, Ma, GdW, Wdu, Wd, CW;
+  Eigen::PartialPivLU<Mat> lu;
+  Eigen::LLT<Mat> llt;
+  pin::Data::Matrix6x dJa, dJb;
+  Work(const pin::Model& m, int na, int nu)
+      : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
+        vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
+        Ga(nu, na), Wu(nu, na), W(Mat::Zero(m.nv, na)), MW(m.nv, na), Ma(na, na), GdW(nu, na), Wdu(nu, na), Wd(m.nv, na), CW(m.nv, na), lu(nu), llt(na),
+        dJa(6, m.nv), dJb(6, m.nv) {}
+};
+
 class ClosedChain {
  public:
   ClosedChain(const std::string& model_text, const std::vector<std::tuple<int, int, std::vector<int>>>& loops,
               const std::vector<int>& active, const std::vector<int>& dependent)
       : active_(active), dependent_(dependent) {
     model_.loadFromString(model_text);
-    data_ = pin::Data(model_);
     int k = 0;
     for (const auto& [a, b, rows] : loops) {
       Loop lp{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), rows, k, {}, {}};
@@ -84,185 +120,452 @@ class ClosedChain {
       loops_.push_back(lp);
       k += static_cast<int>(rows.size());
     }
-    rank_ = k;
-    if (rank_ != static_cast<int>(dependent_.size()))
+    nu_ = k;
+    na_ = static_cast<int>(active_.size());
+    if (nu_ != static_cast<int>(dependent_.size()))
       throw std::invalid_argument("the kept closure rows must be as many as the dependent coordinates");
-    G_.resize(rank_, model_.nv);
+    if (na_ + nu_ != model_.nv) throw std::invalid_argument("active and dependent must cover every coordinate");
+    work_ = std::make_unique<Work>(model_, na_, nu_);
+    last_q_ = Vec::Zero(model_.nq);
+    last_Wu_ = Mat::Zero(nu_, na_);
   }
 
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
 
-  // Newton on the kept rows; returns (q, status): 0 converged, 1 no convergence,
-  // 2 singular G_u, 3 a removed row not closed.
-  std::tuple<Vec, int> assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter) {
-    Vec q = q_guess;
-    for (size_t i = 0; i < active_.size(); ++i) q[active_[i]] = q_a[i];
-    int status = newton(q, tol, max_iter);
-    return {q, status};
+  // The single-state calls write into arrays the caller gives (returning
+  // Eigen objects costs nanobind about 0.8 us each) and return a status:
+  // 0 done, 1 no convergence, 2 singular G_u, 3 a removed row not closed,
+  // 4 M_a singular, 5 an input of the wrong size or not finite. On a failure
+  // the Python side runs its own path, which raises the library's error.
+
+  // Newton on the kept rows from q_guess, into q_out.
+  int assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter, OutVec q_out) {
+    Work& w = *work_;
+    if (!start(w, q_a, q_guess) || q_out.size() != model_.nq) return kBadInput;
+    const int status = newton(w, w.q, tol, max_iter);
+    if (status == kOk) {  // a root at a singularity is still a root, but no W to remember
+      build_G(w);
+      if (factor(w)) remember(w);
+    }
+    q_out = w.q;
+    return status;
   }
 
-  // (tau_a, q, status) at (q_a, qd_a, qdd_a), assembled from q_guess.
-  std::tuple<Vec, Vec, int> inverse_dynamics(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol,
-                                             int max_iter) {
-    Vec q = q_guess;
-    const int na = static_cast<int>(active_.size());
-    for (int i = 0; i < na; ++i) q[active_[i]] = q_a[i];
-    int status = newton(q, tol, max_iter);
-    Vec tau_a = Vec::Zero(na);
-    if (status != 0) return {tau_a, q, status};
-    status = projected_id(q, qd_a, qdd_a, tau_a);
-    return {tau_a, q, status};
+  // tau_a at (q_a, qd_a, qdd_a) and the configuration, assembled from q_guess.
+  int inverse_dynamics(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol, int max_iter,
+                       OutVec tau_out, OutVec q_out) {
+    Work& w = *work_;
+    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(qdd_a, na_) || tau_out.size() != na_ ||
+        q_out.size() != model_.nq)
+      return kBadInput;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    projected_id(w, w.q, qd_a, qdd_a, w.tau_a);
+    tau_out = w.tau_a;
+    q_out = w.q;
+    return kOk;
+  }
+
+  // qdd_a for the efforts tau_a at (q_a, qd_a), assembled from q_guess:
+  // qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a), M_a = W^T M_o W (CRBA, eq. 27), the bias by the
+  // projected RNEA at qdd_a = 0. Status 4: M_a numerically singular (the Python
+  // path then raises SingularConfigurationError).
+  int forward_dynamics(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol, int max_iter,
+                       OutVec qdd_out, OutVec q_out) {
+    Work& w = *work_;
+    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(tau_a, na_) || qdd_out.size() != na_ ||
+        q_out.size() != model_.nq)
+      return kBadInput;
+    int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    status = forward(w, w.q, qd_a, tau_a, w.tau_a);
+    if (status != kOk) return status;
+    qdd_out = w.tau_a;
+    q_out = w.q;
+    return kOk;
+  }
+
+  // (W, Wdot, M_o, C_o, M_a, C_a, g_a) at an assembled q and qd_a, into the given arrays.
+  int dynamics(RefVec q_in, RefVec qd_a, OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca,
+               OutVec ga) {
+    Work& w = *work_;
+    if (!ok(q_in, model_.nq) || !ok(qd_a, na_) || !shapes_ok(W, Wd, M, C, Ma, Ca, ga)) return kBadInput;
+    w.q = q_in;
+    evaluate(w, w.q, w.r);
+    build_G(w);
+    if (!factor(w)) return kSingular;
+    matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
+    return kOk;
+  }
+
+  // Assembly from q_guess and the matrices in one call: q, v = W qd_a and
+  // (W, Wdot, M_o, C_o, M_a, C_a, g_a), into the given arrays.
+  int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, OutVec v_out,
+                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga) {
+    Work& w = *work_;
+    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv ||
+        !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
+      return kBadInput;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
+    q_out = w.q;
+    v_out = w.v;
+    return kOk;
+  }
+
+  // Where the time of inverse_dynamics goes, stage by stage, at an assembled q
+  // (benchmarks/bench_kinds.py prints it): the median over `reps` runs of each
+  // stage, in nanoseconds, named.
+  std::vector<std::tuple<std::string, double>> profile(RefVec q_in, RefVec qd_a, RefVec qdd_a, int reps) {
+    Work& w = *work_;
+    using clock = std::chrono::steady_clock;
+    std::vector<std::string> names = {"kinematics + Jacobians (one evaluation)", "closure Jacobian G",
+                                      "LU of G_u", "v = W qd_a", "RNEA at [qdd_a; 0]",
+                                      "drift from the frames' accelerations", "qdd_u solve", "CRBA",
+                                      "tau = tau0 + M [0; qdd_u], the W^T projection"};
+    std::vector<std::vector<double>> t(names.size());
+    const Vec q = q_in;
+    for (int n = 0; n < reps; ++n) {
+      std::size_t s = 0;
+      auto t0 = clock::now();
+      auto lap = [&]() {
+        const auto t1 = clock::now();
+        t[s++].push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+        t0 = t1;
+      };
+      evaluate(w, q, w.r);
+      lap();
+      build_G(w);
+      lap();
+      factor(w);
+      lap();
+      velocity(w, qd_a);
+      lap();
+      for (int i = 0; i < na_; ++i) w.a[active_[i]] = qdd_a[i];
+      for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
+      w.tau = pin::rnea(model_, w.data, q, w.v, w.a);
+      lap();
+      for (const Loop& lp : loops_) {
+        const Eigen::Vector3d d = classical(w, lp.a) - classical(w, lp.b);
+        for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
+      }
+      lap();
+      w.au.noalias() = w.lu.solve(w.drift);
+      lap();
+      pin::crba(model_, w.data, q);
+      lap();
+      w.du.setZero();
+      for (int j = 0; j < nu_; ++j) w.du[dependent_[j]] = w.au[j];
+      w.tau.noalias() += w.data.M.selfadjointView<Eigen::Upper>() * w.du;
+      for (int j = 0; j < nu_; ++j) w.tau_u[j] = w.tau[dependent_[j]];
+      w.lam.noalias() = w.lu.transpose().solve(w.tau_u);
+      for (int i = 0; i < na_; ++i) w.tau_a[i] = w.tau[active_[i]];
+      w.tau_a.noalias() -= w.Ga.transpose() * w.lam;
+      lap();
+    }
+    std::vector<std::tuple<std::string, double>> out;
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      std::sort(t[k].begin(), t[k].end());
+      out.emplace_back(names[k], t[k][t[k].size() / 2]);
+    }
+    return out;
   }
 
   // Inverse dynamics of N assembled states at once: rows of Q (N, nq), QD_a and
-  // QDD_a (N, n_a); returns tau_a (N, n_a) and a status per row (0 or 2).
-  std::tuple<Mat, Eigen::VectorXi> inverse_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
-                                                          nb::DRef<const Mat> QDD) {
-    const int n = static_cast<int>(Q.rows()), na = static_cast<int>(active_.size());
-    Mat out = Mat::Zero(n, na);
-    Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
-    Vec q, tau(na);
-    for (int k = 0; k < n; ++k) {
-      q = Q.row(k).transpose();
-      status[k] = projected_id(q, QD.row(k).transpose(), QDD.row(k).transpose(), tau);
-      out.row(k) = tau.transpose();
-    }
+  // QDD_a (N, n_a); returns tau_a (N, n_a) and a status per row (0; 2 singular;
+  // 3 the loops open by more than tol, every row, when tol >= 0; 5 not finite). The rows are shared among `threads` threads (0: every core),
+  // each with its own scratch, with the GIL released.
+  std::tuple<RowMat, Eigen::VectorXi> inverse_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
+                                                             nb::DRef<const Mat> QDD, double tol, int threads) {
+    check_batch(Q, QD, QDD);
+    RowMat out = RowMat::Zero(Q.rows(), na_);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(Q.rows());
+    run_rows(static_cast<int>(Q.rows()), threads, [&](Work& w, int k) {
+      w.q = Q.row(k).transpose();
+      if (!w.q.allFinite() || !QD.row(k).allFinite() || !QDD.row(k).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      evaluate(w, w.q, w.r);
+      if (tol >= 0.0 && full_residual(w) > tol) {
+        status[k] = kRowOpen;
+        return;
+      }
+      build_G(w);
+      if (!factor(w)) {
+        status[k] = kSingular;
+        return;
+      }
+      projected_id(w, w.q, QD.row(k).transpose(), QDD.row(k).transpose(), w.tau_a);
+      out.row(k) = w.tau_a.transpose();
+    });
+    return {out, status};
+  }
+
+  // Forward dynamics of N assembled states at once: qdd_a (N, n_a) for the
+  // efforts TAU_a (N, n_a); a status per row (0, 2, 4 or 5).
+  std::tuple<RowMat, Eigen::VectorXi> forward_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
+                                                             nb::DRef<const Mat> TAU, double tol, int threads) {
+    check_batch(Q, QD, TAU);
+    RowMat out = RowMat::Zero(Q.rows(), na_);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(Q.rows());
+    run_rows(static_cast<int>(Q.rows()), threads, [&](Work& w, int k) {
+      w.q = Q.row(k).transpose();
+      if (!w.q.allFinite() || !QD.row(k).allFinite() || !TAU.row(k).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      evaluate(w, w.q, w.r);
+      if (tol >= 0.0 && full_residual(w) > tol) {
+        status[k] = kRowOpen;
+        return;
+      }
+      build_G(w);
+      if (!factor(w)) {
+        status[k] = kSingular;
+        return;
+      }
+      status[k] = forward(w, w.q, QD.row(k).transpose(), TAU.row(k).transpose(), w.tau_a);
+      if (status[k] == kOk) out.row(k) = w.tau_a.transpose();
+    });
     return {out, status};
   }
 
  private:
-  // tau_a at an assembled q (the part of inverse_dynamics after assembly); 2: singular G_u.
-  int projected_id(const Vec& q, const Eigen::Ref<const Vec>& qd_a, const Eigen::Ref<const Vec>& qdd_a,
-                   Vec& tau_a) {
-    const int na = static_cast<int>(active_.size());
-    jacobian(q);  // G at the assembled q, and the joint placements
-    Mat Gu(rank_, rank_), Ga(rank_, na);
-    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
-    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
-    Eigen::PartialPivLU<Mat> lu(Gu);
-    if (!pivots_ok(lu)) return 2;
-    Vec v(model_.nv), a(model_.nv);
-    for (int i = 0; i < na; ++i) v[active_[i]] = qd_a[i];
-    Vec vu = lu.solve(-(Ga * qd_a));
-    for (int j = 0; j < rank_; ++j) v[dependent_[j]] = vu[j];
-    for (int i = 0; i < na; ++i) a[active_[i]] = qdd_a[i];
-    for (int j = 0; j < rank_; ++j) a[dependent_[j]] = 0.0;
-    pin::forwardKinematics(model_, data_, q, v, a);
-    Vec drift(rank_);
-    for (const Loop& lp : loops_) {
-      const auto acc_a = pin::getFrameClassicalAcceleration(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED);
-      const auto acc_b = pin::getFrameClassicalAcceleration(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED);
-      const Eigen::Vector3d d = acc_a.linear() - acc_b.linear();
-      for (size_t r = 0; r < lp.rows.size(); ++r) drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
-    }
-    Vec au = lu.solve(-drift);
-    for (int j = 0; j < rank_; ++j) a[dependent_[j]] = au[j];
-    const Vec& tau = pin::rnea(model_, data_, q, v, a);
-    Vec tau_u(rank_);
-    for (int j = 0; j < rank_; ++j) tau_u[j] = tau[dependent_[j]];
-    Vec lam = lu.transpose().solve(tau_u);
-    tau_a.resize(na);
-    for (int i = 0; i < na; ++i) tau_a[i] = tau[active_[i]];
-    tau_a -= Ga.transpose() * lam;
-    return 0;
+  template <class V>
+  static bool ok(const V& x, int n) {
+    return x.size() == n && x.allFinite();
   }
 
- public:
+  void check_batch(const nb::DRef<const Mat>& Q, const nb::DRef<const Mat>& A, const nb::DRef<const Mat>& B) const {
+    if (Q.cols() != model_.nq || A.cols() != na_ || B.cols() != na_ || A.rows() != Q.rows() ||
+        B.rows() != Q.rows())
+      throw std::invalid_argument("batch shapes: (N, nq), (N, n_a), (N, n_a)");
+  }
 
-  // (W, Wdot, M_o, C_o, M_a, C_a, g_a, status) at an assembled q and qd_a; 2: singular G_u.
-  std::tuple<Mat, Mat, Mat, Mat, Mat, Mat, Vec, int> dynamics(RefVec q_in, RefVec qd_a) {
-    const int na = static_cast<int>(active_.size()), nv = model_.nv;
-    const Vec q = q_in;
-    jacobian(q);
-    Mat Gu(rank_, rank_), Ga(rank_, na);
-    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
-    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
-    Eigen::PartialPivLU<Mat> lu(Gu);
-    Mat W = Mat::Zero(nv, na), Wd = Mat::Zero(nv, na);
-    if (!pivots_ok(lu)) return {W, Wd, Mat(), Mat(), Mat(), Mat(), Vec(), 2};
-    const Mat Wu = lu.solve(-Ga);
-    for (int i = 0; i < na; ++i) W(active_[i], i) = 1.0;
-    for (int j = 0; j < rank_; ++j) W.row(dependent_[j]) = Wu.row(j);
-    const Vec v = W * qd_a;
-    pin::computeJointJacobiansTimeVariation(model_, data_, q, v);
-    Mat Gd = Mat::Zero(rank_, nv);
-    pin::Data::Matrix6x dJa(6, nv), dJb(6, nv);
+  // Rows 0..n-1 through fn(work, row), on up to `threads` threads (0: every
+  // core); small batches stay on the calling thread.
+  template <class Fn>
+  void run_rows(int n, int threads, Fn fn) {
+    int nt = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    nt = std::min(nt, std::max(1, n / 64));
+    nb::gil_scoped_release release;
+    if (nt <= 1) {
+      for (int k = 0; k < n; ++k) fn(*work_, k);
+      return;
+    }
+    while (static_cast<int>(pool_.size()) < nt - 1) pool_.push_back(std::make_unique<Work>(model_, na_, nu_));
+    std::vector<std::thread> ts;
+    const int chunk = (n + nt - 1) / nt;
+    for (int t = 1; t < nt; ++t) {
+      Work* w = pool_[t - 1].get();
+      const int lo = t * chunk, hi = std::min(n, lo + chunk);
+      ts.emplace_back([&fn, w, lo, hi]() {
+        for (int k = lo; k < hi; ++k) fn(*w, k);
+      });
+    }
+    for (int k = 0; k < std::min(n, chunk); ++k) fn(*work_, k);
+    for (auto& t : ts) t.join();
+  }
+
+  // w.q = q_guess with q_a in place. When q_guess is the configuration the
+  // last call returned (the documented way to follow one assembly mode), the
+  // dependent coordinates move along that configuration's W first:
+  // q_u += W_u (q_a - q_a,last), a first-order prediction that saves one
+  // Newton iteration; the Newton method then converges to the same root.
+  bool start(Work& w, const RefVec& q_a, const RefVec& q_guess) {
+    if (!ok(q_a, na_) || !ok(q_guess, model_.nq)) return false;
+    w.q = q_guess;
+    if (has_last_ && w.q == last_q_) {
+      for (int i = 0; i < na_; ++i) w.dqa[i] = q_a[i] - last_q_[active_[i]];
+      w.vu.noalias() = last_Wu_ * w.dqa;  // last_Wu_ = G_u^-1 G_a = -W_u
+      for (int j = 0; j < nu_; ++j) w.q[dependent_[j]] -= w.vu[j];
+    }
+    for (int i = 0; i < na_; ++i) w.q[active_[i]] = q_a[i];
+    return true;
+  }
+
+  // Newton from w.q, then G and the LU of G_u at the result (status 2 when singular).
+  int assembled(Work& w, double tol, int max_iter) {
+    int status = newton(w, w.q, tol, max_iter);
+    if (status != kOk) return status;
+    build_G(w);
+    if (!factor(w)) return kSingular;
+    remember(w);
+    return kOk;
+  }
+
+  // The last assembled configuration and G_u^-1 G_a there (w's G and LU are at w.q).
+  void remember(Work& w) {
+    last_q_ = w.q;
+    last_Wu_.noalias() = w.lu.solve(w.Ga);
+    has_last_ = true;
+  }
+
+  // tau_a at an assembled q whose G and LU are in w, and whose joint placements
+  // are in w.data (the last evaluate), eqs. 18-27: v = W qd_a; one RNEA at the
+  // trial acceleration a0 = [qdd_a; 0] gives tau0 = M a0 + b and, on the way, the
+  // joints' velocities and accelerations, from which the frames' classical
+  // accelerations give the drift; qdd_u = -G_u^-1 (drift); then
+  // tau = tau0 + M [0; qdd_u] with M by CRBA (cheaper than a second kinematic
+  // pass and a second RNEA), and tau_a = tau_oa - G_a^T G_u^-T tau_ou.
+  // Leaves M_o (upper triangle) in w.data.M.
+  template <class A, class B>
+  void projected_id(Work& w, const Vec& q, const A& qd_a, const B& qdd_a, Vec& tau_a) const {
+    velocity(w, qd_a);
+    for (int i = 0; i < na_; ++i) w.a[active_[i]] = qdd_a[i];
+    for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
+    w.tau = pin::rnea(model_, w.data, q, w.v, w.a);
+    // RNEA's accelerations carry gravity (a_gf = a - g, the same -g in world axes
+    // for every body): it cancels in the difference of the two frames' accelerations.
     for (const Loop& lp : loops_) {
-      dJa.setZero();
-      dJb.setZero();
-      pin::getFrameJacobianTimeVariation(model_, data_, lp.a, pin::LOCAL_WORLD_ALIGNED, dJa);
-      pin::getFrameJacobianTimeVariation(model_, data_, lp.b, pin::LOCAL_WORLD_ALIGNED, dJb);
+      const Eigen::Vector3d d = classical(w, lp.a) - classical(w, lp.b);
+      for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
+    }
+    w.au.noalias() = w.lu.solve(w.drift);
+    pin::crba(model_, w.data, q);
+    w.du.setZero();
+    for (int j = 0; j < nu_; ++j) w.du[dependent_[j]] = w.au[j];
+    w.tau.noalias() += w.data.M.selfadjointView<Eigen::Upper>() * w.du;
+    for (int j = 0; j < nu_; ++j) w.tau_u[j] = w.tau[dependent_[j]];
+    w.lam.noalias() = w.lu.transpose().solve(w.tau_u);
+    for (int i = 0; i < na_; ++i) tau_a[i] = w.tau[active_[i]];
+    tau_a.noalias() -= w.Ga.transpose() * w.lam;
+  }
+
+  // The classical acceleration of frame f's origin in world axes (plus -g), from
+  // RNEA's joint velocities and accelerations and the joint placements of w.data.
+  Eigen::Vector3d classical(const Work& w, pin::FrameIndex f) const {
+    const pin::Frame& fr = model_.frames[f];
+    const pin::JointIndex j = fr.parentJoint;
+    const pin::Motion vf = fr.placement.actInv(w.data.v[j]);
+    const pin::Motion af = fr.placement.actInv(w.data.a_gf[j]);
+    const Eigen::Vector3d local = af.linear() + vf.angular().cross(vf.linear());
+    return w.data.oMi[j].rotation() * (fr.placement.rotation() * local);
+  }
+
+  // w.v = W qd_a from the LU of G_u.
+  template <class A>
+  void velocity(Work& w, const A& qd_a) const {
+    for (int i = 0; i < na_; ++i) w.v[active_[i]] = qd_a[i];
+    w.rhs.noalias() = -(w.Ga * qd_a);
+    w.vu.noalias() = w.lu.solve(w.rhs);
+    for (int j = 0; j < nu_; ++j) w.v[dependent_[j]] = w.vu[j];
+  }
+
+  // W = dq/dq_a (eq. 19) from the LU of G_u in w.
+  void build_W(Work& w) const {
+    w.Wu.noalias() = w.lu.solve(w.Ga);
+    w.W.setZero();
+    for (int i = 0; i < na_; ++i) w.W(active_[i], i) = 1.0;
+    for (int j = 0; j < nu_; ++j) w.W.row(dependent_[j]) = -w.Wu.row(j);
+  }
+
+  // qdd_a for tau_a at an assembled q whose G and LU are in w.
+  template <class A, class B>
+  int forward(Work& w, const Vec& q, const A& qd_a, const B& tau_a, Vec& qdd) const {
+    w.zero_a.setZero();
+    projected_id(w, q, qd_a, w.zero_a, w.bias);  // leaves M_o in w.data.M
+    build_W(w);
+    w.MW.noalias() = w.data.M.selfadjointView<Eigen::Upper>() * w.W;
+    w.Ma.noalias() = w.W.transpose() * w.MW;
+    w.llt.compute(w.Ma);
+    if (w.llt.info() != Eigen::Success) return kSingularMass;
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int i = 0; i < na_; ++i) {
+      const double d = std::abs(w.llt.matrixLLT()(i, i));
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    const double ratio = hi > 0.0 ? (lo / hi) * (lo / hi) : 0.0;
+    if (ratio <= 1e-12) return kSingularMass;  // the threshold of State.forward_dynamics
+    w.dqa = tau_a - w.bias;
+    qdd.noalias() = w.llt.solve(w.dqa);
+    return kOk;
+  }
+
+  bool shapes_ok(const OutMat& W, const OutMat& Wd, const OutMat& M, const OutMat& C, const OutMat& Ma,
+                 const OutMat& Ca, const OutVec& ga) const {
+    const int nv = model_.nv;
+    return W.rows() == nv && W.cols() == na_ && Wd.rows() == nv && Wd.cols() == na_ && M.rows() == nv &&
+           M.cols() == nv && C.rows() == nv && C.cols() == nv && Ma.rows() == na_ && Ma.cols() == na_ &&
+           Ca.rows() == na_ && Ca.cols() == na_ && ga.size() == na_;
+  }
+
+  // (W, Wdot, M_o, C_o, M_a, C_a, g_a) at an assembled q whose G and LU are in w:
+  // Wdot from G_u Wdot_u = -Gdot W (the frames' Jacobian time variations), M_o by
+  // CRBA, C_o = computeCoriolisMatrix, M_a = W^T M_o W, C_a = W^T M_o Wdot + W^T C_o W,
+  // g_a = W^T g_o (eq. 27). Leaves w.v = W qd_a.
+  template <class A>
+  void matrices(Work& w, const Vec& q, const A& qd_a, OutMat& W, OutMat& Wd, OutMat& M, OutMat& C, OutMat& Ma,
+                OutMat& Ca, OutVec& ga) const {
+    build_W(w);
+    W = w.W;
+    w.v.noalias() = w.W * qd_a;
+    pin::computeJointJacobiansTimeVariation(model_, w.data, q, w.v);
+    for (const Loop& lp : loops_) {
+      w.dJa.setZero();
+      w.dJb.setZero();
+      pin::getFrameJacobianTimeVariation(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED, w.dJa);
+      pin::getFrameJacobianTimeVariation(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED, w.dJb);
       for (size_t k = 0; k < lp.rows.size(); ++k)
-        Gd.row(lp.first + static_cast<int>(k)) = dJa.row(lp.rows[k]) - dJb.row(lp.rows[k]);
+        w.GdW.row(lp.first + static_cast<int>(k)).noalias() =
+            (w.dJa.row(lp.rows[k]) - w.dJb.row(lp.rows[k])) * w.W;
     }
-    const Mat Wdu = lu.solve(-(Gd * W));
-    for (int j = 0; j < rank_; ++j) Wd.row(dependent_[j]) = Wdu.row(j);
-    pin::crba(model_, data_, q);
-    data_.M.triangularView<Eigen::StrictlyLower>() = data_.M.transpose().triangularView<Eigen::StrictlyLower>();
-    const Mat M = data_.M;
-    const Mat C = pin::computeCoriolisMatrix(model_, data_, q, v);
-    const Vec g = pin::computeGeneralizedGravity(model_, data_, q);
-    const Mat MW = M * W;
-    const Mat Ma = W.transpose() * MW;
-    const Mat Ca = MW.transpose() * Wd + W.transpose() * (C * W);
-    const Vec ga = W.transpose() * g;
-    return {W, Wd, M, C, Ma, Ca, ga, 0};
+    w.Wdu.noalias() = w.lu.solve(w.GdW);  // = -Wdot_u
+    Wd.setZero();
+    for (int j = 0; j < nu_; ++j) Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    pin::crba(model_, w.data, q);
+    w.data.M.triangularView<Eigen::StrictlyLower>() = w.data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    M = w.data.M;
+    pin::computeCoriolisMatrix(model_, w.data, q, w.v);
+    C = w.data.C;
+    pin::computeGeneralizedGravity(model_, w.data, q);
+    w.MW.noalias() = w.data.M * w.W;
+    Ma.noalias() = w.W.transpose() * w.MW;
+    w.Wd = Wd;
+    Ca.noalias() = w.MW.transpose() * w.Wd;
+    w.CW.noalias() = w.data.C * w.W;
+    Ca.noalias() += w.W.transpose() * w.CW;
+    ga.noalias() = w.W.transpose() * w.data.g;
   }
 
-  // (qdd_a, q, status) for the efforts tau_a at (q_a, qd_a), assembled from q_guess:
-  // qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a), M_a = W^T M_o W (CRBA), the bias by the
-  // projected RNEA at qdd_a = 0. Status 4: M_a numerically singular (the Python
-  // path then raises SingularConfigurationError).
-  std::tuple<Vec, Vec, int> forward_dynamics(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol,
-                                             int max_iter) {
-    const int na = static_cast<int>(active_.size());
-    const Vec zero = Vec::Zero(na);
-    auto [bias, q, status] = inverse_dynamics(q_a, qd_a, zero, q_guess, tol, max_iter);
-    Vec qdd = Vec::Zero(na);
-    if (status != 0) return {qdd, q, status};
-    // W = dq/dq_a from the LU of G_u at q (G_ is the Jacobian at q from inverse_dynamics)
-    Mat Gu(rank_, rank_), Ga(rank_, na);
-    for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
-    for (int j = 0; j < na; ++j) Ga.col(j) = G_.col(active_[j]);
-    const Mat Wu = Eigen::PartialPivLU<Mat>(Gu).solve(-Ga);
-    Mat W = Mat::Zero(model_.nv, na);
-    for (int i = 0; i < na; ++i) W(active_[i], i) = 1.0;
-    for (int j = 0; j < rank_; ++j) W.row(dependent_[j]) = Wu.row(j);
-    pin::crba(model_, data_, q);
-    data_.M.triangularView<Eigen::StrictlyLower>() = data_.M.transpose().triangularView<Eigen::StrictlyLower>();
-    const Mat Ma = W.transpose() * data_.M * W;
-    Eigen::LLT<Mat> llt(Ma);
-    if (llt.info() != Eigen::Success) return {qdd, q, 4};
-    const Vec d = Mat(llt.matrixU()).diagonal().cwiseAbs();
-    const double ratio = d.maxCoeff() > 0.0 ? std::pow(d.minCoeff() / d.maxCoeff(), 2) : 0.0;
-    if (ratio <= 1e-12) return {qdd, q, 4};  // the threshold of State.forward_dynamics
-    qdd = llt.solve(tau_a - bias);
-    return {qdd, q, 0};
+  // G_u, G_a from G, and the LU of G_u; false when a pivot is below
+  // LU_PIVOT_RATIO times the largest (a parallel singularity).
+  bool factor(Work& w) const {
+    for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
+    for (int j = 0; j < na_; ++j) w.Ga.col(j) = w.G.col(active_[j]);
+    w.lu.compute(w.Gu);
+    if (nu_ == 0) return true;
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int i = 0; i < nu_; ++i) {
+      const double d = std::abs(w.lu.matrixLU()(i, i));
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    return hi > 0.0 && lo / hi >= kPivotRatio;
   }
 
- private:
-  bool pivots_ok(const Eigen::PartialPivLU<Mat>& lu) const {
-    const Vec d = lu.matrixLU().diagonal().cwiseAbs();
-    if (d.size() == 0) return true;
-    const double top = d.maxCoeff();
-    return top > 0.0 && d.minCoeff() / top >= kPivotRatio;
-  }
-
-  // The kept rows of the residual at the frame placements in data_, and their max-norm.
-  double selected_residual(Vec& r) {
-    r.resize(rank_);
+  // One kinematic pass at q: joint placements and Jacobians (computeJointJacobians),
+  // the loops' frame placements (only theirs: a URDF has many more frames), and the
+  // kept rows of the residual with their max-norm.
+  double evaluate(Work& w, const Vec& q, Vec& r) const {
+    pin::computeJointJacobians(model_, w.data, q);
     for (const Loop& lp : loops_) {
-      const Eigen::Vector3d d = data_.oMf[lp.a].translation() - data_.oMf[lp.b].translation();
+      pin::updateFramePlacement(model_, w.data, lp.a);
+      pin::updateFramePlacement(model_, w.data, lp.b);
+      const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
       for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
     }
-    return r.size() ? r.cwiseAbs().maxCoeff() : 0.0;
+    return nu_ ? r.cwiseAbs().maxCoeff() : 0.0;
   }
 
-  double full_residual() {
+  double full_residual(const Work& w) const {
     double worst = 0.0;
     for (const Loop& lp : loops_) {
-      const Eigen::Vector3d d = data_.oMf[lp.a].translation() - data_.oMf[lp.b].translation();
+      const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
       worst = std::max(worst, d.cwiseAbs().maxCoeff());
     }
     return worst;
@@ -276,68 +579,55 @@ class ClosedChain {
   }
 
   // G: the kept rows of J_a - J_b, the frames' origin velocities in world
-  // axes (LOCAL_WORLD_ALIGNED linear rows). From the joint Jacobians in the
-  // world frame, column j of a point p's velocity is J_j.linear + J_j.angular x p
-  // for the joints supporting it: the same numbers as getFrameJacobian's,
-  // without forming two 6 x nv matrices per loop.
-  void jacobian(const Vec& q) {
-    pin::computeJointJacobians(model_, data_, q);
-    G_.setZero();
+  // axes (LOCAL_WORLD_ALIGNED linear rows), from the last evaluate's joint
+  // Jacobians (world frame): column j of a point p's velocity is
+  // J_j.linear + J_j.angular x p for the joints supporting it, the same
+  // numbers as getFrameJacobian's without two 6 x nv matrices per loop.
+  void build_G(Work& w) const {
+    w.G.setZero();
     for (const Loop& lp : loops_) {
-      pin::updateFramePlacement(model_, data_, lp.a);
-      pin::updateFramePlacement(model_, data_, lp.b);
-      add_point_columns(lp, lp.cols_a, data_.oMf[lp.a].translation(), 1.0);
-      add_point_columns(lp, lp.cols_b, data_.oMf[lp.b].translation(), -1.0);
+      add_point_columns(w, lp, lp.cols_a, w.data.oMf[lp.a].translation(), 1.0);
+      add_point_columns(w, lp, lp.cols_b, w.data.oMf[lp.b].translation(), -1.0);
     }
   }
 
-  void add_point_columns(const Loop& lp, const std::vector<int>& cols, const Eigen::Vector3d& p, double sign) {
+  void add_point_columns(Work& w, const Loop& lp, const std::vector<int>& cols, const Eigen::Vector3d& p,
+                         double sign) const {
     for (int c : cols) {
-      const auto Jc = data_.J.col(c);
+      const auto Jc = w.data.J.col(c);
       const Eigen::Vector3d vel = Jc.head<3>() + Jc.tail<3>().cross(p);
-      for (size_t k = 0; k < lp.rows.size(); ++k) G_(lp.first + static_cast<int>(k), c) += sign * vel[lp.rows[k]];
+      for (size_t k = 0; k < lp.rows.size(); ++k) w.G(lp.first + static_cast<int>(k), c) += sign * vel[lp.rows[k]];
     }
   }
 
-  // Joint placements, and the placements of the loops' frames only (a robot's
-  // URDF has many more frames than loops; updating them all doubles the cost).
-  void place(const Vec& q) {
-    pin::forwardKinematics(model_, data_, q);
-    for (const Loop& lp : loops_) {
-      pin::updateFramePlacement(model_, data_, lp.a);
-      pin::updateFramePlacement(model_, data_, lp.b);
-    }
-  }
-
-  int newton(Vec& q, double tol, int max_iter) {
-    Vec r, rn;
-    place(q);
-    double res = selected_residual(r);
-    int it = 0, status = 1;
-    Mat Gu(rank_, rank_);
+  // Newton on the kept rows over the dependent coordinates, each step halved
+  // until the max-norm of the rows falls (planar_pm.core.robot._newton_fk);
+  // status 0 converged, 1 no convergence, 2 singular G_u, 3 a removed row not
+  // closed. One kinematic pass per evaluation: on return w.data holds the
+  // placements and joint Jacobians of q.
+  int newton(Work& w, Vec& q, double tol, int max_iter) const {
+    double res = evaluate(w, q, w.r);
+    int it = 0, status = kNoConvergence;
     while (true) {
       if (res <= tol) {
-        status = 0;
+        status = kOk;
         break;
       }
       if (it == max_iter) break;
-      jacobian(q);
-      for (int j = 0; j < rank_; ++j) Gu.col(j) = G_.col(dependent_[j]);
-      Eigen::PartialPivLU<Mat> lu(Gu);
-      if (lu.matrixLU().diagonal().cwiseAbs().minCoeff() == 0.0) {
-        status = 2;
+      build_G(w);
+      for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
+      w.lu.compute(w.Gu);
+      if (w.lu.matrixLU().diagonal().cwiseAbs().minCoeff() == 0.0) {
+        status = kSingular;
         break;
       }
-      const Vec step = lu.solve(r);
-      double t = 1.0;
+      w.step.noalias() = w.lu.solve(w.r);
+      double t = 1.0, res_n = res;
       bool descended = false;
-      Vec qn;
-      double res_n = res;
       for (int h = 0; h < 30; ++h) {
-        qn = q;
-        for (int j = 0; j < rank_; ++j) qn[dependent_[j]] -= t * step[j];
-        place(qn);
-        res_n = selected_residual(rn);
+        w.qn = q;
+        for (int j = 0; j < nu_; ++j) w.qn[dependent_[j]] -= t * w.step[j];
+        res_n = evaluate(w, w.qn, w.rn);
         if (res_n < res || res_n <= tol) {
           descended = true;
           break;
@@ -345,28 +635,28 @@ class ClosedChain {
         t *= 0.5;
       }
       if (!descended) {
-        place(q);  // the placements of q again, for the floor check below
+        evaluate(w, q, w.r);  // the placements of q again, for the floor check below
         break;
       }
-      q = qn;
+      q.swap(w.qn);
+      w.r.swap(w.rn);
       res = res_n;
-      r = rn;
       ++it;
     }
-    if (status != 0 && status != 2 && res <= kFloorTol) status = 0;
-    if (status == 0) {
-      // data_ holds the placements of q: the last evaluation was q itself
-      if (full_residual() > std::max(kFloorTol, tol)) status = 3;
-    }
+    if (status != kOk && status != kSingular && res <= kFloorTol) status = kOk;
+    if (status == kOk && full_residual(w) > std::max(kFloorTol, tol)) status = kRowOpen;
     return status;
   }
 
   pin::Model model_;
-  pin::Data data_;
   std::vector<Loop> loops_;
   std::vector<int> active_, dependent_;
-  int rank_ = 0;
-  Mat G_;
+  int na_ = 0, nu_ = 0;
+  std::unique_ptr<Work> work_;
+  std::vector<std::unique_ptr<Work>> pool_;
+  bool has_last_ = false;
+  Vec last_q_;
+  Mat last_Wu_;
 };
 
 // The plant's RK4 step over pinocchio::constraintDynamics (planar_pm.sim.plant.Plant.step),
@@ -396,9 +686,13 @@ class PlantStepper {
     for (const auto& cm : models_) datas_.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(model_, data_, models_, datas_);
     tau_ = Vec::Zero(model_.nv);
+    for (Vec* x : {&q0_, &qs_}) x->resize(model_.nq);
+    for (Vec* x : {&v0_, &v2_, &v3_, &v4_, &k1_, &k2_, &k3_, &k4_}) x->resize(model_.nv);
   }
 
-  Vec acceleration(const Vec& q, const Vec& v, const Eigen::Ref<const Vec>& tau_a, double t) {
+  // qdd (nv) of the constrained chain with friction and the disturbance at t, into out.
+  template <class Q, class V>
+  void acceleration(const Q& q, const V& v, const Eigen::Ref<const Vec>& tau_a, double t, Vec& out) {
     const bool on = disturbance_ == 1 || (disturbance_ == 2 && t >= t0_);
     for (size_t k = 0; k < active_.size(); ++k) {
       const auto& [fc, fv, fs] = friction_[k];
@@ -413,22 +707,29 @@ class PlantStepper {
       const double load = tau_a[k] - (fc * s + fv * w);
       tau_[active_[k]] = on ? load - torque_[k] : load;
     }
-    return pin::constraintDynamics(model_, data_, q, v, tau_, models_, datas_, prox_);
+    out = pin::constraintDynamics(model_, data_, q, v, tau_, models_, datas_, prox_);
   }
 
-  // One RK4 step of h from (q, v, t): the same stages as Plant.step.
-  std::tuple<Vec, Vec> step(RefVec q, RefVec v, RefVec tau_a, double t, double h) {
-    const Vec q0 = q, v0 = v;
-    const Vec k1 = acceleration(q0, v0, tau_a, t);
-    const Vec v2 = v0 + (0.5 * h) * k1;
-    const Vec k2 = acceleration(q0 + (0.5 * h) * v0, v2, tau_a, t + 0.5 * h);
-    const Vec v3 = v0 + (0.5 * h) * k2;
-    const Vec k3 = acceleration(q0 + (0.5 * h) * v2, v3, tau_a, t + 0.5 * h);
-    const Vec v4 = v0 + h * k3;
-    const Vec k4 = acceleration(q0 + h * v3, v4, tau_a, t + h);
-    const Vec q_new = q0 + (h / 6.0) * (v0 + 2.0 * (v2 + v3) + v4);
-    const Vec v_new = v0 + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
-    return {q_new, v_new};
+  // One RK4 step of h from (q, v, t), into (q_out, v_out): the same stages, in
+  // the same floating-point order, as Plant.step (the states are bit-identical).
+  void step(RefVec q, RefVec v, RefVec tau_a, double t, double h, OutVec q_out, OutVec v_out) {
+    const int nq = model_.nq, nv = model_.nv, na = static_cast<int>(active_.size());
+    if (q.size() != nq || v.size() != nv || tau_a.size() != na || q_out.size() != nq || v_out.size() != nv)
+      throw std::invalid_argument("PlantStepper.step: wrong sizes");
+    q0_ = q;
+    v0_ = v;
+    acceleration(q0_, v0_, tau_a, t, k1_);
+    v2_ = v0_ + (0.5 * h) * k1_;
+    qs_ = q0_ + (0.5 * h) * v0_;
+    acceleration(qs_, v2_, tau_a, t + 0.5 * h, k2_);
+    v3_ = v0_ + (0.5 * h) * k2_;
+    qs_ = q0_ + (0.5 * h) * v2_;
+    acceleration(qs_, v3_, tau_a, t + 0.5 * h, k3_);
+    v4_ = v0_ + h * k3_;
+    qs_ = q0_ + h * v3_;
+    acceleration(qs_, v4_, tau_a, t + h, k4_);
+    q_out = q0_ + (h / 6.0) * (v0_ + 2.0 * (v2_ + v3_) + v4_);
+    v_out = v0_ + (h / 6.0) * (k1_ + 2.0 * (k2_ + k3_) + k4_);
   }
 
  private:
@@ -442,7 +743,7 @@ class PlantStepper {
   double t0_;
   std::vector<double> torque_;
   pin::ProximalSettings prox_;
-  Vec tau_;
+  Vec tau_, q0_, v0_, qs_, v2_, v3_, v4_, k1_, k2_, k3_, k4_;
 };
 
 }  // namespace
@@ -459,18 +760,26 @@ NB_MODULE(_compiled, m) {
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)
       .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),
-           nb::arg("max_iter"))
+           nb::arg("max_iter"), nb::arg("q_out"))
       .def("inverse_dynamics", &ClosedChain::inverse_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"),
-           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"))
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("tau_out"), nb::arg("q_out"))
       .def("inverse_dynamics_batch", &ClosedChain::inverse_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
-           nb::arg("QDD_a"))
-      .def("dynamics", &ClosedChain::dynamics, nb::arg("q"), nb::arg("qd_a"))
+           nb::arg("QDD_a"), nb::arg("tol"), nb::arg("threads"))
+      .def("forward_dynamics_batch", &ClosedChain::forward_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
+           nb::arg("TAU_a"), nb::arg("tol"), nb::arg("threads"))
+      .def("profile", &ClosedChain::profile, nb::arg("q"), nb::arg("qd_a"), nb::arg("qdd_a"), nb::arg("reps"))
+      .def("dynamics", &ClosedChain::dynamics, nb::arg("q"), nb::arg("qd_a"), nb::arg("W"), nb::arg("Wdot"),
+           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
+      .def("state_dynamics", &ClosedChain::state_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("q_guess"),
+           nb::arg("tol"), nb::arg("max_iter"), nb::arg("q_out"), nb::arg("v_out"), nb::arg("W"), nb::arg("Wdot"),
+           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
-           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"));
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"));
   nb::class_<PlantStepper>(m, "PlantStepper")
       .def(nb::init<const std::string&, const std::vector<std::tuple<bool, int, Mat, int, Mat>>&, double, double,
                     double, double, int, const std::vector<int>&,
                     const std::vector<std::tuple<double, double, double>>&, int, double,
                     const std::vector<double>&>())
-      .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"));
+      .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"),
+           nb::arg("q_out"), nb::arg("v_out"));
 }

@@ -314,3 +314,115 @@ def test_a_6d_loop_plant_step_is_compiled_and_equal(tmp_path):
         a.step([0.01, -0.02], 1e-3)
         b.step([0.01, -0.02], 1e-3)
     assert np.abs(a.q - b.q).max() <= 1e-13 and np.abs(a.v - b.v).max() <= 1e-12
+
+
+def _assembled(robot, n, seed):
+    rng = np.random.default_rng(seed)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q0 = robot.pose_configuration(X0, check=False)
+    return rng, np.array(
+        [
+            robot.full_configuration(
+                q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
+            )
+            for _ in range(n)
+        ]
+    )
+
+
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_batched_forward_dynamics_equals_one_state_at_a_time(label, robot):
+    rng, Q = _assembled(robot, 40, 11)
+    QD, TAU = rng.normal(size=(40, robot.n_active)), rng.normal(size=(40, robot.n_active))
+    qdd = robot.forward_dynamics_batch(Q, QD, TAU)
+    for k in (0, 23, 39):  # the reference: a State per row
+        ref = robot.state_at(Q[k], QD[k]).forward_dynamics(TAU[k])
+        assert np.abs(qdd[k] - ref).max() <= 1e-12 * np.abs(ref).max()
+    # and back: the batched inverse dynamics of those accelerations gives the efforts
+    back = robot.inverse_dynamics_batch(Q, QD, qdd)
+    assert np.abs(back - TAU).max() <= 1e-10 * np.abs(TAU).max()
+    d = robot.create_data()
+    d.compiled = False
+    assert (
+        np.abs(robot.forward_dynamics_batch(Q, QD, TAU, data=d) - qdd).max()
+        <= 1e-12 * np.abs(qdd).max()
+    )
+    bad = Q.copy()
+    bad[7, robot.dependent_index[0]] += 0.1
+    with pytest.raises(pp.AssemblyError, match="row 7"):
+        robot.forward_dynamics_batch(bad, QD, TAU)
+    assert robot.forward_dynamics_batch(bad, QD, TAU, tol=None).shape == (40, robot.n_active)
+    with pytest.raises(pp.InvalidInputError):
+        robot.forward_dynamics_batch(Q, QD, TAU[:, :1])
+
+
+@needs_compiled
+def test_batches_on_several_threads_give_the_same_numbers():
+    """Rows are split among threads, each with its own scratch: bit-identical to one thread."""
+    robot = pp.load_robot("3-RRR")
+    rng, Q = _assembled(robot, 50, 12)
+    Q = np.repeat(Q, 12, axis=0)  # 600 rows: enough for two threads
+    QD, QDD = rng.normal(size=(600, 3)), rng.normal(size=(600, 3))
+    one = robot.inverse_dynamics_batch(Q, QD, QDD, threads=1)
+    for threads in (None, 2, 3):
+        assert np.array_equal(robot.inverse_dynamics_batch(Q, QD, QDD, threads=threads), one)
+        assert np.array_equal(
+            robot.forward_dynamics_batch(Q, QD, QDD, threads=threads),
+            robot.forward_dynamics_batch(Q, QD, QDD, threads=1),
+        )
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(pp.InvalidInputError, match="threads"):
+            robot.inverse_dynamics_batch(Q, QD, QDD, threads=bad)
+    singular = Q.copy()
+    singular[300] = robot.pose_configuration(robot.home_pose)  # fine row, then a bad one
+    singular[301, robot.dependent_index[0]] += 0.05
+    with pytest.raises(pp.AssemblyError, match="row 301"):
+        robot.inverse_dynamics_batch(singular, QD, QDD)
+
+
+@needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_calls_chained_on_the_returned_configuration_follow_the_python_path(label, robot):
+    """q_guess = the configuration the last call returned: the compiled core predicts
+    along that configuration's W first; it must land on the same root as the reference."""
+    rng = np.random.default_rng(13)
+    X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
+    q = robot.pose_configuration(X0, check=False)
+    qa = q[robot.active_index].copy()
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    q_c = q_p = q
+    for k in range(60):
+        step = 1e-3 if k != 30 else 0.05  # one jump: the prediction is far off there
+        qa = qa + rng.normal(0, step, robot.n_active)
+        qd, qdd = rng.normal(0, 1, robot.n_active), rng.normal(0, 3, robot.n_active)
+        tau_c, q_c = robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=q_c, data=d_c)
+        tau_p, q_p = robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=q_p, data=d_p)
+        assert np.abs(tau_c - tau_p).max() <= 1e-12 * np.abs(tau_p).max(), k
+        assert np.abs(q_c - q_p).max() <= 1e-12, k
+        qdd_c = robot.forward_dynamics(qa, qd, tau_c, q_guess=q_c, data=d_c)
+        assert np.abs(qdd_c - qdd).max() <= 1e-10 * np.abs(qdd).max(), k
+
+
+@needs_compiled
+def test_the_compiled_fast_path_takes_any_input_the_python_path_takes():
+    """Lists, int arrays, strided views: the same numbers; bad input: the library's errors."""
+    robot = pp.load_robot("3-RRR")
+    q = robot.pose_configuration(robot.defaults.start)
+    qa = q[robot.active_index]
+    ref = robot.inverse_dynamics(qa, [0.1, 0.2, 0.3], [1.0, 2.0, 3.0], q_guess=q)
+    wide = np.zeros((3, 2))
+    wide[:, 0] = [1.0, 2.0, 3.0]
+    for qdd in ([1, 2, 3], np.array([1, 2, 3]), wide[:, 0], (1.0, 2.0, 3.0)):
+        tau = robot.inverse_dynamics(list(qa), np.array([0.1, 0.2, 0.3]), qdd, q_guess=list(q))
+        assert np.abs(tau - ref).max() <= 1e-12 * np.abs(ref).max()
+    with pytest.raises(pp.InvalidInputError, match="qdd_a"):
+        robot.inverse_dynamics(qa, [0, 0, 0], [1, 2], q_guess=q)
+    with pytest.raises(pp.InvalidInputError, match="q_guess"):
+        robot.inverse_dynamics(qa, [0, 0, 0], [1, 2, 3], q_guess=q[:5])
+    with pytest.raises(pp.NonFiniteInputError, match="qd_a"):
+        robot.inverse_dynamics(qa, [0, np.nan, 0], [1, 2, 3], q_guess=q)
+    with pytest.raises(pp.NonFiniteInputError, match="tau_a"):
+        robot.forward_dynamics(qa, [0, 0, 0], [1, np.inf, 3], q_guess=q)
+    with pytest.raises(pp.InvalidInputError, match="q_a"):
+        robot.forward_dynamics("abc", [0, 0, 0], [1, 2, 3], q_guess=q)

@@ -72,12 +72,12 @@ class ActiveDynamics:
         v = state._need_v()
         assert state.qd_a is not None
         cc = r._compiled_chain(state.data)
-        out = cc.dynamics(state.q, state.qd_a) if cc is not None else None
-        if out is not None and out[-1] == 0:  # the compiled core: the same matrices
-            W, Wd, M, C, M_a, C_a, g, _ = out
-        else:
+        nv, na = r.nv, r.n_active
+        W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
+        M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
+        if cc is None or cc.dynamics(state.q, state.qd_a, W, Wd, M, C, M_a, C_a, g) != 0:
             W, Wd = state.W, state.Wdot
-            M = state.M_o
+            M = state.M_o.copy()
             C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
             MW = M @ W
             M_a = W.T @ MW
@@ -91,7 +91,7 @@ class ActiveDynamics:
             Wdot=Wd[idx],
             M=M_a,
             C=C_a,
-            _M_o=M.copy(),
+            _M_o=M,
             _C_o=C,
             _index=idx,
             g=g,

@@ -141,10 +141,12 @@ class RobotData:
     Never share one between two users (a controller and a plant, two threads).
     """
 
-    __slots__ = ("pin", "v", "a", "tau", "compiled")
+    __slots__ = ("pin", "v", "a", "tau", "compiled", "njoints")
 
     def __init__(self, model: pin.Model) -> None:
         self.pin = model.createData()
+        #: The model's joint count, checked by the robot's calls (cheaper than asking ``pin``).
+        self.njoints: int = model.njoints
         self.v = np.zeros(model.nv)
         self.a = np.zeros(model.nv)
         self.tau = np.zeros(model.nv)
@@ -584,7 +586,7 @@ class ParallelRobot:
             return self._data
         if not isinstance(data, RobotData):
             raise InvalidInputError("data", data, "expected a RobotData (robot.create_data())")
-        if data.v.shape != (self.nv,) or data.pin.oMi.__len__() != self.model.njoints:
+        if data.njoints != self._data.njoints or data.v.shape != (self.nv,):
             raise InvalidInputError("data", data, "a RobotData of another robot")
         return data
 
@@ -1462,11 +1464,12 @@ class ParallelRobot:
         *,
         tol: float | None = 1e-9,
         data: RobotData | None = None,
+        threads: int | None = None,
     ) -> np.ndarray:
         """``tau_a`` (N, n_a) of N assembled states at once (:meth:`State.inverse_dynamics`).
 
-        The compiled core loops over the rows in C++; the Python path
-        (the reference) builds a :meth:`state_at` per row.
+        The compiled core loops over the rows in C++, on every core; the
+        Python path (the reference) builds a :meth:`state_at` per row.
 
         Args:
             Q: Full configurations (N, nq), Pinocchio order, loops closed.
@@ -1475,50 +1478,105 @@ class ParallelRobot:
             tol: Closure tolerance checked on every row first [m, rad];
                 ``None`` skips the check.
             data: Scratch to compute on (default: the robot's).
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
 
         Raises:
             AssemblyError: A row does not close the loops to ``tol``.
             SingularConfigurationError: A row is at a parallel singularity.
         """
-        arrays = []
-        for name, value, width in (
-            ("Q", Q, self.nq),
-            ("qd_a", qd_a, self.n_active),
-            ("qdd_a", qdd_a, self.n_active),
-        ):
-            try:
-                a_ = np.array(value, dtype=float, order="C")
-            except (TypeError, ValueError):
-                raise InvalidInputError(name, value, "not numeric") from None
-            if a_.ndim != 2 or a_.shape[1] != width or not np.isfinite(a_).all():
-                raise InvalidInputError(
-                    name, value, f"expected finite (N, {width}), got {a_.shape}"
-                )
-            arrays.append(a_)
-        Qa, QD, QDD = arrays
-        if not len(Qa) == len(QD) == len(QDD):
-            raise InvalidInputError("qd_a", qd_a, "Q, qd_a and qdd_a need as many rows")
-        d = self._d(data)
-        if tol is not None:
-            tol = _positive("tol", tol)
-            for k, q in enumerate(Qa):
-                res = self.closure.residual(d.pin, q)
-                worst = float(np.abs(res).max()) if res.size else 0.0
-                if worst > tol:
-                    raise AssemblyError(
-                        q.take(self.active_index), q, q, worst, 0, f"row {k} of Q is not assembled"
-                    )
+        Qa, QD, QDD, d, tol = self._batch(Q, qd_a, qdd_a, "qdd_a", tol, data, threads)
         cc = self._compiled_chain(d)
-        if cc is not None:
-            tau, status = cc.inverse_dynamics_batch(Qa, QD, QDD)
-            bad = np.flatnonzero(status)
-            if not bad.size:
+        if cc is not None:  # it checks the closure of every row itself (status 3)
+            tau, status = cc.inverse_dynamics_batch(
+                Qa, QD, QDD, _tol_or_none(tol), _threads(threads)
+            )
+            if not status.any():
                 return tau
+        self._check_closed(Qa, tol, d)
         out = np.empty((len(Qa), self.n_active))
         for k in range(len(Qa)):  # the Python path, and the compiled one's errors
             st = self.state_at(Qa[k], QD[k], data=d, tol=None)
             out[k] = st.inverse_dynamics(QDD[k])
         return out
+
+    def forward_dynamics_batch(
+        self,
+        Q: object,
+        qd_a: object,
+        tau_a: object,
+        *,
+        tol: float | None = 1e-9,
+        data: RobotData | None = None,
+        threads: int | None = None,
+    ) -> np.ndarray:
+        """``qdd_a`` (N, n_a) of N assembled states at once (:meth:`State.forward_dynamics`).
+
+        ``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` per row, frictionless;
+        arguments as :meth:`inverse_dynamics_batch`, with the efforts
+        ``tau_a`` (N, n_a) in place of the accelerations.
+
+        Raises:
+            AssemblyError: A row does not close the loops to ``tol``.
+            SingularConfigurationError: A row is at a parallel singularity,
+                or its ``M_a`` is singular.
+        """
+        Qa, QD, TAU, d, tol = self._batch(Q, qd_a, tau_a, "tau_a", tol, data, threads)
+        cc = self._compiled_chain(d)
+        if cc is not None:
+            qdd, status = cc.forward_dynamics_batch(
+                Qa, QD, TAU, _tol_or_none(tol), _threads(threads)
+            )
+            if not status.any():
+                return qdd
+        self._check_closed(Qa, tol, d)
+        out = np.empty((len(Qa), self.n_active))
+        for k in range(len(Qa)):  # the Python path, and the compiled one's errors
+            st = self.state_at(Qa[k], QD[k], data=d, tol=None)
+            out[k] = st.forward_dynamics(TAU[k])
+        return out
+
+    def _batch(
+        self,
+        Q: object,
+        qd_a: object,
+        third: object,
+        name: str,
+        tol: float | None,
+        data: object,
+        threads: object,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, RobotData, float | None]:
+        """The checked arguments of a batched call (the closure is checked later)."""
+        arrays = []
+        for nm, value, width in (
+            ("Q", Q, self.nq),
+            ("qd_a", qd_a, self.n_active),
+            (name, third, self.n_active),
+        ):
+            try:
+                a_ = np.array(value, dtype=float, order="C")
+            except (TypeError, ValueError):
+                raise InvalidInputError(nm, value, "not numeric") from None
+            if a_.ndim != 2 or a_.shape[1] != width or not np.isfinite(a_).all():
+                raise InvalidInputError(nm, value, f"expected finite (N, {width}), got {a_.shape}")
+            arrays.append(a_)
+        Qa, A, B = arrays
+        if not len(Qa) == len(A) == len(B):
+            raise InvalidInputError("qd_a", qd_a, f"Q, qd_a and {name} need as many rows")
+        _threads(threads)
+        return Qa, A, B, self._d(data), None if tol is None else _positive("tol", tol)
+
+    def _check_closed(self, Qa: np.ndarray, tol: float | None, d: RobotData) -> None:
+        """:class:`AssemblyError` for the first row of ``Qa`` open by more than ``tol``."""
+        if tol is None:
+            return
+        for k, q in enumerate(Qa):
+            res = self.closure.residual(d.pin, q)
+            worst = float(np.abs(res).max()) if res.size else 0.0
+            if worst > tol:
+                raise AssemblyError(
+                    q.take(self.active_index), q, q, worst, 0, f"row {k} of Q is not assembled"
+                )
 
     def inverse_dynamics_and_configuration(
         self,
@@ -1535,19 +1593,26 @@ class ParallelRobot:
         For loops that track the assembly mode: pass the configuration (or an
         extrapolation of it) as the next ``q_guess``.
         """
+        d = self._data if data is None else self._d(data)
+        if q_guess is not None and guess is None:
+            cc = d.compiled
+            if cc is None:
+                cc = self._compiled_chain(d)
+            if cc:  # the compiled core: assembly from q_guess and the projection, one call
+                tau_c = np.empty(self.n_active)
+                q_c = np.empty(self.nq)
+                try:  # it checks sizes and finiteness itself (status 5)
+                    status = cc.inverse_dynamics(q_a, qd_a, qdd_a, q_guess, FK_TOL, 50, tau_c, q_c)
+                except TypeError:  # not float arrays: the checks below say what is wrong
+                    status = -1
+                if status == 0:
+                    return tau_c, q_c
+                # else the Python path below raises the library's error
         n = self.n_active
         qa = as_vector(q_a, n, "q_a")
         qda = as_vector(qd_a, n, "qd_a")
         qdda = as_vector(qdd_a, n, "qdd_a")
-        data = self._d(data)
-        if q_guess is not None and guess is None:
-            cc = self._compiled_chain(data)
-            if cc is not None:  # the compiled core: assembly from q_guess and the projection
-                qg = as_vector(q_guess, self.nq, "q_guess")
-                tau_c, q_c, status = cc.inverse_dynamics(qa, qda, qdda, qg, FK_TOL, 50)
-                if status == 0:
-                    return tau_c, q_c
-                # else the Python path below raises the library's error
+        data = d
         # the State's computation, inlined: this is every controller's one call per step
         q = self._assemble(qa, guess, q_guess, data)
         closure = self.closure
@@ -1597,18 +1662,17 @@ class ParallelRobot:
                 ``M_a`` is singular.
         """
         if q_guess is not None and guess is None:
-            d = self._d(data)
-            cc = self._compiled_chain(d)
-            if cc is not None:  # the compiled core; on a failure the Python path raises
-                n = self.n_active
-                qdd, _, status = cc.forward_dynamics(
-                    as_vector(q_a, n, "q_a"),
-                    as_vector(qd_a, n, "qd_a"),
-                    as_vector(tau_a, n, "tau_a"),
-                    as_vector(q_guess, self.nq, "q_guess"),
-                    FK_TOL,
-                    50,
-                )
+            d = self._data if data is None else self._d(data)
+            cc = d.compiled
+            if cc is None:
+                cc = self._compiled_chain(d)
+            if cc:  # the compiled core; on a failure the Python path raises
+                qdd = np.empty(self.n_active)
+                q_c = np.empty(self.nq)
+                try:
+                    status = cc.forward_dynamics(q_a, qd_a, tau_a, q_guess, FK_TOL, 50, qdd, q_c)
+                except TypeError:
+                    status = -1
                 if status == 0:
                     return qdd
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
@@ -1646,6 +1710,20 @@ def _check_urdf_xml(text: str, source: str) -> None:
         raise UrdfError(source, f"not XML: {exc}") from None
     if root.tag != "robot":
         raise UrdfError(source, f"not a URDF: the root element is <{root.tag}>, not <robot>")
+
+
+def _threads(value: object) -> int:
+    """Threads of a compiled batch: ``None`` (0: one per core) or an int >= 1."""
+    if value is None:
+        return 0
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidInputError("threads", value, "expected None or an integer >= 1")
+    return int(value)
+
+
+def _tol_or_none(tol: float | None) -> float:
+    """A batch's closure tolerance for the compiled core (-1: no check)."""
+    return -1.0 if tol is None else tol
 
 
 def _positive(name: str, value: object, allow_zero: bool = False) -> float:

@@ -370,7 +370,8 @@ class Plant:
         q, v, t = self.q, self.v, self.t
         h = dt
         if self._stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
-            q_new, v_new = self._stepper.step(q, v, tau, t, h)  # type: ignore[attr-defined]
+            q_new, v_new = np.empty(q.shape[0]), np.empty(v.shape[0])
+            self._stepper.step(q, v, tau, t, h, q_new, v_new)  # type: ignore[attr-defined]
         else:
             f = self.acceleration
             # Every joint has one coordinate (the core checks nq == nv per joint),

@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml CMakeLists.txt csrc/closed_chain.cpp
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(BUILD_REQS)
-	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study]"
+	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -56,6 +56,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_kinds.py
 	$(PY) benchmarks/bench_analysis.py
+	$(PY) benchmarks/bench_mujoco.py
 
 # Regenerates the checked-in robot files on purpose (planar-pm urdf alone
 # writes to standard output, never into the package's data).

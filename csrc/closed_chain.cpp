@@ -48,6 +48,7 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/spatial/explog.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 #include <pinocchio/serialization/model.hpp>
@@ -677,6 +678,7 @@ class PlantStepper {
     for (const auto& [six, j1, M1, j2, M2] : loops) {
       const pin::SE3 p1(Eigen::Matrix3d(M1.topLeftCorner<3, 3>()), Eigen::Vector3d(M1.topRightCorner<3, 1>()));
       const pin::SE3 p2(Eigen::Matrix3d(M2.topLeftCorner<3, 3>()), Eigen::Vector3d(M2.topRightCorner<3, 1>()));
+      loops_.push_back({six, static_cast<pin::JointIndex>(j1), p1, static_cast<pin::JointIndex>(j2), p2});
       pin::RigidConstraintModel cm(six ? pin::CONTACT_6D : pin::CONTACT_3D, model_, static_cast<pin::JointIndex>(j1),
                                    p1, static_cast<pin::JointIndex>(j2), p2,
                                    six ? pin::LOCAL : pin::LOCAL_WORLD_ALIGNED);
@@ -713,6 +715,11 @@ class PlantStepper {
   // One RK4 step of h from (q, v, t), into (q_out, v_out): the same stages, in
   // the same floating-point order, as Plant.step (the states are bit-identical).
   void step(RefVec q, RefVec v, RefVec tau_a, double t, double h, OutVec q_out, OutVec v_out) {
+    step_into(q, v, tau_a, t, h, q_out, v_out);
+  }
+
+  template <class Q, class V, class T, class QO, class VO>
+  void step_into(const Q& q, const V& v, const T& tau_a, double t, double h, QO& q_out, VO& v_out) {
     const int nq = model_.nq, nv = model_.nv, na = static_cast<int>(active_.size());
     if (q.size() != nq || v.size() != nv || tau_a.size() != na || q_out.size() != nq || v_out.size() != nv)
       throw std::invalid_argument("PlantStepper.step: wrong sizes");
@@ -732,11 +739,96 @@ class PlantStepper {
     v_out = v0_ + (h / 6.0) * (k1_ + 2.0 * (k2_ + k3_) + k4_);
   }
 
+  // Max-norm of the loop-closure residual at q, every row (planar_pm.core.closure's
+  // full_residual): p_1 - p_2 for a 3d loop, log6(oM1^-1 oM2) for a 6d one.
+  template <class Q>
+  double residual(const Q& q) {
+    pin::forwardKinematics(model_, data_, q);
+    double worst = 0.0;
+    for (const auto& lp : loops_) {
+      const pin::SE3 o1 = data_.oMi[lp.j1] * lp.M1, o2 = data_.oMi[lp.j2] * lp.M2;
+      if (lp.six) {
+        worst = std::max(worst, pin::log6(o1.actInv(o2)).toVector().cwiseAbs().maxCoeff());
+      } else {
+        worst = std::max(worst, (o1.translation() - o2.translation()).cwiseAbs().maxCoeff());
+      }
+    }
+    return worst;
+  }
+
+  double residual_at(RefVec q) { return residual(q); }
+
+  // The fixed-step loop of planar_pm.simulate around a Python controller, rows
+  // 0..n of the record: row k records the state (Q, QA, QDA, RES: the residual
+  // after the last step), calls period(k) (the controller; it writes row k of
+  // TAU), applies the effort limits (TAUAP) and, for k < n, takes `sub` RK4
+  // steps of h with the effort held, each followed by the plant's residual
+  // check: above project_tol, project() (Python, it updates q and v in place);
+  // above residual_tol, the loop stops. q, v and t (progress[1]) are the
+  // plant's state, updated in place, so that an exception (from the
+  // controller, or Ctrl-C) leaves a consistent plant and record; progress[0]
+  // is the number of complete rows. Returns (status, residual, projections):
+  // 0 done, 1 a non-finite state (not taken), 2 the residual above residual_tol.
+  std::tuple<int, double, int> run(nb::callable period, nb::callable project, int n, int sub, double h,
+                                   OutVec q, OutVec v, OutVec progress, OutMat Q, OutMat QA, OutMat QDA,
+                                   nb::DRef<const Mat> TAU, OutMat TAUAP, OutVec RES, RefVec limit,
+                                   double project_tol, double residual_tol, double res) {
+    const int na = static_cast<int>(active_.size()), nq = model_.nq, nv = model_.nv;
+    if (q.size() != nq || v.size() != nv || progress.size() != 2 || Q.rows() < n + 1 || Q.cols() != nq ||
+        QA.rows() < n + 1 || QA.cols() != na || QDA.rows() < n + 1 || QDA.cols() != na || TAU.rows() < n + 1 ||
+        TAU.cols() != na || TAUAP.rows() < n + 1 || TAUAP.cols() != na || RES.size() < n + 1 ||
+        (limit.size() != 0 && limit.size() != na))
+      throw std::invalid_argument("PlantStepper.run: wrong sizes");
+    int projections = 0;
+    double t = progress[1];
+    Vec tau(na), qn(nq), vn(nv);
+    for (int k = 0; k <= n; ++k) {
+      progress[0] = k;
+      progress[1] = t;
+      Q.row(k) = q.transpose();
+      for (int i = 0; i < na; ++i) {
+        QA(k, i) = q[active_[i]];
+        QDA(k, i) = v[active_[i]];
+      }
+      RES[k] = res;
+      period(k);  // a Python exception propagates from here, the record consistent
+      tau = TAU.row(k).transpose();
+      if (limit.size() == na) tau = tau.cwiseMax(-limit).cwiseMin(limit);  // np.clip
+      TAUAP.row(k) = tau.transpose();
+      progress[0] = k + 1;
+      if (k == n) break;
+      for (int s = 0; s < sub; ++s) {
+        step_into(q, v, tau, t, h, qn, vn);
+        if (!std::isfinite(qn.sum()) || !std::isfinite(vn.sum())) return {1, res, projections};
+        q = qn;
+        v = vn;
+        t = t + h;
+        progress[1] = t;
+        res = residual(q);
+        if (res > project_tol) {
+          project();  // Plant._project on q, v (in place)
+          ++projections;
+          res = residual(q);
+        }
+        if (res > residual_tol) return {2, res, projections};
+      }
+    }
+    return {0, res, projections};
+  }
+
  private:
   pin::Model model_;
   pin::Data data_;
   PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(pin::RigidConstraintModel) models_;
   PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(pin::RigidConstraintData) datas_;
+  struct PlantLoop {
+    bool six;
+    pin::JointIndex j1;
+    pin::SE3 M1;
+    pin::JointIndex j2;
+    pin::SE3 M2;
+  };
+  PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(PlantLoop) loops_;
   std::vector<int> active_;
   std::vector<std::tuple<double, double, double>> friction_;
   int disturbance_;
@@ -780,6 +872,11 @@ NB_MODULE(_compiled, m) {
                     double, double, int, const std::vector<int>&,
                     const std::vector<std::tuple<double, double, double>>&, int, double,
                     const std::vector<double>&>())
-      .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"),
-           nb::arg("q_out"), nb::arg("v_out"));
+      .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"), nb::arg("q_out"),
+           nb::arg("v_out"))
+      .def("residual", &PlantStepper::residual_at, nb::arg("q"))
+      .def("run", &PlantStepper::run, nb::arg("period"), nb::arg("project"), nb::arg("n"), nb::arg("sub"),
+           nb::arg("h"), nb::arg("q"), nb::arg("v"), nb::arg("progress"), nb::arg("Q"), nb::arg("QA"),
+           nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"), nb::arg("RES"), nb::arg("limit"),
+           nb::arg("project_tol"), nb::arg("residual_tol"), nb::arg("residual"));
 }

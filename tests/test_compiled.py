@@ -426,3 +426,127 @@ def test_the_compiled_fast_path_takes_any_input_the_python_path_takes():
         robot.forward_dynamics(qa, [0, 0, 0], [1, np.inf, 3], q_guess=q)
     with pytest.raises(pp.InvalidInputError, match="q_a"):
         robot.forward_dynamics("abc", [0, 0, 0], [1, 2, 3], q_guess=q)
+
+
+def _both_loops(monkeypatch, make, duration, **kw):
+    """simulate() with the compiled loop and with the Python loop (same compiled step)."""
+    from planar_pm.sim import simulation
+
+    out = []
+    for compiled_loop in (True, False):
+        plant, ctl, ref = make()
+        assert plant._stepper is not None
+        with monkeypatch.context() as m:
+            if not compiled_loop:
+                m.setattr(simulation, "_compiled_loop", lambda p: None)
+            try:
+                res = pp.simulate(plant, ctl, ref, duration, progress=False, **kw)
+            except pp.SimulationError as exc:
+                res = exc
+        out.append((res, plant))
+    return out
+
+
+def _same_record(a, b):
+    for name in ("t", "q_a", "qd_a", "X", "tau", "tau_applied", "q_ref", "qd_ref", "qdd_ref"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), name
+    # the frames' residual against a kind's closed form: rounding only
+    assert np.abs(a.residual - b.residual).max() <= 1e-15
+    assert a.signals.keys() == b.signals.keys()
+    for name in a.signals:
+        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
+    assert (a.status, a.message) == (b.status, b.message)
+
+
+@needs_compiled
+@pytest.mark.parametrize(
+    ("name", "controller", "sim_dt", "limit"),
+    [
+        ("3-RRR", "CTC", None, None),
+        ("3-RRR", "ASCTC", 5e-4, 2.0),
+        ("3-RPR", "SCTC", None, None),
+        ("five-bar", "CTC", None, 0.05),
+    ],
+)
+def test_the_compiled_loop_equals_the_python_loop(monkeypatch, name, controller, sim_dt, limit):
+    """Every recorded number, the signals and the plant's final state: bit-identical."""
+
+    def make():
+        robot = pp.load_robot(name)
+        d = robot.defaults
+        plant = pp.Plant(robot, friction=pp.Friction(*d.friction), torque_limit=limit)
+        return plant, getattr(pp, controller)(robot), d.demo
+
+    X0 = pp.load_robot(name).defaults.start
+    (a, pa), (b, pb) = _both_loops(monkeypatch, make, 0.3, X0=X0, sim_dt=sim_dt)
+    assert a.status == "completed" and len(a.t) == 301
+    _same_record(a, b)
+    assert np.array_equal(pa.q, pb.q) and np.array_equal(pa.v, pb.v) and pa.t == pb.t
+    assert pa.projections == pb.projections
+    assert np.array_equal(pa.last_applied, pb.last_applied)
+    assert abs(pa.last_residual - pb.last_residual) <= 1e-15  # frames' vs closed form
+    assert np.array_equal(pa.pose(), pb.pose())
+    if limit is not None:
+        assert np.abs(a.tau_applied).max() <= limit < np.abs(a.tau).max()
+
+
+class _FailsAt(pp.CTC):
+    """A CTC that raises (or is interrupted) at a given time."""
+
+    def __init__(self, robot, t_stop, exc):
+        super().__init__(robot)
+        self.t_stop, self.exc = t_stop, exc
+
+    def step(self, t, q_a, qd_a, ref):
+        if t >= self.t_stop:
+            raise self.exc
+        return super().step(t, q_a, qd_a, ref)
+
+
+@needs_compiled
+def test_a_run_stopped_in_the_compiled_loop_keeps_the_same_record(monkeypatch):
+    robot = pp.load_robot("3-RRR")
+    d = robot.defaults
+
+    def stops(exc):
+        return lambda: (pp.Plant(robot), _FailsAt(robot, 0.0405, exc), d.demo)
+
+    # the controller's own exception: a SimulationError whose result has 41 rows
+    (a, pa), (b, pb) = _both_loops(monkeypatch, stops(ZeroDivisionError("boom")), 0.1)
+    assert isinstance(a, pp.SimulationError) and isinstance(b, pp.SimulationError)
+    assert str(a) == str(b) and "boom" in str(a)
+    assert len(a.result.t) == 41
+    _same_record(a.result, b.result)
+    assert np.array_equal(pa.q, pb.q) and pa.t == pb.t
+    # Ctrl-C: what was computed, status interrupted
+    (a, pa), (b, pb) = _both_loops(monkeypatch, stops(KeyboardInterrupt()), 0.1)
+    assert a.status == b.status == "interrupted" and len(a.t) == 41
+    _same_record(a, b)
+
+    # the plant comes apart (a residual tolerance no step can meet)
+    def tight():
+        plant = pp.Plant(robot, residual_tol=1e-30, project_tol=1.0)
+        return plant, pp.CTC(robot), d.demo
+
+    (a, pa), (b, pb) = _both_loops(monkeypatch, tight, 0.1)
+    assert isinstance(a, pp.SimulationError) and str(a) == str(b)
+    assert "loop-closure residual" in str(a)
+    _same_record(a.result, b.result)
+    assert np.array_equal(pa.q, pb.q) and pa.t == pb.t
+
+
+@needs_compiled
+def test_a_plant_subclass_with_its_own_measurement_runs_the_python_loop():
+    from planar_pm.sim import simulation
+
+    class Noisy(pp.Plant):
+        def measure(self):
+            q_a, qd_a = super().measure()
+            return q_a + 1e-6, qd_a
+
+    robot = pp.load_robot("five-bar")
+    assert simulation._compiled_loop(pp.Plant(robot)) is not None
+    assert simulation._compiled_loop(Noisy(robot)) is None
+    res = pp.simulate(Noisy(robot), pp.CTC(robot), robot.defaults.demo, 0.02, progress=False)
+    assert res.status == "completed"

@@ -712,6 +712,13 @@ class ParallelRobot:
         worst = float(np.abs(res).max()) if res.size else 0.0
         return worst, (self._task_from_data(d) if self._task_id is not None else np.zeros(0))
 
+    def _task_poses(self, Q: np.ndarray, data: RobotData) -> np.ndarray:
+        """The task poses (N, task_dim) of configurations (N, nq): the plant's pose, row by row."""
+        out = np.empty((len(Q), self.task_dim))
+        for k, q in enumerate(Q):
+            out[k] = self._residual_and_pose(q, data)[1]
+        return out
+
     def closure_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
         """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``."""
         d = self._d(data).pin

@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -207,6 +208,7 @@ class Plant:
         self.last_applied = np.zeros(n)
         self.last_residual = 0.0
         self._pose = np.zeros(robot.task_dim)
+        self._pose_of: object = None  # the configuration array _pose belongs to
 
     # -- state -------------------------------------------------------------------
 
@@ -278,6 +280,8 @@ class Plant:
 
     def pose(self) -> np.ndarray:
         """Task pose ``X`` (task_dim,); empty for a robot without a task frame."""
+        if self._pose_of is not self.q:  # the compiled step checks without it: on demand
+            self.residual()
         return self._pose.copy()
 
     def kinetic_energy(self) -> float:
@@ -292,6 +296,7 @@ class Plant:
     def residual(self) -> float:
         """Max-norm of the loop-closure residual, every row [m, rad]; updates :meth:`pose`."""
         res, self._pose = self.robot._residual_and_pose(self.q, self._rdata)
+        self._pose_of = self.q
         return res
 
     # -- dynamics ------------------------------------------------------------------
@@ -311,7 +316,7 @@ class Plant:
             tau[j] = load if d is None else load - d[k]
         return self._dynamics(q, v, tau)
 
-    def _compiled_stepper(self) -> object:
+    def _compiled_stepper(self) -> Any:
         """The compiled step of this plant, when the core is built and the laws are known ones.
 
         Friction is always a :class:`planar_pm.Friction` per joint; the
@@ -365,13 +370,34 @@ class Plant:
             SimulationError: Non-finite state, or the loop came apart.
         """
         tau = self.applied_torque(as_vector(tau_a, self.n_active, "tau_a"))
-        dt = as_number(dt, "dt", minimum=0.0, strict=True)
+        if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # fast path: a float > 0
+            dt = as_number(dt, "dt", minimum=0.0, strict=True)
         self.last_applied = tau
         q, v, t = self.q, self.v, self.t
         h = dt
-        if self._stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
+        stepper = self._stepper
+        if stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
             q_new, v_new = np.empty(q.shape[0]), np.empty(v.shape[0])
-            self._stepper.step(q, v, tau, t, h, q_new, v_new)  # type: ignore[attr-defined]
+            stepper.step(q, v, tau, t, h, q_new, v_new)
+            if not (math.isfinite(q_new.sum()) and math.isfinite(v_new.sum())):
+                raise SimulationError(f"non-finite plant state at t = {t + h:.6g} s", t=t + h)
+            self.q, self.v, self.t = q_new, v_new, t + h
+            # the frames' residual, in C++ (a kind's closed form differs by rounding);
+            # the pose follows on demand
+            res = stepper.residual(q_new)
+            if res > self.project_tol:
+                self._project()
+                self.projections += 1
+                res = self.residual()
+            if res > self.residual_tol:
+                res = self.residual()  # the message gives the plant's own residual
+                raise SimulationError(
+                    f"loop-closure residual {res:.3g} m exceeds {self.residual_tol:.3g} m "
+                    f"at t = {self.t:.6g} s",
+                    t=self.t,
+                )
+            self.last_residual = res
+            return
         else:
             f = self.acceleration
             # Every joint has one coordinate (the core checks nq == nv per joint),

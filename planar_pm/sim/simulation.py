@@ -376,8 +376,11 @@ def simulate(
     bar = _progress(progress, n)
     start = time.perf_counter()
     status, message = "completed", ""
+    stepper = _compiled_loop(plant)
     try:
-        for k in range(n + 1):
+        if stepper is not None:  # the same loop in C++ around the Python controller
+            _run_compiled(stepper, plant, controller, table, rec, n, sub, h, times, bar)
+        for k in range(n + 1) if stepper is None else ():
             t = float(times[k])
             q_a, qd_a = plant.measure()
             ref = table.sample(k) if table is not None else None
@@ -419,6 +422,114 @@ def simulate(
     info["wall_time"] = time.perf_counter() - start
     info["projections"] = plant.projections
     return rec.result(info, status, message)
+
+
+def _compiled_loop(plant: Plant) -> Any:
+    """The plant's compiled stepper when the loop can run in C++, else ``None``.
+
+    It can when the plant's step is the compiled one and a subclass changes
+    none of what the loop calls (a sensor model in ``measure``, another
+    ``step``): then the Python loop below runs, with the same numbers.
+    """
+    stepper = plant._stepper
+    if stepper is None:
+        return None
+    cls = type(plant)
+    for name in ("step", "measure", "applied_torque", "pose", "residual", "_project"):
+        if getattr(cls, name) is not getattr(Plant, name):
+            return None
+    return stepper
+
+
+def _run_compiled(
+    stepper: Any,
+    plant: Plant,
+    controller: Controller,
+    table: Any,
+    rec: _Recorder,
+    n: int,
+    sub: int,
+    h: float,
+    times: np.ndarray,
+    bar: Any,
+) -> None:
+    """:func:`simulate`'s loop with the plant, its checks and the record in C++.
+
+    Row ``k`` as in the Python loop: the measured state, the controller's
+    effort (Python, through ``period``), the applied effort and the residual
+    after the last step; then ``sub`` RK4 steps, each checked (projection
+    above ``project_tol``, through ``project``; an error above
+    ``residual_tol``). The task poses and the reference columns are filled
+    afterwards from the recorded configurations and the table, for every
+    complete row, also when the run stops early. The residual is the frames'
+    (planar_pm.core.closure), which for the 3-RRR differs from its closed
+    form by rounding only.
+    """
+    robot = plant.robot
+    a = rec.a
+    n_a = robot.n_active
+    QA, QDA, TAU, TAUAP, RES = a["q_a"], a["qd_a"], a["tau"], a["tau_applied"], a["residual"]
+    Q = np.empty((n + 1, robot.nq))
+    q, v = plant.q.copy(), plant.v.copy()  # the plant's state, updated in place by the loop
+    plant.q, plant.v = q, v
+    progress = np.array([0.0, plant.t])
+    tl = times.tolist()
+    step, signals = controller.step, controller.signals
+    sample = table.sample if table is not None else None
+
+    def period(k: int) -> None:
+        t = tl[k]
+        ref = sample(k) if sample is not None else None
+        tau = np.asarray(step(t, QA[k].copy(), QDA[k].copy(), ref), dtype=float)
+        if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
+            raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+        TAU[k] = tau
+        rec.k = k
+        for name, value in signals().items():
+            rec.signal(name, value)
+        if bar is not None and k and k % 100 == 0:
+            bar.update(100)
+
+    def project() -> None:
+        plant._project()
+        plant.projections += 1
+        q[:] = plant.q
+        v[:] = plant.v
+        plant.q, plant.v = q, v
+
+    limit = plant.torque_limit if plant.torque_limit is not None else np.zeros(0)
+    status, res_now = 0, 0.0
+    try:
+        status, _, _ = stepper.run(
+            period, project, n, sub, h, q, v, progress, Q, QA, QDA, TAU, TAUAP, RES,
+            limit, plant.project_tol, plant.residual_tol, plant.last_residual,
+        )  # fmt: skip
+    finally:
+        k = rec.k = int(progress[0])
+        plant.t = float(progress[1])
+        a["t"][:k] = times[:k]
+        a["X"][:k] = robot._task_poses(Q[:k], plant._rdata)
+        if table is not None:
+            a["q_ref"][:k], a["qd_ref"][:k], a["qdd_ref"][:k] = (
+                table.q[:k],
+                table.qd[:k],
+                table.qdd[:k],
+            )
+            a["X_ref"][:k] = table.X[:k]
+        if min(k, n):  # the effort of the last row that stepped (row n does not)
+            plant.last_applied = TAUAP[min(k, n) - 1].copy()
+        res_now = plant.residual()  # and the plant's pose
+        if status == 0:
+            plant.last_residual = float(stepper.residual(q))  # as the compiled step's
+    if status == 1:
+        t = plant.t + h
+        raise SimulationError(f"non-finite plant state at t = {t:.6g} s", t=t)
+    if status == 2:  # the plant's own residual in the message, as the Python loop's
+        raise SimulationError(
+            f"loop-closure residual {res_now:.3g} m exceeds {plant.residual_tol:.3g} m "
+            f"at t = {plant.t:.6g} s",
+            t=plant.t,
+        )
 
 
 def _jsonable(value: Any) -> Any:

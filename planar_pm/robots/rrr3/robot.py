@@ -416,6 +416,10 @@ class Robot(ParallelRobot):
             self._ix
         )
 
+    def _task_poses(self, Q: np.ndarray, data: RobotData) -> np.ndarray:
+        """The platform joints themselves, as :meth:`_residual_and_pose`, every row at once."""
+        return Q.take(self._ix, axis=1)
+
     # -- inverse kinematics ---------------------------------------------------
 
     def _unreachable(self, X: np.ndarray, bad: np.ndarray) -> UnreachablePoseError:

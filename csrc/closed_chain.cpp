@@ -81,7 +81,8 @@ constexpr double kPivotRatio = 1e-10;  // LU_PIVOT_RATIO of planar_pm.core.closu
 
 struct Loop {
   pin::FrameIndex a, b;
-  std::vector<int> rows;  // kept rows of p_a - p_b (0: x, 1: y, 2: z)
+  bool six;               // a 6d loop: log6(oM_a^-1 oM_b) = 0; else a 3d one: p_a - p_b = 0
+  std::vector<int> rows;  // kept rows (3d: 0 x, 1 y, 2 z; 6d: 0..5 of log6)
   int first;              // first of its rows in the stacked kept rows
   std::vector<int> cols_a, cols_b;  // v indices of the joints supporting each frame
 };
@@ -95,27 +96,29 @@ constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingula
 // sized once, so that a call allocates nothing but what it returns.
 struct Work {
   pin::Data data;
-  Vec q, qn, v, a, r, rn, step, rhs, vu, au, drift, tau_u, lam, tau_a, bias, dqa, zero_a, tau, du;
+  Vec q, qn, v, a, r, rn, step, rhs, vu, au, drift, tau_u, lam, tau_a, bias, dqa, zero_a, tau, du, vp, zero_v, dplus, dminus;
   Mat G, Gu, Ga, Wu, W, MW, Ma, GdW, Wdu, Wd, CW;
   Eigen::PartialPivLU<Mat> lu;
   Eigen::LLT<Mat> llt;
-  pin::Data::Matrix6x dJa, dJb;
+  pin::Data::Matrix6x dJa, dJb, Ja6, Jb6, blk;
+  Eigen::Matrix<double, 6, 6> Jlog;
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
-        vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
+        vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
         Ga(nu, na), Wu(nu, na), W(Mat::Zero(m.nv, na)), MW(m.nv, na), Ma(na, na), GdW(nu, na), Wdu(nu, na), Wd(m.nv, na), CW(m.nv, na), lu(nu), llt(na),
-        dJa(6, m.nv), dJb(6, m.nv) {}
+        dJa(6, m.nv), dJb(6, m.nv), Ja6(6, m.nv), Jb6(6, m.nv), blk(6, m.nv) {}
 };
 
 class ClosedChain {
  public:
-  ClosedChain(const std::string& model_text, const std::vector<std::tuple<int, int, std::vector<int>>>& loops,
+  ClosedChain(const std::string& model_text, const std::vector<std::tuple<int, int, bool, std::vector<int>>>& loops,
               const std::vector<int>& active, const std::vector<int>& dependent)
       : active_(active), dependent_(dependent) {
     model_.loadFromString(model_text);
     int k = 0;
-    for (const auto& [a, b, rows] : loops) {
-      Loop lp{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), rows, k, {}, {}};
+    for (const auto& [a, b, six, rows] : loops) {
+      Loop lp{static_cast<pin::FrameIndex>(a), static_cast<pin::FrameIndex>(b), six, rows, k, {}, {}};
+      any_six_ = any_six_ || six;
       lp.cols_a = support(lp.a);
       lp.cols_b = support(lp.b);
       loops_.push_back(lp);
@@ -248,10 +251,8 @@ class ClosedChain {
       for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
       w.tau = pin::rnea(model_, w.data, q, w.v, w.a);
       lap();
-      for (const Loop& lp : loops_) {
-        const Eigen::Vector3d d = classical(w, lp.a) - classical(w, lp.b);
-        for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
-      }
+      loop_drift(w, true, w.drift);
+      w.drift = -w.drift;
       lap();
       w.au.noalias() = w.lu.solve(w.drift);
       lap();
@@ -421,10 +422,8 @@ class ClosedChain {
     w.tau = pin::rnea(model_, w.data, q, w.v, w.a);
     // RNEA's accelerations carry gravity (a_gf = a - g, the same -g in world axes
     // for every body): it cancels in the difference of the two frames' accelerations.
-    for (const Loop& lp : loops_) {
-      const Eigen::Vector3d d = classical(w, lp.a) - classical(w, lp.b);
-      for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
-    }
+    loop_drift(w, true, w.drift);
+    w.drift = -w.drift;
     w.au.noalias() = w.lu.solve(w.drift);
     pin::crba(model_, w.data, q);
     w.du.setZero();
@@ -436,15 +435,38 @@ class ClosedChain {
     tau_a.noalias() -= w.Ga.transpose() * w.lam;
   }
 
-  // The classical acceleration of frame f's origin in world axes (plus -g), from
-  // RNEA's joint velocities and accelerations and the joint placements of w.data.
-  Eigen::Vector3d classical(const Work& w, pin::FrameIndex f) const {
+  // The classical acceleration of frame f's origin in world axes, from the joint
+  // velocities and accelerations in w.data (gf: RNEA's, which carry -g) and
+  // the joint placements there.
+  Eigen::Vector3d classical(const Work& w, pin::FrameIndex f, bool gf) const {
     const pin::Frame& fr = model_.frames[f];
     const pin::JointIndex j = fr.parentJoint;
     const pin::Motion vf = fr.placement.actInv(w.data.v[j]);
-    const pin::Motion af = fr.placement.actInv(w.data.a_gf[j]);
+    const pin::Motion af = fr.placement.actInv(gf ? w.data.a_gf[j] : w.data.a[j]);
     const Eigen::Vector3d local = af.linear() + vf.angular().cross(vf.linear());
     return w.data.oMi[j].rotation() * (fr.placement.rotation() * local);
+  }
+
+  // G a + Gdot v, the kept rows (planar_pm.core.closure's drift): for a 3d loop
+  // the difference of the frames' classical accelerations, for a 6d loop
+  // a_b - Ad(M_ba) a_a (spatial, LOCAL; exact on the constraint manifold), from
+  // the accelerations in w.data (gf: RNEA's a_gf = a - g: the same -g for every
+  // body, which cancels in both differences) and the frame placements there.
+  void loop_drift(const Work& w, bool gf, Vec& out) const {
+    for (const Loop& lp : loops_) {
+      if (lp.six) {
+        const pin::Frame &fa = model_.frames[lp.a], &fb = model_.frames[lp.b];
+        const auto& acc = gf ? w.data.a_gf : w.data.a;
+        const pin::Motion aa = fa.placement.actInv(acc[fa.parentJoint]);
+        const pin::Motion ab = fb.placement.actInv(acc[fb.parentJoint]);
+        const pin::SE3 Mab = w.data.oMf[lp.a].actInv(w.data.oMf[lp.b]);
+        const pin::Motion::Vector6 d = (ab - Mab.actInv(aa)).toVector();
+        for (size_t r = 0; r < lp.rows.size(); ++r) out[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+      } else {
+        const Eigen::Vector3d d = classical(w, lp.a, gf) - classical(w, lp.b, gf);
+        for (size_t r = 0; r < lp.rows.size(); ++r) out[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+      }
+    }
   }
 
   // w.v = W qd_a from the LU of G_u.
@@ -505,6 +527,24 @@ class ClosedChain {
     build_W(w);
     W = w.W;
     w.v.noalias() = w.W * qd_a;
+    if (any_six_) {
+      // with a 6d loop: Gdot W by polarisation of the drift, a quadratic form on the
+      // manifold: Gdot(v) w = (drift(v + w) - drift(v - w)) / 4 (closure.jacobian_rate_times)
+      for (int j = 0; j < na_; ++j) {
+        for (int sgn = 0; sgn < 2; ++sgn) {
+          w.vp = w.v;
+          if (sgn == 0) w.vp += w.W.col(j);
+          else w.vp -= w.W.col(j);
+          pin::forwardKinematics(model_, w.data, q, w.vp, w.zero_v);
+          for (const Loop& lp : loops_) {
+            pin::updateFramePlacement(model_, w.data, lp.a);
+            pin::updateFramePlacement(model_, w.data, lp.b);
+          }
+          loop_drift(w, false, sgn == 0 ? w.dplus : w.dminus);
+        }
+        w.GdW.col(j) = 0.25 * (w.dplus - w.dminus);
+      }
+    } else {
     pin::computeJointJacobiansTimeVariation(model_, w.data, q, w.v);
     for (const Loop& lp : loops_) {
       w.dJa.setZero();
@@ -514,6 +554,7 @@ class ClosedChain {
       for (size_t k = 0; k < lp.rows.size(); ++k)
         w.GdW.row(lp.first + static_cast<int>(k)).noalias() =
             (w.dJa.row(lp.rows[k]) - w.dJb.row(lp.rows[k])) * w.W;
+    }
     }
     w.Wdu.noalias() = w.lu.solve(w.GdW);  // = -Wdot_u
     Wd.setZero();
@@ -557,8 +598,13 @@ class ClosedChain {
     for (const Loop& lp : loops_) {
       pin::updateFramePlacement(model_, w.data, lp.a);
       pin::updateFramePlacement(model_, w.data, lp.b);
-      const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
-      for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
+      if (lp.six) {
+        const pin::Motion::Vector6 e = pin::log6(w.data.oMf[lp.a].actInv(w.data.oMf[lp.b])).toVector();
+        for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = e[lp.rows[k]];
+      } else {
+        const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
+        for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
+      }
     }
     return nu_ ? r.cwiseAbs().maxCoeff() : 0.0;
   }
@@ -566,8 +612,13 @@ class ClosedChain {
   double full_residual(const Work& w) const {
     double worst = 0.0;
     for (const Loop& lp : loops_) {
-      const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
-      worst = std::max(worst, d.cwiseAbs().maxCoeff());
+      if (lp.six) {
+        const pin::Motion::Vector6 e = pin::log6(w.data.oMf[lp.a].actInv(w.data.oMf[lp.b])).toVector();
+        worst = std::max(worst, e.cwiseAbs().maxCoeff());
+      } else {
+        const Eigen::Vector3d d = w.data.oMf[lp.a].translation() - w.data.oMf[lp.b].translation();
+        worst = std::max(worst, d.cwiseAbs().maxCoeff());
+      }
     }
     return worst;
   }
@@ -587,8 +638,20 @@ class ClosedChain {
   void build_G(Work& w) const {
     w.G.setZero();
     for (const Loop& lp : loops_) {
-      add_point_columns(w, lp, lp.cols_a, w.data.oMf[lp.a].translation(), 1.0);
-      add_point_columns(w, lp, lp.cols_b, w.data.oMf[lp.b].translation(), -1.0);
+      if (lp.six) {  // Jlog6(M_ab) (J_b - Ad(M_ba) J_a), LOCAL (closure._jacobian_6d)
+        const pin::SE3 Mab = w.data.oMf[lp.a].actInv(w.data.oMf[lp.b]);
+        w.Ja6.setZero();
+        w.Jb6.setZero();
+        pin::getFrameJacobian(model_, w.data, lp.a, pin::LOCAL, w.Ja6);
+        pin::getFrameJacobian(model_, w.data, lp.b, pin::LOCAL, w.Jb6);
+        pin::Jlog6(Mab, w.Jlog);
+        w.Jb6.noalias() -= Mab.inverse().toActionMatrix() * w.Ja6;
+        w.blk.noalias() = w.Jlog * w.Jb6;
+        for (size_t k = 0; k < lp.rows.size(); ++k) w.G.row(lp.first + static_cast<int>(k)) = w.blk.row(lp.rows[k]);
+      } else {
+        add_point_columns(w, lp, lp.cols_a, w.data.oMf[lp.a].translation(), 1.0);
+        add_point_columns(w, lp, lp.cols_b, w.data.oMf[lp.b].translation(), -1.0);
+      }
     }
   }
 
@@ -653,6 +716,7 @@ class ClosedChain {
   std::vector<Loop> loops_;
   std::vector<int> active_, dependent_;
   int na_ = 0, nu_ = 0;
+  bool any_six_ = false;
   std::unique_ptr<Work> work_;
   std::vector<std::unique_ptr<Work>> pool_;
   bool has_last_ = false;
@@ -846,7 +910,7 @@ NB_MODULE(_compiled, m) {
   m.attr("eigen_version") = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
                             std::to_string(EIGEN_MINOR_VERSION);
   nb::class_<ClosedChain>(m, "ClosedChain")
-      .def(nb::init<const std::string&, const std::vector<std::tuple<int, int, std::vector<int>>>&,
+      .def(nb::init<const std::string&, const std::vector<std::tuple<int, int, bool, std::vector<int>>>&,
                     const std::vector<int>&, const std::vector<int>&>(),
            nb::arg("model"), nb::arg("loops"), nb::arg("active"), nb::arg("dependent"))
       .def_prop_ro("nq", &ClosedChain::nq)

@@ -12,7 +12,6 @@ import os
 import shutil
 import subprocess
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +58,9 @@ def test_compiled_inverse_dynamics_equals_the_python_path(label, robot):
         qd, qdd = rng.normal(0, 1, robot.n_active), rng.normal(0, 3, robot.n_active)
         guess = q + rng.normal(0, 1e-3, robot.nq)  # a control period away
         tau_c, q_c = robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=guess, data=d_c)
+        raw_tau, raw_q = np.empty(robot.n_active), np.empty(robot.nq)  # no silent fallback
+        status = d_c.compiled.inverse_dynamics(qa, qd, qdd, guess, 1e-14, 50, raw_tau, raw_q)
+        assert status == 0 and np.array_equal(raw_tau, tau_c)
         st = robot.state(qa, qd, q_guess=guess, data=d_p)  # the Python path
         tau_p = st.inverse_dynamics(qdd)
         assert np.abs(tau_c - tau_p).max() <= 1e-12 * np.abs(tau_p).max()
@@ -157,13 +159,6 @@ def test_where_the_compiled_newton_fails_the_python_path_raises_the_library_erro
     q = robot.pose_configuration(robot.home_pose)
     with pytest.raises(pp.AssemblyError):
         robot.inverse_dynamics_and_configuration([np.pi, 0.0], [0, 0], [0, 0], q_guess=q)
-
-
-def test_a_6d_loop_stays_on_the_python_path():
-    from planar_pm.core.closure import LoopFrames
-
-    fake = types.SimpleNamespace(loop_frames=[LoopFrames(1, 2, "6d", (0, 1, 5))])
-    assert compiled.closed_chain(fake) is None
 
 
 def _fresh(code: str, **env: str) -> subprocess.CompletedProcess:
@@ -284,9 +279,9 @@ SPLIT_LINK = """
 
 
 @needs_compiled
-def test_a_6d_loop_plant_step_is_compiled_and_equal(tmp_path):
-    """The five-bar with distal link 2 split and welded (a 6d cut, as in test_robots): the
-    controllers' path stays in Python; the plant step is compiled and equals Python's."""
+def _six_d_robot(tmp_path):
+    """The five-bar with distal link 2 split and welded (a 6d cut, as in test_robots),
+    and a configuration near its home pose."""
     from planar_pm.robots import five_bar
 
     urdf = tmp_path / "fb6.urdf"
@@ -304,16 +299,57 @@ def test_a_6d_loop_plant_step_is_compiled_and_equal(tmp_path):
         q0[r.model.joints[r.model.getJointId(name)].idx_q] = qk[
             kind.model.joints[kind.model.getJointId(name)].idx_q
         ]
-    q = r.full_configuration(q0[r.active_index], q_guess=q0 + 0.01)
+    return r, r.full_configuration(q0[r.active_index], q_guess=q0 + 0.01)
+
+
+@needs_compiled
+def test_a_6d_loop_plant_step_is_compiled_and_equal(tmp_path):
+    r, q = _six_d_robot(tmp_path)
     a, b = pp.Plant(r), pp.Plant(r)
     b._stepper = None
-    assert a._stepper is not None and r._compiled_chain(r.create_data()) is None
+    assert a._stepper is not None
     for p in (a, b):
         p.q, p.v, p.t = q.copy(), np.zeros(r.nv), 0.0
     for _ in range(100):
         a.step([0.01, -0.02], 1e-3)
         b.step([0.01, -0.02], 1e-3)
     assert np.abs(a.q - b.q).max() <= 1e-13 and np.abs(a.v - b.v).max() <= 1e-12
+
+
+@needs_compiled
+def test_a_6d_loop_runs_the_compiled_controllers_path_equal_to_python(tmp_path):
+    """log6 residual rows, Jlog6 Jacobian, the spatial drift and the polarised Gdot W."""
+    r, q = _six_d_robot(tmp_path)
+    d_c, d_p = r.create_data(), r.create_data()
+    d_p.compiled = False
+    assert r._compiled_chain(d_c) is not None
+    rng = np.random.default_rng(21)
+    qa0 = q[r.active_index]
+    for _ in range(15):
+        qa = qa0 + rng.normal(0, 0.02, 2)
+        qd, qdd = rng.normal(0, 1, 2), rng.normal(0, 3, 2)
+        guess = q + rng.normal(0, 1e-3, r.nq)
+        tau_c, q_c = r.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=guess, data=d_c)
+        tau_p, q_p = r.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=guess, data=d_p)
+        assert np.abs(tau_c - tau_p).max() <= 1e-12 * np.abs(tau_p).max()
+        assert np.abs(q_c - q_p).max() <= 1e-12
+        raw_tau, raw_q = np.empty(2), np.empty(r.nq)  # the compiled call itself, no fallback
+        assert d_c.compiled.inverse_dynamics(qa, qd, qdd, guess, 1e-14, 50, raw_tau, raw_q) == 0
+        assert np.array_equal(raw_tau, tau_c)
+        fd_c = r.forward_dynamics(qa, qd, tau_c, q_guess=q_c, data=d_c)
+        assert np.abs(fd_c - qdd).max() <= 1e-10 * np.abs(qdd).max()
+        a = r.state_at(q_c, qd, data=d_c).dynamics()
+        b = r.state_at(q_p, qd, data=d_p).dynamics()
+        M = np.empty((r.nv, r.nv))
+        outs = (np.empty((r.nv, 2)), np.empty((r.nv, 2)), M, M.copy(), np.empty((2, 2)))
+        assert d_c.compiled.dynamics(q_c, qd, *outs, np.empty((2, 2)), np.empty(2)) == 0
+        for name in ("W", "Wdot", "M", "C", "g", "_M_o", "_C_o"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.abs(x - y).max() <= 1e-10 * max(np.abs(y).max(), 1.0), name
+    Q = np.array([q_c, q_p])
+    tau = r.inverse_dynamics_batch(Q, np.ones((2, 2)), np.ones((2, 2)))
+    ref = r.inverse_dynamics_batch(Q, np.ones((2, 2)), np.ones((2, 2)), data=d_p)
+    assert np.abs(tau - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
 def _assembled(robot, n, seed):

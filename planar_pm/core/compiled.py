@@ -2,15 +2,18 @@
 
 The compiled core (``planar_pm._compiled``, ``csrc/closed_chain.cpp``) is
 built with the package by scikit-build-core against the Pinocchio C++
-library of the installed ``pin`` wheel. For robots whose loops are all
-``3d`` it implements assembly by Newton on the kept closure rows, the
-projected inverse dynamics (paper eqs. 18-27: the controllers' one call per
-step), forward dynamics, the matrices of :meth:`planar_pm.core.State.dynamics`
-and batched inverse dynamics; for every robot, the plant's RK4 step over
-``constraintDynamics`` (:class:`planar_pm.Plant`). The Python
-implementation (:mod:`planar_pm.core.robot`, :mod:`planar_pm.sim.plant`)
-stays the reference; the tests compare both on every shipped robot and on a
-robot loaded from its files.
+library of the installed ``pin`` wheel. For every robot the generic core
+loads (``3d`` and ``6d`` loops) it implements assembly by Newton on the
+kept closure rows, the projected inverse dynamics (paper eqs. 18-27: the
+controllers' one call per step), forward dynamics, the matrices of
+:meth:`planar_pm.core.State.dynamics`, batched inverse and forward dynamics
+over N states on every core; the plant's RK4 step over
+``constraintDynamics`` (:class:`planar_pm.Plant`); and
+:func:`planar_pm.simulate`'s fixed-step loop around the Python controller.
+The Python implementation (:mod:`planar_pm.core.robot`,
+:mod:`planar_pm.sim.plant`, :mod:`planar_pm.sim.simulation`) stays the
+reference; the tests compare both on every shipped robot and on robots
+loaded from their files.
 
 The Python path runs instead:
 
@@ -19,10 +22,13 @@ The Python path runs instead:
 * when it was built against another Pinocchio than the one imported (the
   C++ objects would not match): one warning naming both versions;
 * when ``PLANAR_PM_BACKEND=python`` is set (no warning): the reference, for
-  comparisons;
-* for a robot with a ``6d`` loop (not compiled yet), and when the compiled
-  Newton method does not converge (the Python path then raises the
-  library's error with every detail).
+  comparisons; ``data.compiled = False`` does it for one
+  :class:`planar_pm.core.RobotData`;
+* when the compiled Newton method does not converge, or an input is bad
+  (the Python path then raises the library's error with every detail);
+* for the plant, with a disturbance of one's own (a Python callable), and
+  for the loop, with a :class:`planar_pm.Plant` subclass that changes what
+  the loop calls.
 
 :data:`BACKEND` says which (``"compiled"`` or ``"python"``) and
 :data:`REASON` why; ``planar-pm info`` and the benchmarks print both.
@@ -84,11 +90,10 @@ def closed_chain(robot: Any) -> Any:
     """A new compiled ``ClosedChain`` of ``robot``, or ``None`` (Python path)."""
     if _module is None:
         return None
-    loops = []
-    for lf in robot.loop_frames:
-        if lf.type != "3d":
-            return None
-        loops.append((int(lf.a), int(lf.b), [int(r) for r in lf.rows]))
+    loops = [
+        (int(lf.a), int(lf.b), lf.type == "6d", [int(r) for r in lf.rows])
+        for lf in robot.loop_frames
+    ]
     return _module.ClosedChain(
         robot.model.saveToString(),
         loops,

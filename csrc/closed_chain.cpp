@@ -92,6 +92,34 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 // Status codes, shared with planar_pm.core.compiled.
 constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5;
 
+// A planar chain (planar_pm.core.planar.PlanarChain: every revolute axis along
+// the world normal, every prismatic axis and every placement in the plane)
+// has the kinematics and dynamics of 2-D rigid motions. Its joints, as the
+// Python class reads them from the pin.Model, in Pinocchio's order (parents
+// first): the 2-D placement (R0 may be a reflection), revolute (sign: +-1
+// about the local z) or prismatic (axis in the local plane), the v index,
+// and the body's mass, centre of mass and inertia about the normal.
+struct PJoint {
+  int parent;  // index in the joint list, -1: the universe
+  Eigen::Matrix2d R0;
+  Eigen::Vector2d t0;
+  bool revolute;
+  double sign;
+  Eigen::Vector2d axis;
+  int idx;
+  double mass;
+  Eigen::Vector2d lever;
+  double izz;
+};
+
+struct PFrame {
+  int joint;  // -1: the universe
+  Eigen::Vector2d t;
+};
+
+inline double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-r.y(), r.x()); }  // e_z x r
+
 // One thread's scratch: Pinocchio's Data and every work vector and matrix,
 // sized once, so that a call allocates nothing but what it returns.
 struct Work {
@@ -102,11 +130,19 @@ struct Work {
   Eigen::LLT<Mat> llt;
   pin::Data::Matrix6x dJa, dJb, Ja6, Jb6, blk;
   Eigen::Matrix<double, 6, 6> Jlog;
+  // the planar kernel's per-joint state: placement, world axis sign (revolute) or
+  // world axis (prismatic), angular and origin velocities and accelerations, and
+  // the subtree's force and moment about the origin
+  std::vector<Eigen::Matrix2d> R;
+  std::vector<Eigen::Vector2d> t, u, td, tdd, f;
+  std::vector<double> wz, om, al, nz;
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
         vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
         Ga(nu, na), Wu(nu, na), W(Mat::Zero(m.nv, na)), MW(m.nv, na), Ma(na, na), GdW(nu, na), Wdu(nu, na), Wd(m.nv, na), CW(m.nv, na), lu(nu), llt(na),
-        dJa(6, m.nv), dJb(6, m.nv), Ja6(6, m.nv), Jb6(6, m.nv), blk(6, m.nv) {}
+        dJa(6, m.nv), dJb(6, m.nv), Ja6(6, m.nv), Jb6(6, m.nv), blk(6, m.nv), R(m.njoints), t(m.njoints),
+        u(m.njoints), td(m.njoints), tdd(m.njoints), f(m.njoints), wz(m.njoints), om(m.njoints), al(m.njoints),
+        nz(m.njoints) {}
 };
 
 class ClosedChain {
@@ -133,6 +169,44 @@ class ClosedChain {
     last_q_ = Vec::Zero(model_.nq);
     last_Wu_ = Mat::Zero(nu_, na_);
   }
+
+  // Switch to the planar kernel: joints (nj x 16: parent, R0 row-major (4), t0 (2),
+  // revolute, sign, axis (2), v index, mass, lever (2), izz), the loops' frames
+  // (n_loops x 6: joint_a, t_a (2), joint_b, t_b (2)), in-plane gravity, and the
+  // loops' constant z offsets (a planar chain's frames keep their heights).
+  void set_planar(nb::DRef<const Mat> joints, nb::DRef<const Mat> frames, RefVec gravity, RefVec dz) {
+    if (joints.rows() != model_.njoints - 1 || joints.cols() != 16 || frames.rows() != (int)loops_.size() ||
+        frames.cols() != 6 || gravity.size() != 2 || dz.size() != (int)loops_.size())
+      throw std::invalid_argument("set_planar: wrong sizes");
+    for (const Loop& lp : loops_)
+      for (int r : lp.rows)
+        if (lp.six || r > 1) throw std::invalid_argument("set_planar: 3d loops with x, y rows only");
+    pj_.clear();
+    for (int j = 0; j < joints.rows(); ++j) {
+      PJoint J;
+      J.parent = static_cast<int>(joints(j, 0));
+      J.R0 << joints(j, 1), joints(j, 2), joints(j, 3), joints(j, 4);
+      J.t0 << joints(j, 5), joints(j, 6);
+      J.revolute = joints(j, 7) != 0.0;
+      J.sign = joints(j, 8);
+      J.axis << joints(j, 9), joints(j, 10);
+      J.idx = static_cast<int>(joints(j, 11));
+      J.mass = joints(j, 12);
+      J.lever << joints(j, 13), joints(j, 14);
+      J.izz = joints(j, 15);
+      pj_.push_back(J);
+    }
+    pf_.clear();
+    for (int l = 0; l < frames.rows(); ++l) {
+      pf_.push_back({static_cast<int>(frames(l, 0)), Eigen::Vector2d(frames(l, 1), frames(l, 2))});
+      pf_.push_back({static_cast<int>(frames(l, 3)), Eigen::Vector2d(frames(l, 4), frames(l, 5))});
+    }
+    g2_ = gravity;
+    dz_ = dz;
+    planar_ = true;
+  }
+
+  bool planar() const { return planar_; }
 
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
@@ -220,15 +294,15 @@ class ClosedChain {
   }
 
   // Where the time of inverse_dynamics goes, stage by stage, at an assembled q
-  // (benchmarks/bench_kinds.py prints it): the median over `reps` runs of each
-  // stage, in nanoseconds, named.
+  // (benchmarks/bench_kinds.py prints it), on the path in use (the planar
+  // kernel or Pinocchio's algorithms): the median over `reps` runs of each
+  // stage, in nanoseconds, named. One Newton iteration costs an evaluation,
+  // G and an LU.
   std::vector<std::tuple<std::string, double>> profile(RefVec q_in, RefVec qd_a, RefVec qdd_a, int reps) {
     Work& w = *work_;
     using clock = std::chrono::steady_clock;
-    std::vector<std::string> names = {"kinematics + Jacobians (one evaluation)", "closure Jacobian G",
-                                      "LU of G_u", "v = W qd_a", "RNEA at [qdd_a; 0]",
-                                      "drift from the frames' accelerations", "qdd_u solve", "CRBA",
-                                      "tau = tau0 + M [0; qdd_u], the W^T projection"};
+    std::vector<std::string> names = {"one evaluation (placements, closure rows)", "closure Jacobian G",
+                                      "LU of G_u", "projected inverse dynamics after assembly"};
     std::vector<std::vector<double>> t(names.size());
     const Vec q = q_in;
     for (int n = 0; n < reps; ++n) {
@@ -245,26 +319,7 @@ class ClosedChain {
       lap();
       factor(w);
       lap();
-      velocity(w, qd_a);
-      lap();
-      for (int i = 0; i < na_; ++i) w.a[active_[i]] = qdd_a[i];
-      for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
-      w.tau = pin::rnea(model_, w.data, q, w.v, w.a);
-      lap();
-      loop_drift(w, true, w.drift);
-      w.drift = -w.drift;
-      lap();
-      w.au.noalias() = w.lu.solve(w.drift);
-      lap();
-      pin::crba(model_, w.data, q);
-      lap();
-      w.du.setZero();
-      for (int j = 0; j < nu_; ++j) w.du[dependent_[j]] = w.au[j];
-      w.tau.noalias() += w.data.M.selfadjointView<Eigen::Upper>() * w.du;
-      for (int j = 0; j < nu_; ++j) w.tau_u[j] = w.tau[dependent_[j]];
-      w.lam.noalias() = w.lu.transpose().solve(w.tau_u);
-      for (int i = 0; i < na_; ++i) w.tau_a[i] = w.tau[active_[i]];
-      w.tau_a.noalias() -= w.Ga.transpose() * w.lam;
+      projected_id(w, q, qd_a, qdd_a, w.tau_a);
       lap();
     }
     std::vector<std::tuple<std::string, double>> out;
@@ -416,6 +471,7 @@ class ClosedChain {
   // Leaves M_o (upper triangle) in w.data.M.
   template <class A, class B>
   void projected_id(Work& w, const Vec& q, const A& qd_a, const B& qdd_a, Vec& tau_a) const {
+    if (planar_) return p_projected_id(w, qd_a, qdd_a, tau_a);
     velocity(w, qd_a);
     for (int i = 0; i < na_; ++i) w.a[active_[i]] = qdd_a[i];
     for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
@@ -490,9 +546,16 @@ class ClosedChain {
   template <class A, class B>
   int forward(Work& w, const Vec& q, const A& qd_a, const B& tau_a, Vec& qdd) const {
     w.zero_a.setZero();
-    projected_id(w, q, qd_a, w.zero_a, w.bias);  // leaves M_o in w.data.M
+    projected_id(w, q, qd_a, w.zero_a, w.bias);  // leaves M_o in w.data.M (Pinocchio's path)
     build_W(w);
-    w.MW.noalias() = w.data.M.selfadjointView<Eigen::Upper>() * w.W;
+    if (planar_) {  // M_o W column by column: RNEA at rest, without gravity, at qdd = W e_j
+      for (int j = 0; j < na_; ++j) {
+        p_rnea(w, w.zero_v, w.W.col(j), false, w.tau);
+        w.MW.col(j) = w.tau;
+      }
+    } else {
+      w.MW.noalias() = w.data.M.selfadjointView<Eigen::Upper>() * w.W;
+    }
     w.Ma.noalias() = w.W.transpose() * w.MW;
     w.llt.compute(w.Ma);
     if (w.llt.info() != Eigen::Success) return kSingularMass;
@@ -574,6 +637,154 @@ class ClosedChain {
     ga.noalias() = w.W.transpose() * w.data.g;
   }
 
+  // ---- the planar kernel (set_planar) ----------------------------------------
+
+  // Joint placements at q: T_j = T_parent P_j M_j(q_j) in 2-D.
+  void p_place(Work& w, const Vec& q) const {
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      Eigen::Matrix2d Rp;
+      Eigen::Vector2d tp;
+      if (J.parent < 0) {
+        Rp = J.R0;
+        tp = J.t0;
+      } else {
+        Rp.noalias() = w.R[J.parent] * J.R0;
+        tp = w.t[J.parent] + w.R[J.parent] * J.t0;
+      }
+      const double x = q[J.idx];
+      if (J.revolute) {
+        const double c = std::cos(x), sn = J.sign * std::sin(x);
+        w.R[j].col(0) = Rp.col(0) * c + Rp.col(1) * sn;
+        w.R[j].col(1) = Rp.col(1) * c - Rp.col(0) * sn;
+        w.t[j] = tp;
+        w.wz[j] = J.sign * Rp.determinant();  // the axis along the world normal: +-1
+      } else {
+        w.R[j] = Rp;
+        w.u[j] = Rp * J.axis;
+        w.t[j] = tp + w.u[j] * x;
+      }
+    }
+  }
+
+  Eigen::Vector2d p_point(const Work& w, const PFrame& f) const {
+    return f.joint < 0 ? f.t : Eigen::Vector2d(w.t[f.joint] + w.R[f.joint] * f.t);
+  }
+
+  // Newton-Euler in world axes: velocities and accelerations of the joint
+  // origins forward (a prismatic joint adds u v, u a and the Coriolis
+  // 2 omega x u v), then each body's m (c_dd - g) and I_zz alpha, and the
+  // subtree's force and moment about each origin backward; tau is the moment
+  // about the axis (revolute) or the force along it (prismatic). The same
+  // numbers as pinocchio::rnea for a planar chain (the tests compare them).
+  template <class V, class A>
+  void p_rnea(Work& w, const V& v, const A& a, bool gravity, Vec& tau) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double omp = P < 0 ? 0.0 : w.om[P], alp = P < 0 ? 0.0 : w.al[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      const Eigen::Vector2d tdp = P < 0 ? zero : w.td[P], tddp = P < 0 ? zero : w.tdd[P];
+      const double vj = v[J.idx], aj = a[J.idx];
+      w.td[j] = tdp + omp * perp(r);
+      w.tdd[j] = tddp + alp * perp(r) - (omp * omp) * r;
+      if (J.revolute) {
+        w.om[j] = omp + w.wz[j] * vj;
+        w.al[j] = alp + w.wz[j] * aj;
+      } else {
+        w.om[j] = omp;
+        w.al[j] = alp;
+        w.td[j] += w.u[j] * vj;
+        w.tdd[j] += w.u[j] * aj + (2.0 * omp * vj) * perp(w.u[j]);
+      }
+      w.f[j].setZero();
+      w.nz[j] = 0.0;
+    }
+    for (int j = static_cast<int>(pj_.size()) - 1; j >= 0; --j) {
+      const PJoint& J = pj_[j];
+      if (J.mass != 0.0 || J.izz != 0.0) {
+        const Eigen::Vector2d rho = w.R[j] * J.lever;
+        Eigen::Vector2d cdd = w.tdd[j] + w.al[j] * perp(rho) - (w.om[j] * w.om[j]) * rho;
+        if (gravity) cdd -= g2_;
+        const Eigen::Vector2d F = J.mass * cdd;
+        w.f[j] += F;
+        w.nz[j] += J.izz * w.al[j] + cross2(rho, F);
+      }
+      tau[J.idx] = J.revolute ? w.wz[j] * w.nz[j] : w.u[j].dot(w.f[j]);
+      if (J.parent >= 0) {
+        w.f[J.parent] += w.f[j];
+        w.nz[J.parent] += w.nz[j] + cross2(w.t[j] - w.t[J.parent], w.f[j]);
+      }
+    }
+  }
+
+  // The acceleration of a frame's point from the last p_rnea's forward pass.
+  Eigen::Vector2d p_point_acc(const Work& w, const PFrame& f) const {
+    if (f.joint < 0) return Eigen::Vector2d::Zero();
+    const Eigen::Vector2d rho = w.R[f.joint] * f.t;
+    return w.tdd[f.joint] + w.al[f.joint] * perp(rho) - (w.om[f.joint] * w.om[f.joint]) * rho;
+  }
+
+  double p_evaluate(Work& w, const Vec& q, Vec& r) const {
+    p_place(w, q);
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point(w, pf_[2 * l]) - p_point(w, pf_[2 * l + 1]);
+      for (size_t k = 0; k < lp.rows.size(); ++k) r[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
+    }
+    return nu_ ? r.cwiseAbs().maxCoeff() : 0.0;
+  }
+
+  double p_full_residual(const Work& w) const {
+    double worst = 0.0;
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Eigen::Vector2d d = p_point(w, pf_[2 * l]) - p_point(w, pf_[2 * l + 1]);
+      worst = std::max({worst, std::abs(d.x()), std::abs(d.y()), std::abs(dz_[l])});
+    }
+    return worst;
+  }
+
+  void p_build_G(Work& w) const {
+    w.G.setZero();
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      for (int side = 0; side < 2; ++side) {
+        const PFrame& fr = pf_[2 * l + side];
+        const Eigen::Vector2d p = p_point(w, fr);
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        for (int k = fr.joint; k >= 0; k = pj_[k].parent) {
+          const Eigen::Vector2d col = pj_[k].revolute ? Eigen::Vector2d(w.wz[k] * perp(p - w.t[k])) : w.u[k];
+          for (size_t r = 0; r < lp.rows.size(); ++r)
+            w.G(lp.first + static_cast<int>(r), pj_[k].idx) += sgn * col[lp.rows[r]];
+        }
+      }
+    }
+  }
+
+  // The planar projected_id: RNEA at the trial [qdd_a; 0], the drift from the
+  // frames' point accelerations, qdd_u, and RNEA again at the full qdd (two
+  // passes of a few hundred flops).
+  template <class A, class B>
+  void p_projected_id(Work& w, const A& qd_a, const B& qdd_a, Vec& tau_a) const {
+    velocity(w, qd_a);
+    for (int i = 0; i < na_; ++i) w.a[active_[i]] = qdd_a[i];
+    for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
+    p_rnea(w, w.v, w.a, true, w.tau);
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+      for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
+    }
+    w.au.noalias() = w.lu.solve(w.drift);
+    for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = w.au[j];
+    p_rnea(w, w.v, w.a, true, w.tau);
+    for (int j = 0; j < nu_; ++j) w.tau_u[j] = w.tau[dependent_[j]];
+    w.lam.noalias() = w.lu.transpose().solve(w.tau_u);
+    for (int i = 0; i < na_; ++i) tau_a[i] = w.tau[active_[i]];
+    tau_a.noalias() -= w.Ga.transpose() * w.lam;
+  }
+
   // G_u, G_a from G, and the LU of G_u; false when a pivot is below
   // LU_PIVOT_RATIO times the largest (a parallel singularity).
   bool factor(Work& w) const {
@@ -594,6 +805,7 @@ class ClosedChain {
   // the loops' frame placements (only theirs: a URDF has many more frames), and the
   // kept rows of the residual with their max-norm.
   double evaluate(Work& w, const Vec& q, Vec& r) const {
+    if (planar_) return p_evaluate(w, q, r);
     pin::computeJointJacobians(model_, w.data, q);
     for (const Loop& lp : loops_) {
       pin::updateFramePlacement(model_, w.data, lp.a);
@@ -610,6 +822,7 @@ class ClosedChain {
   }
 
   double full_residual(const Work& w) const {
+    if (planar_) return p_full_residual(w);
     double worst = 0.0;
     for (const Loop& lp : loops_) {
       if (lp.six) {
@@ -636,6 +849,7 @@ class ClosedChain {
   // J_j.linear + J_j.angular x p for the joints supporting it, the same
   // numbers as getFrameJacobian's without two 6 x nv matrices per loop.
   void build_G(Work& w) const {
+    if (planar_) return p_build_G(w);
     w.G.setZero();
     for (const Loop& lp : loops_) {
       if (lp.six) {  // Jlog6(M_ab) (J_b - Ad(M_ba) J_a), LOCAL (closure._jacobian_6d)
@@ -717,6 +931,11 @@ class ClosedChain {
   std::vector<int> active_, dependent_;
   int na_ = 0, nu_ = 0;
   bool any_six_ = false;
+  bool planar_ = false;
+  std::vector<PJoint> pj_;
+  std::vector<PFrame> pf_;  // the loops' frames: a, b of each loop in turn
+  Eigen::Vector2d g2_ = Eigen::Vector2d::Zero();
+  Vec dz_;
   std::unique_ptr<Work> work_;
   std::vector<std::unique_ptr<Work>> pool_;
   bool has_last_ = false;
@@ -913,6 +1132,9 @@ NB_MODULE(_compiled, m) {
       .def(nb::init<const std::string&, const std::vector<std::tuple<int, int, bool, std::vector<int>>>&,
                     const std::vector<int>&, const std::vector<int>&>(),
            nb::arg("model"), nb::arg("loops"), nb::arg("active"), nb::arg("dependent"))
+      .def("set_planar", &ClosedChain::set_planar, nb::arg("joints"), nb::arg("frames"), nb::arg("gravity"),
+           nb::arg("dz"))
+      .def_prop_ro("planar", &ClosedChain::planar)
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)
       .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),

@@ -586,3 +586,49 @@ def test_a_plant_subclass_with_its_own_measurement_runs_the_python_loop():
     assert simulation._compiled_loop(Noisy(robot)) is None
     res = pp.simulate(Noisy(robot), pp.CTC(robot), robot.defaults.demo, 0.02, progress=False)
     assert res.status == "completed"
+
+
+@needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_the_planar_kernel_equals_pinocchios_algorithms(label, robot):
+    """The compiled 2-D Newton-Euler kernel against the same C++ on Pinocchio's
+    Jacobians, RNEA and CRBA (prismatic joints: 3-RPR; in-plane gravity: five-bar)."""
+    cc_p = compiled.closed_chain(robot)
+    cc_g = compiled.closed_chain(robot, planar=False)
+    assert cc_p.planar and not cc_g.planar
+    rng, Q = _assembled(robot, 30, 31)
+    na, nq = robot.n_active, robot.nq
+    for q in Q:
+        qa = q[robot.active_index]
+        qd, qdd = rng.normal(0, 1, na), rng.normal(0, 3, na)
+        guess = q + rng.normal(0, 1e-3, nq)
+        out = []
+        for cc in (cc_p, cc_g):
+            tau, q_out, acc, q2 = np.empty(na), np.empty(nq), np.empty(na), np.empty(nq)
+            assert cc.inverse_dynamics(qa, qd, qdd, guess, 1e-14, 50, tau, q_out) == 0
+            assert cc.forward_dynamics(qa, qd, tau, q_out, 1e-14, 50, acc, q2) == 0
+            out.append((tau, q_out, acc))
+        (t1, q1, a1), (t2, q2_, a2) = out
+        assert np.abs(t1 - t2).max() <= 1e-12 * np.abs(t2).max()
+        assert np.abs(q1 - q2_).max() <= 1e-13
+        assert np.abs(a1 - a2).max() <= 1e-12 * np.abs(a2).max()
+        assert np.abs(a1 - qdd).max() <= 1e-10 * np.abs(qdd).max()
+    QD, QDD = rng.normal(size=(30, na)), rng.normal(size=(30, na))
+    t1, s1 = cc_p.inverse_dynamics_batch(Q, QD, QDD, 1e-9, 1)
+    t2, s2 = cc_g.inverse_dynamics_batch(Q, QD, QDD, 1e-9, 1)
+    assert not s1.any() and not s2.any()
+    assert np.abs(t1 - t2).max() <= 1e-12 * np.abs(t2).max()
+    f1, s1 = cc_p.forward_dynamics_batch(Q, QD, QDD, 1e-9, 1)
+    f2, s2 = cc_g.forward_dynamics_batch(Q, QD, QDD, 1e-9, 1)
+    assert not s1.any() and not s2.any()
+    assert np.abs(f1 - f2).max() <= 1e-12 * np.abs(f2).max()
+    bad = Q.copy()
+    bad[3, robot.dependent_index[0]] += 0.01  # an open loop: both see it
+    assert cc_p.inverse_dynamics_batch(bad, QD, QDD, 1e-9, 1)[1][3] == 3
+    assert cc_g.inverse_dynamics_batch(bad, QD, QDD, 1e-9, 1)[1][3] == 3
+
+
+def test_a_6d_loop_gets_no_planar_kernel(tmp_path):
+    r, _ = _six_d_robot(tmp_path)  # a 6d loop
+    assert compiled.planar_spec(r) is None
+    assert compiled.planar_spec(pp.load_robot("3-RRR")) is not None

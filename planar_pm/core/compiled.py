@@ -40,6 +40,7 @@ import os
 import warnings
 from typing import Any
 
+import numpy as np
 import pinocchio as pin
 
 _module: Any = None
@@ -86,20 +87,84 @@ def describe() -> str:
     return f"python ({REASON})"
 
 
-def closed_chain(robot: Any) -> Any:
-    """A new compiled ``ClosedChain`` of ``robot``, or ``None`` (Python path)."""
+def closed_chain(robot: Any, planar: bool = True) -> Any:
+    """A new compiled ``ClosedChain`` of ``robot``, or ``None`` (Python path).
+
+    Args:
+        robot: A :class:`planar_pm.ParallelRobot`.
+        planar: Use the planar kernel (2-D Newton-Euler, see
+            :func:`planar_spec`) where the chain is planar and its loops are
+            ``3d`` with ``x, y`` rows; ``False``: Pinocchio's algorithms
+            throughout (the tests compare both).
+    """
     if _module is None:
         return None
     loops = [
         (int(lf.a), int(lf.b), lf.type == "6d", [int(r) for r in lf.rows])
         for lf in robot.loop_frames
     ]
-    return _module.ClosedChain(
+    cc = _module.ClosedChain(
         robot.model.saveToString(),
         loops,
         [int(i) for i in robot.active_index],
         [int(i) for i in robot.dependent_index],
     )
+    spec = planar_spec(robot) if planar else None
+    if spec is not None:
+        cc.set_planar(*spec)
+    return cc
+
+
+def planar_spec(robot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The arrays of the compiled planar kernel, or ``None`` where it does not apply.
+
+    A planar chain (:class:`planar_pm.core.planar.PlanarChain`: revolute
+    axes along the normal, prismatic axes and placements in the plane) moves
+    as 2-D rigid bodies, and its inverse dynamics is a 2-D Newton-Euler pass
+    of a few hundred flops, where Pinocchio's 3-D algorithms cost about a
+    microsecond each. Returned: per joint (parent, 2-D placement, revolute,
+    axis sign, prismatic axis, v index, mass, centre of mass, inertia about
+    the normal), per loop the two frames (joint, 2-D offset), the in-plane
+    gravity and the loops' constant height differences. ``None`` for a
+    chain that is not planar, a ``6d`` loop, or a kept ``z`` row.
+    """
+    from planar_pm.core import analysis
+    from planar_pm.core.planar import _planar_placement
+
+    if any(lf.type != "3d" or any(r > 1 for r in lf.rows) for lf in robot.loop_frames):
+        return None
+    chain = analysis.planar_chain(robot)
+    if chain is None:
+        return None
+    model = robot.model
+    joints = np.empty((model.njoints - 1, 16))
+    for jl, jt in enumerate(chain._joints):
+        inertia = model.inertias[jl + 1]
+        joints[jl] = [
+            jt.parent,
+            *np.asarray(jt.R0).ravel(),
+            *jt.t0,
+            float(jt.revolute),
+            jt.sign,
+            *jt.axis,
+            chain._vidx[jl],
+            float(inertia.mass),
+            *np.asarray(inertia.lever)[:2],
+            float(np.asarray(inertia.inertia)[2, 2]),
+        ]
+    frames = np.empty((len(robot.loop_frames), 6))
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    dz = np.empty(len(robot.loop_frames))
+    for k, lf in enumerate(robot.loop_frames):
+        row = []
+        for fid in (lf.a, lf.b):
+            fr = model.frames[fid]
+            row += [fr.parentJoint - 1, *_planar_placement(fr.placement)[1]]
+        frames[k] = row
+        dz[k] = data.oMf[lf.a].translation[2] - data.oMf[lf.b].translation[2]
+    gravity = np.array(model.gravity.linear[:2], dtype=float)
+    return joints, frames, gravity, dz
 
 
 def plant_stepper(

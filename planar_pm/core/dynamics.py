@@ -22,7 +22,7 @@ model, :class:`planar_pm.Friction`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -96,6 +96,43 @@ class ActiveDynamics:
             _index=idx,
             g=g,
         )
+
+    @classmethod
+    def _compiled(
+        cls,
+        robot: Any,
+        q_a: object,
+        qd_a: object,
+        q_guess: object,
+        data: Any,
+        index: np.ndarray | None,
+        tol: float,
+    ) -> ActiveDynamics | None:
+        """Assembly from ``q_guess`` and every matrix in one compiled call, or ``None``.
+
+        ``None`` when the compiled core is not in use for ``data``, or it
+        failed (bad input, no convergence, a singularity): the caller then
+        takes the Python path, which raises the library's error.
+        """
+        cc = data.compiled
+        if cc is None:
+            cc = robot._compiled_chain(data)
+        if not cc:
+            return None
+        nq, nv, na = robot.nq, robot.nv, robot.n_active
+        q, v = np.empty(nq), np.empty(nv)
+        W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
+        M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
+        try:
+            status = cc.state_dynamics(q_a, qd_a, q_guess, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g)
+        except TypeError:  # not float arrays: the Python path's checks say what is wrong
+            return None
+        if status != 0:
+            return None
+        qda = np.array(qd_a, dtype=float)
+        if index is None:
+            return cls(q, v, qda, W, Wd, M_a, C_a, M, C, np.arange(nv), g)
+        return cls(q[index], v[index], qda, W[index], Wd[index], M_a, C_a, M, C, index, g)
 
     @property
     def bias(self) -> np.ndarray:

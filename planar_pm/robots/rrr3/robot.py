@@ -873,6 +873,12 @@ class Robot(ParallelRobot):
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
+        if guess is None and q_guess is not None:  # the compiled core: one call
+            out = ActiveDynamics._compiled(
+                self, q_a, qd_a, q_guess, self._data, self.pinocchio_index, kinematics.FK_TOL
+            )
+            if out is not None:
+                return out
         st = self.state(q_a, qd_a, guess, q_guess=q_guess)
         return ActiveDynamics.of(st, self.pinocchio_index)
 

@@ -22,6 +22,7 @@ reference measured in the same run. Prints a markdown table, writes
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import time
 from itertools import cycle
@@ -96,16 +97,59 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
             ).inverse_dynamics(qdd)
         ),
         "forward_dynamics": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(q[ia], qd, tau, q_guess=qp)
+            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(
+                q[ia], qd, tau, q_guess=qp, data=data
+            )
+        ),
+        "forward_dynamics_python": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(
+                q[ia], qd, tau, q_guess=qp, data=data_py
+            )
         ),
         "state_dynamics": timed(
             lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(q, qd, data=data, tol=None).dynamics()
+        ),
+        "state_dynamics_python": timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(
+                q, qd, data=data_py, tol=None
+            ).dynamics()
         ),
         "forward_kinematics": timed(
             lambda q, qp, *_: robot.full_configuration(q[ia], q_guess=qp, data=data)
         ),
     }
+    if hasattr(robot, "active_dynamics"):  # the 3-RRR's, paper order, one compiled call
+        t["active_dynamics"] = timed(
+            lambda q, qp, v, tf, qd, qdd, tau: robot.active_dynamics(q[ia], qd, q_guess=qp)
+        )
+    # batched, on assembled states (every core), as microseconds per state
+    reps = max(1, 20000 // len(ss))
+    Q = np.tile(np.array([s[0] for s in ss]), (reps, 1))
+    QD = np.tile(np.array([s[2] for s in ss]), (reps, 1))
+    QDD = np.tile(np.array([s[3] for s in ss]), (reps, 1))
+    for key, fn in (
+        ("inverse_dynamics_batch", robot.inverse_dynamics_batch),
+        ("forward_dynamics_batch", robot.forward_dynamics_batch),
+    ):
+        best = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            fn(Q, QD, QDD, data=data)
+            best.append(time.perf_counter() - t0)
+        t[key] = 1e6 * statistics.median(best) / len(Q)
     d = robot.defaults
+    pl = pp.Plant(robot, friction=pp.Friction(*d.friction))
+    pl.reset(np.array(d.start))
+    tau_step = np.full(robot.n_active, 0.01)
+
+    def plant_step() -> None:
+        pl.step(tau_step, 1e-3)
+        pl.q, pl.v, pl.t = q0, v0, 0.0  # the same state every time
+
+    q0, v0 = pl.q.copy(), pl.v.copy()
+    t["plant_step"] = median_us(plant_step)
+    cc = robot._compiled_chain(data)
+    profile = {} if cc is None else dict(cc.profile(ss[0][0], ss[0][2], ss[0][3], 20000))
     plant = pp.Plant(pp.load_robot(name), friction=pp.Friction(*d.friction))
     t0 = time.perf_counter()
     res = pp.simulate(plant, pp.CTC(robot), d.demo, run_seconds, X0=d.start, progress=False)
@@ -115,6 +159,7 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
         "states": n,
         "qdd_rel_error": err,
         "us": t,
+        "profile_ns": profile,
         "run": {"seconds": run_seconds, "wall": wall, "real_time_factor": run_seconds / wall},
         "status": res.status,
     }
@@ -125,8 +170,14 @@ LABELS = [
     ("inverse_dynamics", "inverse_dynamics from q_a (FK from 1 ms before), hot path"),
     ("inverse_dynamics_python", "same, Python path (the reference)"),
     ("state_inverse", "State.inverse_dynamics (assembled state)"),
-    ("forward_dynamics", "forward_dynamics from q_a"),
-    ("state_dynamics", "State.dynamics(): M_a, C_a, g_a, W, Wdot"),
+    ("forward_dynamics", "forward_dynamics from q_a, hot path"),
+    ("forward_dynamics_python", "same, Python path"),
+    ("state_dynamics", "State.dynamics(): M_a, C_a, g_a, W, Wdot (assembled state), hot path"),
+    ("state_dynamics_python", "same, Python path"),
+    ("active_dynamics", "3-RRR active_dynamics from q_a (FK + every matrix, paper order)"),
+    ("inverse_dynamics_batch", "inverse_dynamics_batch, per state (assembled, every core)"),
+    ("forward_dynamics_batch", "forward_dynamics_batch, per state (assembled, every core)"),
+    ("plant_step", "plant step: RK4 over constraintDynamics, 1 ms, friction"),
     ("forward_kinematics", "forward kinematics alone"),
 ]
 
@@ -142,9 +193,20 @@ def main() -> None:
     header = ["operation", *[r["kind"] + " [us]" for r in results], "vs constraintDynamics"]
     rows = []
     for key, label in LABELS:
-        cells = [f"{r['us'][key]:.1f}" for r in results]
-        ratios = " / ".join(f"{r['us'][key] / r['us']['constraintDynamics']:.1f}x" for r in results)
+        have = [r for r in results if key in r["us"]]
+        digits = 2 if key.endswith("_batch") else 1
+        cells = [f"{r['us'][key]:.{digits}f}" if key in r["us"] else "-" for r in results]
+        ratios = " / ".join(
+            f"{r['us'][key] / r['us']['constraintDynamics']:.{digits}f}x" for r in have
+        )
         rows.append([label, *cells, ratios])
+    rows.append(
+        [
+            "batched inverse dynamics: states per second",
+            *[f"{1e6 / r['us']['inverse_dynamics_batch']:,.0f}" for r in results],
+            "-",
+        ]
+    )
     rows.append(
         [
             f"closed-loop CTC, {args.run_seconds:g} s demo path: real-time factor",
@@ -169,6 +231,10 @@ def main() -> None:
     )
     print(table)
     print(note)
+    for r in results:
+        if r["profile_ns"]:
+            parts = ", ".join(f"{k} {v:.0f} ns" for k, v in r["profile_ns"].items())
+            print(f"{r['kind']}, compiled call at an assembled state: {parts}")
     path = write_json("kinds", {"machine": m, "kinds": results})
     print(f"wrote {path}")
     if not args.no_readme:

@@ -125,7 +125,8 @@ inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-
 struct Work {
   pin::Data data;
   Vec q, qn, v, a, r, rn, step, rhs, vu, au, drift, tau_u, lam, tau_a, bias, dqa, zero_a, tau, du, vp, zero_v, dplus, dminus;
-  Mat G, Gu, Ga, Wu, W, MW, Ma, GdW, Wdu, Wd, CW;
+  Mat G, Gu, Ga, Wu, W, MW, Ma, GdW, Wdu, Wd, CW, Gd;
+  Vec g;
   Eigen::PartialPivLU<Mat> lu;
   Eigen::LLT<Mat> llt;
   pin::Data::Matrix6x dJa, dJb, Ja6, Jb6, blk;
@@ -139,7 +140,7 @@ struct Work {
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
         vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
-        Ga(nu, na), Wu(nu, na), W(Mat::Zero(m.nv, na)), MW(m.nv, na), Ma(na, na), GdW(nu, na), Wdu(nu, na), Wd(m.nv, na), CW(m.nv, na), lu(nu), llt(na),
+        Ga(nu, na), Wu(nu, na), W(Mat::Zero(m.nv, na)), MW(m.nv, na), Ma(na, na), GdW(nu, na), Wdu(nu, na), Wd(m.nv, na), CW(m.nv, na), Gd(nu, m.nv), g(m.nv), lu(nu), llt(na),
         dJa(6, m.nv), dJb(6, m.nv), Ja6(6, m.nv), Jb6(6, m.nv), blk(6, m.nv), R(m.njoints), t(m.njoints),
         u(m.njoints), td(m.njoints), tdd(m.njoints), f(m.njoints), wz(m.njoints), om(m.njoints), al(m.njoints),
         nz(m.njoints) {}
@@ -279,8 +280,10 @@ class ClosedChain {
 
   // Assembly from q_guess and the matrices in one call: q, v = W qd_a and
   // (W, Wdot, M_o, C_o, M_a, C_a, g_a), into the given arrays.
+  // With `ordered`, the rows of q, v, W and Wdot come in the order set_order gave
+  // (the 3-RRR's paper order), M_o and C_o stay in Pinocchio's.
   int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, OutVec v_out,
-                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga) {
+                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga, bool ordered) {
     Work& w = *work_;
     if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv ||
         !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
@@ -288,9 +291,28 @@ class ClosedChain {
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
-    q_out = w.q;
-    v_out = w.v;
+    if (ordered && !order_.empty()) {
+      for (int k = 0; k < model_.nv; ++k) {
+        const int i = order_[k];
+        q_out[k] = w.q[i];
+        v_out[k] = w.v[i];
+        W.row(k) = w.W.row(i);
+        Wd.row(k) = w.Wd.row(i);
+      }
+    } else {
+      q_out = w.q;
+      v_out = w.v;
+    }
     return kOk;
+  }
+
+  // The output order of state_dynamics(..., ordered=true): row k is coordinate order[k].
+  void set_order(const std::vector<int>& order) {
+    if (model_.nq != model_.nv || static_cast<int>(order.size()) != model_.nv)
+      throw std::invalid_argument("set_order: one index per coordinate (nq == nv)");
+    for (int i : order)
+      if (i < 0 || i >= model_.nv) throw std::invalid_argument("set_order: index out of range");
+    order_ = order;
   }
 
   // Where the time of inverse_dynamics goes, stage by stage, at an assembled q
@@ -587,6 +609,7 @@ class ClosedChain {
   template <class A>
   void matrices(Work& w, const Vec& q, const A& qd_a, OutMat& W, OutMat& Wd, OutMat& M, OutMat& C, OutMat& Ma,
                 OutMat& Ca, OutVec& ga) const {
+    if (planar_) return p_matrices(w, qd_a, W, Wd, M, C, Ma, Ca, ga);
     build_W(w);
     W = w.W;
     w.v.noalias() = w.W * qd_a;
@@ -717,6 +740,94 @@ class ClosedChain {
         w.nz[J.parent] += w.nz[j] + cross2(w.t[j] - w.t[J.parent], w.f[j]);
       }
     }
+  }
+
+  // Angular and origin velocities of every joint at v (p_rnea's forward pass, no accelerations).
+  template <class V>
+  void p_velocities(Work& w, const V& v) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double omp = P < 0 ? 0.0 : w.om[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      w.td[j] = (P < 0 ? zero : w.td[P]) + omp * perp(r);
+      w.om[j] = J.revolute ? omp + w.wz[j] * v[J.idx] : omp;
+      if (!J.revolute) w.td[j] += w.u[j] * v[J.idx];
+    }
+  }
+
+  // Column k of the velocity Jacobian of a point p carried by joint j's subtree, and its
+  // time derivative (pdot: the point's velocity): revolute w_k e_z x (p - t_k), prismatic u_k.
+  Eigen::Vector2d p_col(const Work& w, int k, const Eigen::Vector2d& p) const {
+    return pj_[k].revolute ? Eigen::Vector2d(w.wz[k] * perp(p - w.t[k])) : w.u[k];
+  }
+  Eigen::Vector2d p_col_rate(const Work& w, int k, const Eigen::Vector2d& pdot) const {
+    if (pj_[k].revolute) return w.wz[k] * perp(pdot - w.td[k]);
+    const int P = pj_[k].parent;  // u_k turns with the parent
+    return (P < 0 ? 0.0 : w.om[P]) * perp(w.u[k]);
+  }
+
+  // The matrices of `matrices` for a planar chain whose placements, G and LU are
+  // in w: Gdot from the points' Jacobian rates; M_o = sum_b m J_c^T J_c +
+  // I_zz J_w^T J_w; C_o = sum_b m J_c^T Jdot_c (the Christoffel form: for a
+  // point mass m J^T Jdot is it, and J_w is constant in the plane); g_o =
+  // -sum_b m J_c^T g.
+  template <class A>
+  void p_matrices(Work& w, const A& qd_a, OutMat& W, OutMat& Wd, OutMat& M, OutMat& C, OutMat& Ma, OutMat& Ca,
+                  OutVec& ga) const {
+    build_W(w);
+    W = w.W;
+    w.v.noalias() = w.W * qd_a;
+    p_velocities(w, w.v);
+    w.Gd.setZero();
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      for (int side = 0; side < 2; ++side) {
+        const PFrame& fr = pf_[2 * l + side];
+        if (fr.joint < 0) continue;
+        const Eigen::Vector2d p = p_point(w, fr);
+        const Eigen::Vector2d pd = w.td[fr.joint] + w.om[fr.joint] * perp(p - w.t[fr.joint]);
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        for (int k = fr.joint; k >= 0; k = pj_[k].parent) {
+          const Eigen::Vector2d col = p_col_rate(w, k, pd);
+          for (size_t r = 0; r < lp.rows.size(); ++r)
+            w.Gd(lp.first + static_cast<int>(r), pj_[k].idx) += sgn * col[lp.rows[r]];
+        }
+      }
+    }
+    w.GdW.noalias() = w.Gd * w.W;
+    w.Wdu.noalias() = w.lu.solve(w.GdW);  // = -Wdot_u
+    Wd.setZero();
+    for (int j = 0; j < nu_; ++j) Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    M.setZero();
+    C.setZero();
+    w.g.setZero();
+    for (std::size_t b = 0; b < pj_.size(); ++b) {
+      const PJoint& B = pj_[b];
+      if (B.mass == 0.0 && B.izz == 0.0) continue;
+      const Eigen::Vector2d c = w.t[b] + w.R[b] * B.lever;
+      const Eigen::Vector2d cd = w.td[b] + w.om[b] * perp(c - w.t[b]);
+      for (int k1 = static_cast<int>(b); k1 >= 0; k1 = pj_[k1].parent) {
+        const Eigen::Vector2d J1 = p_col(w, k1, c);
+        const double w1 = pj_[k1].revolute ? w.wz[k1] : 0.0;
+        const int i1 = pj_[k1].idx;
+        w.g[i1] -= B.mass * J1.dot(g2_);
+        for (int k2 = static_cast<int>(b); k2 >= 0; k2 = pj_[k2].parent) {
+          const int i2 = pj_[k2].idx;
+          const double w2 = pj_[k2].revolute ? w.wz[k2] : 0.0;
+          M(i1, i2) += B.mass * J1.dot(p_col(w, k2, c)) + B.izz * w1 * w2;
+          C(i1, i2) += B.mass * J1.dot(p_col_rate(w, k2, cd));
+        }
+      }
+    }
+    w.MW.noalias() = M * w.W;
+    Ma.noalias() = w.W.transpose() * w.MW;
+    w.Wd = Wd;
+    Ca.noalias() = w.MW.transpose() * w.Wd;
+    w.CW.noalias() = C * w.W;
+    Ca.noalias() += w.W.transpose() * w.CW;
+    ga.noalias() = w.W.transpose() * w.g;
   }
 
   // The acceleration of a frame's point from the last p_rnea's forward pass.
@@ -932,6 +1043,7 @@ class ClosedChain {
   int na_ = 0, nu_ = 0;
   bool any_six_ = false;
   bool planar_ = false;
+  std::vector<int> order_;
   std::vector<PJoint> pj_;
   std::vector<PFrame> pf_;  // the loops' frames: a, b of each loop in turn
   Eigen::Vector2d g2_ = Eigen::Vector2d::Zero();
@@ -997,8 +1109,12 @@ class PlantStepper {
 
   // One RK4 step of h from (q, v, t), into (q_out, v_out): the same stages, in
   // the same floating-point order, as Plant.step (the states are bit-identical).
-  void step(RefVec q, RefVec v, RefVec tau_a, double t, double h, OutVec q_out, OutVec v_out) {
+  // Returns the closure residual at the new state (residual), or -1 when the new
+  // state is not finite (Plant.step then raises).
+  double step(RefVec q, RefVec v, RefVec tau_a, double t, double h, OutVec q_out, OutVec v_out) {
     step_into(q, v, tau_a, t, h, q_out, v_out);
+    if (!std::isfinite(q_out.sum()) || !std::isfinite(v_out.sum())) return -1.0;
+    return residual(q_out);
   }
 
   template <class Q, class V, class T, class QO, class VO>
@@ -1150,7 +1266,8 @@ NB_MODULE(_compiled, m) {
            nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
       .def("state_dynamics", &ClosedChain::state_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("q_guess"),
            nb::arg("tol"), nb::arg("max_iter"), nb::arg("q_out"), nb::arg("v_out"), nb::arg("W"), nb::arg("Wdot"),
-           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
+           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"), nb::arg("ordered"))
+      .def("set_order", &ClosedChain::set_order, nb::arg("order"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"));
   nb::class_<PlantStepper>(m, "PlantStepper")

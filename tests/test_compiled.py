@@ -613,6 +613,17 @@ def test_the_planar_kernel_equals_pinocchios_algorithms(label, robot):
         assert np.abs(q1 - q2_).max() <= 1e-13
         assert np.abs(a1 - a2).max() <= 1e-12 * np.abs(a2).max()
         assert np.abs(a1 - qdd).max() <= 1e-10 * np.abs(qdd).max()
+    nv = robot.nv
+    for q in Q[:10]:  # the matrices: W, Wdot, M_o, C_o (Christoffel), M_a, C_a, g_a
+        qd = rng.normal(0, 1, na)
+        mats = []
+        for cc in (cc_p, cc_g):
+            out = [np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))]
+            out += [np.empty((na, na)), np.empty((na, na)), np.empty(na)]
+            assert cc.dynamics(q, qd, *out) == 0
+            mats.append(out)
+        for name, x, y in zip(("W", "Wdot", "M_o", "C_o", "M_a", "C_a", "g_a"), *mats):
+            assert np.abs(x - y).max() <= 1e-12 * max(np.abs(y).max(), 1.0), name
     QD, QDD = rng.normal(size=(30, na)), rng.normal(size=(30, na))
     t1, s1 = cc_p.inverse_dynamics_batch(Q, QD, QDD, 1e-9, 1)
     t2, s2 = cc_g.inverse_dynamics_batch(Q, QD, QDD, 1e-9, 1)
@@ -632,3 +643,22 @@ def test_a_6d_loop_gets_no_planar_kernel(tmp_path):
     r, _ = _six_d_robot(tmp_path)  # a 6d loop
     assert compiled.planar_spec(r) is None
     assert compiled.planar_spec(pp.load_robot("3-RRR")) is not None
+
+
+@needs_compiled
+def test_the_3rrr_active_dynamics_in_one_compiled_call_equals_the_python_path():
+    """Assembly and every matrix in the paper's order: q, qd, W, Wdot, M, C, g, M_o, C_o."""
+    a, b = pp.load_robot("3-RRR"), pp.load_robot("3-RRR")
+    b._data.compiled = False
+    rng, Q = _assembled(a, 12, 41)
+    for q in Q:
+        qa, qd = q[a.active_index], rng.normal(0, 1, 3)
+        guess = q + rng.normal(0, 1e-3, a.nq)
+        x, y = a.active_dynamics(qa, qd, q_guess=guess), b.active_dynamics(qa, qd, q_guess=guess)
+        for name in ("q", "qd", "qd_a", "W", "Wdot", "M", "C", "g", "M_o", "C_o"):
+            u, v = getattr(x, name), getattr(y, name)
+            assert np.abs(u - v).max() <= 1e-12 * max(np.abs(v).max(), 1.0), name
+        assert abs(x.kinetic_energy - y.kinetic_energy) <= 1e-12 * y.kinetic_energy
+    assert a._data.compiled_order is not None and b._data.compiled_order is None
+    with pytest.raises(pp.InvalidInputError):
+        a.active_dynamics(qa, [1.0, 2.0], q_guess=guess)

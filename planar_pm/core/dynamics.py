@@ -123,16 +123,21 @@ class ActiveDynamics:
         q, v = np.empty(nq), np.empty(nv)
         W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
         M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
+        ordered = index is not None
+        co = data.compiled_order
+        if index is not None and (co is None or co[0] is not cc or co[1] is not index):
+            cc.set_order([int(i) for i in index])  # rows in ``index``'s order, from C++
+            data.compiled_order = (cc, index)
         try:
-            status = cc.state_dynamics(q_a, qd_a, q_guess, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g)
+            status = cc.state_dynamics(
+                q_a, qd_a, q_guess, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g, ordered
+            )
         except TypeError:  # not float arrays: the Python path's checks say what is wrong
             return None
         if status != 0:
             return None
-        qda = np.array(qd_a, dtype=float)
-        if index is None:
-            return cls(q, v, qda, W, Wd, M_a, C_a, M, C, np.arange(nv), g)
-        return cls(q[index], v[index], qda, W[index], Wd[index], M_a, C_a, M, C, index, g)
+        idx = np.arange(nv) if index is None else index
+        return cls(q, v, np.array(qd_a, dtype=float), W, Wd, M_a, C_a, M, C, idx, g)
 
     @property
     def bias(self) -> np.ndarray:

@@ -141,7 +141,7 @@ class RobotData:
     Never share one between two users (a controller and a plant, two threads).
     """
 
-    __slots__ = ("pin", "v", "a", "tau", "compiled", "njoints")
+    __slots__ = ("pin", "v", "a", "tau", "compiled", "compiled_order", "njoints")
 
     def __init__(self, model: pin.Model) -> None:
         self.pin = model.createData()
@@ -153,6 +153,9 @@ class RobotData:
         #: This user's compiled closed chain (:mod:`planar_pm.core.compiled`),
         #: made on first use; ``False`` for the Python path.
         self.compiled: Any = None
+        #: ``(chain, index)``: the output order set on the compiled chain
+        #: (ActiveDynamics._compiled).
+        self.compiled_order: Any = None
 
 
 class State:

@@ -378,13 +378,12 @@ class Plant:
         stepper = self._stepper
         if stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
             q_new, v_new = np.empty(q.shape[0]), np.empty(v.shape[0])
-            stepper.step(q, v, tau, t, h, q_new, v_new)
-            if not (math.isfinite(q_new.sum()) and math.isfinite(v_new.sum())):
+            # the step and the frames' residual at its end, in C++ (a kind's closed form
+            # differs by rounding); -1: not finite. The pose follows on demand.
+            res = stepper.step(q, v, tau, t, h, q_new, v_new)
+            if res < 0.0:
                 raise SimulationError(f"non-finite plant state at t = {t + h:.6g} s", t=t + h)
             self.q, self.v, self.t = q_new, v_new, t + h
-            # the frames' residual, in C++ (a kind's closed form differs by rounding);
-            # the pose follows on demand
-            res = stepper.residual(q_new)
             if res > self.project_tol:
                 self._project()
                 self.projections += 1

@@ -60,6 +60,8 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <mutex>
+#include <stdexcept>
 #include <thread>
 #include <string>
 #include <tuple>
@@ -90,7 +92,10 @@ struct Loop {
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // Status codes, shared with planar_pm.core.compiled.
-constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5;
+constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5,
+              kFar = 6, kBusy = 7;
+// The predictor (ClosedChain::start) only for actuated steps up to this [rad or m].
+constexpr double kPredictMax = 1e-2;
 
 // A planar chain (planar_pm.core.planar.PlanarChain: every revolute axis along
 // the world normal, every prismatic axis and every placement in the plane)
@@ -176,6 +181,8 @@ class ClosedChain {
   // (n_loops x 6: joint_a, t_a (2), joint_b, t_b (2)), in-plane gravity, and the
   // loops' constant z offsets (a planar chain's frames keep their heights).
   void set_planar(nb::DRef<const Mat> joints, nb::DRef<const Mat> frames, RefVec gravity, RefVec dz) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
     if (joints.rows() != model_.njoints - 1 || joints.cols() != 16 || frames.rows() != (int)loops_.size() ||
         frames.cols() != 6 || gravity.size() != 2 || dz.size() != (int)loops_.size())
       throw std::invalid_argument("set_planar: wrong sizes");
@@ -209,6 +216,16 @@ class ClosedChain {
 
   bool planar() const { return planar_; }
 
+  // Starts whose closure rows exceed `far` (max-norm) get status 6 instead of a
+  // Newton run: from far away Newton on the full configuration may reach
+  // another root than a kind's own forward kinematics (a closed form, the
+  // 3-RRR's Newton on the platform pose), so the Python path assembles those.
+  void set_far(double far) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
+    far_ = far > 0.0 ? far : std::numeric_limits<double>::infinity();
+  }
+
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
 
@@ -220,6 +237,8 @@ class ClosedChain {
 
   // Newton on the kept rows from q_guess, into q_out.
   int assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter, OutVec q_out) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
     if (!start(w, q_a, q_guess) || q_out.size() != model_.nq) return kBadInput;
     const int status = newton(w, w.q, tol, max_iter);
@@ -234,6 +253,8 @@ class ClosedChain {
   // tau_a at (q_a, qd_a, qdd_a) and the configuration, assembled from q_guess.
   int inverse_dynamics(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol, int max_iter,
                        OutVec tau_out, OutVec q_out) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
     if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(qdd_a, na_) || tau_out.size() != na_ ||
         q_out.size() != model_.nq)
@@ -252,6 +273,8 @@ class ClosedChain {
   // path then raises SingularConfigurationError).
   int forward_dynamics(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol, int max_iter,
                        OutVec qdd_out, OutVec q_out) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
     if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(tau_a, na_) || qdd_out.size() != na_ ||
         q_out.size() != model_.nq)
@@ -268,6 +291,8 @@ class ClosedChain {
   // (W, Wdot, M_o, C_o, M_a, C_a, g_a) at an assembled q and qd_a, into the given arrays.
   int dynamics(RefVec q_in, RefVec qd_a, OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca,
                OutVec ga) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
     if (!ok(q_in, model_.nq) || !ok(qd_a, na_) || !shapes_ok(W, Wd, M, C, Ma, Ca, ga)) return kBadInput;
     w.q = q_in;
@@ -284,6 +309,8 @@ class ClosedChain {
   // (the 3-RRR's paper order), M_o and C_o stay in Pinocchio's.
   int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, OutVec v_out,
                      OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga, bool ordered) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
     if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv ||
         !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
@@ -308,6 +335,8 @@ class ClosedChain {
 
   // The output order of state_dynamics(..., ordered=true): row k is coordinate order[k].
   void set_order(const std::vector<int>& order) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
     if (model_.nq != model_.nv || static_cast<int>(order.size()) != model_.nv)
       throw std::invalid_argument("set_order: one index per coordinate (nq == nv)");
     for (int i : order)
@@ -321,6 +350,8 @@ class ClosedChain {
   // stage, in nanoseconds, named. One Newton iteration costs an evaluation,
   // G and an LU.
   std::vector<std::tuple<std::string, double>> profile(RefVec q_in, RefVec qd_a, RefVec qdd_a, int reps) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
     Work& w = *work_;
     using clock = std::chrono::steady_clock;
     std::vector<std::string> names = {"one evaluation (placements, closure rows)", "closure Jacobian G",
@@ -361,6 +392,8 @@ class ClosedChain {
     check_batch(Q, QD, QDD);
     RowMat out = RowMat::Zero(Q.rows(), na_);
     Eigen::VectorXi status = Eigen::VectorXi::Zero(Q.rows());
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {out, Eigen::VectorXi::Constant(Q.rows(), kBusy)};
     run_rows(static_cast<int>(Q.rows()), threads, [&](Work& w, int k) {
       w.q = Q.row(k).transpose();
       if (!w.q.allFinite() || !QD.row(k).allFinite() || !QDD.row(k).allFinite()) {
@@ -390,6 +423,8 @@ class ClosedChain {
     check_batch(Q, QD, TAU);
     RowMat out = RowMat::Zero(Q.rows(), na_);
     Eigen::VectorXi status = Eigen::VectorXi::Zero(Q.rows());
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {out, Eigen::VectorXi::Constant(Q.rows(), kBusy)};
     run_rows(static_cast<int>(Q.rows()), threads, [&](Work& w, int k) {
       w.q = Q.row(k).transpose();
       if (!w.q.allFinite() || !QD.row(k).allFinite() || !TAU.row(k).allFinite()) {
@@ -450,15 +485,21 @@ class ClosedChain {
   }
 
   // w.q = q_guess with q_a in place. When q_guess is the configuration the
-  // last call returned (the documented way to follow one assembly mode), the
-  // dependent coordinates move along that configuration's W first:
-  // q_u += W_u (q_a - q_a,last), a first-order prediction that saves one
-  // Newton iteration; the Newton method then converges to the same root.
+  // last call returned (the documented way to follow one assembly mode) and
+  // q_a moved by at most kPredictMax, the dependent coordinates move along
+  // that configuration's W first: q_u += W_u (q_a - q_a,last), a first-order
+  // prediction that saves one Newton iteration. (For larger steps Newton from
+  // the prediction and from the guess may reach different roots: there the
+  // guess is used as given, as the Python path does.)
   bool start(Work& w, const RefVec& q_a, const RefVec& q_guess) {
     if (!ok(q_a, na_) || !ok(q_guess, model_.nq)) return false;
     w.q = q_guess;
     if (has_last_ && w.q == last_q_) {
       for (int i = 0; i < na_; ++i) w.dqa[i] = q_a[i] - last_q_[active_[i]];
+      if (w.dqa.lpNorm<Eigen::Infinity>() > kPredictMax) {
+        for (int i = 0; i < na_; ++i) w.q[active_[i]] = q_a[i];
+        return true;
+      }
       w.vu.noalias() = last_Wu_ * w.dqa;  // last_Wu_ = G_u^-1 G_a = -W_u
       for (int j = 0; j < nu_; ++j) w.q[dependent_[j]] -= w.vu[j];
     }
@@ -996,6 +1037,7 @@ class ClosedChain {
   // placements and joint Jacobians of q.
   int newton(Work& w, Vec& q, double tol, int max_iter) const {
     double res = evaluate(w, q, w.r);
+    if (res > far_) return kFar;  // a start too far from the closure (see set_far)
     int it = 0, status = kNoConvergence;
     while (true) {
       if (res <= tol) {
@@ -1043,6 +1085,8 @@ class ClosedChain {
   int na_ = 0, nu_ = 0;
   bool any_six_ = false;
   bool planar_ = false;
+  double far_ = std::numeric_limits<double>::infinity();
+  std::mutex mu_;  // one user at a time: a batch releases the GIL
   std::vector<int> order_;
   std::vector<PJoint> pj_;
   std::vector<PFrame> pf_;  // the loops' frames: a, b of each loop in turn
@@ -1170,7 +1214,7 @@ class PlantStepper {
   // 0 done, 1 a non-finite state (not taken), 2 the residual above residual_tol.
   std::tuple<int, double, int> run(nb::callable period, nb::callable project, int n, int sub, double h,
                                    OutVec q, OutVec v, OutVec progress, OutMat Q, OutMat QA, OutMat QDA,
-                                   nb::DRef<const Mat> TAU, OutMat TAUAP, OutVec RES, RefVec limit,
+                                   OutMat TAU, OutMat TAUAP, OutVec RES, RefVec limit,
                                    double project_tol, double residual_tol, double res) {
     const int na = static_cast<int>(active_.size()), nq = model_.nq, nv = model_.nv;
     if (q.size() != nq || v.size() != nv || progress.size() != 2 || Q.rows() < n + 1 || Q.cols() != nq ||
@@ -1251,6 +1295,7 @@ NB_MODULE(_compiled, m) {
       .def("set_planar", &ClosedChain::set_planar, nb::arg("joints"), nb::arg("frames"), nb::arg("gravity"),
            nb::arg("dz"))
       .def_prop_ro("planar", &ClosedChain::planar)
+      .def("set_far", &ClosedChain::set_far, nb::arg("far"))
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)
       .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),

@@ -662,3 +662,170 @@ def test_the_3rrr_active_dynamics_in_one_compiled_call_equals_the_python_path():
     assert a._data.compiled_order is not None and b._data.compiled_order is None
     with pytest.raises(pp.InvalidInputError):
         a.active_dynamics(qa, [1.0, 2.0], q_guess=guess)
+
+
+@needs_compiled
+@pytest.mark.parametrize("name", list(FILES))
+def test_a_far_start_assembles_as_the_kind_does(name):
+    """From far away (a jump of q_a), Newton on the full configuration could reach
+    another assembly mode than the kind's own forward kinematics: the compiled core
+    hands those to the Python path, so both paths give the same configuration."""
+    robot = pp.load_robot(name)
+    q0 = robot.pose_configuration(robot.defaults.start)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    rng = np.random.default_rng(51)
+    n = robot.n_active
+    for step in (0.05, 0.2, 0.5):
+        for _ in range(40):
+            qa = q0[robot.active_index] + rng.uniform(-step, step, n)
+            qd, qdd = rng.normal(0, 1, n), rng.normal(0, 1, n)
+            out = []
+            for d in (d_c, d_p):
+                try:
+                    out.append(
+                        robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=q0, data=d)
+                    )
+                except pp.AssemblyError as exc:
+                    out.append(type(exc))
+            if isinstance(out[1], type):
+                assert out[0] is out[1]
+                continue
+            (tc, qc), (tp, qp) = out
+            assert np.abs(qc - qp).max() <= 1e-12, (step, qa)
+            assert np.abs(tc - tp).max() <= 1e-12 * max(np.abs(tp).max(), 1.0)
+    # and a chain of coarse steps fed back (the predictor is for small steps only)
+    for step in (0.2, 0.5):
+        qa, q_c, q_p = q0[robot.active_index].copy(), q0, q0
+        for _ in range(30):
+            qa = qa + rng.uniform(-step, step, n)
+            try:
+                _, q_p = robot.inverse_dynamics_and_configuration(
+                    qa, qd, qdd, q_guess=q_p, data=d_p
+                )
+            except pp.AssemblyError:
+                break
+            _, q_c = robot.inverse_dynamics_and_configuration(qa, qd, qdd, q_guess=q_c, data=d_c)
+            assert np.abs(q_c - q_p).max() <= 1e-12
+
+
+@needs_compiled
+def test_a_robot_data_in_a_batch_refuses_a_second_thread():
+    """A batch releases the GIL: another thread using the same RobotData gets the
+    library's error (never a crash or a wrong number)."""
+    import threading
+
+    robot = pp.load_robot("3-RRR")
+    rng, Q = _assembled(robot, 50, 61)
+    Q = np.tile(Q, (8000, 1))  # 400 000 rows: a few tenths of a second
+    QD, QDD = np.ones((len(Q), 3)), np.ones((len(Q), 3))
+    d = robot.create_data()
+    q = Q[0]
+    qa = q[robot.active_index]
+    one = np.ones(3)
+    ref = robot.inverse_dynamics(qa, one, one, q_guess=q)
+    done = threading.Event()
+    result = {}
+
+    def batch():
+        result["tau"] = robot.inverse_dynamics_batch(Q, QD, QDD, data=d, tol=None, threads=1)
+        done.set()
+
+    th = threading.Thread(target=batch)
+    th.start()
+    busy = ok = 0
+    while not done.is_set():
+        try:
+            tau = robot.inverse_dynamics(qa, one, [1, 1, 1], q_guess=q, data=d)  # a list too
+        except pp.InvalidInputError as exc:
+            assert "another thread" in str(exc)
+            busy += 1
+        else:
+            assert np.abs(tau - ref).max() <= 1e-12 * np.abs(ref).max()
+            ok += 1
+    th.join()
+    assert busy > 0
+    assert np.abs(result["tau"][0] - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+class _Watcher(pp.CTC):
+    """A CTC that looks at the plant each period, and may move it."""
+
+    def __init__(self, robot, plant, rebind=False):
+        super().__init__(robot)
+        self.plant, self.rebind, self.seen = plant, rebind, []
+
+    def step(self, t, q_a, qd_a, ref):
+        p = self.plant
+        self.seen.append((p.t, p.pose(), p.q, p.last_applied.copy()))
+        if self.rebind and abs(t - 0.05) < 1e-9:
+            p.q, p.v = p.q + 1e-4, p.v.copy()  # a nudge: the next steps start from it
+        return super().step(t, q_a, qd_a, ref)
+
+
+@needs_compiled
+@pytest.mark.parametrize("rebind", [False, True])
+def test_a_controller_sees_the_same_plant_in_both_loops(monkeypatch, rebind):
+    robot = pp.load_robot("3-RRR")
+    d = robot.defaults
+    watchers = []
+
+    def make():
+        plant = pp.Plant(robot, friction=pp.Friction(*d.friction))
+        watchers.append(_Watcher(robot, plant, rebind))
+        return plant, watchers[-1], d.demo
+
+    (a, pa), (b, pb) = _both_loops(monkeypatch, make, 0.1)
+    _same_record(a, b)
+    assert np.array_equal(pa.q, pb.q)
+    for (t1, x1, q1, l1), (t2, x2, q2, l2) in zip(watchers[0].seen, watchers[1].seen, strict=True):
+        assert t1 == t2 and np.array_equal(x1, x2) and np.array_equal(q1, q2)
+        assert np.array_equal(l1, l2)
+    kept = [q for _, _, q, _ in watchers[0].seen]
+    assert len({id(q) for q in kept}) == len(kept)  # its own array every period
+
+
+@needs_compiled
+def test_a_failed_projection_reports_the_same_time_in_both_loops(monkeypatch):
+    robot = pp.load_robot("3-RRR")
+
+    def make():
+        r = pp.load_robot("3-RRR")
+
+        def refuse(*args, **kw):
+            raise pp.AssemblyError(np.zeros(3), np.zeros(3), np.zeros(3), 1.0, 0, "refused")
+
+        r.project_state = refuse  # type: ignore[method-assign]
+        plant = pp.Plant(r, project_tol=1e-30)
+        return plant, pp.CTC(robot), robot.defaults.demo
+
+    (a, _), (b, _) = _both_loops(monkeypatch, make, 0.05)
+    assert isinstance(a, pp.SimulationError) and str(a) == str(b)
+    assert "t = 0.001 s" in str(a)
+
+
+@needs_compiled
+def test_patched_or_subclassed_plant_dynamics_are_not_bypassed():
+    from planar_pm.sim import simulation
+
+    robot = pp.load_robot("five-bar")
+
+    class Spring(pp.Plant):
+        def acceleration(self, q, v, tau_a, t):
+            return super().acceleration(q, v, tau_a - 0.1 * q[self._ia], t)
+
+    assert Spring(robot)._stepper is None and simulation._compiled_loop(Spring(robot)) is None
+    p = pp.Plant(robot)
+    p.measure = lambda: (np.zeros(2), np.zeros(2))  # type: ignore[method-assign]
+    assert simulation._compiled_loop(p) is None
+    # a disturbance set after construction: the compiled step follows it
+    a, b = pp.Plant(robot), pp.Plant(robot)
+    for p in (a, b):
+        p.reset(np.array(robot.defaults.start))
+        p.disturbance = pp.ConstantDisturbance((0.05, -0.05))
+    b._stepper_disturbance, b._stepper = b.disturbance, None  # the Python step, the reference
+    for _ in range(50):
+        a.step([0.0, 0.0], 1e-3)
+        b.step([0.0, 0.0], 1e-3)
+    assert a._stepper is not None
+    assert np.abs(a.q - b.q).max() <= 1e-13

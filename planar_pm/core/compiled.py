@@ -112,7 +112,48 @@ def closed_chain(robot: Any, planar: bool = True) -> Any:
     spec = planar_spec(robot) if planar else None
     if spec is not None:
         cc.set_planar(*spec)
+    from planar_pm.core.robot import ParallelRobot
+
+    cls = type(robot)
+    if (
+        cls._assemble is not ParallelRobot._assemble
+        or cls._fk_closed_form is not ParallelRobot._fk_closed_form
+    ):  # a kind's own forward kinematics: the compiled Newton only near the guess
+        cc.set_far(FAR * _extent(robot))
     return cc
+
+
+#: For a kind with its own forward kinematics (a closed form, the 3-RRR's
+#: Newton on the platform pose), a compiled call whose start (``q_guess``
+#: with ``q_a`` in place) leaves the loops open by more than this fraction
+#: of the robot's extent hands the assembly to the Python path: from that
+#: far, Newton on the full configuration may reach another assembly mode
+#: than the kind's method. A control period's step opens them by 1e-6-1e-4
+#: of it. (For a robot from files both paths run the same Newton method.)
+FAR = 1e-2
+
+#: Status of a compiled call whose chain another thread is using (a batch).
+BUSY = 7
+
+
+def _extent(robot: Any) -> float:
+    """The largest distance of a joint from the origin at home [m] (1 if none)."""
+    d = robot.model.createData()
+    pin.forwardKinematics(robot.model, d, robot.home_configuration)
+    ext = max((float(np.linalg.norm(M.translation)) for M in d.oMi), default=0.0)
+    return ext if ext > 0.0 else 1.0
+
+
+def busy(data: Any) -> Exception:
+    """The library's error for a :class:`planar_pm.core.RobotData` used by two threads at once."""
+    from planar_pm.errors import InvalidInputError
+
+    return InvalidInputError(
+        "data",
+        data,
+        "in use by another thread (a batch of the compiled core): give each thread its own "
+        "robot.create_data()",
+    )
 
 
 def planar_spec(robot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:

@@ -75,7 +75,12 @@ class ActiveDynamics:
         nv, na = r.nv, r.n_active
         W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
         M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
-        if cc is None or cc.dynamics(state.q, state.qd_a, W, Wd, M, C, M_a, C_a, g) != 0:
+        status = -1 if cc is None else cc.dynamics(state.q, state.qd_a, W, Wd, M, C, M_a, C_a, g)
+        if status == 7:  # planar_pm.core.compiled.BUSY
+            from planar_pm.core import compiled
+
+            raise compiled.busy(state.data)
+        if status != 0:
             W, Wd = state.W, state.Wdot
             M = state.M_o.copy()
             C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
@@ -134,6 +139,10 @@ class ActiveDynamics:
             )
         except TypeError:  # not float arrays: the Python path's checks say what is wrong
             return None
+        if status == 7:  # planar_pm.core.compiled.BUSY
+            from planar_pm.core import compiled
+
+            raise compiled.busy(data)
         if status != 0:
             return None
         idx = np.arange(nv) if index is None else index

@@ -33,6 +33,7 @@ and defaults (:attr:`ParallelRobot.defaults`).
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -1503,6 +1504,7 @@ class ParallelRobot:
             )
             if not status.any():
                 return tau
+            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: st.inverse_dynamics(QDD[k]))
         self._check_closed(Qa, tol, d)
         out = np.empty((len(Qa), self.n_active))
         for k in range(len(Qa)):  # the Python path, and the compiled one's errors
@@ -1539,6 +1541,7 @@ class ParallelRobot:
             )
             if not status.any():
                 return qdd
+            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: st.forward_dynamics(TAU[k]))
         self._check_closed(Qa, tol, d)
         out = np.empty((len(Qa), self.n_active))
         for k in range(len(Qa)):  # the Python path, and the compiled one's errors
@@ -1576,7 +1579,29 @@ class ParallelRobot:
         _threads(threads)
         return Qa, A, B, self._d(data), None if tol is None else _positive("tol", tol)
 
-    def _check_closed(self, Qa: np.ndarray, tol: float | None, d: RobotData) -> None:
+    def _batch_failed(
+        self,
+        status: np.ndarray,
+        Qa: np.ndarray,
+        QD: np.ndarray,
+        tol: float | None,
+        d: RobotData,
+        call: Any,
+    ) -> None:
+        """The library's error for the first row the compiled batch refused.
+
+        That row alone through the Python path, which raises; if it does not
+        (the compiled core was stricter), the caller runs every row there.
+        """
+        if (status == _BUSY).any():
+            raise _busy(d)
+        k = int(np.flatnonzero(status)[0])
+        self._check_closed(Qa[k : k + 1], tol, d, first=k)
+        call(self.state_at(Qa[k], QD[k], data=d, tol=None), k)
+
+    def _check_closed(
+        self, Qa: np.ndarray, tol: float | None, d: RobotData, first: int = 0
+    ) -> None:
         """:class:`AssemblyError` for the first row of ``Qa`` open by more than ``tol``."""
         if tol is None:
             return
@@ -1585,7 +1610,12 @@ class ParallelRobot:
             worst = float(np.abs(res).max()) if res.size else 0.0
             if worst > tol:
                 raise AssemblyError(
-                    q.take(self.active_index), q, q, worst, 0, f"row {k} of Q is not assembled"
+                    q.take(self.active_index),
+                    q,
+                    q,
+                    worst,
+                    0,
+                    f"row {first + k} of Q is not assembled",
                 )
 
     def inverse_dynamics_and_configuration(
@@ -1613,10 +1643,22 @@ class ParallelRobot:
                 q_c = np.empty(self.nq)
                 try:  # it checks sizes and finiteness itself (status 5)
                     status = cc.inverse_dynamics(q_a, qd_a, qdd_a, q_guess, FK_TOL, 50, tau_c, q_c)
-                except TypeError:  # not float arrays: the checks below say what is wrong
-                    status = -1
+                except TypeError:  # not float arrays (lists, ...): checked, converted, again
+                    n = self.n_active
+                    status = cc.inverse_dynamics(
+                        as_vector(q_a, n, "q_a"),
+                        as_vector(qd_a, n, "qd_a"),
+                        as_vector(qdd_a, n, "qdd_a"),
+                        as_vector(q_guess, self.nq, "q_guess"),
+                        FK_TOL,
+                        50,
+                        tau_c,
+                        q_c,
+                    )
                 if status == 0:
                     return tau_c, q_c
+                if status == _BUSY:
+                    raise _busy(d)
                 # else the Python path below raises the library's error
         n = self.n_active
         qa = as_vector(q_a, n, "q_a")
@@ -1681,10 +1723,22 @@ class ParallelRobot:
                 q_c = np.empty(self.nq)
                 try:
                     status = cc.forward_dynamics(q_a, qd_a, tau_a, q_guess, FK_TOL, 50, qdd, q_c)
-                except TypeError:
-                    status = -1
+                except TypeError:  # not float arrays (lists, ...): checked, converted, again
+                    n = self.n_active
+                    status = cc.forward_dynamics(
+                        as_vector(q_a, n, "q_a"),
+                        as_vector(qd_a, n, "qd_a"),
+                        as_vector(tau_a, n, "tau_a"),
+                        as_vector(q_guess, self.nq, "q_guess"),
+                        FK_TOL,
+                        50,
+                        qdd,
+                        q_c,
+                    )
                 if status == 0:
                     return qdd
+                if status == _BUSY:
+                    raise _busy(d)
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
         return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
 
@@ -1722,10 +1776,23 @@ def _check_urdf_xml(text: str, source: str) -> None:
         raise UrdfError(source, f"not a URDF: the root element is <{root.tag}>, not <robot>")
 
 
+#: planar_pm.core.compiled.BUSY: the compiled chain is in use by another thread.
+_BUSY = 7
+
+
+def _busy(data: RobotData) -> Exception:
+    from planar_pm.core import compiled
+
+    return compiled.busy(data)
+
+
 def _threads(value: object) -> int:
-    """Threads of a compiled batch: ``None`` (0: one per core) or an int >= 1."""
+    """Threads of a compiled batch: ``None`` (one per core this process may use) or an int >= 1."""
     if value is None:
-        return 0
+        try:
+            return len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # not on Linux
+            return 0  # the compiled core's hardware_concurrency
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidInputError("threads", value, "expected None or an integer >= 1")
     return int(value)

@@ -202,6 +202,7 @@ class Plant:
         self._tau = np.zeros(model.nv)
         #: The compiled RK4 step (planar_pm.core.compiled), or None: the Python one.
         self._stepper = self._compiled_stepper()
+        self._stepper_disturbance = self.disturbance  # the law the stepper was built for
         self.q = robot.home_configuration  # Pinocchio order
         self.v = np.zeros(model.nv)
         self.t = 0.0
@@ -325,8 +326,8 @@ class Plant:
         """
         from planar_pm.core import compiled
 
-        if compiled.BACKEND != "compiled":
-            return None
+        if compiled.BACKEND != "compiled" or type(self).acceleration is not Plant.acceleration:
+            return None  # a subclass's own dynamics: the Python step calls it
         d = self.disturbance
         if d is None:
             kind, t0, torque = 0, 0.0, [0.0] * self.n_active
@@ -363,6 +364,19 @@ class Plant:
             (kind, float(t0), [float(x) for x in torque]),
         )
 
+    def _fast_stepper(self) -> Any:
+        """The compiled step for the plant's current laws, or ``None`` (the Python step).
+
+        Rebuilt when :attr:`disturbance` was replaced; ``None`` when the
+        instance's ``acceleration`` was patched.
+        """
+        if self.disturbance is not self._stepper_disturbance:
+            self._stepper_disturbance = self.disturbance
+            self._stepper = self._compiled_stepper()
+        if self._stepper is None or "acceleration" in self.__dict__:
+            return None
+        return self._stepper
+
     def step(self, tau_a: object, dt: float) -> None:
         """Advance ``dt`` seconds by one RK4 step with ``tau_a`` held (ZOH).
 
@@ -375,7 +389,7 @@ class Plant:
         self.last_applied = tau
         q, v, t = self.q, self.v, self.t
         h = dt
-        stepper = self._stepper
+        stepper = self._fast_stepper()
         if stepper is not None:  # the same RK4 in C++ (planar_pm.core.compiled)
             q_new, v_new = np.empty(q.shape[0]), np.empty(v.shape[0])
             # the step and the frames' residual at its end, in C++ (a kind's closed form

@@ -383,6 +383,7 @@ def simulate(
         for k in range(n + 1) if stepper is None else ():
             t = float(times[k])
             q_a, qd_a = plant.measure()
+            X = plant.pose()  # the true pose at the measurement
             ref = table.sample(k) if table is not None else None
             tau = np.asarray(controller.step(t, q_a, qd_a, ref), dtype=float)
             if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
@@ -391,7 +392,7 @@ def simulate(
             a["t"][k] = t
             a["q_a"][k] = q_a
             a["qd_a"][k] = qd_a
-            a["X"][k] = plant.pose()
+            a["X"][k] = X
             a["tau"][k] = tau
             a["tau_applied"][k] = plant.applied_torque(tau)
             a["residual"][k] = plant.last_residual
@@ -431,13 +432,21 @@ def _compiled_loop(plant: Plant) -> Any:
     none of what the loop calls (a sensor model in ``measure``, another
     ``step``): then the Python loop below runs, with the same numbers.
     """
-    stepper = plant._stepper
+    stepper = plant._fast_stepper()
     if stepper is None:
         return None
-    cls = type(plant)
-    for name in ("step", "measure", "applied_torque", "pose", "residual", "_project"):
-        if getattr(cls, name) is not getattr(Plant, name):
-            return None
+    cls, own = type(plant), vars(plant)
+    for name in (
+        "step",
+        "measure",
+        "applied_torque",
+        "pose",
+        "residual",
+        "_project",
+        "acceleration",
+    ):
+        if getattr(cls, name) is not getattr(Plant, name) or name in own:
+            return None  # a subclass's or the instance's own: the Python loop calls it
     return stepper
 
 
@@ -471,7 +480,6 @@ def _run_compiled(
     QA, QDA, TAU, TAUAP, RES = a["q_a"], a["qd_a"], a["tau"], a["tau_applied"], a["residual"]
     Q = np.empty((n + 1, robot.nq))
     q, v = plant.q.copy(), plant.v.copy()  # the plant's state, updated in place by the loop
-    plant.q, plant.v = q, v
     progress = np.array([0.0, plant.t])
     tl = times.tolist()
     step, signals = controller.step, controller.signals
@@ -479,10 +487,20 @@ def _run_compiled(
 
     def period(k: int) -> None:
         t = tl[k]
+        # the plant as the Python loop leaves it for the controller: its own arrays
+        # of this state, its time, the last step's effort, the pose to recompute
+        qk, vk = q.copy(), v.copy()
+        plant.q, plant.v, plant.t = qk, vk, float(progress[1])
+        plant._pose_of = None
+        if k:
+            plant.last_applied = TAUAP[min(k, n) - 1].copy()
         ref = sample(k) if sample is not None else None
         tau = np.asarray(step(t, QA[k].copy(), QDA[k].copy(), ref), dtype=float)
         if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
             raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+        if plant.q is not qk or plant.v is not vk:  # the controller moved the plant
+            q[:] = plant.q
+            v[:] = plant.v
         TAU[k] = tau
         rec.k = k
         for name, value in signals().items():
@@ -491,11 +509,11 @@ def _run_compiled(
             bar.update(100)
 
     def project() -> None:
+        plant.q, plant.v, plant.t = q.copy(), v.copy(), float(progress[1])
         plant._project()
         plant.projections += 1
         q[:] = plant.q
         v[:] = plant.v
-        plant.q, plant.v = q, v
 
     limit = plant.torque_limit if plant.torque_limit is not None else np.zeros(0)
     status, res_now = 0, 0.0
@@ -506,7 +524,7 @@ def _run_compiled(
         )  # fmt: skip
     finally:
         k = rec.k = int(progress[0])
-        plant.t = float(progress[1])
+        plant.q, plant.v, plant.t = q, v, float(progress[1])
         a["t"][:k] = times[:k]
         a["X"][:k] = robot._task_poses(Q[:k], plant._rdata)
         if table is not None:

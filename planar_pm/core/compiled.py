@@ -26,12 +26,20 @@ The Python path runs instead:
   :class:`planar_pm.core.RobotData`;
 * when the compiled Newton method does not converge, or an input is bad
   (the Python path then raises the library's error with every detail);
+* for a kind with its own forward kinematics, when ``q_guess`` is far from
+  closing the loops (:data:`FAR`): the kind's method assembles, so both
+  paths reach the same assembly mode;
 * for the plant, with a disturbance of one's own (a Python callable), and
   for the loop, with a :class:`planar_pm.Plant` subclass that changes what
   the loop calls.
 
 :data:`BACKEND` says which (``"compiled"`` or ``"python"``) and
 :data:`REASON` why; ``planar-pm info`` and the benchmarks print both.
+
+One compiled chain per :class:`planar_pm.core.RobotData`, one user at a
+time: a batch releases the GIL, and another thread calling with the same
+data meanwhile gets :class:`planar_pm.InvalidInputError` (give each thread
+its own ``robot.create_data()``, as for the Python path).
 """
 
 from __future__ import annotations

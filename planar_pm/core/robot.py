@@ -142,12 +142,13 @@ class RobotData:
     Never share one between two users (a controller and a plant, two threads).
     """
 
-    __slots__ = ("pin", "v", "a", "tau", "compiled", "compiled_order", "njoints")
+    __slots__ = ("pin", "v", "a", "tau", "compiled", "compiled_order", "njoints", "nv")
 
     def __init__(self, model: pin.Model) -> None:
         self.pin = model.createData()
         #: The model's joint count, checked by the robot's calls (cheaper than asking ``pin``).
         self.njoints: int = model.njoints
+        self.nv: int = model.nv
         self.v = np.zeros(model.nv)
         self.a = np.zeros(model.nv)
         self.tau = np.zeros(model.nv)
@@ -588,9 +589,10 @@ class ParallelRobot:
         """
         if data is None:
             return self._data
+        own = self._data
         if not isinstance(data, RobotData):
             raise InvalidInputError("data", data, "expected a RobotData (robot.create_data())")
-        if data.njoints != self._data.njoints or data.v.shape != (self.nv,):
+        if data.njoints != own.njoints or data.nv != own.nv:
             raise InvalidInputError("data", data, "a RobotData of another robot")
         return data
 

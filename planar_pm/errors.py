@@ -42,6 +42,10 @@ class InvalidParametersError(PlanarPMError, ValueError):
     Attributes:
         field: Name of the offending parameter.
         value: The value given.
+
+    Args:
+        reason: Why the value is invalid, in words; it ends the message.
+            The other arguments are the attributes above.
     """
 
     def __init__(self, field: str, value: object, reason: str) -> None:
@@ -57,6 +61,10 @@ class InvalidInputError(PlanarPMError, ValueError):
     Attributes:
         name: Name of the argument.
         value: The value given (possibly converted to an array).
+
+    Args:
+        reason: What is wrong with the argument, in words; it ends the message.
+            The other arguments are the attributes above.
     """
 
     def __init__(self, name: str, value: object, reason: str) -> None:
@@ -170,6 +178,10 @@ class AssemblyError(PlanarPMError):
         pose: The last iterate of the platform pose.
         residual: Max-norm of the loop-closure residual at the last iterate [m].
         iterations: Newton iterations done.
+
+    Args:
+        reason: Why the iteration stopped, in words (part of the message).
+            The other arguments are the attributes above.
     """
 
     def __init__(
@@ -200,6 +212,10 @@ class UrdfError(PlanarPMError):
         path: The URDF file.
         missing: Names expected but not found.
         found: Names found (joints or frames, as the message says).
+
+    Args:
+        reason: What is wrong with the file, in words (part of the message).
+            The other arguments are the attributes above.
     """
 
     def __init__(
@@ -234,6 +250,10 @@ class MechanismError(PlanarPMError, ValueError):
         found: Names available in the model (for the message).
         mobility: ``nv - rank`` of the closure constraints, when computed.
         n_actuated: The number of declared actuated joints, when known.
+
+    Args:
+        reason: What is wrong with the mechanism, in words (part of the message).
+            The other arguments are the attributes above.
     """
 
     def __init__(
@@ -284,6 +304,10 @@ class SimulationError(PlanarPMError):
         result: What was computed up to the failure (a
             :class:`planar_pm.SimResult`), when raised by :func:`planar_pm.simulate`.
         t: Time of the failure [s], if known.
+
+    Args:
+        message: The error message.
+            The other arguments are the attributes above.
     """
 
     def __init__(self, message: str, result: object = None, t: float | None = None) -> None:
@@ -297,6 +321,10 @@ class ResultFileError(PlanarPMError):
 
     Attributes:
         path: The file.
+
+    Args:
+        reason: Why the file cannot be read, in words (part of the message).
+            ``path`` is the attribute above.
     """
 
     def __init__(self, path: str, reason: str) -> None:
@@ -310,6 +338,10 @@ class ConfigError(PlanarPMError, ValueError):
     Attributes:
         key: The dotted key concerned (empty when the whole file is bad).
         source: The file or ``"--set"``.
+
+    Args:
+        reason: What is wrong with the value, in words; it ends the message.
+            The other arguments are the attributes above.
     """
 
     def __init__(self, key: str, source: str, reason: str) -> None:

@@ -26,7 +26,7 @@ design over named keys of it, written as TOML::
     transient = 6.0                         # metrics also from this time on [s]
 
 The runs are the product grid x samples x replicates x controllers; every
-draw comes from ``numpy.random.default_rng([seed, sample])``, so a run's
+draw comes from ``numpy.random.default_rng([seed, grid_point, sample])``, so a run's
 configuration does not depend on the order the runs execute in. Each run
 is identified by the hash of its full configuration and reduces to one row
 (:func:`run_one`): the varied keys, the status and message, the metrics over
@@ -143,6 +143,9 @@ class Study:
     def from_toml(cls, path: str | Path) -> Study:
         """Read a study file.
 
+        Args:
+            path: The study's TOML file (the module docstring shows one).
+
         Raises:
             ConfigError: Missing file, not TOML, or malformed tables.
         """
@@ -157,7 +160,17 @@ class Study:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<study>") -> Study:
-        """Build from the parsed mapping of a study file."""
+        """Build from the parsed mapping of a study file.
+
+        Args:
+            data: The tables ``name``, ``base``, ``design`` and ``report`` of
+                a study file, as ``tomllib`` parses them.
+            source: Where ``data`` comes from, for the error messages (and
+                the default name: its stem).
+
+        Raises:
+            ConfigError: An unknown table or key, or a malformed value.
+        """
         from planar_pm.app.config import _flatten, check_value
 
         unknown = sorted(set(data) - {"name", "base", "design", "report"})
@@ -288,6 +301,9 @@ def configs(study: Study) -> list[dict[str, Any]]:
     Each entry has ``settings`` (the run configuration), ``varied`` (the
     design's keys and values), ``controller``, ``sample``, ``replicate``,
     ``seed`` and ``hash`` (of everything that defines the run).
+
+    Args:
+        study: The definition.
     """
     from planar_pm.control import controller_parameters
 
@@ -369,10 +385,16 @@ def _perturb_inertia(params: Any, rel: float, seed: int) -> Any:
 def run_one(run: dict[str, Any], trace_dir: str | None = None) -> dict[str, Any]:
     """Simulate one run of :func:`configs` and reduce it to a row (never raises a run's fault).
 
+    Args:
+        run: One entry of :func:`configs`.
+        trace_dir: A folder to save the run's full record in, as
+            ``<hash>.npz``; ``None`` saves nothing.
+
     Returns:
-        The row: ``hash``, ``controller``, ``sample``, ``replicate``, ``seed``,
-        the varied keys, ``status`` (``completed``, ``failed``, ``interrupted``),
-        ``message``, the metrics, ``wall_time``.
+        The row, a dict of ``hash``, ``controller``, ``grid_point``,
+        ``sample``, ``replicate``, ``seed``, the varied keys (as ``x:<key>``),
+        ``status`` (``completed``, ``failed``, ``interrupted``), ``message``,
+        the metrics and ``wall_time`` [s].
     """
     from planar_pm.app import config, experiments
     from planar_pm.errors import SimulationError
@@ -459,7 +481,14 @@ def _plain(v: Any) -> Any:
 
 
 def done_hashes(out: str | Path) -> set[str]:
-    """The runs already written in a study folder (a lost task's row is not done)."""
+    """The runs already written in a study folder (a lost task's row is not done).
+
+    Args:
+        out: The study folder.
+
+    Returns:
+        The hashes of the finished runs (the stems of ``runs/<hash>.parquet``).
+    """
     return {p.stem for p in (Path(out) / "runs").glob("*.parquet") if "." not in p.stem}
 
 
@@ -496,7 +525,8 @@ def run_study(
             127.0.0.1, ``workers`` processes, default one per core) for the study.
 
     Returns:
-        Counts: ``total``, ``skipped`` (done before), ``run``, ``failed``.
+        The counts of runs by ``total``, ``skipped`` (done before), ``run``
+        and ``failed``, as a dict.
 
     Raises:
         ConfigError: ``out`` holds another study and ``force`` is not set.
@@ -621,7 +651,13 @@ def _run_dask(
 
 
 def load_rows(out: str | Path) -> list[dict[str, Any]]:
-    """Every row of a study folder, in the order of the study's runs."""
+    """Every row of a study folder, in the order of the study's runs.
+
+    A finished row replaces the lost-task row of the same run.
+
+    Args:
+        out: The study folder.
+    """
     import pyarrow.parquet as pq
 
     out = Path(out)
@@ -651,8 +687,16 @@ def load_rows(out: str | Path) -> list[dict[str, Any]]:
 def report(out: str | Path, metric: str = "late_joint_rms") -> str:
     """``results.parquet`` (every row) and ``summary.md`` (percentiles per controller).
 
+    Args:
+        out: The study folder; both files are written into it.
+        metric: The metric column to summarise (a metric of :func:`run_one`,
+            e.g. ``late_joint_rms``, ``xy_max``).
+
     Returns:
         The markdown summary.
+
+    Raises:
+        ConfigError: The folder holds no finished run.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -742,8 +786,15 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     * ``vs_<key>_<metric>.png``: for one swept key, the metric against it per
       controller, the spread of its samples and replicates as a band.
 
+    Args:
+        out: The study folder; the figures are written into it.
+        metric: The metric column to plot (as :func:`report`).
+
     Returns:
         The files written.
+
+    Raises:
+        ConfigError: No finished run has ``metric``.
     """
     from planar_pm.viz.figures import COLORS, LABELS, _plt, save
 
@@ -863,7 +914,12 @@ def _label(v: Any) -> str:
 
 
 def study_rows_equal(a: Iterable[dict[str, Any]], b: Iterable[dict[str, Any]]) -> bool:
-    """Whether two lists of rows are identical but for their wall times."""
+    """Whether two lists of rows are identical but for their wall times.
+
+    Args:
+        a: Rows (as :func:`load_rows` returns them).
+        b: Rows to compare with, in the same order.
+    """
     strip = [{k: v for k, v in r.items() if k != "wall_time"} for r in a]
     other = [{k: v for k, v in r.items() if k != "wall_time"} for r in b]
     return strip == other

@@ -16,7 +16,7 @@ Three presets:
   ``X^T P B`` is of order 1e-4).
 
 :func:`run` simulates one preset, :func:`metrics` reduces the results to the
-numbers of a table, :func:`markdown_table` and :func:`write_csv` print them.
+numbers of a table, :func:`markdown_table` and :func:`csv_text` print them.
 """
 
 from __future__ import annotations
@@ -84,10 +84,10 @@ class Preset:
 
     @property
     def X0(self) -> np.ndarray:
-        """Start pose: ``start``, or a default.
+        """The start pose, ``start`` or a default.
 
-        For the 3-RRR ``A0`` at the trajectory's orientation, for any other
-        robot the trajectory's pose at ``t = 0``.
+        The default for the 3-RRR is ``A0`` at the trajectory's orientation,
+        for any other robot the trajectory's pose at ``t = 0``.
         """
         if self.start is not None:
             return np.array(self.start, dtype=float)
@@ -129,7 +129,14 @@ PRESETS = ("paper", "authors", "model_error")
 
 
 def preset(name: str) -> Preset:
-    """A preset by name; the error lists the choices."""
+    """A preset by name; the error lists the choices.
+
+    Args:
+        name: One of :data:`PRESETS`.
+
+    Raises:
+        InvalidInputError: An unknown name.
+    """
     all_presets = presets()
     if name not in all_presets:
         raise InvalidInputError(
@@ -147,6 +154,11 @@ def demo_preset(robot: str, loops: str | None = None) -> Preset:
     ``paper`` (the kind's defaults are the paper's). ``robot`` may also be a
     URDF (with ``loops``): its defaults have no path and no friction, so the
     run's configuration must give the trajectory.
+
+    Args:
+        robot: A shipped kind (a name of :data:`planar_pm.robots.KINDS`) or
+            the path of a URDF.
+        loops: The loop file of a URDF (default: the ``.yaml`` beside it).
 
     Raises:
         InvalidInputError: Not a shipped kind nor a URDF file.
@@ -183,7 +195,17 @@ def demo_preset(robot: str, loops: str | None = None) -> Preset:
 
 
 def make_controller(name: str, robot: Any, dt: float, **kwargs: Any) -> Controller:
-    """A controller by name (``ctc``, ``sctc``, ``asctc``) on the nominal ``robot``."""
+    """A controller by name (``ctc``, ``sctc``, ``asctc``) on the nominal ``robot``.
+
+    Args:
+        name: A key of ``planar_pm.control.CONTROLLERS``.
+        robot: The controller's nominal robot.
+        dt: Sampling period [s].
+        kwargs: The controller's own parameters (``Kp``, ``mu``, ...).
+
+    Raises:
+        InvalidInputError: An unknown name.
+    """
     if name not in CONTROLLERS:
         raise InvalidInputError(
             "controller", name, f"unknown controller. Available: {', '.join(CONTROLLERS)}"
@@ -203,6 +225,11 @@ def run(
     returned, the last one with status ``"interrupted"``. A run that fails
     raises its :class:`planar_pm.SimulationError`, with every result so far
     (the failed one's partial record included) as its ``results``.
+
+    Args:
+        p: The preset.
+        controllers: Controller names, run in this order (default all three).
+        progress: Show a progress bar per run (see :func:`planar_pm.simulate`).
     """
     if p.robot in KINDS and p.loops is None:
         model = load_robot(p.robot, params=p.model_params)
@@ -253,11 +280,14 @@ class Metrics:
     Attributes:
         controller: Name.
         window: ``"all"`` or ``"after first period"``.
-        joint_rms, joint_max: Per actuated joint (n_a,) [rad or m].
-        xy_rms, xy_max: ``(x, y)`` task errors (2,) [m].
-        phi_rms, phi_max: Orientation error [rad]; NaN for a task without ``phi``.
-        sync_rms: Synchronization errors (n_a,), eq. 33.
-        tau_rms: Efforts (n_a,) [N m or N].
+        joint_rms: RMS of the joint errors, per actuated joint (n_a,) [rad or m].
+        joint_max: Largest joint error, per actuated joint (n_a,) [rad or m].
+        xy_rms: RMS of the ``(x, y)`` task errors (2,) [m].
+        xy_max: Largest ``(x, y)`` task errors (2,) [m].
+        phi_rms: RMS of the orientation error [rad]; NaN for a task without ``phi``.
+        phi_max: Largest orientation error [rad]; NaN for a task without ``phi``.
+        sync_rms: RMS of the synchronization errors (eq. 33), (n_a,) [rad or m].
+        tau_rms: RMS of the efforts (n_a,) [N m or N].
         joint_units: Unit of each joint (``"rad"`` or ``"m"``).
         effort_units: Unit of each effort (``"N m"`` or ``"N"``).
     """
@@ -277,7 +307,13 @@ class Metrics:
 
 
 def metrics(result: SimResult, t_from: float = 0.0, window: str = "all") -> Metrics:
-    """The errors of ``result`` from ``t_from`` on."""
+    """The errors of ``result`` from ``t_from`` on.
+
+    Args:
+        result: The record.
+        t_from: Start of the window [s].
+        window: The window's name in the tables (:attr:`Metrics.window`).
+    """
     k = result.t >= t_from - 1e-12
 
     def rms(a: np.ndarray) -> np.ndarray:
@@ -311,7 +347,12 @@ def metrics(result: SimResult, t_from: float = 0.0, window: str = "all") -> Metr
 
 
 def all_metrics(results: dict[str, SimResult], period: float) -> list[Metrics]:
-    """Whole run, then after the first period (for runs longer than it), per controller."""
+    """Whole run, then after the first period (for runs longer than it), per controller.
+
+    Args:
+        results: The records by controller name (:func:`run`).
+        period: Length of the first period [s] (:attr:`Preset.period`).
+    """
     rows = [metrics(r, 0.0, "all") for r in results.values()]
     rows += [
         metrics(r, period, "after first period")
@@ -330,7 +371,11 @@ def _joint_unit(rows: list[Metrics]) -> str:
 
 
 def header(rows: list[Metrics]) -> list[str]:
-    """The columns of :func:`markdown_table` for ``rows`` (units from the rows)."""
+    """The columns of :func:`markdown_table` for ``rows`` (units from the rows).
+
+    Args:
+        rows: The metrics, one per run and window (:func:`all_metrics`).
+    """
     n = max((len(m.joint_rms) for m in rows), default=3)
     u = _joint_unit(rows)
     names = "/".join(f"e{i + 1}" for i in range(n))
@@ -369,7 +414,11 @@ def _row(m: Metrics, with_phi: bool = True) -> list[str]:
 
 
 def markdown_table(rows: list[Metrics]) -> str:
-    """The metrics as a markdown table (mrad or mm, as each robot's joints)."""
+    """The metrics as a markdown table (mrad or mm, as each robot's joints).
+
+    Args:
+        rows: The metrics, one per run and window (:func:`all_metrics`).
+    """
     cols = header(rows)
     with_phi = "phi RMS [mrad]" in cols
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -378,7 +427,13 @@ def markdown_table(rows: list[Metrics]) -> str:
 
 
 def csv_text(rows: list[Metrics]) -> str:
-    """The metrics as CSV, one column per number, SI units in the names."""
+    """The metrics as CSV, one column per number, SI units in the names.
+
+    The units are the first row's.
+
+    Args:
+        rows: The metrics, one per run and window (:func:`all_metrics`).
+    """
     buf = io.StringIO()
     w = csv.writer(buf)
     first = rows[0] if rows else None

@@ -4,14 +4,14 @@ Every law of the paper has the form ``tau_a = M_a u + C_a qd_a`` with the
 controller's *nominal* model: CTC (eq. 60) with ``u = qdd_da + Kv edot + Kp
 e``, SCTC (eq. 61) and ASCTC (eq. 37, where ``tau_cp + tau_er = M_a (rho_hat
 + theta_hat)``) with their own ``u``. So one call of the projected inverse
-dynamics of the nominal robot (:meth:`planar_pm.core.State.inverse_dynamics`)
+dynamics of the nominal robot (:meth:`planar_pm.State.inverse_dynamics`)
 gives the effort, without forming ``M_a`` or ``C_a``, for any robot.
 
 The controller measures ``q_a`` only; it closes the loops itself by forward
 kinematics of the nominal robot, starting from a linear extrapolation of its
 last two full configurations (one control period ahead), which keeps Newton
 to one or two steps and on the assembly mode of the start. It computes on
-its own :class:`planar_pm.core.RobotData`, never the plant's.
+its own :class:`planar_pm.RobotData`, never the plant's.
 """
 
 from __future__ import annotations

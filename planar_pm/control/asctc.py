@@ -18,6 +18,14 @@ def lyapunov_P(kp: float, kv: float, Q: np.ndarray) -> np.ndarray:
 
     Solved by ``scipy.linalg.solve_continuous_lyapunov`` (which solves
     ``a X + X a^H = q``, so ``a = A^T``, ``q = -Q``).
+
+    Args:
+        kp: Proportional gain of the joint [1/s^2].
+        kv: Derivative gain of the joint [1/s].
+        Q: ``Q_i`` (2, 2), symmetric positive definite.
+
+    Returns:
+        ``P_i`` (2, 2), symmetric (positive definite for ``kp, kv > 0``).
     """
     A = np.array([[0.0, 1.0], [-kp, -kv]])
     return solve_continuous_lyapunov(A.T, -Q)
@@ -29,12 +37,14 @@ class ASCTC(SCTC):
     .. math::
 
         \tau_a = \hat M_a (\ddot q^r_{da} + K_v \dot e^* + K_p e^*) + \hat C_a \dot q_a
-                 + \tau_{cp} + \tau_{er} \ \text{(37)},\quad
+                 + \hat g_a + \tau_{cp} + \tau_{er} \ \text{(37)},\quad
         \tau_{cp} = \hat M_a \hat\rho \ \text{(40)},\quad
         \tau_{er} = \hat M_a \hat\vartheta \ \text{(51)},
 
+    ``g_a`` is the nominal model's projected gravity (zero for the paper's
+    horizontal 3-RRR; eq. 37 has no such term), as in :class:`planar_pm.CTC`;
     ``rho_hat_i = W_i^T R_i(x_i)`` with ``x_i = [e*_i, e*dot_i]`` (eqs. 42, 45)
-    from an :class:`RBFBank`, and the adaptation laws (eqs. 48-49)
+    from a ``planar_pm.control.RBFBank``, and the adaptation laws (eqs. 48-49)
 
     .. math::
 
@@ -145,7 +155,14 @@ class ASCTC(SCTC):
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
-        """Eq. 37 at the measured state, then one Euler step of eqs. 48-49."""
+        """Eq. 37 at the measured state, then one Euler step of eqs. 48-49.
+
+        Args:
+            t: Time [s]; not read (the reference carries the time).
+            q_a: Measured actuated coordinates (n_a,) [rad or m].
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s].
+            ref: The reference at ``t``; required.
+        """
         e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)
         x = np.column_stack((e_star, e_star_dot))
         R = self.rbf.basis(x)

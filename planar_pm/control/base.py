@@ -41,6 +41,10 @@ class Controller(ABC):
         A controller that closes the loops itself (forward kinematics of its
         nominal robot) starts from it, and so in the plant's assembly mode; a
         real controller knows how its robot was assembled. Default: ignored.
+
+        Args:
+            q0: The plant's full configuration at the start (nq,), in
+                Pinocchio's order [rad or m].
         """
 
     @abstractmethod
@@ -52,8 +56,11 @@ class Controller(ABC):
         Args:
             t: Time [s].
             q_a: Measured actuated coordinates (n_a,) [rad or m].
-            qd_a: Measured actuated rates (n_a,).
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s].
             ref: The reference at ``t``, or ``None`` for open-loop runs.
+
+        Returns:
+            The effort ``tau_a`` (n_a,) [N m or N], held for one period.
         """
 
     def signals(self) -> dict[str, np.ndarray]:
@@ -91,7 +98,15 @@ class OpenLoop(Controller):
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
-        """``tau(t)``."""
+        """``tau(t)``: the constant, the function's value at ``t``, or zeros.
+
+        Args:
+            t: Time [s].
+            q_a: Measured actuated coordinates (n_a,) [rad or m]; only its
+                length is read (the size of the zero effort).
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s]; not read.
+            ref: The reference; not read.
+        """
         if self.torque is None:
             return np.zeros(len(q_a))
         if callable(self.torque):

@@ -15,10 +15,13 @@ class CTC(ComputedTorque):
 
     .. math::
 
-        \tau_a = \hat M_a (\ddot q_{da} + K_v \dot e + K_p e) + \hat C_a \dot q_a,
+        \tau_a = \hat M_a (\ddot q_{da} + K_v \dot e + K_p e) + \hat C_a \dot q_a + \hat g_a,
         \qquad e = q_{da} - q_a \ \text{(eq. 31)}
 
-    with the nominal model's ``M_a``, ``C_a`` (eq. 27) at the measured state.
+    with the nominal model's ``M_a``, ``C_a`` (eq. 27) and ``g_a`` at the
+    measured state. The paper's robot is horizontal and eq. 60 has no
+    gravity term; ``g_a`` (zero for the 3-RRR) is the projected gravity of a
+    robot that stands in a vertical plane, such as the five-bar.
 
     Args:
         robot: The controller's nominal robot.
@@ -39,7 +42,15 @@ class CTC(ComputedTorque):
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
-        """Eq. 60 at the measured ``(q_a, qd_a)``."""
+        """Eq. 60 at the measured ``(q_a, qd_a)``.
+
+        Args:
+            t: Time [s]; not read (the reference carries the time).
+            q_a: Measured actuated coordinates (n_a,) [rad or m].
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s].
+            ref: The reference at ``t``; required (``None`` raises
+                :class:`planar_pm.InvalidInputError`).
+        """
         if ref is None:
             raise InvalidInputError("ref", ref, "CTC needs a reference")
         e = ref.q - q_a

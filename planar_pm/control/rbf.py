@@ -12,7 +12,12 @@ PAPER_GRID = (-0.5, -0.25, 0.0, 0.25, 0.5)
 
 
 def grid_centers(values: tuple[float, ...] = PAPER_GRID) -> np.ndarray:
-    """All pairs of ``values``: the ``L = len(values)^2`` centres (L, 2)."""
+    """All pairs of ``values``: the ``L = len(values)^2`` centres (L, 2).
+
+    Args:
+        values: The centre coordinates on each axis (default the paper's
+            :data:`PAPER_GRID`), in the units of ``(e*, e*dot)``.
+    """
     v = np.asarray(values, dtype=float)
     a, b = np.meshgrid(v, v, indexing="ij")
     return np.column_stack((a.ravel(), b.ravel()))
@@ -69,7 +74,12 @@ class RBFBank:
         self.weights = np.full((self.n, self.size), self.w0)
 
     def basis(self, x: np.ndarray) -> np.ndarray:
-        """``R_i(x_i)`` (n, L) for inputs ``x`` (n, d) (eqs. 41, 44)."""
+        """``R_i(x_i)`` (n, L) for inputs ``x`` (n, d) (eqs. 41, 44).
+
+        Args:
+            x: One input per network (n, d), for ASCTC ``x_i = [e*_i,
+                e*dot_i]`` (eq. 45).
+        """
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n, self.centers.shape[1]):
             raise InvalidInputError("x", x, f"expected shape ({self.n}, {self.centers.shape[1]})")
@@ -78,6 +88,12 @@ class RBFBank:
         return np.exp(-self._k * np.maximum(d2, 0.0))
 
     def output(self, x: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
-        """``rho_hat`` (n,) (eq. 46); pass ``R`` when already computed."""
+        """``rho_hat`` (n,) (eq. 46): ``rho_hat_i = W_i^T R_i(x_i)`` (eq. 42).
+
+        Args:
+            x: One input per network (n, d), as :meth:`basis`.
+            R: :meth:`basis` of ``x`` when already computed (n, L); default
+                computed here.
+        """
         R = self.basis(x) if R is None else R
         return (self.weights * R).sum(axis=1)

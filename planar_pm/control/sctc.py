@@ -25,6 +25,10 @@ def sync_errors(e: np.ndarray) -> np.ndarray:
 
     For three joints ``(e1 - e2, e2 - e3, e3 - e1)`` as printed; for two,
     ``(e1 - e2, e2 - e1)``; the last joint's successor is the first.
+
+    Args:
+        e: Tracking errors ``e = q_da - q_a`` (eq. 31), (..., n) [rad or m]
+            (or their rates); the ring runs over the last axis.
     """
     return e - e[..., _ring(e.shape[-1])[0]]
 
@@ -33,6 +37,10 @@ def coupling(eps: np.ndarray) -> np.ndarray:
     """``Delta epsilon`` of eqs. 34-36 on the ring: ``eps_i - eps_{i-1}``.
 
     For three joints ``(eps1 - eps3, eps2 - eps1, eps3 - eps2)`` as printed.
+
+    Args:
+        eps: Synchronization errors of :func:`sync_errors` (..., n) [rad or m]
+            (or their rates); the ring runs over the last axis.
     """
     return eps - eps[..., _ring(eps.shape[-1])[1]]
 
@@ -52,7 +60,10 @@ class SCTC(ComputedTorque):
     .. math::
 
         \tau_a = \hat M_a (\ddot q^r_{da} + K_v \dot e^* + K_p e^*) + \hat C_a \dot q_a
-        \ \text{(61)},\qquad \dot e^* = \dot e + \sigma \Delta\varepsilon.
+        + \hat g_a \ \text{(61)},\qquad \dot e^* = \dot e + \sigma \Delta\varepsilon.
+
+    ``g_a`` is the nominal model's projected gravity, zero for the paper's
+    horizontal 3-RRR (eq. 61 has no such term), as in :class:`planar_pm.CTC`.
 
     Eq. 61 prints ``q'_da`` where the reference acceleration of eq. 36 is
     meant (erratum E11). The integral of eq. 34 is a state advanced once per
@@ -96,7 +107,18 @@ class SCTC(ComputedTorque):
     def coupled_errors(
         self, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(e*, e*dot, qdd_r)`` at this period; advances the integral state."""
+        """``(e*, e*dot, qdd_r)`` at this period; advances the integral state.
+
+        ``e*`` of eq. 34 (with the integral up to the previous period),
+        ``e*dot = edot + sigma Delta eps`` and ``qdd_r`` of eq. 36, each (n_a,).
+        The integral then advances by ``Delta eps dt`` (forward Euler).
+
+        Args:
+            q_a: Measured actuated coordinates (n_a,) [rad or m].
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s].
+            ref: The reference of this period; required (``None`` raises
+                :class:`planar_pm.InvalidInputError`).
+        """
         if ref is None:
             raise InvalidInputError("ref", ref, f"{type(self).__name__} needs a reference")
         e = ref.q - q_a
@@ -115,7 +137,14 @@ class SCTC(ComputedTorque):
     def step(
         self, t: float, q_a: np.ndarray, qd_a: np.ndarray, ref: ReferenceSample | None
     ) -> np.ndarray:
-        """Eq. 61 at the measured ``(q_a, qd_a)``."""
+        """Eq. 61 at the measured ``(q_a, qd_a)``.
+
+        Args:
+            t: Time [s]; not read (the reference carries the time).
+            q_a: Measured actuated coordinates (n_a,) [rad or m].
+            qd_a: Measured actuated rates (n_a,) [rad/s or m/s].
+            ref: The reference at ``t``; required.
+        """
         e_star, e_star_dot, qdd_r = self.coupled_errors(q_a, qd_a, ref)
         return self.torque(q_a, qd_a, qdd_r + self.Kv * e_star_dot + self.Kp * e_star)
 

@@ -1,8 +1,9 @@
 r"""Every solution of the direct and inverse kinematic problems (assembly and working modes).
 
-:meth:`ParallelRobot.assembly_modes` lists every real configuration of the
-closed chain at given actuated joints, :meth:`ParallelRobot.working_modes`
-every configuration at a given task pose. Both go through the same steps:
+:meth:`planar_pm.ParallelRobot.assembly_modes` lists every real
+configuration of the closed chain at given actuated joints,
+:meth:`planar_pm.ParallelRobot.working_modes` every configuration at a given
+task pose. Both go through the same steps:
 
 1. *candidates*: the kind's exact method when it has one (a polynomial for
    the 3-RRR and 3-RPR, circle intersections for the five-bar, every branch
@@ -68,7 +69,11 @@ _TWO_PI = 2.0 * math.pi
 class ContinuumError(Exception):
     """Raised by a kind's candidates where the solutions form a continuum (internal).
 
-    :func:`finish` turns it into :attr:`Solutions.continuum`.
+    :func:`finish` turns it into :attr:`planar_pm.Solutions.continuum`.
+
+    Args:
+        given: The actuated coordinates or task pose asked for.
+        why: Where and why the solutions form a continuum (the message).
     """
 
     def __init__(self, given: np.ndarray, why: str) -> None:
@@ -81,17 +86,17 @@ class KinematicSolution:
     """One configuration of the closed chain: an assembly mode or a working mode.
 
     Attributes:
-        q: Full configuration (nq,), Pinocchio order, loops closed.
-        q_a: Actuated coordinates (n_a,).
-        X: Task pose (task_dim,), empty without a task frame.
+        q: Full configuration (nq,), Pinocchio order, loops closed [rad or m].
+        q_a: Actuated coordinates (n_a,) [rad or m].
+        X: Task pose (task_dim,) [m, rad], empty without a task frame.
         working_mode: The kind's working-mode label (3-RRR: elbow branch per
             leg, +1 the paper's eq. 5; five-bar: +1 elbow out, -1 in; 3-RPR:
             one branch, ``(1, 1, 1)``); 0 for a leg at its serial
             singularity; ``()`` for a robot without a kind.
         assembly_mode: The assembly label: sign of the parallel determinant
-            (:func:`parallel_determinant`) for 3-DOF robots and robots from
-            files; the five-bar's own ``+1`` (``E`` left of ``B1 -> B2``) or
-            ``-1``; 0 at a parallel singularity.
+            (:func:`planar_pm.core.analysis.parallel_determinant`) for 3-DOF
+            robots and robots from files; the five-bar's own ``+1`` (``E``
+            left of ``B1 -> B2``) or ``-1``; 0 at a parallel singularity.
         parallel: Parallel (Type 2) margin, :class:`planar_pm.SingularityMargins`.
         serial: Serial (Type 1) margin, or ``None`` without a task frame.
         multiplicity: 1, or 2 (or more) where modes merge at a singularity.
@@ -121,7 +126,7 @@ class Solutions:
     Iterate over it, index it, or take the stacked arrays.
 
     Attributes:
-        solutions: The :class:`KinematicSolution` s.
+        solutions: The solutions (:class:`planar_pm.KinematicSolution`), sorted.
         problem: ``"assembly"`` (given ``q_a``) or ``"working"`` (given ``X``).
         method: How the candidates were found: ``"polynomial"``,
             ``"closed form"`` or ``"multi-start"`` (probabilistic: more
@@ -302,10 +307,22 @@ def _wrap_revolute(robot: ParallelRobot, q: np.ndarray, keep: np.ndarray | None 
 def polish_assembly(
     robot: ParallelRobot, qa: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 60
 ) -> tuple[np.ndarray, float]:
-    """Newton on the kept closure rows over the dependent coordinates (see :func:`_damped_newton`).
+    """Newton on the kept closure rows over the dependent coordinates, ``q_a`` fixed.
+
+    Damped (Levenberg-Marquardt) steps by the private ``_damped_newton``, so
+    that a double root at a parallel singularity still converges.
+
+    Args:
+        robot: The robot.
+        qa: Actuated coordinates (n_a,) [rad or m], kept fixed.
+        q: Start configuration (nq,), Pinocchio order (its actuated entries
+            are replaced by ``qa``; not modified).
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
+        max_iter: Iteration limit.
 
     Returns:
-        The configuration and the max-norm of every closure row there.
+        The configuration (nq,) and the max-norm of every closure row there
+        [m, rad].
     """
     model, d, closure = robot.model, data.pin, robot.closure
 
@@ -323,7 +340,23 @@ def polish_assembly(
 def polish_working(
     robot: ParallelRobot, X: np.ndarray, q: np.ndarray, data: RobotData, max_iter: int = 60
 ) -> tuple[np.ndarray, float]:
-    """Newton on ``[closure; task(q) - X]`` over all coordinates (see :func:`_damped_newton`)."""
+    """Newton on ``[closure; task(q) - X]`` over all coordinates.
+
+    Damped (Levenberg-Marquardt) steps by the private ``_damped_newton``, so
+    that a double root at a serial singularity still converges; ``phi``
+    errors are wrapped to ``[-pi, pi)``.
+
+    Args:
+        robot: The robot (with a task frame).
+        X: Task pose (task_dim,) [m, rad].
+        q: Start configuration (nq,), Pinocchio order (not modified).
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
+        max_iter: Iteration limit.
+
+    Returns:
+        The configuration (nq,) and the max-norm of every closure row and
+        task error there [m, rad].
+    """
     model, d, closure = robot.model, data.pin, robot.closure
     phi = [k for k, cn in enumerate(robot.task_coordinates) if cn == "phi"]
 
@@ -387,13 +420,24 @@ def parallel_determinant(robot: ParallelRobot, q: np.ndarray, data: RobotData) -
     Zero exactly at a parallel (Type 2) singularity; its sign labels the
     assembly modes of 3-DOF robots (it changes where the chain crosses
     such a singularity). Maps trace its zero contour.
+
+    Args:
+        robot: The robot.
+        q: Full configuration (nq,), Pinocchio order [rad or m].
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
     """
     G = robot.closure.jacobian(data.pin, q)
     return float(_unit_det(G[:, robot.dependent_index][None])[0])
 
 
 def serial_determinant(robot: ParallelRobot, q: np.ndarray, data: RobotData) -> float:
-    """``det [G; J_X]``, unit-norm columns, in [-1, 1]: 0 at a serial (Type 1) singularity."""
+    """``det [G; J_X]``, unit-norm columns, in [-1, 1]: 0 at a serial (Type 1) singularity.
+
+    Args:
+        robot: The robot (with a task frame).
+        q: Full configuration (nq,), Pinocchio order [rad or m].
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
+    """
     G = robot.closure.jacobian(data.pin, q)
     J = np.vstack((G, robot._task_jacobian_from_data(data.pin)))
     return float(_unit_det(J[None])[0])
@@ -422,7 +466,19 @@ def finish(
     Solutions outside the URDF's position limits are dropped
     (:func:`planar_pm.core.maps.within_limits`: the 3-RPR's strokes). A
     singular solution through which a curve of solutions passes (a
-    continuum) is not listed; :attr:`Solutions.continuum` says where.
+    continuum) is not listed; :attr:`planar_pm.Solutions.continuum` says where.
+
+    Args:
+        robot: The robot.
+        candidates: Candidate full configurations (nq,) each, Pinocchio
+            order; non-finite ones are skipped.
+        given: The actuated coordinates (n_a,) (``problem="assembly"``) or
+            the task pose (task_dim,) (``"working"``).
+        problem: ``"assembly"`` or ``"working"``.
+        method: How the candidates were found, recorded in the result:
+            ``"multi-start"`` (multiplicities from the singularity margin) or
+            an exact method's name (multiplicities from the merges).
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
     """
     from planar_pm.core.maps import within_limits
 
@@ -561,11 +617,25 @@ def batched_newton(
 
     Unknowns ``unknowns`` (indices into ``q``), equations the kept closure
     rows (and ``task(q) - X`` rows when ``X`` (N, task_dim) is given), each
-    step scaled down to at most 0.5 (rad or m) per coordinate.
+    step scaled down to at most 0.5 (rad or m) per coordinate. A row whose
+    iterate turns non-finite restarts from zero.
+
+    Args:
+        robot: The robot (3d loops only, see :func:`planar_chain`).
+        chain: Its batched kinematics (:func:`planar_chain`).
+        Q: Start configurations (N, nq), Pinocchio order (not modified).
+        unknowns: Indices into ``q`` of the coordinates solved for.
+        X: Task poses (N, task_dim) [m, rad] to reach, or ``None`` for the
+            closure rows only.
+        iterations: Iteration count: at most ``iterations + 1`` evaluations
+            of the residual, each followed by a step of the rows not yet
+            converged.
 
     Returns:
-        The last iterates (N, nq) and their residual max-norm (N,); NaN
-        where a solve failed.
+        The last iterates (N, nq) and the residual max-norm (N,) [m, rad]
+        of each row at the last evaluation (before its last step, for rows
+        that did not converge below 1e-14); NaN for a row that turned
+        non-finite in the last step.
     """
     Q = Q.copy()
     res = np.full(Q.shape[0], np.inf)
@@ -643,7 +713,13 @@ def _closure_rows(
 
 
 def planar_chain(robot: ParallelRobot) -> PlanarChain | None:
-    """The robot's batched planar kinematics, or ``None`` (not planar, or a 6d loop)."""
+    """The robot's batched planar kinematics, or ``None`` (not planar, or a 6d loop).
+
+    Made once and cached on the robot.
+
+    Args:
+        robot: The robot.
+    """
     cached = getattr(robot, "_planar_chain", False)
     if cached is not False:
         return cached if isinstance(cached, PlanarChain) else None
@@ -660,7 +736,21 @@ def planar_chain(robot: ParallelRobot) -> PlanarChain | None:
 def multistart_assembly(
     robot: ParallelRobot, qa: np.ndarray, starts: int, seed: int, data: RobotData
 ) -> list[np.ndarray]:
-    """Converged configurations of Newton's method from ``starts`` random starts at ``qa``."""
+    """Converged configurations of Newton's method from ``starts`` random starts at ``qa``.
+
+    The dependent coordinates are drawn uniformly (revolute in ``[-pi, pi]``,
+    prismatic within their position limits, else within twice the chain's
+    size), the first start is the home configuration; batched
+    (:func:`batched_newton`) for planar chains, else one Pinocchio Newton per
+    start. Kept: residual <= 1e-9 [m, rad].
+
+    Args:
+        robot: The robot.
+        qa: Actuated coordinates (n_a,) [rad or m].
+        starts: Number of starts.
+        seed: Seed of the random starts.
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
+    """
     rng = np.random.default_rng(seed)
     iu = robot.dependent_index
     lo, hi = _dependent_ranges(robot, iu)
@@ -684,7 +774,18 @@ def multistart_assembly(
 def multistart_working(
     robot: ParallelRobot, X: np.ndarray, starts: int, seed: int, data: RobotData
 ) -> list[np.ndarray]:
-    """Converged configurations of Newton's method on ``[closure; task - X]`` from random starts."""
+    """Converged configurations of Newton's method on ``[closure; task - X]`` from random starts.
+
+    Every coordinate is drawn as in :func:`multistart_assembly`, the first
+    start is the home configuration. Kept: residual <= 1e-9 [m, rad].
+
+    Args:
+        robot: The robot (with a task frame).
+        X: Task pose (task_dim,) [m, rad].
+        starts: Number of starts.
+        seed: Seed of the random starts.
+        data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
+    """
     rng = np.random.default_rng(seed)
     idx = np.arange(robot.nv)
     lo, hi = _dependent_ranges(robot, idx)
@@ -703,5 +804,14 @@ def multistart_working(
 
 
 def leg_branches(n_legs: int, branches: tuple[int, ...] = (1, -1)) -> list[tuple[int, ...]]:
-    """Every working-mode label of ``n_legs`` legs with ``branches`` each."""
+    """Every working-mode label of ``n_legs`` legs with ``branches`` each.
+
+    Args:
+        n_legs: Number of legs.
+        branches: The labels of one leg's branches.
+
+    Returns:
+        The labels, one tuple of ``n_legs`` branches each, in
+        ``itertools.product`` order.
+    """
     return list(itertools.product(branches, repeat=n_legs))

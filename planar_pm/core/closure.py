@@ -47,7 +47,7 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 _getrf = lapack.dgetrf
 _getrs = lapack.dgetrs
 
-#: Smallest ``|U_kk| / max |U_kk|`` of the LU factors of ``G_u`` accepted: below
+#: Smallest ``|U_kk| / max |U_kk|`` of the LU factors of ``G_u`` accepted; below
 #: it the robot is (numerically) at a parallel singularity, where ``W`` does
 #: not exist.
 LU_PIVOT_RATIO = 1e-10
@@ -61,7 +61,8 @@ class LoopFrames:
     """A loop resolved against the model: frame ids and the rows it keeps.
 
     Attributes:
-        a, b: Frame ids of the two frames.
+        a: Frame id (in ``model.frames``) of the loop's first frame.
+        b: Frame id of its second frame.
         type: ``"3d"`` or ``"6d"``.
         rows: Rows of this loop's constraint that are kept (in 0..2 or 0..5).
     """
@@ -73,9 +74,14 @@ class LoopFrames:
 
 
 def full_jacobian(model: pin.Model, data: pin.Data, loops: list[LoopFrames]) -> np.ndarray:
-    """All rows (3 per 3d loop, 6 per 6d loop) of the constraint Jacobian.
+    """All rows (3 per 3d loop, 6 per 6d loop) of the constraint Jacobian (rows, nv).
 
     Needs ``computeJointJacobians`` and ``updateFramePlacements`` done on ``data``.
+
+    Args:
+        model: Pinocchio model of the open chain.
+        data: Its ``pin.Data``.
+        loops: The loops resolved against the model (:class:`LoopFrames`).
     """
     blocks = []
     for lf in loops:
@@ -97,7 +103,12 @@ def _jacobian_6d(model: pin.Model, data: pin.Data, lf: LoopFrames) -> np.ndarray
 
 
 def full_residual(data: pin.Data, loops: list[LoopFrames]) -> np.ndarray:
-    """All rows of the closure residual; needs frame placements on ``data``."""
+    """All rows of the closure residual [m, rad]; needs frame placements on ``data``.
+
+    Args:
+        data: The model's ``pin.Data``.
+        loops: The loops resolved against the model (:class:`LoopFrames`).
+    """
     out = []
     for lf in loops:
         oMa, oMb = data.oMf[lf.a], data.oMf[lf.b]
@@ -118,9 +129,18 @@ def dependent_rank(
 ) -> tuple[int, list[int]]:
     """The largest rank of ``G_u`` (kept rows, dependent columns) at random configurations.
 
+    Args:
+        model: Pinocchio model of the open chain.
+        loops: The loops resolved against the model (:class:`LoopFrames`).
+        rows: The rows each loop keeps (from :func:`independent_rows`).
+        dependent: The dependent ``v`` indices (the columns of ``G_u``).
+        seed: Seed of the random configurations (uniform in ``[-1, 1]`` per
+            coordinate).
+        samples: Number of random configurations.
+
     Returns:
-        ``(rank, columns)``: the rank, and the dependent ``v`` indices whose
-        column of ``G`` vanished at every sample (joints in no loop).
+        The rank, and the list of the dependent ``v`` indices whose column
+        of ``G`` vanished at every sample (joints in no loop), as a pair.
     """
     data = model.createData()
     rng = np.random.default_rng(seed)
@@ -154,8 +174,16 @@ def independent_rows(
     the closure manifold is the one on it; a spatial mechanism whose rank
     drops on the manifold (a spherical linkage) is beyond this toolkit.
 
+    Args:
+        model: Pinocchio model of the open chain.
+        loops: The loops resolved against the model (:class:`LoopFrames`;
+            their ``rows`` are not read).
+        seed: Seed of the random configurations.
+        samples: Number of random configurations.
+
     Returns:
-        ``(rows per loop, rank)``.
+        The rows each loop keeps (a tuple of row indices per loop) and the
+        rank, as a pair.
     """
     data = model.createData()
     rng = np.random.default_rng(seed)
@@ -185,6 +213,10 @@ def independent_rows(
 
 class Closure:
     """Residual, Jacobian and drift of the independent closure rows.
+
+    The ``data`` argument of every method is a ``pin.Data`` of ``model`` (the
+    ``pin`` of a :class:`planar_pm.RobotData`), on which the method runs
+    Pinocchio's algorithms.
 
     Args:
         model: Pinocchio model of the open chain.
@@ -228,8 +260,12 @@ class Closure:
     def jacobian(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
         """``G`` (rank, nv): the independent rows, at ``q``.
 
-        Runs ``computeJointJacobians`` (which also places the joints) and
-        ``updateFramePlacements`` on ``data``.
+        Runs ``computeJointJacobians`` (which also places the joints) and,
+        with a 6d loop, ``updateFramePlacements`` on ``data``.
+
+        Args:
+            data: The model's ``pin.Data``.
+            q: Full configuration (nq,), Pinocchio order [rad or m].
         """
         model = self.model
         pin.computeJointJacobians(model, data, q)
@@ -252,6 +288,12 @@ class Closure:
 
         Exact for 3d loops everywhere, for 6d loops on the constraint manifold
         (``v`` consistent with the closure), where it is used.
+
+        Args:
+            data: The model's ``pin.Data``.
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            v: Full velocity (nv,) [rad/s or m/s].
+            a: Full acceleration (nv,) [rad/s^2 or m/s^2], or ``None`` (zero).
         """
         model = self.model
         pin.forwardKinematics(model, data, q, v, self._zero if a is None else a)
@@ -271,12 +313,21 @@ class Closure:
         return out
 
     def residual(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
-        """All rows of the closure residual (nothing removed) at ``q``."""
+        """All rows of the closure residual (nothing removed) at ``q`` [m, rad].
+
+        Args:
+            data: The model's ``pin.Data`` (its frame placements are updated).
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+        """
         pin.framesForwardKinematics(self.model, data, q)
         return full_residual(data, self.loops)
 
     def residual_from_data(self, data: pin.Data) -> np.ndarray:
-        """All rows of the closure residual; needs frame placements on ``data``."""
+        """All rows of the closure residual [m, rad]; needs frame placements on ``data``.
+
+        Args:
+            data: The model's ``pin.Data``, its frame placements up to date.
+        """
         return full_residual(data, self.loops)
 
     def jacobian_rate_times(
@@ -289,6 +340,12 @@ class Closure:
         ``H(v, v)`` of the constraint's Hessian: ``Gdot(v) w = H(v, w) =
         (drift(v + w) - drift(v - w)) / 4``, exact for ``v``, ``w`` tangent to the
         constraint manifold.
+
+        Args:
+            data: The model's ``pin.Data``.
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            v: Full velocity (nv,) [rad/s or m/s], tangent to the manifold.
+            W: Matrix (nv, k) whose columns ``w`` satisfy ``G w = 0``.
         """
         model = self.model
         if all(lf.type == "3d" for lf in self.loops):
@@ -303,7 +360,11 @@ class Closure:
         return np.column_stack(cols) if cols else np.zeros((self.rank, 0))
 
     def selected_residual(self, data: pin.Data) -> np.ndarray:
-        """The independent rows of the residual; needs frame placements on ``data``."""
+        """The independent rows (rank,) of the residual [m, rad], from the frame placements.
+
+        Args:
+            data: The model's ``pin.Data``, its frame placements up to date.
+        """
         out = np.empty(self.rank)
         oMf = data.oMf
         for fa, fb, i0, i1, sel in self._plan3:
@@ -313,7 +374,16 @@ class Closure:
         return out
 
     def factor(self, G: np.ndarray) -> Factor:
-        """LU factors of ``G_u``; raises at a parallel singularity."""
+        """LU factors of ``G_u`` (and ``G_a`` kept beside them).
+
+        Args:
+            G: The independent closure rows (rank, nv) at a configuration
+                (:meth:`jacobian`).
+
+        Raises:
+            SingularConfigurationError: At a parallel singularity (a pivot
+                ratio below :data:`LU_PIVOT_RATIO`).
+        """
         lu, piv, info = _getrf(G.take(self.dependent, axis=1), overwrite_a=1)
         d = [abs(x) for x in lu.diagonal().tolist()]
         top = max(d) if d else 1.0
@@ -324,7 +394,15 @@ class Closure:
 
 
 class Factor:
-    """``G_u = P L U`` and ``G_a`` at one configuration, with the solves on them."""
+    """``G_u = P L U`` and ``G_a`` at one configuration, with the solves on them.
+
+    Made by :meth:`Closure.factor`.
+
+    Args:
+        lu: LAPACK ``dgetrf``'s packed ``L`` and ``U`` of ``G_u`` (n_u, n_u).
+        piv: Its pivot indices (n_u,).
+        Ga: The actuated columns ``G_a`` (n_u, n_a).
+    """
 
     __slots__ = ("lu", "piv", "Ga")
 
@@ -336,8 +414,11 @@ class Factor:
 
         A matrix is solved column by column: OpenBLAS's ``dgetrs`` with
         several right-hand sides splits them over threads whatever their
-        size, and on a loaded machine one such call was measured at 8 ms
-        against 1 us per column (``benchmarks/README.md``).
+        size, which on a loaded machine costs far more than one call per
+        column (measurements in ``benchmarks/README.md``).
+
+        Args:
+            rhs: Right-hand side (n_u,) or (n_u, k).
         """
         if rhs.shape[0] == 0:
             return rhs.copy()
@@ -349,13 +430,21 @@ class Factor:
         return out
 
     def solve_transposed(self, rhs: np.ndarray) -> np.ndarray:
-        """``G_u^-T rhs`` for rhs (n_u,)."""
+        """``G_u^-T rhs`` for rhs (n_u,).
+
+        Args:
+            rhs: Right-hand side (n_u,).
+        """
         if rhs.shape[0] == 0:
             return rhs.copy()
         return _getrs(self.lu, self.piv, rhs, trans=1)[0]
 
     def dependent_velocity(self, qd_a: np.ndarray) -> np.ndarray:
-        """``u_dot = -G_u^-1 G_a qd_a`` (n_u,)."""
+        """``u_dot = -G_u^-1 G_a qd_a`` (n_u,), the dependent rates [rad/s or m/s].
+
+        Args:
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+        """
         return self.solve(-(self.Ga @ qd_a))
 
     def W_dependent(self) -> np.ndarray:

@@ -6,7 +6,7 @@ library of the installed ``pin`` wheel. For every robot the generic core
 loads (``3d`` and ``6d`` loops) it implements assembly by Newton on the
 kept closure rows, the projected inverse dynamics (paper eqs. 18-27: the
 controllers' one call per step), forward dynamics, the matrices of
-:meth:`planar_pm.core.State.dynamics`, batched inverse and forward dynamics
+:meth:`planar_pm.State.dynamics`, batched inverse and forward dynamics
 over N states on every core; the plant's RK4 step over
 ``constraintDynamics`` (:class:`planar_pm.Plant`); and
 :func:`planar_pm.simulate`'s fixed-step loop around the Python controller.
@@ -23,7 +23,7 @@ The Python path runs instead:
   C++ objects would not match): one warning naming both versions;
 * when ``PLANAR_PM_BACKEND=python`` is set (no warning): the reference, for
   comparisons; ``data.compiled = False`` does it for one
-  :class:`planar_pm.core.RobotData`;
+  :class:`planar_pm.RobotData`;
 * when the compiled Newton method does not converge, or an input is bad
   (the Python path then raises the library's error with every detail);
 * for a kind with its own forward kinematics, when ``q_guess`` is far from
@@ -36,7 +36,7 @@ The Python path runs instead:
 :data:`BACKEND` says which (``"compiled"`` or ``"python"``) and
 :data:`REASON` why; ``planar-pm info`` and the benchmarks print both.
 
-One compiled chain per :class:`planar_pm.core.RobotData`, one user at a
+One compiled chain per :class:`planar_pm.RobotData`, one user at a
 time: a batch releases the GIL, and another thread calling with the same
 data meanwhile gets :class:`planar_pm.InvalidInputError` (give each thread
 its own ``robot.create_data()``, as for the Python path).
@@ -153,7 +153,14 @@ def _extent(robot: Any) -> float:
 
 
 def busy(data: Any) -> Exception:
-    """The library's error for a :class:`planar_pm.core.RobotData` used by two threads at once."""
+    """The library's error for a :class:`planar_pm.RobotData` used by two threads at once.
+
+    Args:
+        data: The :class:`planar_pm.RobotData` in use (named in the error).
+
+    Returns:
+        The :class:`planar_pm.InvalidInputError` to raise.
+    """
     from planar_pm.errors import InvalidInputError
 
     return InvalidInputError(
@@ -176,6 +183,9 @@ def planar_spec(robot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     the normal), per loop the two frames (joint, 2-D offset), the in-plane
     gravity and the loops' constant height differences. ``None`` for a
     chain that is not planar, a ``6d`` loop, or a kept ``z`` row.
+
+    Args:
+        robot: A :class:`planar_pm.ParallelRobot`.
     """
     from planar_pm.core import analysis
     from planar_pm.core.planar import _planar_placement
@@ -225,7 +235,28 @@ def plant_stepper(
     friction: list[tuple[float, float, float]],
     disturbance: tuple[int, float, list[float]],
 ) -> Any:
-    """A compiled RK4 step of a plant (:class:`planar_pm.Plant`), or ``None`` (Python path)."""
+    """A compiled RK4 step of a plant (:class:`planar_pm.Plant`), or ``None`` (Python path).
+
+    The plant's constrained dynamics (``constraintDynamics``, as
+    :class:`planar_pm.ConstrainedDynamics`) with its friction and
+    disturbance, in C++.
+
+    Args:
+        model: The plant's ``pin.Model`` (the open chain).
+        loops: Per loop ``(is_6d, joint1, placement1, joint2, placement2)``:
+            whether it is a ``6d`` loop, and each frame's parent joint id
+            and placement in it (4 x 4 homogeneous matrix).
+        baumgarte: ``(Kp, Kd)`` drift stabilisation of the constraints
+            [1/s^2, 1/s].
+        prox: ``(accuracy, mu, max_iter)`` of the proximal solver.
+        active: Pinocchio ``v`` indices of the actuated joints, in ``q_a``
+            order.
+        friction: ``(coulomb, viscous, smoothing)`` per actuated joint, the
+            :class:`planar_pm.Friction` laws.
+        disturbance: ``(kind, t0, torque)``: ``kind`` 0 for none, 1 for a
+            constant effort, 2 for one switched on at ``t0`` [s]; ``torque``
+            the effort at each actuated joint (n_a,) [N m or N].
+    """
     if _module is None:
         return None
     kind, t0, torque = disturbance

@@ -66,7 +66,14 @@ class ConstrainedDynamics:
         self.prox = pin.ProximalSettings(accuracy, mu, max_iter)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """``qdd`` (nv,) for ``q``, ``v``, ``tau`` in Pinocchio's order (a new array)."""
+        """``qdd`` (nv,) for ``q``, ``v``, ``tau`` in Pinocchio's order (a new array).
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            v: Full velocity (nv,) [rad/s or m/s].
+            tau: Joint efforts (nv,) [N m or N] (zero at the passive joints
+                for an actuated robot).
+        """
         # constraintDynamics returns a view of data.ddq, overwritten by the next
         # call: copy, or e.g. every RK4 stage would see the last one's result.
         return pin.constraintDynamics(
@@ -74,11 +81,16 @@ class ConstrainedDynamics:
         ).copy()
 
     def active(self, q: np.ndarray, qd: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
-        """``qdd`` for a state and actuated efforts ``tau_a`` (n_a,).
+        """``qdd`` (nv,) for a state and actuated efforts ``tau_a`` (n_a,).
 
         For the 3-RRR :class:`planar_pm.Robot` the state and the result are in
         the paper's order ``[q_a, q_p, X]`` (as before the generic core); for
         any other robot in Pinocchio's order.
+
+        Args:
+            q: Full configuration (nq,) [rad or m], in that order.
+            qd: Full velocity (nv,) [rad/s or m/s], in that order.
+            tau_a: Actuated efforts (n_a,) [N m or N].
         """
         from planar_pm._checks import as_vector
 

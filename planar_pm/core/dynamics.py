@@ -1,9 +1,9 @@
 r"""Active-joint dynamics of the closed chain: the result object.
 
-The computation lives in the generic core (:class:`planar_pm.core.State`:
+The computation lives in the generic core (:class:`planar_pm.State`:
 ``W``, ``Wdot``, ``M_a``, ``C_a``, ``g_a``, inverse and forward dynamics);
 this module holds what :meth:`planar_pm.Robot.active_dynamics` and
-:meth:`planar_pm.core.State.dynamics` return. The model is the paper's eq.
+:meth:`planar_pm.State.dynamics` return. The model is the paper's eq.
 27, with gravity,
 
 .. math::
@@ -38,7 +38,7 @@ class ActiveDynamics:
     Attributes:
         q: Open-chain configuration (nq,), loop closed: the 3-RRR's
             :meth:`planar_pm.Robot.active_dynamics` gives the paper order
-            ``[q_a, q_p, X]``, :meth:`planar_pm.core.State.dynamics` Pinocchio's.
+            ``[q_a, q_p, X]``, :meth:`planar_pm.State.dynamics` Pinocchio's.
         qd: Open-chain velocity ``W qd_a`` (nv,), same order.
         qd_a: Active joint rates (n_a,) [rad/s or m/s].
         W: ``dq/dq_a`` (nv, n_a), eq. 19 (corrected) for the 3-RRR.
@@ -62,10 +62,20 @@ class ActiveDynamics:
 
     @classmethod
     def of(cls, state: State, index: np.ndarray | None = None) -> ActiveDynamics:
-        """The dynamics at a :class:`planar_pm.core.State`; ``index`` reorders rows.
+        """The dynamics at a :class:`planar_pm.State`; ``index`` reorders rows.
 
         ``index[k]`` is the Pinocchio index of output coordinate ``k`` (the
         3-RRR's :attr:`planar_pm.Robot.pinocchio_index` for the paper order).
+
+        Args:
+            state: The state, with its velocity (built with ``qd_a``).
+            index: Output order (nv,) of ``q``, ``qd``, the rows of ``W`` and
+                ``Wdot`` and both axes of ``M_o`` and ``C_o``; ``None``:
+                Pinocchio's.
+
+        Raises:
+            InvalidInputError: ``state`` has no velocity, or its data is in
+                use by another thread.
         """
         r = state.robot
         idx = np.arange(r.nv) if index is None else np.asarray(index)
@@ -150,7 +160,7 @@ class ActiveDynamics:
 
     @property
     def bias(self) -> np.ndarray:
-        """``C_a qd_a`` (n_a,): Coriolis and centrifugal efforts."""
+        """Coriolis and centrifugal efforts ``C_a qd_a`` (n_a,) [N m or N]."""
         return self.C @ self.qd_a
 
     @property
@@ -169,6 +179,10 @@ class ActiveDynamics:
         return 0.5 * float(self.qd_a @ self.M @ self.qd_a)
 
     def torque(self, qdd_a: np.ndarray) -> np.ndarray:
-        """``M_a qdd_a + C_a qd_a + g_a`` (n_a,) (frictionless eq. 27 with gravity)."""
+        """``M_a qdd_a + C_a qd_a + g_a`` (n_a,) [N m or N] (frictionless eq. 27 with gravity).
+
+        Args:
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
+        """
         tau = self.M @ np.asarray(qdd_a, dtype=float) + self.bias
         return tau if self.g is None else tau + self.g

@@ -26,8 +26,8 @@ sits under one extra key that it ignores::
                                    # a start for Newton's methods (robots
                                    # with no closed form), default all zero
 
-:class:`LoopDeclaration` is the parsed, validated, immutable form;
-:meth:`LoopDeclaration.to_yaml` writes it back.
+:class:`planar_pm.LoopDeclaration` is the parsed, validated, immutable
+form; :meth:`planar_pm.LoopDeclaration.to_yaml` writes it back.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import yaml
 
 from planar_pm.errors import MechanismError
 
-#: Loop types: ``3d`` point coincidence, ``6d`` frame coincidence.
+#: The loop types, ``3d`` (point coincidence) and ``6d`` (frame coincidence).
 LOOP_TYPES = ("3d", "6d")
 _YAML11_WORDS = {"y", "n", "yes", "no", "on", "off", "true", "false", "null", "~"}
 
@@ -136,6 +136,9 @@ class LoopDeclaration:
     def from_yaml(cls, path: str | Path) -> LoopDeclaration:
         """Read a loop file.
 
+        Args:
+            path: Path of the loop file (YAML, see :mod:`planar_pm.core.loops`).
+
         Raises:
             MechanismError: Missing or unreadable file, or malformed content.
         """
@@ -149,6 +152,11 @@ class LoopDeclaration:
     @classmethod
     def from_yaml_text(cls, text: str, source: str = "<memory>") -> LoopDeclaration:
         """Parse the text of a loop file (see the module docstring).
+
+        Args:
+            text: The loop file's text (YAML).
+            source: Where the text comes from, for the messages (recorded as
+                :attr:`source`).
 
         Raises:
             MechanismError: Not YAML, or keys of the wrong shape.
@@ -167,7 +175,18 @@ class LoopDeclaration:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "<memory>") -> LoopDeclaration:
-        """Build from the parsed mapping of a loop file."""
+        """Build from the parsed mapping of a loop file.
+
+        Args:
+            data: The mapping (``closed_loop``, ``type``, ``name_mot`` and the
+                optional ``planar_pm`` block), as ``yaml.safe_load`` gives it.
+            source: Where the mapping comes from, for the messages (recorded
+                as :attr:`source`).
+
+        Raises:
+            MechanismError: A key of the wrong shape, an unknown
+                ``planar_pm`` key, or a declaration that does not validate.
+        """
         pairs = data.get("closed_loop", [])
         if pairs is None:
             pairs = []

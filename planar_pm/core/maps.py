@@ -15,13 +15,14 @@ Jacobians of :class:`planar_pm.core.planar.PlanarChain`. Per point:
   for the RRR legs the serial locus is the boundary of ``reachable``;
 * ``condition``: the inverse condition number of ``K = d q_a / d(x, y, L
   phi)`` in [0, 1], dimensionally homogeneous with the characteristic
-  length ``L`` (:attr:`ParallelRobot.characteristic_length`, the platform's
-  radius for the shipped kinds; the rows of ``K`` share one unit);
+  length ``L`` (:attr:`planar_pm.ParallelRobot.characteristic_length`, the
+  platform's radius for the shipped kinds; the rows of ``K`` share one unit);
 * ``effort`` (``dynamic=True``): the largest actuator effort for a unit task
-  acceleration at rest, ``sigma_max(K^-T V^T M_o V D^-1)`` [N m or N per
-  m/s^2], ``V = dq/dX`` and ``D = diag(1, 1, L)``; large where the robot is
-  weak. ``M_o`` of a planar chain is ``sum m J_c^T J_c + I_zz J_w^T J_w``
-  over its bodies, batched (checked against CRBA in the tests).
+  acceleration at rest, ``sigma_max(W^T M_o V D^-1)`` [N m or N per m/s^2],
+  ``W = dq/dq_a``, ``V = dq/dX`` and ``D = diag(1, 1, L)`` (at rest and
+  gravity aside, ``tau_a = W^T M_o V Xddot``); large where the robot is weak. ``M_o`` of a
+  planar chain is ``sum m J_c^T J_c + I_zz J_w^T J_w`` over its bodies,
+  batched (checked against CRBA in the tests).
 
 The singularity loci are the zero contours of ``parallel`` and ``serial``
 (contourpy, matplotlib's contouring library), and the *singularity-free
@@ -57,7 +58,8 @@ class WorkspaceMap:
 
     Attributes:
         robot: The robot's name.
-        x, y: Grid axes (nx,), (ny,) [m].
+        x: Grid axis (nx,) [m].
+        y: Grid axis (ny,) [m].
         phi: The orientation [rad], ``None`` for a 2-DOF robot.
         modes: The working mode asked for (``None``: the kind's default).
         reachable: Inverse kinematics has a solution in that mode.
@@ -71,6 +73,8 @@ class WorkspaceMap:
         free: The singularity-free region around home (bool).
         free_radius: Radius of the largest disc about home inside ``free`` [m].
         effort_unit: Unit of ``effort``.
+        extra: Further results by name (none yet:
+            :func:`planar_pm.core.maps.workspace` leaves it empty).
     """
 
     robot: str
@@ -110,6 +114,9 @@ class WorkspaceMap:
         """The singularity locus ``which`` (``"parallel"`` or ``"serial"``): polylines (k, 2) [m].
 
         Zero contours of the determinant inside the reachable set.
+
+        Args:
+            which: ``"parallel"`` or ``"serial"``.
         """
         if which not in ("parallel", "serial"):
             raise InvalidInputError("which", which, "expected 'parallel' or 'serial'")
@@ -120,7 +127,15 @@ class WorkspaceMap:
         return _contour(self.x, self.y, self.reachable.astype(float), 0.5)
 
     def at(self, X: object) -> dict[str, float]:
-        """The maps' values at the grid point nearest to the task pose ``X`` (its x, y)."""
+        """The maps' values at the grid point nearest to the task pose ``X`` (its x, y).
+
+        Args:
+            X: A task pose (x, y, ...) [m, rad]; only ``x`` and ``y`` are read.
+
+        Returns:
+            The grid point's ``x``, ``y`` and its ``reachable``, ``parallel``,
+            ``serial``, ``condition`` (and ``effort``) values, by name.
+        """
         Xv = _float_array("X", X).reshape(-1)
         if Xv.size < 2 or not np.isfinite(Xv[:2]).all():
             raise InvalidInputError("X", X, "expected a task pose (x, y, ...)")
@@ -139,7 +154,15 @@ class WorkspaceMap:
         return out
 
     def save(self, path: str | Path) -> Path:
-        """Write the arrays and settings to an ``.npz`` file."""
+        """Write the arrays and settings to an ``.npz`` file (atomically).
+
+        Args:
+            path: The file to write, exactly (no suffix is added); its folder
+                is created if missing.
+
+        Returns:
+            The path written, as a :class:`pathlib.Path`.
+        """
         p = Path(path)
         arrays = {
             "x": self.x,
@@ -205,6 +228,14 @@ def configurations(
     grid point nearest to the start's pose, each point from a solved
     neighbour (so that the map keeps the start's working mode and shows the
     region connected to it); otherwise every pose from the start.
+
+    Args:
+        robot: The robot.
+        X: Task poses (N, task_dim) [m, rad]; on a ``grid``, row-major
+            (``k = i nx + j`` for row ``i``, column ``j``).
+        modes: Working mode of the kind's closed form, or a start
+            configuration (nq,) (:func:`start_configuration`).
+        grid: ``(ny, nx)`` when ``X`` is a grid, for the continuation.
     """
     Q = robot._ik_batch(X, modes)
     if Q is not None:
@@ -224,7 +255,11 @@ def within_limits(robot: ParallelRobot, Q: np.ndarray) -> np.ndarray:
 
     Prismatic joints always (the 3-RPR's strokes); revolute ones only where
     the limits span less than a turn (wider ones are no limit once angles
-    are wrapped).
+    are wrapped). Limits are met to 1e-12.
+
+    Args:
+        robot: The robot (its ``model``'s position limits).
+        Q: Configurations (N, nq), Pinocchio order [rad or m].
     """
     lo = np.asarray(robot.model.lowerPositionLimit, dtype=float)
     hi = np.asarray(robot.model.upperPositionLimit, dtype=float)
@@ -244,8 +279,13 @@ def start_configuration(robot: ParallelRobot, modes: object) -> np.ndarray:
     """The start of a robot without closed forms: ``modes`` (a q), or the home pose's q.
 
     The home pose's configuration: of its working modes
-    (:meth:`ParallelRobot.working_modes`, inside the position limits), the
-    one nearest to the home configuration (the declaration's, or zero).
+    (:meth:`planar_pm.ParallelRobot.working_modes`, inside the position
+    limits), the one nearest to the home configuration (the declaration's,
+    or zero).
+
+    Args:
+        robot: The robot.
+        modes: A start configuration (nq,), Pinocchio order, or ``None``.
 
     Raises:
         InvalidInputError: ``modes`` is not a configuration (nq,), or the robot
@@ -353,6 +393,16 @@ def measures(
     Returns ``parallel``, ``serial`` (signed unit determinants),
     ``condition`` and, on request, ``effort`` and the margins
     ``parallel_margin``, ``serial_margin`` of :class:`planar_pm.SingularityMargins`.
+
+    Args:
+        robot: The robot (with a task frame).
+        Q: Configurations (N, nq), Pinocchio order, loops closed, all finite.
+        dynamic: Also ``effort`` (N,), the largest effort per unit task
+            acceleration (see the module docstring).
+        margins: Also ``parallel_margin`` and ``serial_margin`` (N,).
+
+    Returns:
+        The measures by name, arrays (N,).
     """
     N = Q.shape[0]
     chain = analysis.planar_chain(robot)
@@ -422,6 +472,11 @@ def default_bounds(robot: ParallelRobot, phi: float | None, modes: object) -> tu
 
     A coarse pass (80 x 80) over the home pose +- twice the mechanism's size,
     then the reachable points' bounding box, padded by 5 %.
+
+    Args:
+        robot: The robot.
+        phi: Orientation [rad] (3-DOF robots), or ``None``.
+        modes: Working mode, as :func:`workspace`.
     """
     size = analysis._chain_size(robot)
     hx, hy = _home(robot, modes)[:2]
@@ -593,7 +648,8 @@ class OrientationWorkspace:
     """Positions reachable over a range of orientations (3-DOF robots).
 
     Attributes:
-        x, y: Grid axes [m].
+        x: Grid axis (nx,) [m].
+        y: Grid axis (ny,) [m].
         phis: The orientations sampled [rad].
         fraction: Share of the sampled orientations reachable at each point.
         total: Reachable at every sampled orientation (the total orientation
@@ -623,6 +679,15 @@ def orientation_workspace(
     The constant-orientation workspace is :func:`workspace` at one ``phi``;
     this gives the *total orientation* workspace (positions reachable with
     every orientation of the range) and the *maximal* one (with some).
+
+    Args:
+        robot: The robot (3-DOF, with ``phi``).
+        phi_range: ``(phi_min, phi_max)`` [rad], ``phi_min <= phi_max``.
+        modes: Working mode, as :func:`workspace`.
+        n_phi: Orientations sampled, >= 1.
+        resolution: Grid points per axis (8 to 4000).
+        bounds: ``(x0, x1, y0, y1)`` [m]; default the union of the
+            :func:`default_bounds` of ``phi_min``, the middle and ``phi_max``.
     """
     if "phi" not in robot.task_coordinates:
         raise InvalidInputError("phi_range", phi_range, f"{robot.name} has no orientation")
@@ -702,7 +767,15 @@ class PathCheck:
         )
 
     def worst(self, which: str) -> tuple[float, float]:
-        """``(smallest margin, its time)`` of ``"parallel"`` or ``"serial"``."""
+        """``(smallest margin, its time)`` of ``"parallel"`` or ``"serial"``.
+
+        Args:
+            which: ``"parallel"`` or ``"serial"``.
+
+        Returns:
+            The smallest margin over the reachable samples and its time [s];
+            NaN, NaN if no sample is reachable.
+        """
         m = getattr(self, which)
         if not np.isfinite(m).any():
             return math.nan, math.nan
@@ -750,7 +823,18 @@ def check_path(
     """Check a task path (N, task_dim) sampled at ``times`` (default 0, 1, ...).
 
     A :class:`planar_pm.Trajectory` may be given with ``times`` (N,): it is
-    sampled there. See :class:`PathCheck`.
+    sampled there. See :class:`planar_pm.PathCheck`.
+
+    Args:
+        robot: The robot (with a task frame).
+        X: Task poses (N, task_dim) [m, rad] (one pose (task_dim,) is a
+            path of one sample), or a :class:`planar_pm.Trajectory`.
+        times: Sample times (N,) [s]; default ``0, 1, ...``; required with a
+            trajectory.
+        modes: Working mode of the kind's closed form, or a start
+            configuration (nq,) (:func:`start_configuration`).
+        threshold: Margin below which a sample is too near a singularity
+            (default :data:`planar_pm.core.robot.SINGULAR_THRESHOLD`).
     """
     from planar_pm.core.robot import SINGULAR_THRESHOLD
 

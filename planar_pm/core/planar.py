@@ -24,9 +24,10 @@ passes :meth:`PlanarChain.of` is served, and the tests check it against
 Pinocchio's frame placements and Jacobians point by point.
 
 Loops: only ``3d`` loops (a revolute cut), whose kept closure rows are ``x``
-and ``y`` of ``p_A - p_B``. A robot with a ``6d`` loop, or a chain that is not
-planar, gets ``None`` from :meth:`PlanarChain.of` and the analysis falls back
-to one Pinocchio call per point.
+and ``y`` of ``p_A - p_B``. A chain that is not planar gets ``None`` from
+:meth:`PlanarChain.of`, a robot with a ``6d`` loop (or a kept ``z`` row) from
+:func:`planar_pm.core.analysis.planar_chain`, and the analysis falls back to
+one Pinocchio call per point.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ class PlanarChain:
 
     Args:
         model: The open chain.
-        joints: Its joints as planar data (from :meth:`of`).
+        joints (list): Its joints as planar data, one per joint in Pinocchio's
+            order (private records, made by :meth:`of`).
     """
 
     def __init__(self, model: pin.Model, joints: list[_Joint]) -> None:
@@ -71,7 +73,13 @@ class PlanarChain:
 
     @classmethod
     def of(cls, model: pin.Model) -> PlanarChain | None:
-        """The planar chain of ``model``, or ``None`` if some joint or placement is not planar."""
+        """The planar chain of ``model``, or ``None`` if some joint or placement is not planar.
+
+        Args:
+            model: Pinocchio model of the open chain; planar when every joint
+                has one coordinate (revolute about the normal, or prismatic in
+                the plane) and every joint and frame placement keeps the plane.
+        """
         joints = []
         q0 = np.zeros(model.nq)
         for j in range(1, model.njoints):
@@ -138,7 +146,14 @@ class PlanarChain:
     def frames(
         self, Q: np.ndarray, frame_ids: list[int], placements: tuple | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Origins (N, k, 2) and yaw angles (N, k) of frames (ids of ``model.frames``)."""
+        """Origins (N, k, 2) [m] and yaw angles (N, k) [rad] of frames (ids of ``model.frames``).
+
+        Args:
+            Q: Configurations (N, nq), Pinocchio order [rad or m].
+            frame_ids: The ``k`` frame ids.
+            placements: The joint placements of ``Q`` if already computed
+                (:meth:`joint_placements`), else ``None``.
+        """
         Rs, ts = self.joint_placements(Q) if placements is None else placements
         N = Q.shape[0]
         pos = np.empty((N, len(frame_ids), 2))
@@ -160,7 +175,18 @@ class PlanarChain:
     def jacobians(
         self, Q: np.ndarray, frame_ids: list[int], placements: tuple | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Frame origins, yaws and Jacobians (N, k, 3, nv), rows ``x, y, yaw`` (LWA)."""
+        """Frame origins, yaws and Jacobians (N, k, 3, nv), rows ``x, y, yaw`` (LWA).
+
+        Args:
+            Q: Configurations (N, nq), Pinocchio order [rad or m].
+            frame_ids: The ``k`` frame ids (of ``model.frames``).
+            placements: The joint placements of ``Q`` if already computed
+                (:meth:`joint_placements`), else ``None``.
+
+        Returns:
+            The origins (N, k, 2) [m], the yaws (N, k) [rad] and the
+            ``LOCAL_WORLD_ALIGNED`` Jacobians (N, k, 3, nv) of the frames.
+        """
         pl = self.joint_placements(Q) if placements is None else placements
         Rs, ts = pl
         pos, yaw = self.frames(Q, frame_ids, pl)
@@ -190,6 +216,9 @@ class PlanarChain:
         For planar motion the kinetic energy of a body is that of its mass at
         the centre of mass plus its inertia about the plane normal, so this
         is the matrix Pinocchio's CRBA gives (the tests compare them).
+
+        Args:
+            Q: Configurations (N, nq), Pinocchio order [rad or m].
         """
         Rs, ts = self.joint_placements(Q)
         N = Q.shape[0]

@@ -1,14 +1,15 @@
 r"""A closed-chain robot: the Pinocchio model of its open chain plus its loops.
 
-:class:`ParallelRobot` is the generic core. It holds the immutable
-mechanism: the ``pin.Model`` of the equivalent open chain (from a URDF), the
-loop declaration (:class:`planar_pm.core.LoopDeclaration`), the actuated and
-dependent index sets, the independent closure rows and the task frame.
-Everything a computation scribbles on lives in a :class:`RobotData` (the
-``pin.Data`` and buffers), one per user: a controller and a plant of the same
-robot never share one. Methods that take ``data=None`` use the robot's own.
+:class:`planar_pm.ParallelRobot` is the generic core. It holds the
+immutable mechanism: the ``pin.Model`` of the equivalent open chain (from a
+URDF), the loop declaration (:class:`planar_pm.LoopDeclaration`), the
+actuated and dependent index sets, the independent closure rows and the task
+frame. Everything a computation scribbles on lives in a
+:class:`planar_pm.RobotData` (the ``pin.Data`` and buffers), one per user: a
+controller and a plant of the same robot never share one. Methods that take
+``data=None`` use the robot's own.
 
-One step of a controller or a plant goes through one :class:`State`: the
+One step of a controller or a plant goes through one :class:`planar_pm.State`: the
 configuration assembled once (forward kinematics), the closure factored once
 (LU of ``G_u``), and from it ``W``, ``Wdot``, ``M_a``, ``C_a``, ``g_a``, the
 inverse and forward dynamics (paper eqs. 14-27, generic):
@@ -25,9 +26,9 @@ function that takes a guess accepts ``guess=`` a task pose or ``q_guess=`` a
 full configuration (the only way for robots with no task frame).
 
 A robot kind (:mod:`planar_pm.robots`) subclasses this class and may supply
-closed-form fast paths (:meth:`ParallelRobot._fk_closed_form`,
-:meth:`ParallelRobot._ik_closed_form`, :meth:`ParallelRobot.joint_motion`)
-and defaults (:attr:`ParallelRobot.defaults`).
+closed-form fast paths (the private hooks ``_fk_closed_form`` and
+``_ik_closed_form``, and :meth:`planar_pm.ParallelRobot.joint_motion`) and
+defaults (:attr:`planar_pm.ParallelRobot.defaults`).
 """
 
 from __future__ import annotations
@@ -71,11 +72,12 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _gesv = lapack.dgesv
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
-#: Default closure tolerance of the Newton solves [m, rad] (max-norm of all rows).
+#: Default closure tolerance of the Newton solves [m, rad], on the max-norm of
+#: the kept closure rows (every row is checked to ``max(FLOOR_TOL, tol)`` at the end).
 FK_TOL = 1e-14
 #: Residual accepted when Newton stalls at the rounding floor [m, rad].
 FLOOR_TOL = 1e-11
-#: Default thresholds of :meth:`ParallelRobot.check_singularity_margins`, for
+#: Default thresholds of :meth:`planar_pm.ParallelRobot.check_singularity_margins`, for
 #: both margins. Calibrated on the 3-RRR: there the serial margin is about 0.6
 #: ``|sin q_p|`` and the parallel one about 0.45 times the 3-RRR's own measure,
 #: so 0.02 sits where the 3-RRR's thresholds (0.05 each) do.
@@ -108,17 +110,25 @@ class KindDefaults:
     """Settings that fit a robot kind: gains, friction, RBF centres, a demo path.
 
     Attributes:
-        Kp, Kv: Computed-torque gains [1/s^2], [1/s].
+        Kp: Computed-torque proportional gain [1/s^2].
+        Kv: Computed-torque derivative gain [1/s].
         sigma: SCTC coupling gain [1/s].
-        mu, eta: ASCTC learning rates.
-        w0: ASCTC initial weights.
+        mu: ASCTC learning rate of the RBF weights (``mu_i`` of eq. 48).
+        eta: ASCTC learning rate of the error compensators (``eta_i`` of eq. 49).
+        w0: ASCTC initial value of every RBF weight.
         rbf_width: RBF width ``m`` of eq. 41, in the actuated coordinates' units.
-        rbf_grid: Centre coordinates of the ``L = len^2`` RBF centres (eq. 41).
-        friction: ``(coulomb, viscous, smoothing)`` per actuated joint [N m or N, ...].
-        start: A start task pose of the demo, or ``None``.
+        rbf_grid: Values of each coordinate of the RBF centres: the centres are
+            all their pairs, ``L = len(rbf_grid)^2`` of them (eq. 41).
+        friction: ``(coulomb, viscous, smoothing)`` of the plant's
+            :class:`planar_pm.Friction`, the same at every actuated joint
+            [N m, N m s/rad, rad/s for revolute joints; N, N s/m, m/s for
+            prismatic ones].
+        start: A start task pose of the demo (task_dim,), or ``None``.
         demo: A task trajectory inside the workspace (an object of
-            :mod:`planar_pm.trajectory`), or ``None``.
+            :mod:`planar_pm.sim.trajectory`), or ``None``.
         demo_duration: Length of the demo run [s].
+        extra: Further settings by name, for a kind's own use (the library
+            reads none).
     """
 
     Kp: float = 50.0
@@ -137,43 +147,52 @@ class KindDefaults:
 
 
 class RobotData:
-    """Per-user scratch of a :class:`ParallelRobot`: ``pin.Data`` and buffers.
+    """Per-user scratch of a :class:`planar_pm.ParallelRobot`: ``pin.Data`` and buffers.
 
-    Never share one between two users (a controller and a plant, two threads).
+    Make one with :meth:`planar_pm.ParallelRobot.create_data`. Never share one
+    between two users (a controller and a plant, two threads).
+
+    Args:
+        model: The robot's ``pin.Model`` (its open chain).
     """
 
     __slots__ = ("pin", "v", "a", "tau", "compiled", "compiled_order", "njoints", "nv")
 
     def __init__(self, model: pin.Model) -> None:
+        #: The ``pin.Data`` of the model, on which every algorithm runs.
         self.pin = model.createData()
         #: The model's joint count, checked by the robot's calls (cheaper than asking ``pin``).
         self.njoints: int = model.njoints
+        #: The model's ``nv``, checked with ``njoints``.
         self.nv: int = model.nv
+        #: Buffers (nv,) of a velocity, an acceleration and an effort, overwritten by
+        #: the calls that use them.
         self.v = np.zeros(model.nv)
         self.a = np.zeros(model.nv)
         self.tau = np.zeros(model.nv)
         #: This user's compiled closed chain (:mod:`planar_pm.core.compiled`),
         #: made on first use; ``False`` for the Python path.
         self.compiled: Any = None
-        #: ``(chain, index)``: the output order set on the compiled chain
-        #: (ActiveDynamics._compiled).
+        #: The compiled chain and the output order last set on it, as a pair
+        #: ``(chain, index)`` (``ActiveDynamics._compiled``).
         self.compiled_order: Any = None
 
 
 class State:
     """The closed chain at one instant, assembled and factored once.
 
-    Build it with :meth:`ParallelRobot.state` (from ``q_a``) or
-    :meth:`ParallelRobot.state_at` (from a full configuration). Everything
-    else is computed on demand from the same factors.
+    Build it with :meth:`planar_pm.ParallelRobot.state` (from ``q_a``) or
+    :meth:`planar_pm.ParallelRobot.state_at` (from a full configuration).
+    Everything else is computed on demand from the same factors.
 
     Attributes:
         robot: The robot.
-        data: The scratch it computes on.
-        q: Full configuration (nq,), Pinocchio order, loops closed.
-        qd_a: Actuated rates (n_a,), or ``None`` for a configuration only.
-        v: Full velocity ``W qd_a`` (nv,), or ``None``.
-        factor: LU factors of ``G_u`` at ``q``.
+        data: The per-user scratch (:class:`planar_pm.RobotData`) it computes on.
+        q: Full configuration (nq,), Pinocchio order, loops closed [rad or m].
+        qd_a: Actuated rates (n_a,) [rad/s or m/s], or ``None``.
+        v: Full velocity ``W qd_a`` (nv,) [rad/s or m/s], or ``None``.
+        factor: LU factors of ``G_u`` at ``q`` (a
+            :class:`planar_pm.core.closure.Factor`).
     """
 
     __slots__ = ("robot", "data", "q", "qd_a", "v", "factor", "_W", "_Wdot", "_M")
@@ -205,17 +224,17 @@ class State:
 
     @property
     def q_a(self) -> np.ndarray:
-        """Actuated coordinates (n_a,)."""
+        """Actuated coordinates (n_a,) [rad or m]."""
         return self.q.take(self.robot.active_index)
 
     @property
     def X(self) -> np.ndarray:
-        """Task pose (robots with a task frame)."""
+        """Task pose (task_dim,) [m, rad] (robots with a task frame)."""
         return self.robot.task_pose(self.q, data=self.data)
 
     @property
     def W(self) -> np.ndarray:
-        """``W = dq/dq_a`` (nv, n_a): ``v = W qd_a`` (eq. 19, generic)."""
+        """``W = dq/dq_a`` (nv, n_a), so that ``v = W qd_a`` (eq. 19, generic)."""
         if self._W is None:
             r = self.robot
             W = np.zeros((r.nv, r.n_active))
@@ -226,7 +245,7 @@ class State:
 
     @property
     def Wdot(self) -> np.ndarray:
-        """``dW/dt`` (nv, n_a) along ``v``: ``G_u Wdot_u = -Gdot W`` column by column.
+        """``dW/dt`` (nv, n_a) along ``v``, from ``G_u Wdot_u = -Gdot W`` column by column.
 
         Column ``j`` of ``Gdot W`` is the closure drift along ``W e_j`` at ``v``
         (``d/dt (G W) = 0``); it comes from Pinocchio's frame Jacobian time
@@ -267,7 +286,7 @@ class State:
 
     @property
     def g(self) -> np.ndarray:
-        """``g_a = W^T g_o`` (n_a,): the holding effort at rest [N m or N]."""
+        """``g_a = W^T g_o`` (n_a,), the holding effort at rest [N m or N]."""
         r = self.robot
         return self.W.T @ pin.computeGeneralizedGravity(r.model, self.data.pin, self.q)
 
@@ -278,6 +297,9 @@ class State:
         drift of a trial ``[qdd_a; 0]`` and ``tau_a = W^T rnea(q, v, qdd)``
         (eqs. 18, 24), ``W^T`` applied as ``tau_oa - G_a^T G_u^-T tau_ou``: the
         one LU factorisation serves every solve.
+
+        Args:
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
         """
         r = self.robot
         qdd = as_vector(qdd_a, r.n_active, "qdd_a")
@@ -295,7 +317,10 @@ class State:
         return self.W.T @ tau
 
     def forward_dynamics(self, tau_a: np.ndarray) -> np.ndarray:
-        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,), frictionless.
+        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,) [rad/s^2 or m/s^2], frictionless.
+
+        Args:
+            tau_a: Actuated efforts (n_a,) [N m or N].
 
         Raises:
             SingularConfigurationError: ``M_a`` numerically singular.
@@ -348,7 +373,7 @@ class ParallelRobot:
 
     Attributes:
         model: The open chain's ``pin.Model``.
-        declaration: The :class:`LoopDeclaration`.
+        declaration: The :class:`planar_pm.LoopDeclaration`.
         n_active: Number of actuated joints.
         active_joints: Their names, in ``q_a`` order.
         active_index: Their Pinocchio ``v`` (and ``q``) indices.
@@ -479,8 +504,17 @@ class ParallelRobot:
     def from_urdf(cls, urdf: str | Path, loops: str | Path | LoopDeclaration) -> ParallelRobot:
         """Load a URDF of the open chain and its loop file (YAML).
 
+        Args:
+            urdf: Path of the URDF file of the equivalent open chain (its
+                meshes are found beside it).
+            loops: Path of the loop file (YAML, see :mod:`planar_pm.core.loops`),
+                or a :class:`planar_pm.LoopDeclaration`.
+
         Raises:
-            UrdfError: The URDF cannot be read by Pinocchio.
+            InvalidInputError: ``urdf`` is not a path, or ``loops`` neither a
+                path nor a declaration.
+            UrdfError: No such file, not a URDF, or Pinocchio cannot build a
+                model from it.
             MechanismError: The loop file is bad or does not fit the model.
         """
         if not isinstance(urdf, (str, Path)):
@@ -508,7 +542,21 @@ class ParallelRobot:
     def from_urdf_text(
         cls, text: str, loops: LoopDeclaration | str, *, name: str | None = None
     ) -> ParallelRobot:
-        """Build from URDF text and a loop declaration (object or YAML text)."""
+        """Build from URDF text and a loop declaration (object or YAML text).
+
+        Args:
+            text: The URDF's text (the equivalent open chain).
+            loops: A :class:`planar_pm.LoopDeclaration`, or the text of a loop
+                file (YAML).
+            name: A name for messages and records (default: the model's name,
+                else ``"robot"``).
+
+        Raises:
+            InvalidInputError: ``text`` is not a string, or ``loops`` neither a
+                declaration nor a string.
+            UrdfError: Not a URDF, or Pinocchio cannot build a model from it.
+            MechanismError: The loop text is bad or does not fit the model.
+        """
         if isinstance(loops, LoopDeclaration):
             decl = loops
         elif isinstance(loops, str):
@@ -574,7 +622,7 @@ class ParallelRobot:
 
     @property
     def home_configuration(self) -> np.ndarray:
-        """Start of Newton's methods (nq,): the declaration's, or zero."""
+        """Start of Newton's methods (nq,) [rad or m], the declaration's or zero."""
         return self._q_home.copy()
 
     def create_data(self) -> RobotData:
@@ -608,20 +656,29 @@ class ParallelRobot:
 
     @property
     def actuated_units(self) -> tuple[str, ...]:
-        """Unit of each actuated coordinate: ``"m"`` (prismatic) or ``"rad"``."""
+        """Unit of each actuated coordinate, ``"m"`` (prismatic) or ``"rad"``."""
         return tuple("m" if p else "rad" for p in self.prismatic)
 
     @property
     def effort_units(self) -> tuple[str, ...]:
-        """Unit of each actuated effort: ``"N"`` (prismatic) or ``"N m"``."""
+        """Unit of each actuated effort, ``"N"`` (prismatic) or ``"N m"``."""
         return tuple("N" if p else "N m" for p in self.prismatic)
 
     def active_coordinates(self, q: np.ndarray) -> np.ndarray:
-        """``q_a`` (n_a,) of a full configuration or velocity (Pinocchio order)."""
+        """``q_a`` (n_a,) of a full configuration or velocity (Pinocchio order).
+
+        Args:
+            q: Full configuration (nq,) [rad or m] or velocity (nv,)
+                [rad/s or m/s], Pinocchio order.
+        """
         return as_vector(q, self.nq, "q").take(self.active_index)
 
     def actuated_vector(self, tau_a: np.ndarray) -> np.ndarray:
-        """A full (nv,) vector with ``tau_a`` at the actuated joints, zero elsewhere."""
+        """A full (nv,) vector with ``tau_a`` at the actuated joints, zero elsewhere.
+
+        Args:
+            tau_a: Actuated values (n_a,), e.g. efforts [N m or N].
+        """
         out = np.zeros(self.nv)
         out[self.active_index] = as_vector(tau_a, self.n_active, "tau_a")
         return out
@@ -664,6 +721,11 @@ class ParallelRobot:
 
         ``x``, ``y``: the task frame's origin in world coordinates [m];
         ``phi``: its rotation about the world z axis, ``atan2(R_10, R_00)`` [rad].
+
+        Args:
+            q: Full configuration (nq,) [rad or m] (loops closed or not).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
         """
         self._need_task()
         d = self._d(data).pin
@@ -689,7 +751,15 @@ class ParallelRobot:
         return J[self._task_rows]
 
     def task_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
-        """``dX/dq`` (task_dim, nv) of the open chain at ``q`` (no closure applied)."""
+        """``dX/dq`` (task_dim, nv) of the open chain at ``q`` (no closure applied).
+
+        Rows of the task frame's ``LOCAL_WORLD_ALIGNED`` Jacobian.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+        """
         self._need_task()
         d = self._d(data).pin
         pin.computeJointJacobians(self.model, d, as_vector(q, self.nq, "q"))
@@ -702,6 +772,11 @@ class ParallelRobot:
 
         3 rows per 3d loop (``p_A - p_B``), 6 per 6d loop (``log6``); zero when
         assembled.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
         """
         d = self._d(data).pin
         return self.closure.residual(d, as_vector(q, self.nq, "q"))
@@ -726,7 +801,13 @@ class ParallelRobot:
         return out
 
     def closure_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
-        """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``."""
+        """``G`` (rank, nv): the independent rows of the closure Jacobian at ``q``.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+        """
         d = self._d(data).pin
         return self.closure.jacobian(d, as_vector(q, self.nq, "q"))
 
@@ -769,7 +850,22 @@ class ParallelRobot:
         residual falls: it converges to the assembly mode of the guess. A
         kind's closed form is used when it has one.
 
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            guess: A task pose (task_dim,) [m, rad] to start from: Newton
+                starts at its configuration (:meth:`pose_configuration`,
+                unchecked; the home configuration if it is out of reach).
+            q_guess: Instead of ``guess``, a full configuration (nq,),
+                Pinocchio order, to start from; with neither, the
+                :attr:`home_configuration`.
+            tol: Closure tolerance [m, rad], max-norm of the kept rows, in
+                ``(0, MAX_TOL]`` (a kind's closed form needs none).
+            max_iter: Newton iteration limit, >= 1.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
         Raises:
+            InvalidInputError: A bad argument, or both ``guess`` and ``q_guess``.
             AssemblyError: No convergence (no assembly near the guess, or a
                 parallel singularity); also when the full residual (every row,
                 the removed ones too) is not closed.
@@ -863,9 +959,19 @@ class ParallelRobot:
         max_iter: int = 50,
         data: RobotData | None = None,
     ) -> np.ndarray:
-        """The task pose (task_dim,) of the chain assembled at ``q_a``.
+        """The task pose (task_dim,) [m, rad] of the chain assembled at ``q_a``.
 
         See :meth:`full_configuration` for the guesses and the errors.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            guess: Task pose to start from, as :meth:`full_configuration`.
+            q_guess: Full configuration to start from, as
+                :meth:`full_configuration`.
+            tol: Closure tolerance [m, rad], as :meth:`full_configuration`.
+            max_iter: Newton iteration limit, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
         """
         self._need_task()
         q = self.full_configuration(
@@ -902,16 +1008,22 @@ class ParallelRobot:
         configuration), which converges to the working mode of the guess.
 
         Args:
-            X: Task pose (task_dim,).
-            modes: Working mode, as the kind defines it (closed form only).
-            q_guess: Start of Newton's method (nq,), Pinocchio order.
+            X: Task pose (task_dim,) [m, rad].
+            modes: Working mode, as the kind defines it (closed form only;
+                ``None``: the kind's default).
+            q_guess: Start of Newton's method (nq,), Pinocchio order; not
+                with ``modes``.
             check: Raise when the result is too near a singularity
                 (:meth:`check_singularity_margins` thresholds).
-            tol: Closure and task tolerance of Newton's method [m, rad].
-            max_iter: Newton iteration limit.
-            data: Scratch to compute on (default: the robot's).
+            tol: Closure and task tolerance of Newton's method [m, rad], in
+                ``(0, MAX_TOL]``.
+            max_iter: Newton iteration limit, >= 1.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
 
         Raises:
+            InvalidInputError: A bad argument; ``modes`` with ``q_guess``, or
+                for a robot without a closed form.
             UnreachablePoseError: No solution (closed form), or Newton failed.
             SingularConfigurationError: ``check`` and too near a singularity.
         """
@@ -1004,9 +1116,16 @@ class ParallelRobot:
         q_guess: object = None,
         data: RobotData | None = None,
     ) -> np.ndarray:
-        """Actuated coordinates (n_a,) at task pose ``X``.
+        """Actuated coordinates (n_a,) [rad or m] at task pose ``X``.
 
         See :meth:`pose_configuration` (no singularity check here).
+
+        Args:
+            X: Task pose (task_dim,) [m, rad].
+            modes: Working mode, as :meth:`pose_configuration`.
+            q_guess: Start of Newton's method (nq,), as :meth:`pose_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
         """
         q = self.pose_configuration(X, modes, q_guess=q_guess, check=False, data=data)
         return q.take(self.active_index)
@@ -1061,13 +1180,14 @@ class ParallelRobot:
         :mod:`planar_pm.core.analysis`.
 
         Args:
-            q_a: Actuated coordinates (n_a,).
-            starts: Random starts of the generic method.
-            seed: Their seed.
-            data: Scratch to compute on (default: the robot's).
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            starts: Random starts of the generic method (1 to 100 000).
+            seed: Their seed, an integer >= 0.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
 
         Returns:
-            :class:`planar_pm.core.analysis.Solutions`, empty where the chain
+            :class:`planar_pm.Solutions`, empty where the chain
             does not close. Solutions outside the URDF's position limits (the
             3-RPR's strokes) are left out; where a curve of solutions passes
             (the five-bar with coincident elbows, a 3-RRR with parallel
@@ -1103,6 +1223,16 @@ class ParallelRobot:
         task - X]`` from ``starts`` random configurations. Two branches of a
         leg meeting at its serial singularity are one solution of
         multiplicity 2. See :meth:`assembly_modes` for the rest.
+
+        Args:
+            X: Task pose (task_dim,) [m, rad].
+            starts: Random starts of the generic method (1 to 100 000).
+            seed: Their seed, an integer >= 0.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            :class:`planar_pm.Solutions`, empty where the pose is out of reach.
         """
         from planar_pm.core import analysis
 
@@ -1156,6 +1286,18 @@ class ParallelRobot:
 
         See :func:`planar_pm.core.maps.workspace`; draw them with
         :func:`planar_pm.viz.maps.plot_workspace`.
+
+        Args:
+            phi: Orientation [rad] for 3-DOF robots (default: the home pose's).
+            modes: Working mode, as the kind's inverse kinematics takes it; for a
+                robot from files, a start configuration ``q`` (nq,).
+            resolution: Grid points per axis (8 to 4000).
+            bounds: ``(x0, x1, y0, y1)`` [m]; default
+                :func:`planar_pm.core.maps.default_bounds`.
+            dynamic: Also the effort map (``M_o`` per point: slower).
+
+        Returns:
+            The :class:`planar_pm.WorkspaceMap`.
         """
         from planar_pm.core import maps
 
@@ -1175,6 +1317,18 @@ class ParallelRobot:
         """Total and maximal workspaces over an orientation range.
 
         See :func:`planar_pm.core.maps.orientation_workspace`.
+
+        Args:
+            phi_range: ``(phi_min, phi_max)`` [rad], inclusive.
+            modes: Working mode (or start configuration), as :meth:`workspace`.
+            n_phi: Orientations sampled, >= 1.
+            resolution: Grid points per axis (8 to 4000).
+            bounds: ``(x0, x1, y0, y1)`` [m]; default the union of the
+                :func:`planar_pm.core.maps.default_bounds` of ``phi_min``, the
+                middle and ``phi_max``.
+
+        Returns:
+            The :class:`planar_pm.OrientationWorkspace`.
         """
         from planar_pm.core import maps
 
@@ -1193,6 +1347,19 @@ class ParallelRobot:
         """Singularity margins and assembly mode along a task path.
 
         See :func:`planar_pm.core.maps.check_path`.
+
+        Args:
+            X: Task poses (N, task_dim) [m, rad], or a
+                :class:`planar_pm.Trajectory` (any object with a
+                ``position(t)`` method), sampled at ``times``.
+            times: Sample times (N,) [s]; default ``0, 1, ...`` (required with
+                a trajectory).
+            modes: Working mode (or start configuration), as :meth:`workspace`.
+            threshold: Margin below which a sample is too near a singularity
+                (default :data:`planar_pm.core.robot.SINGULAR_THRESHOLD`).
+
+        Returns:
+            The :class:`planar_pm.PathCheck`.
         """
         from planar_pm.core import maps
 
@@ -1204,7 +1371,18 @@ class ParallelRobot:
     # -- velocities and motion ----------------------------------------------------------
 
     def task_velocity_map(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
-        """``dX/dq_a`` (task_dim, n_a) of the closed chain at an assembled ``q``: ``J_X W``."""
+        """``dX/dq_a`` (task_dim, n_a) of the closed chain at an assembled ``q``: ``J_X W``.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order, loops closed
+                (:meth:`state_at` checks it) [rad or m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Raises:
+            AssemblyError: ``q`` does not close the loops.
+            SingularConfigurationError: At a parallel singularity.
+        """
         st = self.state_at(q, data=data)
         return self._task_jacobian_from_data(st.data.pin) @ st.W
 
@@ -1331,7 +1509,13 @@ class ParallelRobot:
     def singularity_margins(
         self, q: np.ndarray, *, data: RobotData | None = None
     ) -> SingularityMargins:
-        """:class:`SingularityMargins` at a full configuration ``q`` (Pinocchio order)."""
+        """:class:`planar_pm.SingularityMargins` at a full configuration ``q`` (Pinocchio order).
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+        """
         d = self._d(data).pin
         qv = as_vector(q, self.nq, "q")
         G = self.closure.jacobian(d, qv)
@@ -1351,8 +1535,18 @@ class ParallelRobot:
     ) -> SingularityMargins:
         """Raise if ``q`` is too near a singularity; else return the margins.
 
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            serial_threshold: Smallest serial margin accepted, >= 0.
+            parallel_threshold: Smallest parallel margin accepted, >= 0.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            The :class:`planar_pm.SingularityMargins` at ``q``.
+
         Raises:
-            SingularConfigurationError: A margin below its threshold.
+            SingularConfigurationError: A margin below its threshold, or zero.
         """
         serial_threshold = _positive("serial_threshold", serial_threshold, allow_zero=True)
         parallel_threshold = _positive("parallel_threshold", parallel_threshold, allow_zero=True)
@@ -1371,7 +1565,16 @@ class ParallelRobot:
         data: RobotData | None = None,
         **thresholds: float,
     ) -> bool:
-        """Whether ``X`` is reachable (in ``modes``) and clear of singularities."""
+        """Whether ``X`` is reachable (in ``modes``) and clear of singularities.
+
+        Args:
+            X: Task pose (task_dim,) [m, rad].
+            modes: Working mode, as :meth:`pose_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            **thresholds: ``serial_threshold``, ``parallel_threshold`` of
+                :meth:`check_singularity_margins`.
+        """
         try:
             q = self.pose_configuration(X, modes, check=False, data=data)
             self.check_singularity_margins(q, data=data, **thresholds)
@@ -1390,7 +1593,18 @@ class ParallelRobot:
         q_guess: object = None,
         data: RobotData | None = None,
     ) -> State:
-        """The :class:`State` at ``(q_a, qd_a)``: assembled from the guess, factored once.
+        """The :class:`planar_pm.State` at ``(q_a, qd_a)``: assembled from the guess, factored once.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s], or ``None`` for a
+                configuration only.
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
 
         Raises:
             AssemblyError: The chain does not close near the guess.
@@ -1420,12 +1634,14 @@ class ParallelRobot:
         data: RobotData | None = None,
         tol: float | None = 1e-9,
     ) -> State:
-        """The :class:`State` at an assembled full configuration ``q`` (Pinocchio order).
+        """The :class:`planar_pm.State` at an assembled full configuration ``q`` (Pinocchio order).
 
         Args:
-            q: Full configuration (nq,), loops closed.
-            qd_a: Actuated rates (n_a,), or ``None`` for a configuration only.
-            data: Scratch to compute on (default: the robot's).
+            q: Full configuration (nq,), loops closed [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s], or ``None`` for a
+                configuration only.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
             tol: Closure tolerance checked first [m, rad]; ``None`` skips the
                 check (a plant integrating every coordinate keeps the loops
                 closed itself).
@@ -1461,6 +1677,17 @@ class ParallelRobot:
 
         See :meth:`State.inverse_dynamics`.
 
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
@@ -1485,12 +1712,14 @@ class ParallelRobot:
         Python path (the reference) builds a :meth:`state_at` per row.
 
         Args:
-            Q: Full configurations (N, nq), Pinocchio order, loops closed.
-            qd_a: Actuated rates (N, n_a).
-            qdd_a: Actuated accelerations (N, n_a).
+            Q: Full configurations (N, nq), Pinocchio order, loops closed
+                [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            qdd_a: Actuated accelerations (N, n_a) [rad/s^2 or m/s^2].
             tol: Closure tolerance checked on every row first [m, rad];
                 ``None`` skips the check.
-            data: Scratch to compute on (default: the robot's).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
             threads: Threads of the compiled core (default: one per core;
                 batches under 64 rows per thread use fewer).
 
@@ -1528,7 +1757,19 @@ class ParallelRobot:
 
         ``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` per row, frictionless;
         arguments as :meth:`inverse_dynamics_batch`, with the efforts
-        ``tau_a`` (N, n_a) in place of the accelerations.
+        ``tau_a`` in place of the accelerations.
+
+        Args:
+            Q: Full configurations (N, nq), Pinocchio order, loops closed
+                [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            tau_a: Actuated efforts (N, n_a) [N m or N].
+            tol: Closure tolerance checked on every row first [m, rad];
+                ``None`` skips the check.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
 
         Raises:
             AssemblyError: A row does not close the loops to ``tol``.
@@ -1634,6 +1875,25 @@ class ParallelRobot:
 
         For loops that track the assembly mode: pass the configuration (or an
         extrapolation of it) as the next ``q_guess``.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            The efforts ``tau_a`` (n_a,) [N m or N] and the assembled full
+            configuration ``q`` (nq,), Pinocchio order, as a pair.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
         """
         d = self._data if data is None else self._d(data)
         if q_guess is not None and guess is None:
@@ -1708,7 +1968,18 @@ class ParallelRobot:
         q_guess: object = None,
         data: RobotData | None = None,
     ) -> np.ndarray:
-        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,), frictionless.
+        """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,) [rad/s^2 or m/s^2], frictionless.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            tau_a: Actuated efforts (n_a,) [N m or N].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
 
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
@@ -1752,6 +2023,20 @@ class ParallelRobot:
         Keeps ``q_a`` and ``qd_a``; the dependent coordinates by forward
         kinematics from ``q``, their rates by ``W qd_a``. For integrators
         (the plant) that let the loops drift by rounding.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m], near the
+                constraint manifold.
+            v: Full velocity (nv,), Pinocchio order [rad/s or m/s].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            The projected configuration (nq,) and velocity (nv,), as a pair.
+
+        Raises:
+            AssemblyError: The chain does not close near ``q``.
+            SingularConfigurationError: At a parallel singularity.
         """
         data = self._d(data)
         qv, vv = as_vector(q, self.nq, "q"), as_vector(v, self.nv, "v")
@@ -1815,7 +2100,7 @@ def _positive(name: str, value: object, allow_zero: bool = False) -> float:
     return v
 
 
-#: Largest closure tolerance a solve accepts [m, rad]: looser is no assembly.
+#: Largest closure tolerance a solve accepts [m, rad]; a looser one assembles nothing.
 MAX_TOL = 1e-6
 
 

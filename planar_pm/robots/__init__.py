@@ -1,6 +1,6 @@
 """Robot kinds: a short definition each over the generic core (:mod:`planar_pm.core`).
 
-Shipped kinds, by the names :func:`load_robot` takes:
+Shipped kinds, by the names :func:`planar_pm.load_robot` takes:
 
 * ``"3-RRR"``: the paper's robot (:class:`planar_pm.Robot`, modules
   ``params``, ``urdf``, ``kinematics``, ``analytic`` and ``robot``);
@@ -11,7 +11,7 @@ Adding a kind is one new module (see the README's "Adding a kind"): a
 frozen parameter dataclass with ``default()``, ``generate_urdf_text(params)``,
 ``loops_yaml_text(params)``, ``write_files(params, path)``,
 ``joint_configuration(params, X)`` and ``URDF_PATH``, and a
-:class:`planar_pm.robots._kind.KindRobot` subclass naming them (``kind``,
+``planar_pm.robots._kind.KindRobot`` subclass naming them (``kind``,
 ``params_type``, ``module``; the hooks ``_ik_closed_form``,
 ``_fk_closed_form`` and ``defaults``); then one line in :data:`KIND_CLASSES`.
 """
@@ -58,8 +58,8 @@ def _rrr3(params: Any = None) -> ParallelRobot:
     return Robot.from_params(p)
 
 
-#: The kinds built on :class:`planar_pm.robots._kind.KindRobot`, by name:
-#: ``"module:Class"``, imported on first use. A new kind is one line here.
+#: The kinds built on ``planar_pm.robots._kind.KindRobot``, by name, as
+#: ``"module:Class"`` (imported on first use). A new kind is one line here.
 KIND_CLASSES: dict[str, str] = {
     "3-RPR": "planar_pm.robots.rpr3:RPR3Robot",
     "five-bar": "planar_pm.robots.five_bar:FiveBarRobot",
@@ -67,7 +67,17 @@ KIND_CLASSES: dict[str, str] = {
 
 
 def kind_class(name: str) -> type:
-    """The robot class of a shipped kind (``planar_pm.Robot`` for the 3-RRR)."""
+    """The robot class of a shipped kind (:class:`planar_pm.Robot` for the 3-RRR).
+
+    Args:
+        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+
+    Returns:
+        :class:`type`: The class, a subclass of :class:`planar_pm.ParallelRobot`.
+
+    Raises:
+        InvalidInputError: An unknown kind.
+    """
     if name == "3-RRR":
         from planar_pm.robots.rrr3.robot import Robot
 
@@ -91,7 +101,7 @@ def _kind_constructor(name: str) -> Callable[..., ParallelRobot]:
     return make
 
 
-#: Constructors of the shipped kinds by name: ``KINDS[name](params=None)``.
+#: Constructors of the shipped kinds by name, ``KINDS[name](params=None)``.
 KINDS: dict[str, Callable[..., ParallelRobot]] = {
     "3-RRR": _rrr3,
     **{name: _kind_constructor(name) for name in KIND_CLASSES},
@@ -99,7 +109,11 @@ KINDS: dict[str, Callable[..., ParallelRobot]] = {
 
 
 def kind_file_name(name: str) -> str:
-    """The file name of a kind's checked-in URDF in ``urdf/`` (its loop file: ``.yaml``)."""
+    """The file name of a kind's checked-in URDF in ``urdf/`` (its loop file: ``.yaml``).
+
+    Args:
+        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+    """
     if name == "3-RRR":
         return "planar_3rrr.urdf"
     return str(kind_class(name).module.URDF_PATH.name)  # type: ignore[attr-defined]
@@ -108,7 +122,12 @@ def kind_file_name(name: str) -> str:
 def write_kind_files(name: str, urdf_path: str | Path, params: Any = None) -> list[Path]:
     """Write a kind's URDF and loop file (and meshes, if it has some) at ``urdf_path``.
 
-    ``params`` default to the kind's own defaults (the paper's for the 3-RRR).
+    Args:
+        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+        urdf_path: The URDF file to write; the loop file is the same path
+            with the suffix ``.yaml``, meshes go beside them.
+        params: The kind's parameters (its dataclass); default: the kind's
+            own defaults (the paper's for the 3-RRR).
 
     Returns:
         The files written.
@@ -193,6 +212,11 @@ def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
     A shipped kind from its parameters; a robot from files from its recorded
     URDF and loop texts (from the URDF file itself while it exists unchanged,
     so that its meshes are found).
+
+    Args:
+        spec: The record: ``kind`` and ``params`` for a shipped kind, or
+            ``urdf`` and ``loops`` (texts) and optionally ``urdf_path`` and
+            ``name`` for a robot from files.
 
     Raises:
         InvalidInputError: A spec that names no known kind and carries no URDF.

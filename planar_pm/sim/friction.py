@@ -3,7 +3,7 @@
 The paper puts friction at the active joints only (eq. 63, in the plant);
 ``F_o`` of eq. 17 then has zeros in its passive and platform entries and
 ``F_a = W^T F_o`` (eq. 27) is the active-joint friction itself. The rigid
-model of :meth:`planar_pm.Robot.inverse_dynamics` is frictionless; friction is
+model of :meth:`planar_pm.ParallelRobot.inverse_dynamics` is frictionless; friction is
 this separate, named model that the caller or the plant adds.
 """
 
@@ -63,7 +63,12 @@ class Friction:
         return cls(0.0, 0.0, 0.0)
 
     def scalar(self, qd: float) -> float:
-        """Friction torque [N m] of one joint at rate ``qd`` [rad/s] (the law itself)."""
+        """Friction torque [N m] of one joint at rate ``qd`` [rad/s] (the law itself).
+
+        Args:
+            qd: Joint rate [rad/s] (or [m/s] for a prismatic joint, the
+                effort then in N).
+        """
         if self.smoothing > 0.0:
             s = qd / self.smoothing
             s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
@@ -72,7 +77,11 @@ class Friction:
         return self.coulomb * s + self.viscous * qd
 
     def torque(self, qd_a: np.ndarray) -> np.ndarray:
-        """Friction ``F_a`` (n_a,) [N m or N] at joint rates ``qd_a`` [rad/s or m/s]."""
+        """Friction ``F_a`` (n_a,) [N m or N] at joint rates ``qd_a`` [rad/s or m/s].
+
+        Args:
+            qd_a: Actuated joint rates (n_a,) [rad/s or m/s], finite.
+        """
         try:
             qd = np.asarray(qd_a, dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -82,13 +91,22 @@ class Friction:
         return np.array([self.scalar(w) for w in qd.tolist()])
 
     def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
-        """``F_o`` of eq. 17 for the 3-RRR (9,), paper order: friction at the active joints only."""
+        """``F_o`` of eq. 17 for the 3-RRR (9,), paper order: friction at the active joints only.
+
+        Args:
+            qd_a: Active joint rates (3,) [rad/s]; the result has three times
+                as many entries, zero past the first ``len(qd_a)``.
+        """
         qd = np.asarray(qd_a, dtype=float)
         out = np.zeros(3 * qd.size)
         out[: qd.size] = self.torque(qd)
         return out
 
     def power(self, qd_a: np.ndarray) -> float:
-        """Power dissipated, ``F_a . qd_a`` [W], >= 0."""
+        """Power dissipated, ``F_a . qd_a`` [W], >= 0.
+
+        Args:
+            qd_a: Actuated joint rates (n_a,) [rad/s or m/s].
+        """
         qd = np.asarray(qd_a, dtype=float)
         return float(self.torque(qd) @ qd)

@@ -2,15 +2,15 @@ r"""The closed-chain plant: the *true* robot integrated in all its coordinates.
 
 The plant stands in for the paper's SimMechanics model. It shares no dynamics
 code with the controllers: the controllers project a nominal model onto the
-active joints (:meth:`planar_pm.Robot.inverse_dynamics`), the plant integrates
+active joints (:meth:`planar_pm.ParallelRobot.inverse_dynamics`), the plant integrates
 the open chain of its own robot with Pinocchio's constrained dynamics,
 
 .. math::
 
-    \begin{bmatrix} M_o & G^T \\ G & 0 \\end{bmatrix}
-    \begin{bmatrix} \\ddot q \\ -\\lambda \\end{bmatrix} =
-    \begin{bmatrix} S^T (\tau_a - F_a(\\dot q_a) - d_a(t)) - h(q, \\dot q) \\
-                    -\\dot G \\dot q - K_d G \\dot q - K_p \\phi(q) \\end{bmatrix},
+    \begin{bmatrix} M_o & G^T \\ G & 0 \end{bmatrix}
+    \begin{bmatrix} \ddot q \\ -\lambda \end{bmatrix} =
+    \begin{bmatrix} S^T (\tau_a - F_a(\dot q_a) - d_a(t)) - h(q, \dot q) \\
+                    -\dot G \dot q - K_d G \dot q - K_p \phi(q) \end{bmatrix},
 
 (``pin.constraintDynamics`` with the constraint models of the robot's loop
 declaration, :class:`planar_pm.ConstrainedDynamics`; for the 3-RRR three 3-D
@@ -81,13 +81,21 @@ class StepDisturbance:
         object.__setattr__(self, "torque", _efforts(self.torque))
 
     def __call__(self, t: float) -> np.ndarray:
-        """``d_a(t)`` (n_a,)."""
+        """``d_a(t)`` (n_a,): :attr:`torque` from ``t0`` on, zero before.
+
+        Args:
+            t: Time [s].
+        """
         return np.array(self.torque) if t >= self.t0 else np.zeros(len(self.torque))
 
 
 @dataclass(frozen=True)
 class ConstantDisturbance:
-    """A constant unmodelled effort ``d_a`` (n_a,) [N m or N] at the actuated joints."""
+    """A constant unmodelled effort ``d_a`` at the actuated joints.
+
+    Attributes:
+        torque: Effort on each actuated joint (n_a,) [N m or N].
+    """
 
     torque: tuple[float, ...] = (0.0, 0.0, 0.0)
 
@@ -96,7 +104,11 @@ class ConstantDisturbance:
         object.__setattr__(self, "torque", _efforts(self.torque))
 
     def __call__(self, t: float) -> np.ndarray:
-        """``d_a(t)`` (n_a,)."""
+        """``d_a(t)`` (n_a,): :attr:`torque` at every time.
+
+        Args:
+            t: Time [s]; not read.
+        """
         return np.array(self.torque)
 
 
@@ -122,7 +134,10 @@ class Plant:
         friction: Actuated-joint friction: one law for every joint, or a
             sequence of one law per actuated joint (default: none); units
             follow each joint (N m or N).
-        disturbance: ``d_a(t) -> (n_a,)``, added to the load (eq. 28).
+        disturbance (Callable[[float], numpy.ndarray] | None): ``d_a(t) -> (n_a,)``
+            [N m or N], added to the load (eq. 28): the effort at the joints is
+            ``tau_a - F_a - d_a`` (e.g. :class:`planar_pm.StepDisturbance`);
+            ``None`` for none.
         torque_limit: Symmetric saturation of the commanded efforts, a
             number or one per actuated joint; ``None`` for none.
         baumgarte: ``(Kp, Kd)`` of the Baumgarte stabilisation [1/s^2, 1/s].
@@ -230,6 +245,15 @@ class Plant:
         eq. 12). From ``q0`` (nq,), Pinocchio order: that configuration
         (checked to be assembled), moving with actuated rates ``qd_a0``.
 
+        Args:
+            X0: Start task pose (task_dim,), e.g. ``(x_P, y_P, phi)`` [m, m, rad].
+            Xdot0: Start task velocity (task_dim,); default zero.
+            modes: Working mode for the inverse kinematics of ``X0`` (the
+                kind's default when ``None``).
+            q0: Instead of ``X0``: a full configuration (nq,), Pinocchio order
+                [rad or m], loops closed.
+            qd_a0: With ``q0``: actuated rates (n_a,) [rad/s or m/s]; default zero.
+
         Raises:
             UnreachablePoseError: ``X0`` is out of reach.
             SingularConfigurationError: ``X0`` is singular.
@@ -265,7 +289,10 @@ class Plant:
 
     @property
     def configuration(self) -> np.ndarray:
-        """Open-chain coordinates: the 3-RRR's paper order ``[q_a, q_p, X]``, else Pinocchio's."""
+        """Open-chain coordinates, for the 3-RRR in the paper's order ``[q_a, q_p, X]``.
+
+        Other robots: Pinocchio's order (a copy of ``q``).
+        """
         f = getattr(self.robot, "from_pinocchio", None)
         return f(self.q) if f is not None else self.q.copy()
 
@@ -303,13 +330,29 @@ class Plant:
     # -- dynamics ------------------------------------------------------------------
 
     def applied_torque(self, tau_a: np.ndarray) -> np.ndarray:
-        """The commanded effort after the limits (n_a,)."""
+        """The commanded effort after the limits (n_a,).
+
+        Args:
+            tau_a: Commanded effort (n_a,) [N m or N], clipped to
+                ``[-torque_limit, torque_limit]`` (unchanged without a limit).
+        """
         if self.torque_limit is None:
             return tau_a
         return np.clip(tau_a, -self.torque_limit, self.torque_limit)
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray, t: float) -> np.ndarray:
-        """``qdd`` (nv,), Pinocchio order, of the constrained chain with friction."""
+        """``qdd`` (nv,), Pinocchio order, of the constrained chain with friction.
+
+        The right-hand side of the RK4 step (the module's equation), with the
+        plant's friction and disturbance; a subclass may override it.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+            v: Full velocity (nv,), Pinocchio order [rad/s or m/s].
+            tau_a: Effort at the actuated joints (n_a,) [N m or N], after the
+                limits.
+            t: Time [s] (the disturbance's argument).
+        """
         tau = self._tau
         d = self.disturbance(t) if self.disturbance is not None else None
         for k, j in enumerate(self._ia_list):
@@ -379,6 +422,10 @@ class Plant:
 
     def step(self, tau_a: object, dt: float) -> None:
         """Advance ``dt`` seconds by one RK4 step with ``tau_a`` held (ZOH).
+
+        Args:
+            tau_a: Commanded effort (n_a,) [N m or N]; the limits apply.
+            dt: Step [s], > 0.
 
         Raises:
             SimulationError: Non-finite state, or the loop came apart.

@@ -1,9 +1,9 @@
 """The simulation loop and its result.
 
-:func:`simulate` runs a :class:`planar_pm.Controller` on a
+:func:`planar_pm.simulate` runs a :class:`planar_pm.Controller` on a
 :class:`planar_pm.Plant`: the controller samples ``(q_a, qd_a)`` every ``dt``
 and its torque is held (zero-order hold) while the plant is integrated with
-``sim_dt`` steps in between. :class:`SimResult` holds the record, computes the
+``sim_dt`` steps in between. :class:`planar_pm.SimResult` holds the record, computes the
 paper's error signals and saves to ``.npz``.
 """
 
@@ -34,7 +34,7 @@ from planar_pm.sim.plant import Plant
 from planar_pm.sim.trajectory import JointReference, Trajectory
 
 FORMAT = "planar_pm.SimResult/1"
-#: Most controller periods of one run (1e8: 28 hours at 1 kHz, ~20 GB recorded).
+#: The most controller periods of one run, 1e8 (28 hours at 1 kHz, ~20 GB recorded).
 MAX_PERIODS = 100_000_000
 _ARRAYS = (
     "t",
@@ -58,11 +58,13 @@ class SimResult:
     Attributes:
         t: Times [s] (N,).
         q_a: Measured actuated coordinates (N, n_a) [rad or m].
-        qd_a: Measured actuated rates (N, n_a).
+        qd_a: Measured actuated rates (N, n_a) [rad/s or m/s].
         X: True task pose (N, task_dim) (3-RRR: ``(x_P, y_P, phi)``).
         tau: Commanded effort held over ``[t_k, t_k+1)`` (N, n_a) [N m or N].
-        tau_applied: After the plant's effort limits (N, n_a).
-        q_ref, qd_ref, qdd_ref: Joint reference (N, n_a); NaN in open loop.
+        tau_applied: After the plant's effort limits (N, n_a) [N m or N].
+        q_ref: Joint reference ``q_da`` (N, n_a) [rad or m]; NaN in open loop.
+        qd_ref: Its rate ``qd_da`` (N, n_a); NaN in open loop.
+        qdd_ref: Its acceleration ``qdd_da`` (N, n_a); NaN in open loop.
         X_ref: Task reference (N, task_dim); NaN in open loop.
         residual: Loop-closure residual of the plant (N,) [m].
         signals: Controller signals by name, arrays with N rows.
@@ -103,7 +105,7 @@ class SimResult:
 
     @property
     def sync(self) -> np.ndarray:
-        """Synchronization errors (eq. 33) on the ring: ``e_i - e_{i+1}``, (N, n_a)."""
+        """Synchronization errors ``e_i - e_{i+1}`` on the ring (eq. 33), (N, n_a)."""
         e = self.e
         return e - np.roll(e, -1, axis=1)
 
@@ -115,6 +117,9 @@ class SimResult:
 
     def robot(self) -> Any:
         """The plant's robot rebuilt from :attr:`robot_spec`.
+
+        Returns:
+            planar_pm.ParallelRobot: The robot (:func:`planar_pm.robot_from_spec`).
 
         Raises:
             ResultFileError: The result records no robot (written before 0.2).
@@ -128,7 +133,7 @@ class SimResult:
 
     @property
     def X_error(self) -> np.ndarray:
-        """Task error ``X_ref - X`` (N, task_dim) (3-RRR: [m, m, rad])."""
+        """Task error ``X_ref - X`` (N, task_dim), for the 3-RRR in [m, m, rad]."""
         return self.X_ref - self.X
 
     @property
@@ -137,7 +142,14 @@ class SimResult:
         return str(self.meta.get("controller", "?"))
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``.npz``, atomically (temporary file, then rename)."""
+        """Write to ``.npz``, atomically (temporary file, then rename).
+
+        Args:
+            path: The file to write (``.npz``).
+
+        Returns:
+            ``path``, as a :class:`~pathlib.Path`.
+        """
         path = Path(path)
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({f"signal/{k}": v for k, v in self.signals.items()})
@@ -155,6 +167,9 @@ class SimResult:
     @classmethod
     def load(cls, path: str | Path) -> SimResult:
         """Read a file written by :meth:`save`.
+
+        Args:
+            path: The ``.npz`` file.
 
         Raises:
             ResultFileError: Missing, unreadable, truncated, or not a SimResult.

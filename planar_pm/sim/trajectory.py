@@ -34,15 +34,27 @@ class Trajectory(Protocol):
     """A task trajectory ``X(t)`` with its first two derivatives."""
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``, (m,) or (N, m) in the robot's task coordinates (m = task_dim)."""
+        """``X(t)``, (m,) or (N, m) in the robot's task coordinates (m = task_dim).
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ...
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)``, (m,) or (N, m)."""
+        """``Xdot(t)``, (m,) or (N, m).
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ...
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)``, (m,) or (N, m)."""
+        """``Xddot(t)``, (m,) or (N, m).
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ...
 
 
@@ -103,7 +115,11 @@ class Circle:
         return cls(phi=math.pi / 12.0)
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``."""
+        """``X(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         a = self.omega * ts + self.phase
         cols = [self.center[0] + self.radius * np.cos(a), self.center[1] + self.radius * np.sin(a)]
@@ -112,7 +128,11 @@ class Circle:
         return _out(cols, scalar)
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)``."""
+        """``Xdot(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         a = self.omega * ts + self.phase
         rw = self.radius * self.omega
@@ -120,7 +140,11 @@ class Circle:
         return _out(cols + ([np.zeros_like(ts)] if self.phi is not None else []), scalar)
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)``."""
+        """``Xddot(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         a = self.omega * ts + self.phase
         rw2 = self.radius * self.omega**2
@@ -170,14 +194,22 @@ class Line(_Move):
         return np.clip((ts - self.t0) / self.duration, 0.0, 1.0), ts, scalar
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``."""
+        """``X(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         s, _, scalar = self._s(t)
         a, b = np.array(self.start), np.array(self.end)
         out = a + s[:, None] * (b - a)
         return out[0] if scalar else out
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)`` (constant while moving)."""
+        """``Xdot(t)`` (constant while moving).
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         _, ts, scalar = self._s(t)
         moving = ((ts >= self.t0) & (ts < self.t0 + self.duration)).astype(float)
         rate = (np.array(self.end) - np.array(self.start)) / self.duration
@@ -185,7 +217,11 @@ class Line(_Move):
         return out[0] if scalar else out
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t) = 0``."""
+        """``Xddot(t) = 0``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         out = np.zeros((ts.size, len(self.start)))
         return out[0] if scalar else out
@@ -221,17 +257,29 @@ class Quintic(_Move):
         return out, scalar
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``."""
+        """``X(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         out, scalar = self._law(t, 0)
         return out[0] if scalar else out
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)``."""
+        """``Xdot(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         out, scalar = self._law(t, 1)
         return out[0] if scalar else out
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)``."""
+        """``Xddot(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         out, scalar = self._law(t, 2)
         return out[0] if scalar else out
 
@@ -239,26 +287,38 @@ class Quintic(_Move):
 class ReferenceSample(NamedTuple):
     """The reference at one time: active joints and platform (a named tuple: cheap).
 
-    Attributes:
-        t: Time [s].
-        q: ``q_da`` (n_a,) [rad or m].
-        qd: ``qd_da`` (n_a,).
-        qdd: ``qdd_da`` (n_a,).
-        X: Task pose (task_dim,); ``Xd``, ``Xdd`` its derivatives.
+    Its fields, in order: ``(t, q, qd, qdd, X, Xd, Xdd)``.
     """
 
+    #: Time [s].
     t: float
+    #: ``q_da`` (n_a,) [rad or m].
     q: np.ndarray
+    #: ``qd_da`` (n_a,) [rad/s or m/s].
     qd: np.ndarray
+    #: ``qdd_da`` (n_a,) [rad/s^2 or m/s^2].
     qdd: np.ndarray
+    #: Task pose (task_dim,), e.g. ``(x_P, y_P, phi)`` [m, m, rad].
     X: np.ndarray
+    #: Task velocity (task_dim,).
     Xd: np.ndarray
+    #: Task acceleration (task_dim,).
     Xdd: np.ndarray
 
 
 @dataclass(frozen=True)
 class ReferenceTable:
-    """A :class:`JointReference` evaluated on a time grid (arrays (N, n_a) and (N, task_dim))."""
+    """A :class:`JointReference` evaluated on a time grid, one row per time.
+
+    Attributes:
+        t: Times (N,) [s].
+        q: ``q_da`` (N, n_a) [rad or m].
+        qd: ``qd_da`` (N, n_a) [rad/s or m/s].
+        qdd: ``qdd_da`` (N, n_a) [rad/s^2 or m/s^2].
+        X: Task poses (N, task_dim).
+        Xd: Task velocities (N, task_dim).
+        Xdd: Task accelerations (N, task_dim).
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -269,7 +329,11 @@ class ReferenceTable:
     Xdd: np.ndarray
 
     def sample(self, k: int) -> ReferenceSample:
-        """Row ``k`` as a :class:`ReferenceSample`."""
+        """Row ``k`` as a :class:`ReferenceSample`.
+
+        Args:
+            k: Row index (0-based; negative counts from the end).
+        """
         return ReferenceSample(
             float(self.t[k]), self.q[k], self.qd[k], self.qdd[k], self.X[k], self.Xd[k], self.Xdd[k]
         )
@@ -322,13 +386,21 @@ class FunctionTrajectory:
         return np.array(rows)
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
-        """``X(t)``."""
+        """``X(t)``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         out = self._eval(ts)
         return out[0] if scalar else out
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)`` by the five-point central difference."""
+        """``Xdot(t)`` by the five-point central difference.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         h = self.h
         p2, p1, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, -1, -2))
@@ -336,7 +408,11 @@ class FunctionTrajectory:
         return out[0] if scalar else out
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)`` by the five-point central difference."""
+        """``Xddot(t)`` by the five-point central difference.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
         ts, scalar = _times(t)
         h = self.h
         p2, p1, c, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, 0, -1, -2))
@@ -345,7 +421,15 @@ class FunctionTrajectory:
 
 
 def as_trajectory(trajectory: object) -> Trajectory:
-    """``trajectory`` itself if it has the three methods, else a :class:`FunctionTrajectory`."""
+    """``trajectory`` itself if it has the three methods, else a :class:`FunctionTrajectory`.
+
+    Args:
+        trajectory: An object with ``position``, ``velocity`` and
+            ``acceleration`` (a :class:`Trajectory`), or a callable ``t -> X``.
+
+    Raises:
+        InvalidInputError: Neither.
+    """
     if all(
         callable(getattr(trajectory, n, None)) for n in ("position", "velocity", "acceleration")
     ):
@@ -457,6 +541,11 @@ class JointReference:
 
     def check(self, duration: float, dt: float = 1e-3, t0: float = 0.0) -> None:
         """Check the path on ``[t0, t0 + duration]`` every ``dt``.
+
+        Args:
+            duration: Length of the span [s], > 0.
+            dt: Sampling period [s], > 0.
+            t0: Start of the span [s].
 
         Raises:
             ReferencePathError: With the first failing time, pose and leg.

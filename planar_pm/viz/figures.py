@@ -31,7 +31,7 @@ from planar_pm.sim.simulation import SimResult
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-#: The paper's colours: CTC green, SCTC blue, ASCTC red.
+#: The paper's colours by controller name (CTC green, SCTC blue, ASCTC red).
 COLORS = {"ctc": "tab:green", "sctc": "tab:blue", "asctc": "tab:red"}
 LABELS = {"ctc": "CTC", "sctc": "SCTC", "asctc": "ASCTC"}
 #: Colours of the joints in Figure 8 (the first three as the paper's).
@@ -80,7 +80,11 @@ def _is_paper_robot(result: SimResult) -> bool:
 
 
 def actuated_units(result: SimResult) -> tuple[str, ...]:
-    """Unit (``"rad"`` or ``"m"``) of each actuated coordinate of a record (default rad)."""
+    """Unit (``"rad"`` or ``"m"``) of each actuated coordinate of a record (default rad).
+
+    Args:
+        result: The record; its ``meta["actuated_units"]`` are read.
+    """
     n = result.q_a.shape[1]
     units = result.meta.get("actuated_units")
     if not isinstance(units, (list, tuple)) or len(units) != n:
@@ -89,7 +93,11 @@ def actuated_units(result: SimResult) -> tuple[str, ...]:
 
 
 def task_coordinates(result: SimResult) -> tuple[str, ...]:
-    """The task coordinates of a record (default ``x, y, phi``)."""
+    """The task coordinates of a record (default ``x, y, phi``).
+
+    Args:
+        result: The record; its ``meta["task_coordinates"]`` are read.
+    """
     coords = result.meta.get("task_coordinates")
     if not isinstance(coords, (list, tuple)) or len(coords) != result.X.shape[1]:
         return ("x", "y", "phi")[: result.X.shape[1]]
@@ -101,7 +109,14 @@ def _letter(i: int) -> str:
 
 
 def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """The task point's path in the plane, reference and controllers; zoom on the start."""
+    """The task point's path in the plane, reference and controllers; zoom on the start.
+
+    Args:
+        results: The records by controller name (``"ctc"``, ``"sctc"``,
+            ``"asctc"`` or any), in the order of the legend; the first one's
+            sizes and units are used.
+        title: The figure's title; default the paper's caption.
+    """
     plt = _plt()
     fig, (ax, zoom) = plt.subplots(
         1, 2, figsize=(10.0, 5.4), gridspec_kw={"width_ratios": [1.6, 1.0]}
@@ -166,7 +181,14 @@ def _stacked(
 
 
 def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """Joint errors, one panel per actuated joint [mrad or mm]."""
+    """Joint errors, one panel per actuated joint [mrad or mm].
+
+    Args:
+        results: The records by controller name (``"ctc"``, ``"sctc"``,
+            ``"asctc"`` or any), in the order of the legend; the first one's
+            sizes and units are used.
+        title: The figure's title; default the paper's caption.
+    """
     units = actuated_units(_first(results))
     return _stacked(
         results,
@@ -179,7 +201,14 @@ def figure6(results: Mapping[str, SimResult], title: str = "") -> Figure:
 
 
 def figure7(results: Mapping[str, SimResult], title: str = "") -> Figure:
-    """Task errors, one panel per task coordinate: x, y [mm], phi [mrad]."""
+    """Task errors, one panel per task coordinate: x, y [mm], phi [mrad].
+
+    Args:
+        results: The records by controller name (``"ctc"``, ``"sctc"``,
+            ``"asctc"`` or any), in the order of the legend; the first one's
+            sizes and units are used.
+        title: The figure's title; default the paper's caption.
+    """
     coords = task_coordinates(_first(results))
     rows = [_TASK.get(c, (f"error of {c}", f"e_{c}", "m")) for c in coords]
     return _stacked(
@@ -199,7 +228,16 @@ def _rate_unit(units: Sequence[str]) -> str:
 
 
 def figure8(result: SimResult, title: str = "") -> Figure:
-    """ASCTC's RBF weights, error compensators and network outputs over time."""
+    """ASCTC's RBF weights, error compensators and network outputs over time.
+
+    Args:
+        result: An ASCTC record (with the signals ``weights``,
+            ``theta_hat`` and ``rho_hat``).
+        title: The figure's title; default the paper's caption.
+
+    Raises:
+        InvalidInputError: ``result`` has no ``weights`` signal.
+    """
     plt = _plt()
     W = result.signals.get("weights")
     if W is None:
@@ -248,7 +286,16 @@ def figure8(result: SimResult, title: str = "") -> Figure:
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Save a figure as PNG atomically and close it."""
+    """Save a figure as PNG atomically and close it.
+
+    Args:
+        fig: The figure.
+        path: The PNG file to write.
+        dpi: Resolution [dots per inch].
+
+    Returns:
+        ``path``, as a :class:`~pathlib.Path`.
+    """
     plt = _plt()
     path = Path(path)
     with atomic_path(path, suffix=".png") as tmp:
@@ -261,6 +308,14 @@ def save_all(results: Mapping[str, SimResult], out_dir: str | Path, title: str =
     """Figures 5-8 as ``figure5.png`` ... ``figure8.png`` in ``out_dir``.
 
     Figure 8 only when ``results`` has an ``"asctc"`` run.
+
+    Args:
+        results: The records by controller name (as :func:`figure5`).
+        out_dir: The folder to write in.
+        title: Added to each caption, in parentheses.
+
+    Returns:
+        The files written.
     """
     out = Path(out_dir)
     suffix = f" ({title})" if title else ""

@@ -28,10 +28,13 @@ if TYPE_CHECKING:
 
 
 def base_points(robot: ParallelRobot) -> np.ndarray:
-    """World positions (k, 2) of the joints on the ground, but massless virtual sliders.
+    """World positions (k, 2) [m] of the joints on the ground, except massless virtual sliders.
 
     (A platform's ``x``/``y`` coordinates are prismatic joints on the
     ground with no mass: not base joints of the mechanism.)
+
+    Args:
+        robot: The robot.
     """
     m = robot.model
     pts = [
@@ -81,8 +84,16 @@ def plot_workspace(
 ) -> Figure:
     """The reachable set, singularity curves and singularity-free region (see the module).
 
-    ``path`` (k, 2) is drawn with ``path_label`` (say its orientation if it
-    differs from the map's).
+    Args:
+        wmap: The map (:meth:`planar_pm.ParallelRobot.workspace`).
+        robot: The robot, for its base joints; ``None`` draws none.
+        path: A path (k, 2) [m] to draw, or ``None``.
+        ax: The matplotlib axes to draw on; default a new figure.
+        path_label: The path's legend entry (say its orientation if it
+            differs from the map's).
+
+    Returns:
+        The figure (``ax``'s when given).
     """
     plt = _plt()
     if ax is None:
@@ -164,7 +175,15 @@ def plot_performance(
     path: np.ndarray | None = None,
     path_label: str = "path",
 ) -> Figure:
-    """The kinematic condition map and, if computed, the effort map."""
+    """The kinematic condition map and, if computed, the effort map.
+
+    Args:
+        wmap: The map (:meth:`planar_pm.ParallelRobot.workspace`); its
+            ``effort`` adds the second panel.
+        robot: The robot, for its base joints; ``None`` draws none.
+        path: A path (k, 2) [m] to draw, or ``None``.
+        path_label: The path's legend entry.
+    """
     plt = _plt()
     n = 2 if wmap.effort is not None else 1
     fig, axes = plt.subplots(1, n, figsize=(6.8 * n, 6.6), squeeze=False)
@@ -224,7 +243,14 @@ def plot_performance(
 def plot_orientation(
     ows: OrientationWorkspace, robot: ParallelRobot | None = None, title: str = ""
 ) -> Figure:
-    """Share of the orientation range reachable per point; total and maximal outlines."""
+    """Share of the orientation range reachable per point; total and maximal outlines.
+
+    Args:
+        ows: The orientation workspace
+            (:meth:`planar_pm.ParallelRobot.orientation_workspace`).
+        robot: The robot, for its base joints and name; ``None`` draws none.
+        title: The figure's title; default the robot and the orientation range.
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.0, 6.2))
     im = ax.imshow(
@@ -283,7 +309,22 @@ def save_maps(
     stem: str = "",
     path_label: str = "path",
 ) -> list[Path]:
-    """Write the PNGs of :func:`plot_workspace`, :func:`plot_performance` (and orientation)."""
+    """Write the PNGs of :func:`plot_workspace`, :func:`plot_performance` (and orientation).
+
+    Args:
+        robot: The robot.
+        wmap: Its workspace map.
+        out_dir: The folder to write in.
+        path: A path (k, 2) [m] to draw on both maps, or ``None``.
+        ows: An orientation workspace to plot too (:func:`plot_orientation`),
+            or ``None``.
+        stem: Prefix of the file names: ``<stem>workspace.png``,
+            ``<stem>performance.png``, ``<stem>orientation.png``.
+        path_label: The path's legend entry.
+
+    Returns:
+        The files written.
+    """
     out = Path(out_dir)
     plt = _plt()
     written = []

@@ -46,12 +46,12 @@ from planar_pm.errors import (
 from planar_pm.robots.rrr3.robot import Robot
 from planar_pm.sim.simulation import SimResult
 
-#: Ghost colours per controller name (as the figures: CTC green, SCTC blue, ASCTC red).
+#: Ghost colours per controller name, as in the figures (CTC green, SCTC blue, ASCTC red).
 GHOST_COLORS = {"ctc": 0x2CA02C, "sctc": 0x1F77B4, "asctc": 0xD62728}
 _FALLBACK = (0x9467BD, 0x8C564B, 0xE377C2, 0x7F7F7F)
 #: Height of the drawn lines above the plane [m], so they show over the plates.
 LINE_Z = 0.012
-#: Scene node of the 3-RRR's visual geometry (other robots: their ``name``).
+#: Scene node of the 3-RRR's visual geometry (for other robots, their ``name``).
 ROOT = "planar_3rrr"
 #: Camera offset from the view centre in meshcat's y-up frame ``(x, up, -y)``
 #: [m], for a robot of size :data:`CAMERA_SIZE`; scaled with the robot's size.
@@ -86,8 +86,13 @@ def base_points(robot: ParallelRobot, q: np.ndarray | None = None) -> np.ndarray
     """World ``(x, y)`` of the revolute joints on the ground (parent: the universe), (m, 2).
 
     In the model's joint order; with four or more points, sorted by angle
-    about their centroid (a polygon that does not cross itself). ``q``
-    (default: the home configuration) does not move them.
+    about their centroid (a polygon that does not cross itself).
+
+    Args:
+        robot: The robot.
+        q: A full configuration (nq,), Pinocchio order, for the forward
+            kinematics; default the home configuration. Joints on the ground
+            do not move with it.
     """
     model = robot.model
     data = model.createData()
@@ -248,7 +253,16 @@ class Visualizer:
             self.line("base", pts, 0x555555)
 
     def line(self, name: str, points: np.ndarray, color: int, width: float = 2.0) -> None:
-        """Draw a polyline through ``points`` (N, 2 or 3) [m] under ``/lines/<name>``."""
+        """Draw a polyline through ``points`` (N, 2 or 3) [m] under ``/lines/<name>``.
+
+        Args:
+            name: The line's scene node under ``/lines`` (drawing the same
+                name again replaces it).
+            points: Points (N, 2) or (N, 3) [m], N >= 2; drawn at height
+                :data:`LINE_Z` (a z column is ignored).
+            color: RGB colour as an integer (``0xRRGGBB``).
+            width: Line width [pixels] (WebGL in most browsers draws 1 whatever the value).
+        """
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] not in (2, 3) or len(pts) < 2:
             raise InvalidInputError("points", points, "expected (N, 2) or (N, 3), N >= 2")
@@ -262,7 +276,13 @@ class Visualizer:
         )
 
     def marker(self, name: str, color: int, radius: float = 0.012) -> None:
-        """A sphere under ``/markers/<name>`` (moved by replays)."""
+        """A sphere under ``/markers/<name>`` (moved by replays).
+
+        Args:
+            name: The marker's scene node under ``/markers``.
+            color: RGB colour as an integer (``0xRRGGBB``).
+            radius: Sphere radius [m].
+        """
         g = self._g
         self.meshcat["markers"][name].set_object(
             g.Sphere(radius), g.MeshLambertMaterial(color=color, opacity=0.85, transparent=True)
@@ -280,6 +300,11 @@ class Visualizer:
         (:meth:`planar_pm.ParallelRobot.pose_configuration`, its default
         working mode, no singularity check); ``q``: a full configuration as
         is. The result becomes the guess of the next ``q_a``.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            X: Task pose (task_dim,), e.g. ``(x_P, y_P, phi)`` [m, m, rad].
+            q: Full configuration (nq,), Pinocchio order [rad or m].
 
         Raises:
             InvalidInputError: Not exactly one of them, or a wrong size.
@@ -308,6 +333,13 @@ class Visualizer:
     def configuration(self, q_a: object = None, X: object = None, q: object = None) -> np.ndarray:
         """The coordinates of the assembled chain, from ``q_a``, ``X`` or ``q``.
 
+        As :meth:`full_configuration`, but in the robot's own order.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            X: Task pose (task_dim,), e.g. ``(x_P, y_P, phi)`` [m, m, rad].
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+
         Returns:
             For the 3-RRR the paper's order ``[q_a, q_p, X]`` (9,); for other
             robots the full configuration (nq,), Pinocchio order.
@@ -320,8 +352,13 @@ class Visualizer:
         ``q`` is a full configuration in Pinocchio's order. See
         :meth:`full_configuration`.
 
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            X: Task pose (task_dim,), e.g. ``(x_P, y_P, phi)`` [m, m, rad].
+            q: Full configuration (nq,), Pinocchio order [rad or m].
+
         Returns:
-            The configuration shown: for the 3-RRR ``[q_a, q_p, X]`` (9,)
+            The configuration shown, for the 3-RRR ``[q_a, q_p, X]`` (9,)
             (paper order), for other robots the full configuration (nq,)
             in Pinocchio's order.
         """
@@ -338,6 +375,10 @@ class Visualizer:
         first from the recorded ``X``), which follows the assembly mode; where
         a jump between frames loses it, through every sample in between. A
         sample that does not assemble shows the last one that did.
+
+        Args:
+            result: A record of this visualizer's robot.
+            indices: Sample (row) indices of ``result``, in playing order.
         """
         r = self.robot
         idx = [int(k) for k in indices]
@@ -495,6 +536,11 @@ class Visualizer:
     ) -> int:
         """Load the replay as a meshcat animation (play controls in the page).
 
+        Args:
+            results: One record or several (e.g. the three controllers).
+            speed: Playback speed, 1 = real time.
+            fps: Frames per second.
+
         Returns:
             The number of frames.
         """
@@ -526,7 +572,17 @@ class Visualizer:
         speed: float = 1.0,
         fps: float = 20.0,
     ) -> Path:
-        """Write a standalone HTML replay of ``results`` to ``path`` (atomically)."""
+        """Write a standalone HTML replay of ``results`` to ``path`` (atomically).
+
+        Args:
+            results: One record or several (as :meth:`animate`).
+            path: The HTML file to write.
+            speed: Playback speed, 1 = real time.
+            fps: Frames per second.
+
+        Returns:
+            ``path``, as a :class:`~pathlib.Path`.
+        """
         self.animate(results, speed=speed, fps=fps)
         return write_text(path, self.static_html())
 
@@ -547,5 +603,12 @@ class Visualizer:
 
 
 def load_results(paths: Sequence[str | Path]) -> list[SimResult]:
-    """Read several ``.npz`` records (clear errors for bad files)."""
+    """Read several ``.npz`` records (clear errors for bad files).
+
+    Args:
+        paths: The files, each read by :meth:`planar_pm.SimResult.load`.
+
+    Raises:
+        ResultFileError: A file that is not a readable record.
+    """
     return [SimResult.load(p) for p in paths]

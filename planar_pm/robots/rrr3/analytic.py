@@ -24,7 +24,7 @@ erratum on its own. The table is ``docs/errata.md``; the ids:
   ``mu_i = -gamma_i s (qd_a + qd_p)``, ``rho_i = gamma_i s qd_a`` restores it.
 
 Coordinates follow the paper: ``q = [q_a, q_p, X]`` (9,), ``q_p`` relative,
-``C_i = P + l3 e(phi + psi_i)`` (see :mod:`planar_pm.kinematics`). ``Wdot``
+``C_i = P + l3 e(phi + psi_i)`` (see :mod:`planar_pm.robots.rrr3.kinematics`). ``Wdot``
 is not in the paper; it is derived here by differentiating eq. 19.
 """
 
@@ -52,7 +52,15 @@ Printed = bool | Iterable[str]
 
 
 def errata_set(printed: Printed) -> frozenset[str]:
-    """Normalise ``printed`` (bool or erratum ids) to a set of ids."""
+    """Normalise ``printed`` (bool or erratum ids) to a set of ids.
+
+    Args:
+        printed: ``False`` (or ``None``) for none, ``True`` for every id of
+            :data:`ERRATA`, or an iterable of ids (``{"E7"}``).
+
+    Raises:
+        InvalidInputError: An id that is not in :data:`ERRATA`.
+    """
     if printed is True:
         return frozenset(ERRATA)
     if printed is False or printed is None:
@@ -188,6 +196,11 @@ class AnalyticModel:
         ``printed`` applies errata E1 and E5 (eqs. 11, 23). ``J_oz`` and
         ``J_pz`` hold inf/nan at a serial singularity (``sin q_p = 0``);
         :class:`planar_pm.Robot` checks first.
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            printed: Errata to apply (see the module docstring); only E1 and
+                E5 change these Jacobians.
         """
         J_z1, d_o, J_oz, J_z2, d_p, J_pz = self._jacobians(
             np.asarray(q, dtype=float), errata_set(printed)
@@ -272,6 +285,10 @@ class AnalyticModel:
             \dot\phi)],\quad \dot J_{o,ii} = l_1 \cos q_{pi}\, \dot q_{pi}.
 
         This is not in the paper (it differentiates eq. 12 once more).
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            Xdot: Platform velocity (3,) [m/s, m/s, rad/s].
         """
         geom = self.geometry
         jac = self.kinematic_jacobians(q)
@@ -310,7 +327,14 @@ class AnalyticModel:
     def open_chain_dynamics(
         self, q: np.ndarray, qd: np.ndarray, *, printed: Printed = False
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``(M_o, C_o)`` (9, 9) of eqs. 15-16 at ``q``, ``qd`` (9,), paper order."""
+        """``(M_o, C_o)`` (9, 9) of eqs. 15-16 at ``q``, ``qd`` (9,), paper order.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd: Its rate (9,) [rad/s x 6, m/s, m/s, rad/s].
+            printed: Errata to apply (see the module docstring); E7 changes
+                ``M_o`` (and ``C_o`` through ``gamma_i``), E8 ``C_o``.
+        """
         errata = errata_set(printed)
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)
@@ -416,8 +440,14 @@ class AnalyticModel:
         ``qd_a = J_oz Xdot`` (eq. 12) and ``qdd_a = J_oz Xddot + Jdot_oz Xdot``
         (see :meth:`jacobian_oz_rate`), at configurations ``q`` (N, 9).
 
+        Args:
+            q: Assembled configurations ``[q_a, q_p, X]`` (N, 9) (or one
+                (9,)), paper order [rad x 6, m, m, rad].
+            Xd: Platform velocities (N, 3) [m/s, m/s, rad/s].
+            Xdd: Platform accelerations (N, 3) [m/s^2, m/s^2, rad/s^2].
+
         Returns:
-            ``(q_a, qd_a, qdd_a)``, each (N, 3).
+            ``(q_a, qd_a, qdd_a)``, each (N, 3) [rad, rad/s, rad/s^2].
         """
         q = np.atleast_2d(q)
         Xd, Xdd = np.atleast_2d(Xd), np.atleast_2d(Xdd)
@@ -435,7 +465,12 @@ class AnalyticModel:
     def parallel_measure(self, q: np.ndarray) -> np.ndarray:
         """Inverse condition number of ``J_z1`` (third column over mean ``l3``), (N,).
 
-        The batched form of :attr:`planar_pm.SingularityMeasures.parallel`.
+        The batched form of :attr:`planar_pm.SingularityMeasures.parallel`;
+        NaN where ``J_z1`` is not finite.
+
+        Args:
+            q: Configurations ``[q_a, q_p, X]`` (N, 9) (or one (9,)), paper
+                order [rad x 6, m, m, rad].
         """
         q = np.atleast_2d(q)
         J_z1 = self._jacobians(q, frozenset())[0].copy()
@@ -452,6 +487,14 @@ class AnalyticModel:
         """Open-chain configurations (N, 9) of platform poses (N, 3), vectorised IK.
 
         NaN rows where a leg cannot reach.
+
+        Args:
+            X: Platform poses (N, 3) (or one (3,)) [m, m, rad].
+            modes: Elbow branch per leg, (3,) of +1 / -1; default ``+1`` (the
+                paper's working mode, eq. 5).
+
+        Returns:
+            ``[q_a, q_p, X]`` per row (N, 9), paper order.
         """
         X = np.atleast_2d(np.asarray(X, dtype=float))
         m = np.ones(3) if modes is None else np.asarray(modes, dtype=float)
@@ -460,6 +503,14 @@ class AnalyticModel:
 
 
 def printed_W(jac: KinematicJacobians) -> np.ndarray:
-    """``W`` with the product order as printed in eq. 19: ``J_oz^-1 J_pz`` (E6)."""
+    """``W`` with the product order as printed in eq. 19: ``J_oz^-1 J_pz`` (E6).
+
+    Args:
+        jac: The Jacobians at one configuration.
+
+    Returns:
+        ``[I; J_oz^-1 J_pz; J_oz^-1]`` (9, 3); the corrected form is
+        :attr:`planar_pm.KinematicJacobians.W`.
+    """
     dX = np.linalg.inv(jac.J_oz)
     return np.vstack((np.eye(3), dX @ jac.J_pz, dX))

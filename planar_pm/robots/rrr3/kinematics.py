@@ -35,7 +35,7 @@ TWO_PI = 2.0 * np.pi
 
 @dataclass(frozen=True)
 class Geometry:
-    """The kinematic parameters of :class:`RobotParams` as numpy arrays.
+    """The kinematic parameters of :class:`planar_pm.RobotParams` as numpy arrays.
 
     Attributes:
         A: Base points, (3, 2) [m].
@@ -78,7 +78,11 @@ class Geometry:
 
     @classmethod
     def of(cls, params: RobotParams) -> Geometry:
-        """The geometry of ``params``."""
+        """The geometry of ``params``.
+
+        Args:
+            params: The robot.
+        """
         return cls(
             A=params.base_array.copy(),
             l1=params.array("l1"),
@@ -96,24 +100,46 @@ class Geometry:
 
 
 def attachment_points(geom: Geometry, X: np.ndarray) -> np.ndarray:
-    """Platform attachment points ``C_i = P + l3 e(phi + psi_i)``, (3, 2) [m]."""
+    """Platform attachment points ``C_i = P + l3 e(phi + psi_i)``, (3, 2) [m].
+
+    Args:
+        geom: Robot geometry.
+        X: Platform pose (3,) [m, m, rad].
+    """
     a = X[2] + geom.psi
     return np.column_stack((X[0] + geom.l3 * np.cos(a), X[1] + geom.l3 * np.sin(a)))
 
 
 def elbow_points(geom: Geometry, q_a: np.ndarray) -> np.ndarray:
-    """Elbows ``B_i = A_i + l1 e(q_ai)``, (3, 2) [m]."""
+    """Elbows ``B_i = A_i + l1 e(q_ai)``, (3, 2) [m].
+
+    Args:
+        geom: Robot geometry.
+        q_a: Active joint angles (3,) [rad].
+    """
     return geom.A + geom.l1[:, None] * np.column_stack((np.cos(q_a), np.sin(q_a)))
 
 
 def leg_distances(geom: Geometry, X: np.ndarray) -> np.ndarray:
-    """Distances ``r_i = |C_i - A_i|`` (eqs. 3-4, with eq. 4 corrected), (3,) [m]."""
+    """Distances ``r_i = |C_i - A_i|`` (eqs. 3-4, with eq. 4 corrected), (3,) [m].
+
+    Args:
+        geom: Robot geometry.
+        X: Platform pose (3,) [m, m, rad].
+    """
     d = attachment_points(geom, X) - geom.A
     return np.hypot(d[:, 0], d[:, 1])
 
 
 def reach_margin(geom: Geometry, X: np.ndarray) -> np.ndarray:
-    """Signed distance of each ``r_i`` inside its annulus, (3,) [m]; < 0 unreachable."""
+    """Signed distance of each ``r_i`` inside its annulus, (3,) [m]; < 0 unreachable.
+
+    ``min(r_i - |l1 - l2|, l1 + l2 - r_i)`` with ``r_i`` of :func:`leg_distances`.
+
+    Args:
+        geom: Robot geometry.
+        X: Platform pose (3,) [m, m, rad].
+    """
     r = leg_distances(geom, X)
     inner, outer = geom.reach
     return np.minimum(r - inner, outer - r)
@@ -140,8 +166,10 @@ def inverse_kinematics(
         modes: (3,) of +1 / -1.
 
     Returns:
-        ``(q_a, q_p)``, each (3,) [rad]; ``q_a`` in ``(-pi, 2 pi]``, ``q_p`` in
-        ``[-pi, pi]``. NaN for a leg that cannot reach (the caller checks).
+        ``(q_a, q_p)``, each (3,) [rad]; ``q_a`` in ``(-pi, 2 pi]`` for
+        ``s_i = +1``, in ``(-2 pi, pi]`` for ``s_i = -1``; ``q_p`` in ``[-pi, 0]``
+        for ``s_i = +1``, in ``[0, pi]`` for ``s_i = -1``. NaN for a leg that
+        cannot reach (the caller checks).
     """
     x, y, phi = float(X[0]), float(X[1]), float(X[2])
     q_a = [math.nan] * 3
@@ -169,6 +197,11 @@ def passive_angles(geom: Geometry, q_a: np.ndarray, X: np.ndarray) -> np.ndarray
 
     ``q_pi = atan2(C_i - B_i) - q_ai`` (the general form of eq. 2; it holds for
     either branch and needs no ``acos``).
+
+    Args:
+        geom: Robot geometry.
+        q_a: Active joint angles (3,) [rad].
+        X: Platform pose (3,) [m, m, rad], assembled with ``q_a``.
     """
     x, y, phi = float(X[0]), float(X[1]), float(X[2])
     out = [0.0] * 3
@@ -181,7 +214,13 @@ def passive_angles(geom: Geometry, q_a: np.ndarray, X: np.ndarray) -> np.ndarray
 
 
 def closure_residual(geom: Geometry, q_a: np.ndarray, X: np.ndarray) -> np.ndarray:
-    """Loop-closure residual of eq. 1 as distances: ``|C_i - B_i| - l2_i``, (3,) [m]."""
+    """Loop-closure residual of eq. 1 as distances: ``|C_i - B_i| - l2_i``, (3,) [m].
+
+    Args:
+        geom: Robot geometry.
+        q_a: Active joint angles (3,) [rad].
+        X: Platform pose (3,) [m, m, rad].
+    """
     v = attachment_points(geom, X) - elbow_points(geom, q_a)
     return np.hypot(v[:, 0], v[:, 1]) - geom.l2
 
@@ -227,6 +266,16 @@ def newton_fk(
     max_iter: int,
 ) -> tuple[float, float, float, list[float], float, int, str]:
     """Scalar core of :func:`solve_forward_kinematics`.
+
+    Args:
+        legs: Per leg ``(x_A, y_A, l1, l2, l3, psi)`` [m, m, m, m, m, rad],
+            as :attr:`Geometry.legs`.
+        q_a: Active joint angles, three floats [rad].
+        x: Start of the platform's ``x_P`` [m].
+        y: Start of the platform's ``y_P`` [m].
+        phi: Start of the platform's ``phi`` [rad].
+        tol: Loop-closure tolerance on ``max_i | |C_i - B_i| - l2_i |`` [m].
+        max_iter: Newton iteration limit.
 
     Returns:
         ``(x, y, phi, q_p, residual, iterations, reason)``; ``reason`` is
@@ -314,6 +363,17 @@ def solve_forward_kinematics(
     out (Cramer's rule) in scalars: on 3-vectors that is several times faster
     than numpy. The elbow angles come with the solution, from its last
     evaluation.
+
+    Args:
+        geom: Robot geometry.
+        q_a: Active joint angles (3,) [rad].
+        guess: Platform pose to start from (3,) [m, m, rad].
+        tol: Loop-closure tolerance on ``max_i | |C_i - B_i| - l2_i |`` [m].
+        max_iter: Newton iteration limit.
+
+    Returns:
+        The last iterate and why the iteration stopped; it does not raise
+        when Newton fails (``converged`` is then ``False``).
     """
     x, y, phi, q_p, res, it, reason = newton_fk(
         geom.legs, q_a.tolist(), float(guess[0]), float(guess[1]), float(guess[2]), tol, max_iter
@@ -327,6 +387,12 @@ def inverse_kinematics_batch(
     geom: Geometry, X: np.ndarray, modes: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`inverse_kinematics` vectorised over poses ``X`` (N, 3).
+
+    Args:
+        geom: Robot geometry.
+        X: Platform poses (N, 3) [m, m, rad].
+        modes: Elbow branch per leg, (3,) of +1 / -1 (as
+            :func:`inverse_kinematics`).
 
     Returns:
         ``(q_a, q_p)``, each (N, 3) [rad]; NaN where a leg cannot reach.
@@ -350,9 +416,14 @@ def inverse_kinematics_batch(
 def loop_residual(geom: Geometry, q: np.ndarray) -> float:
     """Max-norm of ``tip_i - C_i`` (6 closure equations) at ``q`` (9,), paper order [m].
 
-    Closed form, scalar (a few microseconds): ``tip_i = A_i + l1 e(q_ai) + l2
-    e(q_ai + q_pi)``, ``C_i = P + l3 e(phi + psi_i)``. The same quantity as
+    Closed form, scalar: ``tip_i = A_i + l1 e(q_ai) + l2 e(q_ai + q_pi)``,
+    ``C_i = P + l3 e(phi + psi_i)``. The same quantity as
     :meth:`planar_pm.Robot.loop_closure_residual` computes from Pinocchio frames.
+
+    Args:
+        geom: Robot geometry.
+        q: Configuration ``[q_a, q_p, X]`` (9,), paper order
+            [rad x 6, m, m, rad].
     """
     v = q.tolist()
     x, y, phi = v[6], v[7], v[8]

@@ -177,10 +177,14 @@ class RobotParams:
 
     @classmethod
     def from_urdf(cls, path: str | Path) -> RobotParams:
-        """Deprecated: use :func:`planar_pm.urdf.read_params` (or ``Robot.from_urdf(path).params``).
+        """Deprecated: use :func:`planar_pm.robots.rrr3.urdf.read_params`.
 
-        Kept working until it is removed: it made the parameters depend on their
-        own file reader (``params`` and ``urdf`` imported each other).
+        Or ``Robot.from_urdf(path).params``. Kept working until it is removed:
+        it made the parameters depend on their own file reader (``params`` and
+        ``urdf`` imported each other).
+
+        Args:
+            path: A URDF of the equivalent open chain.
         """
         import warnings
 
@@ -194,7 +198,11 @@ class RobotParams:
         return read_params(path)
 
     def replace(self, **changes: Any) -> RobotParams:
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Args:
+            changes: New values by field name.
+        """
         try:
             return dataclasses.replace(self, **changes)
         except TypeError as exc:
@@ -225,6 +233,9 @@ class RobotParams:
 
         A simple model error: the plant's links heavier (or lighter) than the
         controller's model.
+
+        Args:
+            factor: The scale, > 0.
         """
         from planar_pm._checks import as_number
 
@@ -237,7 +248,11 @@ class RobotParams:
         )
 
     def with_scaled_links(self, factor: float) -> RobotParams:
-        """Deprecated: :meth:`with_scaled_masses` (the name said lengths; it never scaled them)."""
+        """Deprecated: :meth:`with_scaled_masses` (the name said lengths; it never scaled them).
+
+        Args:
+            factor: Scale of the links' masses and inertias, > 0.
+        """
         import warnings
 
         warnings.warn(
@@ -256,7 +271,12 @@ class RobotParams:
         return np.array(self.base, dtype=float)
 
     def array(self, name: str) -> np.ndarray:
-        """A per-leg parameter as a (3,) float array (e.g. ``array("l1")``)."""
+        """A per-leg parameter as a (3,) float array (e.g. ``array("l1")``).
+
+        Args:
+            name: The field, one of ``l1``, ``l2``, ``lc1``, ``lc2``, ``m1``,
+                ``m2``, ``I1``, ``I2``, ``l3``, ``psi``.
+        """
         if name not in _PER_LEG:
             raise InvalidParametersError(
                 "name", name, f"not a per-leg parameter. Available: {', '.join(_PER_LEG)}"

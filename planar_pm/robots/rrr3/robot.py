@@ -1,7 +1,7 @@
 """The paper's 3-RRR: a robot kind over the generic core, with the paper-order API.
 
-:class:`Robot` is :class:`planar_pm.core.ParallelRobot` for the URDF of
-:mod:`planar_pm.urdf` with its three loops (``leg{i}_tip`` = ``platform_c{i}``,
+:class:`planar_pm.Robot` is :class:`planar_pm.ParallelRobot` for the URDF of
+:mod:`planar_pm.robots.rrr3.urdf` with its three loops (``leg{i}_tip`` = ``platform_c{i}``,
 3d) and task frame ``platform`` (``X = (x_P, y_P, phi)``). The generic core
 does the closure, the W-projection and the dynamics; this kind adds
 
@@ -9,13 +9,16 @@ does the closure, the W-projection and the dynamics; this kind adds
   the scalar Newton forward kinematics on eq. 1, and the reference motion
   from the corrected formulas (:class:`planar_pm.AnalyticModel`);
 * the paper's order ``q = [q_a, q_p, X]`` for its helpers (one explicit map,
-  :attr:`Robot.pinocchio_index`, built from joint names), the paper's
+  :attr:`planar_pm.Robot.pinocchio_index`, built from joint names), the paper's
   Jacobians (from Pinocchio frames and from the formulas), its singularity
   measures and workspace check.
 
 Helpers that take or return 9-vectors use the paper's order; the generic
-methods inherited from the core (``state``, ``full_configuration``,
-``pose_configuration``, ``task_pose``, ``loop_residual``, ...) use
+methods inherited from the core (:meth:`~planar_pm.ParallelRobot.state`,
+:meth:`~planar_pm.ParallelRobot.full_configuration`,
+:meth:`~planar_pm.ParallelRobot.pose_configuration`,
+:meth:`~planar_pm.ParallelRobot.task_pose`,
+:meth:`~planar_pm.ParallelRobot.loop_residual`, ...) use
 Pinocchio's order, and take a full configuration only as ``q_guess=``/``q``.
 """
 
@@ -102,6 +105,17 @@ class Robot(ParallelRobot):
         urdf_path: The URDF file, or ``None`` for :meth:`from_params`.
         pinocchio_index: ``pinocchio_index[k]`` is the Pinocchio index (in
             ``q`` and ``v``) of paper coordinate ``k`` of ``[q_a, q_p, X]``.
+
+    Args:
+        model: The Pinocchio model built from the URDF of ``params``; its
+            structure (the nine joints, the cut frames) is checked.
+        params: The parameters of that URDF.
+        urdf_path: The URDF file, if the model was read from one.
+        urdf_text: The URDF's text (recorded in results, used for visuals);
+            default: read from ``urdf_path``.
+
+    Raises:
+        UrdfError: The model lacks the expected joints or frames.
     """
 
     kind = "3-RRR"
@@ -192,12 +206,16 @@ class Robot(ParallelRobot):
 
     @classmethod
     def from_urdf(cls, path: str | Path, loops: object = None) -> Robot:
-        """Load a URDF of the equivalent open chain (see :mod:`planar_pm.urdf`).
+        """Load a URDF of the equivalent open chain (see :mod:`planar_pm.robots.rrr3.urdf`).
 
-        The loops are the 3-RRR's own (``loops`` must be ``None``; for other
-        robots use :func:`planar_pm.load_robot` with a loop file).
+        Args:
+            path: The URDF file; its parameters are read by
+                :func:`planar_pm.robots.rrr3.urdf.read_params`.
+            loops: Must be ``None``: the loops are the 3-RRR's own (for other
+                robots use :func:`planar_pm.load_robot` with a loop file).
 
         Raises:
+            InvalidInputError: ``loops`` given.
             UrdfError: Unreadable file, or expected joints or frames missing.
             InvalidParametersError: The file's values make no valid robot.
         """
@@ -219,6 +237,9 @@ class Robot(ParallelRobot):
 
         Use it for model error: the plant's true robot and the controller's
         nominal one are two parameter sets.
+
+        Args:
+            params: The robot's parameters.
         """
         if not isinstance(params, RobotParams):
             raise InvalidInputError("params", params, "expected planar_pm.RobotParams")
@@ -241,7 +262,7 @@ class Robot(ParallelRobot):
 
     @property
     def defaults(self) -> KindDefaults:
-        """The paper's settings: Kp = 50, Kv = 25, sigma = 0.1, ..., friction of eq. 63."""
+        """The paper's settings (Kp = 50, Kv = 25, sigma = 0.1, ..., the friction of eq. 63)."""
         from planar_pm.sim.trajectory import Circle
 
         return KindDefaults(
@@ -253,7 +274,7 @@ class Robot(ParallelRobot):
 
     @property
     def home_pose(self) -> np.ndarray:
-        """Default guess of :meth:`forward_kinematics`: the base centroid, ``phi = 0``."""
+        """The default guess of :meth:`forward_kinematics`, the base centroid with ``phi = 0``."""
         return self._home_pose
 
     @property
@@ -266,13 +287,21 @@ class Robot(ParallelRobot):
     # -- coordinate maps -----------------------------------------------------
 
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
-        """Paper order ``[q_a, q_p, X]`` (9,) to Pinocchio's ``q`` (or ``v``)."""
+        """Paper order ``[q_a, q_p, X]`` (9,) to Pinocchio's ``q`` (or ``v``).
+
+        Args:
+            q: A configuration (or velocity) (9,) in the paper's order.
+        """
         out = np.empty(9)
         out[self.pinocchio_index] = q
         return out
 
     def from_pinocchio(self, q_pin: np.ndarray) -> np.ndarray:
-        """Pinocchio's ``q`` (or ``v``) to the paper order ``[q_a, q_p, X]``."""
+        """Pinocchio's ``q`` (or ``v``) to the paper order ``[q_a, q_p, X]``.
+
+        Args:
+            q_pin: A configuration (or velocity) (9,) in Pinocchio's order.
+        """
         return np.asarray(q_pin)[self.pinocchio_index]
 
     # -- closed-form fast paths of the generic core ----------------------------
@@ -286,7 +315,7 @@ class Robot(ParallelRobot):
         tol: float = kinematics.FK_TOL,
         max_iter: int = 50,
     ) -> np.ndarray:
-        """Scalar Newton on eq. 1 (:func:`planar_pm.kinematics.newton_fk`).
+        """Scalar Newton on eq. 1 (:func:`planar_pm.robots.rrr3.kinematics.newton_fk`).
 
         It starts from the guess's platform pose: ``guess``, or the platform
         coordinates of ``q_guess``.
@@ -373,7 +402,23 @@ class Robot(ParallelRobot):
 
         ``q_da`` by eq. 5, ``qd_da = J_oz Xdot`` (eq. 12), ``qdd_da = J_oz
         Xddot + Jdot_oz Xdot`` (:meth:`planar_pm.AnalyticModel.joint_motion`);
-        the path checks use :attr:`SingularityMeasures` thresholds.
+        the path check compares the :class:`planar_pm.SingularityMeasures` of
+        every sample with the default thresholds
+        :data:`~planar_pm.robots.rrr3.robot.SERIAL_THRESHOLD` and
+        :data:`~planar_pm.robots.rrr3.robot.PARALLEL_THRESHOLD`.
+
+        Args:
+            times: Sample times (N,) [s] (for the path check's error).
+            X: Platform poses (N, 3) [m, m, rad].
+            Xd: Platform velocities (N, 3) [m/s, m/s, rad/s].
+            Xdd: Platform accelerations (N, 3) [m/s^2, m/s^2, rad/s^2].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1``.
+            check: Raise :class:`planar_pm.ReferencePathError` at the first
+                sample out of reach or too near a singularity.
+
+        Returns:
+            ``(q_da, qd_da, qdd_da)``, each (N, 3) [rad, rad/s, rad/s^2].
         """
         m = as_modes(modes)
         q = self.analytic.configurations(X, m)
@@ -409,7 +454,7 @@ class Robot(ParallelRobot):
     def _residual_and_pose(self, q: np.ndarray, data: RobotData) -> tuple[float, np.ndarray]:
         """Closed forms: the residual and the pose without a forward kinematics pass.
 
-        :func:`planar_pm.kinematics.loop_residual` (the x, y rows; z is zero in
+        :func:`planar_pm.robots.rrr3.kinematics.loop_residual` (the x, y rows; z is zero in
         the plane) and the platform joints themselves.
         """
         return kinematics.loop_residual(self.geometry, q.take(self.pinocchio_index)), q.take(
@@ -448,7 +493,8 @@ class Robot(ParallelRobot):
             data: Scratch of the generic path (the closed form needs none).
 
         Returns:
-            ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]``.
+            ``q_a`` (3,) [rad], each in ``(-pi, 2 pi]`` on the ``+1`` branch,
+            in ``(-2 pi, pi]`` on the ``-1`` branch.
 
         Raises:
             UnreachablePoseError: A leg cannot reach its attachment point.
@@ -471,6 +517,14 @@ class Robot(ParallelRobot):
         ``q_p`` follows eq. 2, corrected: ``acos(...) - pi`` for the paper's
         mode, ``pi - acos(...)`` (the printed eq. 2) for the other branch.
 
+        Args:
+            X: Platform pose ``(x_P, y_P, phi)`` [m, m, rad].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1``.
+
+        Returns:
+            ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+
         Raises:
             UnreachablePoseError: A leg cannot reach its attachment point.
         """
@@ -483,6 +537,10 @@ class Robot(ParallelRobot):
 
         The general form of eq. 2, ``atan2(C_i - B_i) - q_ai`` wrapped to
         ``[-pi, pi)``, valid on either branch.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            X: Platform pose (3,) [m, m, rad], assembled with ``q_a``.
         """
         return kinematics.passive_angles(
             self.geometry, as_vector(q_a, 3, "q_a"), as_vector(X, 3, "X")
@@ -543,8 +601,13 @@ class Robot(ParallelRobot):
 
         ``X`` by :meth:`forward_kinematics` (from ``guess``, a platform pose,
         or ``q_guess``, a full configuration in Pinocchio's order), ``q_p`` by
-        :meth:`passive_angles`. (:meth:`full_configuration`: the same in
-        Pinocchio's order.)
+        :meth:`passive_angles`. (:meth:`planar_pm.ParallelRobot.full_configuration`
+        gives the same in Pinocchio's order.)
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            guess: Platform pose to start forward kinematics from (3,).
+            q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
         """
         q_pin = self.full_configuration(q_a, guess, q_guess=q_guess)
         return self.from_pinocchio(q_pin)
@@ -557,9 +620,13 @@ class Robot(ParallelRobot):
     def frame_positions(self, q: object) -> tuple[np.ndarray, np.ndarray]:
         """Positions of the cut frames from Pinocchio's forward kinematics.
 
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+
         Returns:
-            ``(tips, attachments)``, each (3, 2) [m]: ``leg{i}_tip`` (the end of
-            leg ``i``) and ``platform_c{i}`` (``C_i`` on the platform).
+            The pair ``(tips, attachments)``, each (3, 2) [m], of the frames
+            ``leg{i}_tip`` (the end of leg ``i``) and ``platform_c{i}``
+            (``C_i`` on the platform).
         """
         pin.framesForwardKinematics(self.model, self._pdata, self._pin_q(q))
         oMf = self._pdata.oMf
@@ -571,7 +638,11 @@ class Robot(ParallelRobot):
         """The 6 loop-closure equations: ``tip_i - C_i`` in x, y, from Pinocchio.
 
         Ordered ``[leg1 x, leg1 y, leg2 x, ...]`` [m]; zero when assembled.
-        (:meth:`loop_residual`: all 9 rows, z included, in Pinocchio's order.)
+        (:meth:`planar_pm.ParallelRobot.loop_residual` gives all 9 rows, z
+        included, in Pinocchio's order.)
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
         """
         tips, cs = self.frame_positions(q)
         return (tips - cs).reshape(6)
@@ -579,9 +650,13 @@ class Robot(ParallelRobot):
     def constraint_jacobian(self, q: object) -> np.ndarray:
         """Jacobian (6, 9) of :meth:`loop_closure_residual` in the paper order.
 
-        The generic core's independent closure rows (:meth:`closure_jacobian`:
-        ``d(tip_i - C_i)/dq`` in x and y from Pinocchio frame Jacobians), with
-        the columns in the paper's order.
+        The generic core's independent closure rows
+        (:meth:`planar_pm.ParallelRobot.closure_jacobian`: ``d(tip_i - C_i)/dq``
+        in x and y from Pinocchio frame Jacobians), with the columns in the
+        paper's order.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
         """
         return self.closure_jacobian(self._pin_q(q))[:, self.pinocchio_index]
 
@@ -602,7 +677,7 @@ class Robot(ParallelRobot):
         """The paper's Jacobians ``J_z1, J_o, J_oz, J_z2, J_p, J_pz`` at ``q``.
 
         ``source="analytic"``: the corrected formulas of eqs. 9-13 and 20-23
-        (:meth:`planar_pm.analytic.AnalyticModel.kinematic_jacobians`). ``"pinocchio"``: the
+        (:meth:`planar_pm.AnalyticModel.kinematic_jacobians`). ``"pinocchio"``: the
         same quantities from Pinocchio frame Jacobians, with no hand-derived
         formula: with ``u_i`` the unit vector along link 2 (from the column
         ``d tip_i / d q_pi`` turned by -90 deg) and ``r_i = tip_i - A_i``,
@@ -612,10 +687,15 @@ class Robot(ParallelRobot):
         * ``J_p,ii = r_i . d tip_i/d q_pi``, ``J_z2[i] = r_i^T d C_i/dX``
           (eliminating ``qd_a``: ``r_i . d tip_i/d q_ai = 0``).
 
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            source: ``"pinocchio"`` (default) or ``"analytic"``.
+
         Raises:
             SingularConfigurationError: A leg is at a serial singularity
-                (``|sin q_p| <`` :data:`NUMERICAL_SINGULARITY`), where ``J_oz``
-                does not exist or is not accurate.
+                (``|sin q_p| <``
+                :data:`~planar_pm.robots.rrr3.robot.NUMERICAL_SINGULARITY`),
+                where ``J_oz`` does not exist or is not accurate.
             InvalidInputError: Unknown ``source``.
         """
         qv = as_vector(q, 9, "q")
@@ -659,8 +739,17 @@ class Robot(ParallelRobot):
     def jacobian_oz_rate(self, q: object, Xdot: object) -> np.ndarray:
         """``d J_oz / dt`` (3, 3) at ``q`` moving with platform velocity ``Xdot``.
 
-        See :meth:`planar_pm.analytic.AnalyticModel.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
+        See :meth:`planar_pm.AnalyticModel.jacobian_oz_rate`; ``qdd_a = J_oz Xddot
         + Jdot_oz Xdot``.
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            Xdot: Platform velocity (3,) [m/s, m/s, rad/s].
+
+        Raises:
+            SingularConfigurationError: A leg's ``|sin q_p|`` below
+                :data:`~planar_pm.robots.rrr3.robot.SERIAL_THRESHOLD`, or a
+                parallel measure of exactly 0.
         """
         qv = as_vector(q, 9, "q")
         self.check_singularity(qv, parallel_threshold=0.0)
@@ -673,6 +762,9 @@ class Robot(ParallelRobot):
 
         The parallel measure is :meth:`planar_pm.AnalyticModel.parallel_measure`
         (the one used to check reference paths), at one configuration.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
         """
         qv = as_vector(q, 9, "q")
         jac = self.analytic.kinematic_jacobians(qv)
@@ -691,6 +783,12 @@ class Robot(ParallelRobot):
         parallel_threshold: float = PARALLEL_THRESHOLD,
     ) -> SingularityMeasures:
         """Raise if ``q`` is too near a singularity; else return the measures.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            serial_threshold: Least ``|sin q_pi|`` of any leg.
+            parallel_threshold: Least parallel measure
+                (:attr:`planar_pm.SingularityMeasures.parallel`).
 
         Raises:
             SingularConfigurationError: ``|sin q_pi| < serial_threshold`` for a
@@ -711,6 +809,13 @@ class Robot(ParallelRobot):
         """Per leg, how far ``|A_i C_i|`` lies inside ``[|l1 - l2|, l1 + l2]`` [m].
 
         Negative for a leg that cannot reach.
+
+        Args:
+            X: Platform pose (3,) [m, m, rad].
+
+        Returns:
+            The margins (3,) [m], from
+            :func:`planar_pm.robots.rrr3.kinematics.reach_margin`.
         """
         return kinematics.reach_margin(self.geometry, as_vector(X, 3, "X"))
 
@@ -723,6 +828,14 @@ class Robot(ParallelRobot):
         parallel_threshold: float = PARALLEL_THRESHOLD,
     ) -> np.ndarray:
         """Workspace check: reachable and away from singularities.
+
+        Args:
+            X: Platform pose (3,) [m, m, rad].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1``.
+            serial_threshold: Least ``|sin q_pi|`` of any leg.
+            parallel_threshold: Least parallel measure
+                (:attr:`planar_pm.SingularityMeasures.parallel`).
 
         Returns:
             The configuration ``[q_a, q_p, X]`` (9,).
@@ -745,7 +858,16 @@ class Robot(ParallelRobot):
         data: RobotData | None = None,
         **thresholds: float,
     ) -> bool:
-        """Whether :meth:`check_pose` passes (no exception), as a bool (closed forms, no data)."""
+        """Whether :meth:`check_pose` passes (no exception), as a bool (closed forms, no data).
+
+        Args:
+            X: Platform pose (3,) [m, m, rad].
+            modes: Elbow branch per leg (as :meth:`check_pose`).
+            data: Unused (the closed forms need no scratch); for the generic
+                signature.
+            thresholds: ``serial_threshold`` and ``parallel_threshold`` of
+                :meth:`check_pose`.
+        """
         try:
             self.check_pose(X, modes, **thresholds)
         except (UnreachablePoseError, SingularConfigurationError):
@@ -779,8 +901,15 @@ class Robot(ParallelRobot):
         """The open-chain state ``(q, qd)`` (9,) each, paper order, of ``(q_a, qd_a)``.
 
         ``q`` by :meth:`configuration` (FK from ``guess`` or ``q_guess``),
-        ``qd = W qd_a`` (eq. 25), zero when ``qd_a`` is None. (:meth:`state`:
-        the same as a :class:`planar_pm.core.State`, Pinocchio's order.)
+        ``qd = W qd_a`` (eq. 25), zero when ``qd_a`` is None.
+        (:meth:`planar_pm.ParallelRobot.state` gives the same as a
+        :class:`planar_pm.State`, in Pinocchio's order.)
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            qd_a: Active joint rates (3,) [rad/s], or ``None``.
+            guess: Platform pose to start forward kinematics from (3,).
+            q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
         """
         qa = as_vector(q_a, 3, "q_a")
         if qd_a is None:
@@ -793,7 +922,14 @@ class Robot(ParallelRobot):
     def project_pinocchio_state(
         self, q_pin: np.ndarray, v_pin: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Deprecated alias of :meth:`project_state` (same arguments and result)."""
+        """Deprecated alias of :meth:`planar_pm.ParallelRobot.project_state`.
+
+        Args:
+            q_pin: Full configuration (9,), Pinocchio order [rad or m], near
+                the constraint manifold (``q`` of ``project_state``).
+            v_pin: Full velocity (9,), Pinocchio order [rad/s or m/s] (``v`` of
+                ``project_state``).
+        """
         import warnings
 
         warnings.warn(
@@ -807,7 +943,10 @@ class Robot(ParallelRobot):
         """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
 
         The null-space map of the constraint Jacobian from Pinocchio frames:
-        ``G W = 0`` (:attr:`planar_pm.core.State.W`), rows in the paper order.
+        ``G W = 0`` (:attr:`planar_pm.State.W`), rows in the paper order.
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
 
         Raises:
             SingularConfigurationError: At a parallel singularity.
@@ -818,6 +957,10 @@ class Robot(ParallelRobot):
         """``Wdot`` (9, 3) at an assembled ``q`` moving with ``qd_a``.
 
         From ``d/dt (G W) = 0``: ``G_u Wdot_u = -Gdot W``.
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd_a: Active joint rates (3,) [rad/s].
         """
         return self._state_paper(q, qd_a).Wdot[self.pinocchio_index]
 
@@ -826,6 +969,10 @@ class Robot(ParallelRobot):
 
         From Pinocchio frame classical accelerations; ``G qdd + Gdot qd = 0``
         on the constraint manifold.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd: Its rate (9,), paper order [rad/s x 6, m/s, m/s, rad/s].
         """
         return self.closure.drift(
             self._data.pin, self._pin_q(q), self.to_pinocchio(as_vector(qd, 9, "qd"))
@@ -848,6 +995,10 @@ class Robot(ParallelRobot):
 
         ``C_o`` is Pinocchio's ``computeCoriolisMatrix``, the Christoffel form
         for which ``Mdot_o - 2 C_o`` is skew-symmetric.
+
+        Args:
+            q: Configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd: Its rate (9,), paper order [rad/s x 6, m/s, m/s, rad/s].
         """
         q_pin = self._pin_q(q)
         v = self.to_pinocchio(as_vector(qd, 9, "qd"))
@@ -887,6 +1038,10 @@ class Robot(ParallelRobot):
 
         Skips forward kinematics; the loop closure of ``q`` is the caller's
         responsibility (a plant integrating all 9 coordinates has it).
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd_a: Active joint rates (3,) [rad/s].
         """
         return ActiveDynamics.of(self._state_paper(q, qd_a), self.pinocchio_index)
 
@@ -899,10 +1054,17 @@ class Robot(ParallelRobot):
         *,
         q_guess: object = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`inverse_dynamics`, also returning the platform pose it assembled.
+        """:meth:`planar_pm.ParallelRobot.inverse_dynamics`, also returning the platform pose.
 
         For loops that track the assembly mode: pass the returned ``X`` (or an
         extrapolation of it) as the next ``guess``.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            qd_a: Active joint rates (3,) [rad/s].
+            qdd_a: Active joint accelerations (3,) [rad/s^2].
+            guess: Platform pose to start forward kinematics from (3,).
+            q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
 
         Returns:
             ``(tau_a, X)``, (3,) [N m] and (3,) [m, m, rad].
@@ -911,7 +1073,18 @@ class Robot(ParallelRobot):
         return tau, q.take(self._ix)
 
     def projected_inverse_dynamics(self, q: object, qd_a: object, qdd_a: object) -> np.ndarray:
-        """:meth:`inverse_dynamics` at an already assembled ``q`` (9,), paper order."""
+        """:meth:`planar_pm.ParallelRobot.inverse_dynamics` at an assembled ``q``, paper order.
+
+        Skips forward kinematics, as :meth:`projected_dynamics`.
+
+        Args:
+            q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
+            qd_a: Active joint rates (3,) [rad/s].
+            qdd_a: Active joint accelerations (3,) [rad/s^2].
+
+        Returns:
+            ``tau_a`` (3,) [N m].
+        """
         data = self._data
         q_pin = self._pin_q(q)
         qda = as_vector(qd_a, 3, "qd_a")
@@ -924,5 +1097,12 @@ class Robot(ParallelRobot):
     def kinetic_energy(
         self, q_a: object, qd_a: object, guess: object = None, *, q_guess: object = None
     ) -> float:
-        """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain."""
+        """``T = qd_a^T M_a qd_a / 2`` [J] of the closed chain.
+
+        Args:
+            q_a: Active joint angles (3,) [rad].
+            qd_a: Active joint rates (3,) [rad/s].
+            guess: Platform pose to start forward kinematics from (3,).
+            q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
+        """
         return self.active_dynamics(q_a, qd_a, guess, q_guess=q_guess).kinetic_energy

@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out
 
-.PHONY: install browser demo test lint bench urdf clean
+.PHONY: install browser demo test lint docs docs-shots bench urdf clean
 
 # The compiled core is built by the editable install (scikit-build-core and
 # CMake, about a minute on 2 cores). Its build requirements (pyproject.toml's
@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml CMakeLists.txt csrc/closed_chain.cpp
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(BUILD_REQS)
-	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench]"
+	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench,docs]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -46,9 +46,20 @@ test: $(STAMP) browser
 	$(PY) -m pytest
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check planar_pm tests benchmarks studies
-	$(VENV)/bin/ruff format --check planar_pm tests benchmarks studies
+	$(VENV)/bin/ruff check planar_pm tests benchmarks studies examples docs
+	$(VENV)/bin/ruff format --check planar_pm tests benchmarks studies examples docs
 	$(VENV)/bin/mypy
+
+# The documentation site, strict: every warning (a broken reference, a name
+# not found, an undocumented parameter) fails the build. Open
+# docs/_build/html/index.html.
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -n -q -b html -d docs/_build/doctrees docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
+
+# Screenshots of a few built pages in headless Chromium (docs/_build/shots/).
+docs-shots: docs browser
+	$(PY) docs/screenshots.py
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_kinematics.py
@@ -64,4 +75,4 @@ urdf: $(STAMP)
 	$(VENV)/bin/planar-pm urdf --robot all --out urdf
 
 clean:
-	rm -rf $(VENV) $(OUT) build planar_pm/_compiled*.so .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) build docs/_build docs/api planar_pm/_compiled*.so .pytest_cache .mypy_cache .ruff_cache

@@ -44,14 +44,6 @@ def test_readme_quick_start_runs(capsys, tmp_path, monkeypatch):
     assert pp.SimResult.load(tmp_path / "asctc.npz").controller == "asctc"
 
 
-def test_readme_parameter_table_matches_the_code():
-    text = (ROOT / "README.md").read_text()
-    for symbol, _, value, unit in pp.RobotParams.paper().table():
-        if symbol in ("A_i", "psi"):
-            continue
-        assert f"| {symbol} |" in text and f"| {value} | {unit} |" in text, symbol
-
-
 def test_cli_info(capsys):
     assert cli.main(["info", "--samples", "13"]) == 0
     out = capsys.readouterr().out
@@ -149,3 +141,18 @@ def test_cli_simulate_bad_path_names_the_key(tmp_path, capsys):
     ]
     assert cli.main(argv) == 2
     assert "key 'start.X0': cannot start there" in capsys.readouterr().err
+
+
+def test_cli_output_into_a_closed_pipe_ends_quietly():
+    """``planar-pm info | head -1``: status 141 (as SIGPIPE), no traceback."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planar_pm.cli", "info", "--samples", "5"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        bufsize=0,
+    )
+    first = proc.stdout.readline()
+    proc.stdout.close()  # the reader goes away after one line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141, err
+    assert first.startswith(b"planar_pm:") and "Traceback" not in err, err

@@ -26,6 +26,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -823,7 +824,13 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--no-figures", action="store_true", help="skip the PNG plots")
     q.set_defaults(func=cmd_study_report)
 
-    p = sub.add_parser("info", help="structure, kinematics round trip, loop closure on a path")
+    p = sub.add_parser(
+        "info",
+        help="structure, kinematics round trip, loop closure on a path",
+        description="Which hot path runs (compiled or Python), the robot's structure "
+        "(joints, loops, actuated and task coordinates), a kinematics round trip "
+        "FK(IK(X)) at its home pose, and the loop-closure residual along its demo path.",
+    )
     _robot_options(p, "default: the paper's 3-RRR")
     p.add_argument("--urdf", help="a 3-RRR URDF of the paper's structure (older form of --robot)")
     p.add_argument("--samples", type=int, default=121, help="samples along the path (default 121)")
@@ -897,11 +904,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     A run that fails or is interrupted saves what it computed first (its
     ``.npz`` with status ``failed`` or ``interrupted``, and ``metrics.md``
-    marking it partial).
+    marking it partial). Output into a closed pipe (``planar-pm info | head``)
+    ends quietly with status 141, as a process stopped by SIGPIPE.
+
+    Args:
+        argv: The arguments (default: ``sys.argv[1:]``).
     """
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
+    except BrokenPipeError:
+        # The reader went away: no traceback, and no second error when Python
+        # flushes stdout at exit (the descriptor now points to /dev/null).
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except PlanarPMError as exc:
         print(f"planar-pm: error: {exc}", file=sys.stderr)
         return 2

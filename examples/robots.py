@@ -105,7 +105,8 @@ print("wrote", *written)
 generic = pp.load_robot(OUT / "my_3rpr.urdf")  # by path: the generic core, Newton's methods
 kind = pp.load_robot("3-RPR")
 X = kind.home_pose
-print("generic IK from its home_configuration (all zero):", generic.inverse_kinematics(X))
+q_a = generic.inverse_kinematics(X)  # Newton from the file's home_configuration
+print("generic IK:", q_a, "kind's closed form:", kind.inverse_kinematics(X))
 q_start = kind.pose_configuration(X)  # a full configuration, the same joint order in both
 args = (q_start[kind.active_index], [0.01, 0.0, -0.02], [0.1, 0.2, 0.0])  # q_a, qd_a, qdd_a
 tau_kind = kind.inverse_dynamics(*args, q_guess=q_start)

@@ -150,6 +150,7 @@ def test_rpr3_yaml_contents():
             "task_frame": "platform",
             "task_coordinates": ["x", "y", "phi"],
             "home": [0.5, 0.28867513459481287, 1.5707963267948966],
+            "home_configuration": rpr3.joint_configuration(rpr3.RPR3Params.default(), rpr3.HOME),
         },
     }
     assert list(yaml.safe_load(text)) == [
@@ -177,8 +178,29 @@ def test_five_bar_yaml_contents():
             "task_coordinates": ["x", "y"],
             "home": [0.125, 0.3],
             "gravity": [0.0, -9.81, 0.0],
+            "home_configuration": five_bar.joint_configuration(
+                five_bar.FiveBarParams.default(), five_bar.HOME
+            ),
         },
     }
+
+
+@pytest.mark.parametrize("kind", ["3-RPR", "five-bar"])
+def test_kind_files_loaded_by_path_start_in_the_kinds_mode(kind):
+    """The generic robot of a kind's files: its Newton methods start at the
+    file's home configuration and reach the kind's own branch (from zero the
+    3-RPR's inverse kinematics found legs of negative length)."""
+    import planar_pm as pp
+
+    own = pp.load_robot(kind)
+    generic = pp.load_robot({"3-RPR": rpr3, "five-bar": five_bar}[kind].URDF_PATH)
+    assert type(generic) is pp.ParallelRobot
+    np.testing.assert_allclose(generic.home_configuration, own.home_configuration, atol=1e-15)
+    for dX in ([0.0, 0.0, 0.0], [0.02, -0.01, 0.05]):
+        X = own.home_pose + np.array(dX[: own.task_dim])
+        np.testing.assert_allclose(
+            generic.inverse_kinematics(X), own.inverse_kinematics(X), atol=1e-12
+        )
 
 
 def test_yaml_floats_read_back_exactly():

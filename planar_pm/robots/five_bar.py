@@ -94,7 +94,7 @@ JOINT_NAMES = ("leg1_active", "leg1_passive", "leg2_active", "leg2_passive")
 #: The two frames that close the loop at ``E``.
 TIP_FRAMES = ("leg1_tip", "leg2_tip")
 LOOPS = (TIP_FRAMES,)
-#: Constraint type of the loop (Gepetto's ``type``): position only, the
+#: Constraint type of the loop (Gepetto's ``type``), position only, since the
 #: revolute at ``E`` leaves the rotation free.
 LOOP_TYPE = "3d"
 TASK_FRAME = "leg1_tip"
@@ -103,7 +103,7 @@ TASK_COORDINATES = ("x", "y")
 HOME = (0.125, 0.30)
 #: Gravity of the default robot [m/s^2], in the mechanism (URDF xy) plane.
 GRAVITY = (0.0, -9.81, 0.0)
-#: Working modes ``(+1, +1)``: both elbows out.
+#: Working modes ``(+1, +1)``, both elbows out.
 ELBOWS_OUT = (1, 1)
 
 _EFFECTOR_RADIUS = 0.02  # [m], visual only
@@ -199,7 +199,11 @@ class FiveBarParams:
         )
 
     def replace(self, **changes: Any) -> FiveBarParams:
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Args:
+            changes: New values by field name.
+        """
         return replace_params(self, **changes)
 
     @property
@@ -208,7 +212,11 @@ class FiveBarParams:
         return 2.0 * (self.m1 + self.m2)
 
     def with_scaled_masses(self, factor: float) -> FiveBarParams:
-        """A copy with every link's mass and inertia times ``factor`` (> 0)."""
+        """A copy with every link's mass and inertia times ``factor``.
+
+        Args:
+            factor: The scale, > 0.
+        """
         from planar_pm._checks import as_number
 
         factor = as_number(factor, "factor", minimum=0.0, strict=True)
@@ -280,7 +288,12 @@ def elbow_points_batch(params: FiveBarParams, q_a: object) -> np.ndarray:
 
 
 def elbow_points(params: FiveBarParams, q_a: object) -> np.ndarray:
-    """Elbows ``B_i`` [m], shape (2, 2), for ``q_a`` (2,) [rad]."""
+    """Elbows ``B_i`` [m], shape (2, 2), for one actuated configuration.
+
+    Args:
+        params: The linkage.
+        q_a: Actuated angles ``(theta_1, theta_2)`` [rad], shape (2,).
+    """
     return elbow_points_batch(params, _row(q_a, "q_a"))[0]
 
 
@@ -352,9 +365,14 @@ def forward_kinematics_batch(params: FiveBarParams, q_a: object, assembly: int =
 
 
 def forward_kinematics(params: FiveBarParams, q_a: object, assembly: int = 1) -> np.ndarray:
-    """End point ``E`` [m], shape (2,), for ``q_a`` (2,) [rad].
+    """End point ``E`` [m], shape (2,), for one actuated configuration.
 
     See :func:`forward_kinematics_batch`; NaN if the chain does not assemble.
+
+    Args:
+        params: The linkage.
+        q_a: Actuated angles ``(theta_1, theta_2)`` [rad], shape (2,).
+        assembly: Assembly mode, +1 or -1 (see :func:`forward_kinematics_batch`).
     """
     return forward_kinematics_batch(params, _row(q_a, "q_a"), assembly)[0]
 
@@ -408,9 +426,14 @@ def passive_coordinates_batch(params: FiveBarParams, X: object, modes: object = 
 
 
 def passive_coordinates(params: FiveBarParams, X: object, modes: object = None) -> np.ndarray:
-    """Elbow angles ``beta_i`` [rad], shape (2,), at the end point ``X`` (2,).
+    """Elbow angles ``beta_i`` [rad], shape (2,), at one end point.
 
     See :func:`passive_coordinates_batch`.
+
+    Args:
+        params: The linkage.
+        X: End point ``E = (x_E, y_E)`` [m], shape (2,).
+        modes: Working modes (see :func:`inverse_kinematics_batch`).
     """
     return passive_coordinates_batch(params, _row(X, "X"), modes)[0]
 
@@ -424,9 +447,9 @@ def joint_configuration(params: FiveBarParams, X: object, modes: object = None) 
         modes: Working modes (see :func:`inverse_kinematics_batch`).
 
     Returns:
-        ``{joint name: angle [rad]}`` for :data:`JOINT_NAMES`:
-        ``leg{i}_active`` = ``theta_i``, ``leg{i}_passive`` = ``beta_i``; NaN
-        for the joints of a leg that cannot reach.
+        The angle [rad] of each joint of :data:`JOINT_NAMES` by name, a dict
+        with ``leg{i}_active`` = ``theta_i``, ``leg{i}_passive`` = ``beta_i``;
+        NaN for the joints of a leg that cannot reach.
     """
     E = _row(X, "X")
     theta = inverse_kinematics_batch(params, E, modes)[0]
@@ -465,7 +488,14 @@ def _rod(name: str, length: float, material: str) -> list[yourdfpy.Visual]:
 
 
 def build_urdf(params: FiveBarParams) -> yourdfpy.URDF:
-    """The equivalent open chain of ``params`` as a yourdfpy URDF object."""
+    """The equivalent open chain of ``params`` as a yourdfpy URDF object.
+
+    Args:
+        params: The linkage.
+
+    Returns:
+        ``yourdfpy.URDF``: The open chain, meshes not loaded.
+    """
     links = [
         yourdfpy.Link(
             name=BASE_LINK,
@@ -520,7 +550,11 @@ def build_urdf(params: FiveBarParams) -> yourdfpy.URDF:
 
 
 def generate_urdf_text(params: FiveBarParams) -> str:
-    """The URDF text for ``params``, as :func:`write_files` writes it."""
+    """The URDF text for ``params``, as :func:`write_files` writes it.
+
+    Args:
+        params: The linkage.
+    """
     gx, gy, gz = params.gravity
     return urdf_text(
         build_urdf(params),
@@ -535,7 +569,11 @@ def generate_urdf_text(params: FiveBarParams) -> str:
 
 
 def loop_declaration(params: FiveBarParams) -> LoopDeclaration:
-    """The loop of ``params``: ``leg1_tip`` = ``leg2_tip`` at E (3d), gravity in the plane."""
+    """The loop of ``params``: ``leg1_tip`` = ``leg2_tip`` at E (3d), gravity in the plane.
+
+    Args:
+        params: The linkage.
+    """
     return LoopDeclaration(
         loops=tuple(Loop(a, b, LOOP_TYPE) for a, b in LOOPS),
         actuated=ACTIVE_JOINTS,
@@ -543,6 +581,13 @@ def loop_declaration(params: FiveBarParams) -> LoopDeclaration:
         task_coordinates=TASK_COORDINATES,
         gravity=tuple(params.gravity),  # type: ignore[arg-type]
         home=tuple(params.home),
+        # Every joint at the home pose, in the kind's working mode: the start
+        # of the generic Newton methods when the files are loaded by path
+        # (without it they start from zero, and reach negative leg lengths
+        # or another working mode).
+        home_configuration={
+            k: float(v) for k, v in joint_configuration(params, params.home).items()
+        },
         kind=KIND,
     )
 
@@ -553,6 +598,9 @@ def loops_yaml_text(params: FiveBarParams) -> str:
     Gepetto's example-parallel-robots keys (``closed_loop``, ``type``,
     ``name_mot``, and the empty ``joint_name`` / ``joint_type`` its loader
     reads), then planar_pm's own under ``planar_pm:``, gravity included.
+
+    Args:
+        params: The linkage.
     """
     return loop_declaration(params).to_yaml(
         f"Generated by planar_pm.robots.five_bar.write_files: the loop closure and gravity of\n"
@@ -563,6 +611,11 @@ def loops_yaml_text(params: FiveBarParams) -> str:
 
 def write_files(params: FiveBarParams, urdf_path: str | Path) -> tuple[Path, Path]:
     """Write the URDF of ``params`` and its loop YAML beside it (same stem), atomically.
+
+    Args:
+        params: The linkage.
+        urdf_path: The URDF file to write; the loop file is the same path
+            with the suffix ``.yaml``.
 
     Returns:
         The paths of the URDF and of the YAML written.
@@ -586,9 +639,14 @@ class FiveBarRobot(KindRobot):
         params: :class:`FiveBarParams` (default: ``FiveBarParams.default()``).
     """
 
+    #: The kind's name, :data:`KIND`.
     kind = KIND
     params_type = FiveBarParams
+    #: Name of the Pinocchio model.
     robot_name = ROBOT_NAME
+    #: This module, :mod:`planar_pm.robots.five_bar`, with the URDF and loop-file writers.
+    #:
+    #: :meta hide-value:
     module = sys.modules[__name__]
 
     def __init__(self, params: Any = None) -> None:

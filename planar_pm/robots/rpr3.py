@@ -8,7 +8,7 @@ turns the *cylinder*, an actuated prismatic joint slides the *piston* along
 the leg axis, and a passive revolute at ``C_i`` joins the piston to the
 platform. The actuated coordinate is the leg length ``rho_i = |A_i C_i|``.
 
-As for the 3-RRR (:mod:`planar_pm.urdf`), the closed chain is cut at the
+As for the 3-RRR (:mod:`planar_pm.robots.rrr3.urdf`), the closed chain is cut at the
 platform joints ``C_i``; what is left is a tree URDF can describe:
 
 =========================  ==========  ===========================================
@@ -98,17 +98,18 @@ JOINT_NAMES = (
     "leg3_base",
     "leg3_slider",
 ) + PLATFORM_JOINTS
-#: Frames that close the three loops: leg side and platform side of ``C_i``.
+#: Frames that close the three loops, on the leg side of ``C_i``.
 TIP_FRAMES = ("leg1_tip", "leg2_tip", "leg3_tip")
+#: Frames that close the three loops, on the platform side of ``C_i``.
 PLATFORM_FRAMES = ("platform_c1", "platform_c2", "platform_c3")
 LOOPS = tuple(zip(TIP_FRAMES, PLATFORM_FRAMES))
-#: Constraint type of each loop (Gepetto's ``type``): position only, the
+#: Constraint type of each loop (Gepetto's ``type``), position only, since the
 #: revolute at ``C_i`` leaves the rotation free.
 LOOP_TYPE = "3d"
 TASK_FRAME = "platform"
 TASK_COORDINATES = ("x", "y", "phi")
-#: Home pose ``(x_P, y_P, phi)`` [m, m, rad]: ``P`` at the base centroid,
-#: ``phi = pi/2`` (``phi = 0`` and ``pi`` are parallel singularities).
+#: Home pose ``(x_P, y_P, phi)`` [m, m, rad], with ``P`` at the base centroid
+#: and ``phi = pi/2`` (``phi = 0`` and ``pi`` are parallel singularities).
 HOME = (0.5, math.sqrt(3.0) / 6.0, math.pi / 2.0)
 
 # Visual only [m]: the barrel of the cylinder runs from A_i along the leg, the
@@ -235,7 +236,11 @@ class RPR3Params:
         )
 
     def replace(self, **changes: Any) -> RPR3Params:
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Args:
+            changes: New values by field name.
+        """
         return replace_params(self, **changes)
 
     @property
@@ -244,7 +249,13 @@ class RPR3Params:
         return 3.0 * (self.cylinder_mass + self.piston_mass) + self.mp
 
     def with_payload(self, mass: float, inertia: float = 0.0) -> RPR3Params:
-        """A copy with a payload at the platform centre ``P`` [kg, kg m^2], both >= 0."""
+        """A copy with a payload at the platform centre ``P``.
+
+        Args:
+            mass: Payload mass [kg], >= 0, added to ``mp``.
+            inertia: Payload moment of inertia about ``P`` [kg m^2], >= 0,
+                added to ``Ip``.
+        """
         from planar_pm._checks import as_number
 
         mass, inertia = as_number(mass, "mass"), as_number(inertia, "inertia")
@@ -254,7 +265,13 @@ class RPR3Params:
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
     def with_scaled_masses(self, factor: float) -> RPR3Params:
-        """A copy with the cylinders' and pistons' masses and inertias times ``factor`` (> 0)."""
+        """A copy with the cylinders' and pistons' masses and inertias times ``factor``.
+
+        The platform is unchanged.
+
+        Args:
+            factor: The scale, > 0.
+        """
         from planar_pm._checks import as_number
 
         factor = as_number(factor, "factor", minimum=0.0, strict=True)
@@ -311,7 +328,12 @@ def attachment_points_batch(params: RPR3Params, X: object) -> np.ndarray:
 
 
 def attachment_points(params: RPR3Params, X: object) -> np.ndarray:
-    """Platform points ``C_i`` [m], shape (3, 2), at pose ``X`` (3,) [m, m, rad]."""
+    """Platform points ``C_i`` [m], shape (3, 2), at one pose.
+
+    Args:
+        params: The robot.
+        X: Pose ``(x_P, y_P, phi)`` [m, m, rad], shape (3,).
+    """
     return attachment_points_batch(params, _pose(X)[None, :])[0]
 
 
@@ -374,9 +396,14 @@ def passive_coordinates_batch(params: RPR3Params, X: object, modes: object = Non
 
 
 def passive_coordinates(params: RPR3Params, X: object, modes: object = None) -> np.ndarray:
-    """Base joint angles ``alpha_i`` [rad], shape (3,), at pose ``X`` (3,).
+    """Base joint angles ``alpha_i`` [rad], shape (3,), at one pose.
 
     See :func:`passive_coordinates_batch`.
+
+    Args:
+        params: The robot.
+        X: Pose ``(x_P, y_P, phi)`` [m, m, rad], shape (3,).
+        modes: ``None`` or ``(1, 1, 1)``.
     """
     return passive_coordinates_batch(params, _pose(X)[None, :], modes)[0]
 
@@ -390,9 +417,10 @@ def joint_configuration(params: RPR3Params, X: object, modes: object = None) -> 
         modes: ``None`` or ``(1, 1, 1)``.
 
     Returns:
-        ``{joint name: value}`` for :data:`JOINT_NAMES`: ``leg{i}_base`` =
-        ``alpha_i`` [rad], ``leg{i}_slider`` = ``rho_i`` [m], the platform
-        joints = ``X`` itself. NaN for the joints of a leg out of stroke.
+        The value of each joint of :data:`JOINT_NAMES` by name, a dict with
+        ``leg{i}_base`` = ``alpha_i`` [rad], ``leg{i}_slider`` = ``rho_i``
+        [m], the platform joints = ``X`` itself. NaN for the joints of a leg
+        out of stroke.
     """
     X = _pose(X)
     _check_modes(modes)
@@ -424,7 +452,14 @@ def _tube(name: str, start: float, length: float, radius: float, mat: str) -> yo
 
 
 def build_urdf(params: RPR3Params) -> yourdfpy.URDF:
-    """The equivalent open chain of ``params`` as a yourdfpy URDF object."""
+    """The equivalent open chain of ``params`` as a yourdfpy URDF object.
+
+    Args:
+        params: The robot.
+
+    Returns:
+        ``yourdfpy.URDF``: The open chain, meshes not loaded.
+    """
     links = [
         yourdfpy.Link(
             name=BASE_LINK,
@@ -530,7 +565,11 @@ def build_urdf(params: RPR3Params) -> yourdfpy.URDF:
 
 
 def generate_urdf_text(params: RPR3Params) -> str:
-    """The URDF text for ``params``, as :func:`write_files` writes it."""
+    """The URDF text for ``params``, as :func:`write_files` writes it.
+
+    Args:
+        params: The robot.
+    """
     return urdf_text(
         build_urdf(params),
         (
@@ -543,13 +582,24 @@ def generate_urdf_text(params: RPR3Params) -> str:
 
 
 def loop_declaration(params: RPR3Params) -> LoopDeclaration:
-    """The loops of ``params``: ``leg{i}_tip`` = ``platform_c{i}`` (3d), the sliders actuated."""
+    """The loops of ``params``: ``leg{i}_tip`` = ``platform_c{i}`` (3d), the sliders actuated.
+
+    Args:
+        params: The robot.
+    """
     return LoopDeclaration(
         loops=tuple(Loop(a, b, LOOP_TYPE) for a, b in LOOPS),
         actuated=ACTIVE_JOINTS,
         task_frame=TASK_FRAME,
         task_coordinates=TASK_COORDINATES,
         home=tuple(params.home),
+        # Every joint at the home pose, in the kind's working mode: the start
+        # of the generic Newton methods when the files are loaded by path
+        # (without it they start from zero, and reach negative leg lengths
+        # or another working mode).
+        home_configuration={
+            k: float(v) for k, v in joint_configuration(params, params.home).items()
+        },
         kind=KIND,
     )
 
@@ -560,6 +610,9 @@ def loops_yaml_text(params: RPR3Params) -> str:
     Gepetto's example-parallel-robots keys (``closed_loop``, ``type``,
     ``name_mot``, and the empty ``joint_name`` / ``joint_type`` its loader
     reads), then planar_pm's own under ``planar_pm:``.
+
+    Args:
+        params: The robot.
     """
     return loop_declaration(params).to_yaml(
         f"Generated by planar_pm.robots.rpr3.write_files: the loop closures of the {KIND} URDF\n"
@@ -570,6 +623,11 @@ def loops_yaml_text(params: RPR3Params) -> str:
 
 def write_files(params: RPR3Params, urdf_path: str | Path) -> tuple[Path, Path]:
     """Write the URDF of ``params`` and its loop YAML beside it (same stem), atomically.
+
+    Args:
+        params: The robot.
+        urdf_path: The URDF file to write; the loop file is the same path
+            with the suffix ``.yaml``.
 
     Returns:
         The paths of the URDF and of the YAML written.
@@ -587,7 +645,7 @@ class RPR3Robot(KindRobot):
 
     The direct problem has up to six solutions and no closed form; forward
     kinematics is Newton's method on ``|C_i(X) - A_i| = rho_i`` in scalar math
-    (the 3-RRR's :func:`planar_pm.kinematics.newton_fk` with the elbows at
+    (the 3-RRR's :func:`planar_pm.robots.rrr3.kinematics.newton_fk` with the elbows at
     the base points and ``l2 = rho_i``), from the guess's platform pose, so
     it converges to the assembly mode of the guess as the core's Newton
     method would, at a tenth of its cost. Efforts are leg forces [N],
@@ -597,9 +655,14 @@ class RPR3Robot(KindRobot):
         params: :class:`RPR3Params` (default: ``RPR3Params.default()``).
     """
 
+    #: The kind's name, :data:`KIND`.
     kind = KIND
     params_type = RPR3Params
+    #: Name of the Pinocchio model.
     robot_name = ROBOT_NAME
+    #: This module, :mod:`planar_pm.robots.rpr3`, with the URDF and loop-file writers.
+    #:
+    #: :meta hide-value:
     module = sys.modules[__name__]
 
     def __init__(self, params: Any = None) -> None:

@@ -111,3 +111,13 @@ def test_parameter_table_matches_the_code() -> None:
         if symbol in ("A_i", "psi"):
             continue
         assert f"| {symbol} |" in text and f"| {value} | {unit} |" in text, symbol
+
+
+def test_readme_links_resolve() -> None:
+    """Every relative link of the README (into the guide, the errata) exists."""
+    text = (ROOT / "README.md").read_text()
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text)
+    local = [link for link in links if "://" not in link]
+    assert len(local) >= 10, local
+    missing = [link for link in local if not (ROOT / link).exists()]
+    assert not missing, f"README links to missing files: {missing}"

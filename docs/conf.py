@@ -23,6 +23,7 @@ _api.write_pages(HERE / "api")
 
 project = "planar_pm"
 author = "planar_pm developers"
+copyright = "2026, planar_pm developers"
 release = planar_pm.__version__
 extensions = [
     "sphinx.ext.autodoc",

@@ -72,9 +72,18 @@ _MOVED = (
 )
 
 
+#: Subpackages and modules that ``planar_pm.<name>`` imports on first use
+#: (``pp.study.load_rows(...)`` without ``import planar_pm.study``).
+_LAZY = ("app", "control", "core", "robots", "sim", "study", "viz")
+
+
 def __getattr__(name: str) -> object:
-    """Resolve the moved module names (PEP 562)."""
-    if name in _MOVED:
+    """Resolve the moved module names and the lazily imported modules (PEP 562).
+
+    Args:
+        name: The attribute asked for.
+    """
+    if name in _MOVED or name in _LAZY:
         import importlib
 
         return importlib.import_module(f"planar_pm.{name}")

@@ -709,8 +709,10 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
         # every column of every row (from_pylist alone takes the first row's)
         columns = list(dict.fromkeys(k for r in rows for k in r))
         pq.write_table(pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]), tmp)
+    defn = out / "study.json"  # the study's own name; the folder's for rows alone
+    name = json.loads(defn.read_text(encoding="utf-8")).get("name") if defn.is_file() else None
     lines = [
-        f"# Study {out.name}: {len(rows)} runs",
+        f"# Study {name or out.name}: {len(rows)} runs",
         "",
         f"| controller | runs | failed | median {metric} | p10 | p90 |",
         "|---|---|---|---|---|---|",

@@ -156,3 +156,11 @@ def test_cli_output_into_a_closed_pipe_ends_quietly():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 141, err
     assert first.startswith(b"planar_pm:") and "Traceback" not in err, err
+
+
+def test_study_module_without_importing_it():
+    """``pp.study`` resolves on first use (a fresh interpreter: nothing imported it)."""
+    code = "import sys, planar_pm as pp; assert 'planar_pm.study' not in sys.modules; "
+    code += "print(pp.study.load_rows.__module__)"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.strip() == "planar_pm.study", res.stderr

@@ -121,3 +121,13 @@ def test_readme_links_resolve() -> None:
     assert len(local) >= 10, local
     missing = [link for link in local if not (ROOT / link).exists()]
     assert not missing, f"README links to missing files: {missing}"
+
+
+def test_no_markdown_table_left_as_text(site: Path) -> None:
+    """A table row that MyST could not parse (a ``|`` inside a cell) shows as raw text."""
+    bad = [
+        str(page.relative_to(site))
+        for page in site.rglob("*.html")
+        if re.search(r"\|\s*-{3,}\s*\||^\s*\| E\d+ \|", page.read_text(), re.M)
+    ]
+    assert not bad, f"pages with raw Markdown table text: {bad}"

@@ -130,3 +130,14 @@ def test_bad_arguments(robot, plant):
         pp.simulate(plant, pp.CTC(robot), pp.Line((0.5, 0.3, 0.0), (2.0, 0.3, 0.0), 2.0), 3.0)
     with pytest.raises(pp.InvalidParametersError, match="sampling period"):
         pp.OpenLoop(dt=0.0)
+
+
+def test_a_tracking_controller_without_a_reference_is_refused_before_the_run():
+    """CTC with ``reference=None``: an InvalidInputError at once, not a failed run at t = 0."""
+    robot = pp.Robot.paper()
+    plant = pp.Plant(robot)
+    X0 = pp.Circle.paper().position(0.0)
+    with pytest.raises(pp.InvalidInputError, match="ctc tracks a reference: give a trajectory"):
+        pp.simulate(plant, pp.CTC(robot), None, duration=0.01, X0=X0)
+    run = pp.simulate(plant, pp.OpenLoop(), None, duration=0.01, X0=X0)  # open loop needs none
+    assert run.status == "completed" and len(run.t) == 11

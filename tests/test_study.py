@@ -423,7 +423,11 @@ def test_the_shipped_studies_load_and_a_tiny_version_runs(path, tmp_path):
     )
     counts = st.run_study(tiny, tmp_path)
     assert counts["run"] == len(s.controllers) and counts["failed"] == 0
-    assert "Paired" in st.report(tmp_path)
+    summary = st.report(tmp_path)
+    assert "Paired" in summary
+    assert summary.startswith(f"# Study {s.name}: "), summary[
+        :80
+    ]  # the study's name, not the folder's
 
 
 def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(tiny, tmp_path):

@@ -110,3 +110,13 @@ def test_function_trajectory_derivatives_on_the_paper_circle():
         pp.FunctionTrajectory(lambda t: "x").position(0.0)
     with pytest.raises(pp.InvalidParametersError, match="difference step"):
         pp.FunctionTrajectory(lambda t: t, h=0.0)
+
+
+def test_function_trajectory_is_recorded_by_the_function_s_name():
+    """A result's ``meta["reference"]`` names the user's function, not an address."""
+
+    def my_path(t):
+        return [0.5 + 0.01 * np.cos(t), 0.3, 0.0]
+
+    text = repr(pp.FunctionTrajectory(my_path, h=1e-3))
+    assert "my_path" in text and "h=0.001" in text and " at 0x" not in text, text

@@ -61,6 +61,8 @@ class ComputedTorque(Controller):
         dt: Sampling period [s].
     """
 
+    needs_reference = True
+
     def __init__(self, robot: ParallelRobot, Kp: object, Kv: object, dt: float) -> None:
         super().__init__(dt)
         if not isinstance(robot, ParallelRobot):

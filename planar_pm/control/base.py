@@ -26,6 +26,10 @@ class Controller(ABC):
 
     #: Short name used in results, tables and figures.
     name = "controller"
+    #: Whether :meth:`step` needs a reference: then :func:`planar_pm.simulate`
+    #: refuses ``reference=None`` before the run, with an
+    #: :class:`planar_pm.InvalidInputError`, rather than failing at ``t = 0``.
+    needs_reference = False
 
     def __init__(self, dt: float = 1e-3) -> None:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):

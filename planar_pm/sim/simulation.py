@@ -294,6 +294,9 @@ def simulate(
 
     Raises:
         ReferencePathError: The reference leaves the workspace.
+        InvalidInputError: ``reference=None`` for a controller that needs one
+            (:attr:`planar_pm.Controller.needs_reference`: CTC, SCTC, ASCTC),
+            or a bad plant, controller or ``meta``.
         SimulationError: Anything that stopped the run once it had started
             (it diverged, the plant came apart, the controller raised its own
             exception, which is the ``__cause__``); its ``result`` holds what
@@ -341,6 +344,10 @@ def simulate(
         path_check = _path_check(reference.robot, times, table.X, modes)
         if X0 is None:
             X0 = table.X[0]
+    elif getattr(controller, "needs_reference", False):
+        raise InvalidInputError(
+            "reference", reference, f"{controller.name} tracks a reference: give a trajectory"
+        )
     if X0 is None:
         raise InvalidParametersError("X0", X0, "give an initial pose for an open-loop run")
     plant.reset(as_vector(X0, robot.task_dim, "X0"), Xdot0, modes)

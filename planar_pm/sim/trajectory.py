@@ -371,6 +371,13 @@ class FunctionTrajectory:
         self.f = f
         self.h = float(h)
 
+    def __repr__(self) -> str:
+        """``FunctionTrajectory(module.name, h=...)``: what a result's ``meta`` records."""
+        f = self.f
+        name = getattr(f, "__qualname__", None) or type(f).__qualname__
+        module = getattr(f, "__module__", None) or type(f).__module__
+        return f"FunctionTrajectory({module}.{name}, h={self.h:g})"
+
     def _eval(self, ts: np.ndarray) -> np.ndarray:
         rows = []
         for t in ts.tolist():

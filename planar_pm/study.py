@@ -505,6 +505,11 @@ def run_study(
 ) -> dict[str, int]:
     """Run every missing run of ``study`` into the folder ``out``.
 
+    With ``workers > 1`` or ``dask`` the runs go to new processes, which import
+    the calling script again: a script that calls this must do so under
+    ``if __name__ == "__main__":`` (Python's ``multiprocessing`` rule; without
+    it the workers fail to start, e.g. Dask's "Nanny failed to start").
+
     Args:
         study: The definition.
         out: The study folder: ``study.json`` (the definition), ``runs/``

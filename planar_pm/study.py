@@ -689,6 +689,41 @@ def load_rows(out: str | Path) -> list[dict[str, Any]]:
     return sorted(rows.values(), key=lambda r: order.get(r["hash"], len(order)))
 
 
+def metric_unit(metric: str, base: dict[str, Any] | None = None) -> str:
+    """The unit of a metric of :func:`run_one` for the study's robot.
+
+    Args:
+        metric: A row's metric column (``late_joint_rms``, ``xy_max``, ...).
+        base: The study's base configuration (its ``robot``, default the
+            3-RRR; a robot from files: ``robot`` and ``loops`` paths).
+
+    Returns:
+        ``"rad"``, ``"m"``, ``"N m"``, ``"N"``, ``"J"`` or ``"s"``; for a
+        joint metric of a robot with both kinds of actuator, or one that
+        cannot be loaded, ``"rad or m"`` (``"N m or N"`` for ``tau_max``).
+    """
+    name = metric.removeprefix("late_")
+    if name.startswith(("xy_",)):
+        return "m"
+    if name in ("energy",):
+        return "J"
+    if name in ("t_end", "wall_time"):
+        return "s"
+    if not name.startswith(("joint", "sync", "tau_")):
+        return ""
+    try:
+        from planar_pm.robots import load_robot
+
+        spec = dict(base or {})
+        robot = load_robot(spec.get("robot", "3-RRR"), loops=spec.get("loops"))
+        units = set(robot.effort_units if name.startswith("tau_") else robot.actuated_units)
+    except PlanarPMError:
+        units = set()
+    if len(units) == 1:
+        return units.pop()
+    return "N m or N" if name.startswith("tau_") else "rad or m"
+
+
 def report(out: str | Path, metric: str = "late_joint_rms") -> str:
     """``results.parquet`` (every row) and ``summary.md`` (percentiles per controller).
 
@@ -715,11 +750,13 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
         columns = list(dict.fromkeys(k for r in rows for k in r))
         pq.write_table(pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]), tmp)
     defn = out / "study.json"  # the study's own name; the folder's for rows alone
-    name = json.loads(defn.read_text(encoding="utf-8")).get("name") if defn.is_file() else None
+    data = json.loads(defn.read_text(encoding="utf-8")) if defn.is_file() else {}
+    unit = metric_unit(metric, data.get("base"))
+    column = f"{metric} [{unit}]" if unit else metric
     lines = [
-        f"# Study {name or out.name}: {len(rows)} runs",
+        f"# Study {data.get('name') or out.name}: {len(rows)} runs",
         "",
-        f"| controller | runs | failed | median {metric} | p10 | p90 |",
+        f"| controller | runs | failed | median {column} | p10 | p90 |",
         "|---|---|---|---|---|---|",
     ]
     for c in dict.fromkeys(r["controller"] for r in rows):
@@ -811,6 +848,9 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     if not rows:
         raise ConfigError("out", str(out), f"no finished run has the metric {metric!r}")
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    defn = out / "study.json"
+    unit = metric_unit(metric, json.loads(defn.read_text()).get("base") if defn.is_file() else None)
+    label = f"{metric} [{unit}]" if unit else metric
     written = []
     ratios = _paired_ratios(rows, metric)
     fig, axes = plt.subplots(1, 2 if ratios else 1, figsize=(10.0 if ratios else 6.0, 4.0))
@@ -822,7 +862,7 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     for patch, c in zip(box["boxes"], controllers):
         patch.set_facecolor(COLORS.get(c, "tab:gray"))
         patch.set_alpha(0.5)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(label)
     ax.set_title(f"{metric} per controller, {len(rows)} runs", fontsize=10)
     ax.grid(alpha=0.3)
     if ratios:
@@ -908,7 +948,7 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
             ax.plot(xs, med, "o-", color=color, label=LABELS.get(c, c))
             ax.fill_between(xs, lo, hi, color=color, alpha=0.2)
         ax.set_xlabel(k[2:])
-        ax.set_ylabel(metric)
+        ax.set_ylabel(label)
         ax.legend()
         ax.grid(alpha=0.3)
         fig.tight_layout()

@@ -425,9 +425,19 @@ def test_the_shipped_studies_load_and_a_tiny_version_runs(path, tmp_path):
     assert counts["run"] == len(s.controllers) and counts["failed"] == 0
     summary = st.report(tmp_path)
     assert "Paired" in summary
-    assert summary.startswith(f"# Study {s.name}: "), summary[
-        :80
-    ]  # the study's name, not the folder's
+    # titled by the study's name, not the folder's; the metric with its unit
+    assert summary.startswith(f"# Study {s.name}: "), summary[:80]
+    assert "| median late_joint_rms [rad] |" in summary, summary[:300]  # revolute actuators
+
+
+def test_metric_units_follow_the_robot():
+    assert st.metric_unit("late_joint_rms", {"robot": "3-RPR"}) == "m"
+    assert st.metric_unit("tau_max", {"robot": "3-RPR"}) == "N"
+    assert st.metric_unit("joint2_max", {"robot": "five-bar"}) == "rad"
+    assert st.metric_unit("tau_max") == "N m"  # default robot: the 3-RRR
+    assert st.metric_unit("xy_rms", {"robot": "3-RPR"}) == "m"
+    assert st.metric_unit("energy") == "J" and st.metric_unit("wall_time") == "s"
+    assert st.metric_unit("late_sync_rms", {"robot": "missing.urdf"}) == "rad or m"
 
 
 def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(tiny, tmp_path):

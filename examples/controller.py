@@ -4,10 +4,12 @@ Run: ``python examples/controller.py`` (from any folder). Defines a new
 controller by subclassing :class:`planar_pm.Controller`, runs it and the
 paper's CTC (eq. 60) on the paper's 3-RRR plant with the friction of eq. 63,
 and prints their tracking errors; then the same law at 500 Hz, and a run that
-fails on purpose to show what a fault leaves. ``PLANAR_PM_EXAMPLES_QUICK=1``
-runs 2 s instead of 12 s.
+fails on purpose to show what a fault leaves; last, the paper's three laws
+built with every parameter spelled out. ``PLANAR_PM_EXAMPLES_QUICK=1`` runs
+2 s instead of 12 s.
 """
 
+# [setup]
 import os
 
 import numpy as np
@@ -17,6 +19,7 @@ import planar_pm as pp
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 DURATION = 2.0 if QUICK else 12.0  # [s]; one lap of the circle of eq. 62 is 6 s
 T_FROM = DURATION / 2  # errors after the transient: the second half [s]
+# [/setup]
 
 
 # [define]
@@ -79,6 +82,7 @@ class PIDComputedTorque(pp.Controller):
 # [/define]
 
 
+# [run]
 def rms(result):
     """Joint RMS errors [mrad] and x, y RMS errors [mm] after ``T_FROM``."""
     k = result.t >= T_FROM
@@ -87,30 +91,10 @@ def rms(result):
     return joint, xy
 
 
-# [paper]
 model = pp.Robot.paper()  # the controllers' nominal robot
-ctc = pp.CTC(model, Kp=50.0, Kv=25.0)  # eq. 60; gains a number or one per joint
-sctc = pp.SCTC(model, Kp=50.0, Kv=25.0, sigma=0.1)  # eqs. 31-36, 61
-asctc = pp.ASCTC(  # eqs. 37-55, the paper's values (the defaults)
-    model,
-    Kp=50.0,
-    Kv=25.0,
-    sigma=0.1,
-    mu=0.0015,  # learning rate of the weights, eq. 48
-    eta=0.01,  # learning rate of the error compensators, eq. 49
-    w0=0.01,  # initial weights W_i(0)
-    width=0.25,  # RBF width m of eq. 41 [rad] (not in the paper)
-    centers=None,  # the 5 x 5 grid of (-0.5, -0.25, 0, 0.25, 0.5), L = 25
-    Q=np.eye(2),  # Q_i of the Lyapunov equation (55) (not in the paper)
-    dt=1e-3,  # sampling period [s]
-)
-print("ASCTC: P_1 of eq. 55 =", asctc.P[0].round(4).tolist(), "; L =", asctc.rbf.size)
-# [/paper]
-
-# [run]
 X0 = [0.528, 0.368, np.pi / 2]  # the paper's start A0, at the path's orientation
 results = {}
-for controller in (ctc, PIDComputedTorque(model)):
+for controller in (pp.CTC(model), PIDComputedTorque(model)):  # CTC: eq. 60
     plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())  # the true robot, eq. 63
     result = pp.simulate(plant, controller, pp.Circle.paper(), DURATION, X0=X0)
     results[result.controller] = result
@@ -147,3 +131,22 @@ except pp.SimulationError as exc:
     print(f"  cause {exc.__cause__!r}; record: {partial.status}, {len(partial)} rows")
     print(f"  up to t = {partial.t[-1]:.3f} s, last joint errors {partial.e[-1]} rad")
 # [/fault]
+
+# [paper]
+ctc = pp.CTC(model, Kp=50.0, Kv=25.0)  # eq. 60; gains a number or one per joint
+sctc = pp.SCTC(model, Kp=50.0, Kv=25.0, sigma=0.1)  # eqs. 31-36, 61
+asctc = pp.ASCTC(  # eqs. 37-55, the paper's values (the defaults)
+    model,
+    Kp=50.0,
+    Kv=25.0,
+    sigma=0.1,
+    mu=0.0015,  # learning rate of the weights, eq. 48; a number or one per joint
+    eta=0.01,  # learning rate of the error compensators, eq. 49; likewise
+    w0=0.01,  # initial weights W_i(0)
+    width=0.25,  # RBF width m of eq. 41 [rad] (not in the paper)
+    centers=None,  # the 5 x 5 grid of (-0.5, -0.25, 0, 0.25, 0.5), L = 25
+    Q=np.eye(2),  # Q of eq. 55, one (2, 2) for every joint (not in the paper)
+    dt=1e-3,  # sampling period [s]
+)
+print("ASCTC: P_1 of eq. 55 =", asctc.P[0].round(4).tolist(), "; L =", asctc.rbf.size)
+# [/paper]

@@ -15,6 +15,7 @@ its parts. Run it from any folder: ``python examples/custom_robot.py``; with
 ``out/examples/custom_robot/ctc.npz`` under the current folder.
 """
 
+# [setup]
 from __future__ import annotations
 
 import os
@@ -27,6 +28,7 @@ import planar_pm as pp
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK", "") == "1"
 DATA = Path(__file__).resolve().parent / "data"
 OUT = Path("out") / "examples" / "custom_robot"
+# [/setup]
 
 # [load]
 robot = pp.load_robot(DATA / "two_rpr.urdf", loops=DATA / "two_rpr.yaml")

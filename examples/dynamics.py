@@ -7,6 +7,7 @@ own ``constraintDynamics`` at random states, and the gravity term of the
 five-bar. ``PLANAR_PM_EXAMPLES_QUICK=1`` checks fewer random states.
 """
 
+# [setup]
 import os
 
 import numpy as np
@@ -16,6 +17,7 @@ import planar_pm as pp
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 N_STATES = 20 if QUICK else 200  # random states of the constraintDynamics check
 np.set_printoptions(precision=4, suppress=True)
+# [/setup]
 
 # [state]
 robot = pp.Robot.paper()  # the paper's 3-RRR (Table 1), horizontal
@@ -87,6 +89,7 @@ print(
 # [/check]
 
 # [batch]
+rng = np.random.default_rng(1)
 poses = np.array([0.49, 0.37, np.pi / 2]) + rng.uniform(-0.05, 0.05, (N_STATES, 3))
 Q = np.array([robot.pose_configuration(P) for P in poses])  # assembled, Pinocchio order
 QD, QDD = rng.normal(size=(N_STATES, 3)), rng.normal(size=(N_STATES, 3))
@@ -108,6 +111,7 @@ five_bar = pp.load_robot("five-bar")  # stands in the vertical plane: gravity al
 E = five_bar.home_pose  # task pose (x_E, y_E) [m]
 st = five_bar.state(five_bar.inverse_kinematics(E), [0.0, 0.0], guess=E)
 print("five-bar holding torques g_a [N m] =", st.g, "; M_a =\n", st.M)
+print("W in Pinocchio's order, its rows", five_bar.active_index, "the identity:\n", st.W)
 tau_fb = five_bar.inverse_dynamics(st.q_a, [0.2, -0.1], [1.0, 0.0], guess=E)  # g_a included
 print("five-bar forward dynamics:", five_bar.forward_dynamics(st.q_a, [0.2, -0.1], tau_fb, guess=E))
 # [/gravity]

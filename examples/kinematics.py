@@ -13,6 +13,7 @@ any folder: ``python examples/kinematics.py``; with
 and arrays into ``out/examples/kinematics/`` under the current folder.
 """
 
+# [setup]
 from __future__ import annotations
 
 import os
@@ -26,6 +27,7 @@ QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK", "") == "1"
 RESOLUTION = 80 if QUICK else 400  # grid points per axis of the maps
 OUT = Path("out") / "examples" / "kinematics"
 DATA = Path(__file__).resolve().parent / "data"
+# [/setup]
 
 # [assembly]
 robot = pp.load_robot("3-RRR")

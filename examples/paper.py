@@ -9,6 +9,7 @@ What ``planar-pm paper --preset PRESET --duration SECONDS --out DIR`` does,
 in Python.
 """
 
+# [setup]
 from __future__ import annotations
 
 import json
@@ -26,6 +27,7 @@ QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 NAME = sys.argv[1] if len(sys.argv) > 1 else "paper"
 OUT = Path("out/examples/paper") / NAME
 RECORDS = Path(__file__).resolve().parents[1] / "tests" / "data"  # the pinned numbers
+# [/setup]
 
 # [run]
 p = experiments.preset(NAME)  # paper, authors or model_error

@@ -9,6 +9,7 @@ With ``PLANAR_PM_EXAMPLES_QUICK=1`` it runs fewer repeats, smaller batches
 and a shorter simulation.
 """
 
+# [setup]
 from __future__ import annotations
 
 import os
@@ -29,6 +30,9 @@ REPEAT = 5 if QUICK else 15
 def median_time(call, number: int) -> float:
     """The median over ``REPEAT`` rounds of ``number`` calls, per call [s]."""
     return statistics.median(timeit.repeat(call, number=number, repeat=REPEAT)) / number
+
+
+# [/setup]
 
 
 # [which]

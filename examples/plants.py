@@ -7,6 +7,7 @@ disturbances (shipped and one's own), effort limits and a heavier robot.
 ``PLANAR_PM_EXAMPLES_QUICK=1`` runs 1 s per case instead of 6 s.
 """
 
+# [setup]
 import math
 import os
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ import planar_pm as pp
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 DURATION = 1.0 if QUICK else 6.0  # [s] per tracking run
 np.set_printoptions(precision=4, suppress=True)
+# [/setup]
 
 # [by-hand]
 plant = pp.Plant(pp.Robot.paper())  # no friction, no disturbance

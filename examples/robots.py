@@ -9,12 +9,13 @@ runs each kind's demo path with SCTC on the plant.
 
 The guide pages ``docs/guide/robots.md``, ``docs/guide/install.md`` and
 ``docs/guide/conventions.md`` include its parts (the last: the orders of the
-coordinates and the errors). Run it from any folder:
+coordinates, the singularity thresholds and the errors). Run it from any folder:
 ``python examples/robots.py``; with ``PLANAR_PM_EXAMPLES_QUICK=1`` the runs
 are shorter. It writes the 3-RPR's files into ``out/examples/robots/``
 under the current folder.
 """
 
+# [setup]
 from __future__ import annotations
 
 import os
@@ -26,6 +27,7 @@ import planar_pm as pp
 
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK", "") == "1"
 OUT = Path("out") / "examples" / "robots"
+# [/setup]
 
 # [backend]
 from planar_pm.core import compiled  # noqa: E402 (which path runs the hot path)
@@ -82,9 +84,13 @@ print(paper.singularity_measures(q9))  # serial |sin q_p|, parallel 1/cond(J_z1)
 # [/rrr]
 
 # [orders]
-q_pin = paper.to_pinocchio(q9)  # paper order [q_a, q_p, X] -> Pinocchio's, by joint names
+paper, five_bar = pp.Robot.paper(), pp.load_robot("five-bar")  # afresh: this part stands alone
+X = np.array([0.528, 0.368, np.pi / 2])  # platform pose (x_P, y_P, phi) [m, m, rad]
+q9 = paper.configuration(paper.inverse_kinematics(X), guess=X)  # paper order [q_a, q_p, X]
+q_pin = paper.to_pinocchio(q9)  # paper order -> Pinocchio's, by joint names
 print("Pinocchio order:", np.round(q_pin, 6), "back:", np.allclose(paper.from_pinocchio(q_pin), q9))
 print("3-RRR joints in Pinocchio's order:", list(paper.model.names)[1:])
+q = five_bar.pose_configuration(five_bar.home_pose)  # a full configuration, Pinocchio's order
 print("five-bar joints:", list(five_bar.model.names)[1:], "q_a at", five_bar.active_index)
 print("q_a of a full configuration:", five_bar.active_coordinates(q))
 # [/orders]
@@ -96,6 +102,19 @@ except pp.UnreachablePoseError as exc:  # every error of the library is a pp.Pla
     print(f"{type(exc).__name__}: leg {exc.leg}, |A C| = {exc.distance:.3f} m, reach {exc.reach}")
     print(" ", exc)
 # [/errors]
+
+# [thresholds]
+line = pp.Line(start=(0.49, 0.37, np.pi / 2), end=(0.8801, 0.37, np.pi / 2), duration=2.0)
+pp.JointReference(paper, line).check(duration=2.0)  # the 3-RRR's own measures: it passes
+run = pp.simulate(pp.Plant(pp.Robot.paper()), pp.CTC(paper), line, 2.0, progress=False)
+chk = run.meta["path_check"]  # check_path: the generic margins
+print(f"run {run.status}; path_check ok {chk['ok']}, serial margin {chk['serial_min']:.4f}")
+end = line.position(2.0)
+own = paper.singularity_measures(paper.check_pose(end))  # check_pose passes: paper order
+generic = paper.singularity_margins(paper.pose_configuration(end, check=False))
+print(f"at the end: own min |sin q_p| {own.serial.min():.4f}, parallel {own.parallel:.4f} (0.05);")
+print(f"  generic serial {generic.serial:.4f}, parallel {generic.parallel:.4f} (0.02)")
+# [/thresholds]
 
 # [files]
 from planar_pm.robots import write_kind_files  # noqa: E402

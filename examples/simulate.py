@@ -8,6 +8,7 @@ a :class:`planar_pm.SimResult` holds and its error metrics, and writes into
 ``PLANAR_PM_EXAMPLES_QUICK=1`` simulates 1 s instead of 8 s.
 """
 
+# [setup]
 import math
 import os
 from pathlib import Path
@@ -20,6 +21,7 @@ QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 DURATION = 1.0 if QUICK else 8.0  # [s]; one lap of the circle is 6 s
 OUT = Path("out/examples/simulate")  # under the current folder
 np.set_printoptions(precision=4, suppress=True)
+# [/setup]
 
 # [run]
 robot = pp.Robot.paper()  # the controllers' nominal model

@@ -7,6 +7,7 @@ script takes a few seconds; at full size each run is 8 s on the paper's
 circle (one lap and 2 s) and the cluster has two worker processes.
 """
 
+# [setup]
 from __future__ import annotations
 
 import dataclasses
@@ -22,6 +23,7 @@ from planar_pm import study as st
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 OUT = Path("out/examples/studies")
 STUDIES = Path(__file__).resolve().parents[1] / "studies"  # the shipped study files
+# [/setup]
 
 
 # [define]

@@ -7,6 +7,7 @@ workspace, and tracks a function with CTC. ``PLANAR_PM_EXAMPLES_QUICK=1``
 tracks 1 s instead of 4 s.
 """
 
+# [setup]
 import math
 import os
 
@@ -18,6 +19,7 @@ QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 DURATION = 1.0 if QUICK else 4.0  # [s] of the tracking run
 np.set_printoptions(precision=4, suppress=True)
 robot = pp.Robot.paper()  # task (x_P, y_P, phi) [m, m, rad]
+# [/setup]
 
 # [shipped]
 circle = pp.Circle.paper()  # eq. 62: centre (0.49, 0.37) m, r = 0.03 m, pi/3 rad/s, phi = pi/2

@@ -78,10 +78,10 @@ FK_TOL = 1e-14
 #: Residual accepted when Newton stalls at the rounding floor [m, rad].
 FLOOR_TOL = 1e-11
 #: Default thresholds of :meth:`planar_pm.ParallelRobot.check_singularity_margins`, for
-#: both margins. On the 3-RRR (300 random poses) the parallel margin is about
-#: 0.46 times the 3-RRR's own measure (5-95 %: 0.39-0.55), so 0.02 sits where
-#: its 0.05 does; the serial margin is about 0.18 times ``min |sin q_p|``
-#: (0.13-0.50), so on the serial side 0.02 is stricter than the 3-RRR's 0.05.
+#: both margins. On the 3-RRR (2000 random poses) the parallel margin is about
+#: 0.48 times the 3-RRR's own measure (5-95 %: 0.41-0.54), so 0.02 sits where
+#: its 0.05 does; the serial margin is about 0.20 times ``min |sin q_p|``
+#: (0.13-0.52), so on the serial side 0.02 is stricter than the 3-RRR's 0.05.
 SINGULAR_THRESHOLD = 0.02
 _TWO_PI = 2.0 * math.pi
 _TASK_ROW = {"x": 0, "y": 1, "phi": 5}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -59,6 +60,38 @@ def test_every_example_is_shown_in_the_guide() -> None:
     assert scripts
     unused = [p.name for p in scripts if f"examples/{p.name}" not in guide]
     assert not unused, f"examples no guide page includes: {unused}"
+
+
+def _browser() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@pytest.mark.parametrize("page", ["guide/dynamics", "guide/controllers"])
+def test_every_equation_typesets_in_a_browser_without_network(
+    site: Path, page: str, tmp_path: Path
+) -> None:
+    """Headless Chromium, no network: MathJax (shipped with the site) typesets
+    every equation of the page, and none is a TeX error."""
+    browser = _browser()
+    if browser is None:
+        pytest.skip("no Chromium here: `make test` installs it with apt-get when run as root")
+    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
+    cmd += ["--disable-background-networking", "--disable-component-update", "--disable-sync"]
+    cmd += [f"--user-data-dir={tmp_path}", "--virtual-time-budget=10000", "--dump-dom"]
+    run = subprocess.run(
+        [*cmd, (site / f"{page}.html").as_uri()], capture_output=True, text=True, timeout=120
+    )
+    dom = run.stdout
+    maths = dom.count('class="math notranslate')
+    assert maths > 10 and "<mjx-container" in dom, f"{page}: {maths} equations, none typeset"
+    # typeset math loses its delimiters: one left in the text was not typeset
+    text = re.sub(r"<(script|style)[^>]*>.*?</\1>", "", dom, flags=re.S)
+    left = text.count("\\(") + text.count("\\[")
+    assert left == 0, f"{page}: {left} of {maths} equations not typeset"
+    assert "<mjx-merror" not in text, f"{page}: an equation is a TeX error"
 
 
 def test_the_math_renders_offline(site: Path) -> None:

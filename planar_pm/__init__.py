@@ -1,4 +1,25 @@
-"""planar_pm: model-based control of planar parallel manipulators on Pinocchio."""
+"""planar_pm: model-based control of planar parallel manipulators on Pinocchio.
+
+Every public name is importable from here (``import planar_pm as pp``):
+
+* robots: :func:`planar_pm.load_robot` (a kind's name, or a URDF and its
+  loop file), :class:`planar_pm.ParallelRobot` (the generic closed chain),
+  :class:`planar_pm.Robot` (the paper's 3-RRR), their :class:`planar_pm.State`
+  and :class:`planar_pm.ActiveDynamics` (``M_a``, ``C_a``, ``g_a``, ``W``;
+  paper eqs. 14-27);
+* controllers: :class:`planar_pm.CTC` (eq. 60), :class:`planar_pm.SCTC`
+  (eqs. 31-36, 61), :class:`planar_pm.ASCTC` (eqs. 37-55), the base
+  :class:`planar_pm.Controller`;
+* simulation: :class:`planar_pm.Plant`, :class:`planar_pm.Friction` (eq. 63),
+  the trajectories (:class:`planar_pm.Circle`, ...), :func:`planar_pm.simulate`
+  and its :class:`planar_pm.SimResult`;
+* kinematic analysis: :class:`planar_pm.Solutions`,
+  :class:`planar_pm.WorkspaceMap`, :class:`planar_pm.PathCheck`;
+* errors: everything raised derives from :class:`planar_pm.PlanarPMError`.
+
+The subpackages (``pp.core``, ``pp.robots``, ``pp.control``, ``pp.sim``,
+``pp.viz``, ``pp.study``, ``pp.app``) import on first use.
+"""
 
 from planar_pm.control import ASCTC, CTC, SCTC, Controller, OpenLoop
 from planar_pm.core import (

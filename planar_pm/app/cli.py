@@ -916,8 +916,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         # The reader went away: no traceback, and no second error when Python
         # flushes stdout at exit (the descriptor now points to /dev/null).
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):  # a stdout without a descriptor (a test's capture)
+            pass
         return 141
     except PlanarPMError as exc:
         print(f"planar-pm: error: {exc}", file=sys.stderr)

@@ -72,7 +72,8 @@ def _decorate(
 def _title(wmap: WorkspaceMap, what: str) -> str:
     mode = "default" if wmap.modes is None else str(tuple(np.asarray(wmap.modes).tolist()))
     phi = "" if wmap.phi is None else f", phi = {wmap.phi:.3g} rad"
-    return f"{wmap.robot}: {what}{phi}, working mode {mode}"
+    # two lines: one would run under the colour bar on a square map
+    return f"{wmap.robot}: {what}\n{phi.removeprefix(', ')}{', ' if phi else ''}working mode {mode}"
 
 
 def plot_workspace(

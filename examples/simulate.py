@@ -75,6 +75,16 @@ back = pp.SimResult.load(paths[2])
 print("saved and loaded:", back.controller, np.array_equal(back.q_a, r.q_a), back.meta["X0"])
 # [/save]
 
+# [npz]
+import json  # noqa: E402
+
+with np.load(paths[2]) as f:  # the file without planar_pm: numpy and json alone
+    header = json.loads(str(f["header"]))  # format, meta, status, message
+    arrays = sorted(k for k in f.files if k != "header")
+    print(header["format"], header["status"], "arrays:", ", ".join(arrays))
+    print("q_a", f["q_a"].shape, "t", f["t"][[0, -1]], "controller", header["meta"]["controller"])
+# [/npz]
+
 # [metrics]
 t_from = 6.0 if DURATION > 6.0 else DURATION / 2  # after the first lap (quick: the second half)
 for name, res in results.items():

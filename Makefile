@@ -68,6 +68,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_kinds.py
 	$(PY) benchmarks/bench_analysis.py
 	$(PY) benchmarks/bench_mujoco.py
+	$(PY) benchmarks/bench_study.py
 
 # Regenerates the checked-in robot files on purpose (planar-pm urdf alone
 # writes to standard output, never into the package's data).

@@ -113,7 +113,7 @@ def _backend(robot: ParallelRobot) -> str:
     from planar_pm.core import compiled
 
     if compiled.BACKEND == "compiled" and robot._compiled_chain(robot.create_data()) is None:
-        return "python (a 6d loop: not compiled yet)"
+        return "python (the compiled core does not take this robot)"
     return compiled.describe()
 
 

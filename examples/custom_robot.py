@@ -6,13 +6,15 @@ actuated joints, the task, gravity). This script loads them with the
 library's loader, assembles the closed chain, checks the loop closure and
 the results against the 2-RPR's own geometry (circle intersection, leg
 lengths, the potential energy), computes its active-joint dynamics, lists
-its assembly modes, shows what the loader says about a wrong loop file, and
-tracks a circle with CTC on the plant.
+its assembly modes, shows what the loader says about a wrong loop file,
+tracks a circle with CTC on the plant and replays the run in a browser (the
+URDF's visuals).
 
 The guide page ``docs/guide/robots.md`` ("Bring your own robot") includes
 its parts. Run it from any folder: ``python examples/custom_robot.py``; with
 ``PLANAR_PM_EXAMPLES_QUICK=1`` the closed-loop run is shorter. It writes
-``out/examples/custom_robot/ctc.npz`` under the current folder.
+``out/examples/custom_robot/ctc.npz`` and ``replay.html`` (an offline
+meshcat replay) under the current folder.
 """
 
 # [setup]
@@ -102,3 +104,11 @@ run = pp.simulate(plant, pp.CTC(robot), circle, duration=0.5 if QUICK else 2.0)
 print("CTC after", run.t[-1], "s: joint errors", run.e[-1], "[m]")
 print("wrote", run.save(OUT / "ctc.npz"))
 # [/run]
+
+# [replay]
+from planar_pm.viz.visualization import Visualizer  # noqa: E402  (meshcat, the viz extra)
+
+with Visualizer.for_result(run, quiet=True) as viz:  # the robot the run recorded, and its visuals
+    html = viz.export_html(run, OUT / "replay.html")  # one standalone HTML file, opens offline
+print("wrote", html)
+# [/replay]

@@ -218,6 +218,17 @@ class Study:
             )
             if missing:
                 raise ConfigError(f"design.random.{key}", source, f"missing {missing}")
+        if INERTIA_KEY in random or INERTIA_KEY in grid:
+            from planar_pm.robots import KINDS
+
+            robot = base.get("robot", "3-RRR")
+            if robot not in KINDS:  # a URDF and loop file carry no parameters to perturb
+                raise ConfigError(
+                    INERTIA_KEY,
+                    source,
+                    f"perturbs a robot kind's parameters ({', '.join(KINDS)}); "
+                    f"the robot {robot!r} from files has none",
+                )
         for key in (*grid, *random):
             if key == INERTIA_KEY:
                 continue
@@ -369,6 +380,9 @@ def _perturb_inertia(params: Any, rel: float, seed: int) -> Any:
     import dataclasses
     import re
 
+    if params is None or not dataclasses.is_dataclass(params):
+        # a robot from files: no parameters (the study file's check refuses it first)
+        raise ConfigError(INERTIA_KEY, rel, "the plant's robot has no parameters to perturb")
     rng = np.random.default_rng(seed)
     changes: dict[str, Any] = {}
     for f in dataclasses.fields(params):
@@ -639,12 +653,16 @@ def _run_dask(
             for run in todo
         }
         for fut in dask_completed(list(futures)):
+            run = futures.pop(fut)
             try:
                 row = fut.result()
             except KeyboardInterrupt:
                 raise
             except Exception as exc:  # the task, not the run, failed: still a row
-                row = _lost(futures[fut], exc)
+                row = _lost(run, exc)
+            # the row is the client's now: free the worker's copy, so that a worker
+            # that dies later takes no finished run with it (it would run again)
+            fut.release()
             finish(row)
     except KeyboardInterrupt:
         client.cancel(list(futures))

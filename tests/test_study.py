@@ -479,3 +479,21 @@ def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(t
     assert not list((out / "runs").glob("*.lost.parquet"))
     st.run_study(longer, tmp_path / "serial")
     assert st.study_rows_equal(st.load_rows(out), st.load_rows(tmp_path / "serial"))
+
+
+def test_inertia_perturbation_of_a_robot_from_files_is_refused_when_read(tmp_path):
+    """A URDF robot has no parameters to perturb: the study file's check says so
+    (it crashed the serial study with a TypeError, and lost every Dask row)."""
+    from planar_pm.robots import five_bar
+
+    toml = tmp_path / "s.toml"
+    toml.write_text(
+        f'name = "s"\n[base]\nrobot = "{five_bar.URDF_PATH}"\nduration = 0.1\n'
+        '"trajectory.center" = [0.125, 0.3]\n"trajectory.radius" = 0.01\n'
+        '[design]\ncontrollers = ["ctc"]\nsamples = 1\n'
+        '[design.random]\n"plant.inertia_perturbation" = 0.2\n'
+    )
+    with pytest.raises(pp.ConfigError, match="perturbs a robot kind's parameters"):
+        st.Study.from_toml(toml)
+    with pytest.raises(pp.ConfigError, match="no parameters to perturb"):
+        st._perturb_inertia(None, 0.2, 1)

@@ -380,9 +380,9 @@ def _perturb_inertia(params: Any, rel: float, seed: int) -> Any:
     import dataclasses
     import re
 
-    if params is None or not dataclasses.is_dataclass(params):
+    if params is None or not dataclasses.is_dataclass(params) or isinstance(params, type):
         # a robot from files: no parameters (the study file's check refuses it first)
-        raise ConfigError(INERTIA_KEY, rel, "the plant's robot has no parameters to perturb")
+        raise ConfigError(INERTIA_KEY, str(rel), "the plant's robot has no parameters to perturb")
     rng = np.random.default_rng(seed)
     changes: dict[str, Any] = {}
     for f in dataclasses.fields(params):

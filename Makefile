@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out
 
-.PHONY: install browser demo test lint docs docs-shots bench urdf clean
+.PHONY: install browser demo test test-dispatch lint docs docs-shots bench urdf clean
 
 # The compiled core is built by the editable install (scikit-build-core and
 # CMake, about a minute on 2 cores). Its build requirements (pyproject.toml's
@@ -44,6 +44,13 @@ browser:
 
 test: $(STAMP) browser
 	$(PY) -m pytest
+
+# The tests that read or write generated numbers (checked-in files, pinned
+# records; marked generated_numbers) once more with numpy's CPU-specific
+# kernels disabled, as on another CPU (tests/run_other_dispatch.py says which,
+# and skips on a CPU that has none). .ci/run runs it after make test.
+test-dispatch: $(STAMP)
+	$(PY) tests/run_other_dispatch.py -q
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check planar_pm tests benchmarks studies examples docs

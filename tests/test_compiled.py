@@ -23,6 +23,21 @@ from planar_pm.core import compiled
 ROOT = Path(__file__).resolve().parent.parent
 FILES = {"3-RRR": "planar_3rrr", "3-RPR": "planar_3rpr", "five-bar": "five_bar"}
 ON_PYTHON = os.environ.get("PLANAR_PM_BACKEND", "").lower() == "python"
+#: The compiled loop repeats the Python loop's floating-point operations in the
+#: same order, so on the machine that built it the two records are bit-identical;
+#: the tests allow this much (relative, and absolute near zero) because another
+#: CPU's kernels (numpy's dispatch, OpenBLAS) may change a last bit.
+SAME_LOOP_RTOL, SAME_LOOP_ATOL = 1e-13, 1e-15
+
+
+def _close(x, y) -> bool:
+    """``x`` and ``y`` equal to :data:`SAME_LOOP_RTOL` (NaN where both are NaN)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    return x.shape == y.shape and np.allclose(
+        x, y, rtol=SAME_LOOP_RTOL, atol=SAME_LOOP_ATOL, equal_nan=True
+    )
+
+
 needs_compiled = pytest.mark.skipif(
     compiled.BACKEND != "compiled", reason=f"compiled core not in use: {compiled.REASON}"
 )
@@ -486,12 +501,12 @@ def _both_loops(monkeypatch, make, duration, **kw):
 def _same_record(a, b):
     for name in ("t", "q_a", "qd_a", "X", "tau", "tau_applied", "q_ref", "qd_ref", "qdd_ref"):
         x, y = getattr(a, name), getattr(b, name)
-        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), name
+        assert _close(x, y), name
     # the frames' residual against a kind's closed form: rounding only
     assert np.abs(a.residual - b.residual).max() <= 1e-15
     assert a.signals.keys() == b.signals.keys()
     for name in a.signals:
-        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
+        assert _close(a.signals[name], b.signals[name]), name
     assert (a.status, a.message) == (b.status, b.message)
 
 
@@ -506,7 +521,8 @@ def _same_record(a, b):
     ],
 )
 def test_the_compiled_loop_equals_the_python_loop(monkeypatch, name, controller, sim_dt, limit):
-    """Every recorded number, the signals and the plant's final state: bit-identical."""
+    """Every recorded number, the signals and the plant's final state: to SAME_LOOP_RTOL
+    (bit-identical on the machine that built the compiled core)."""
 
     def make():
         robot = pp.load_robot(name)
@@ -518,11 +534,11 @@ def test_the_compiled_loop_equals_the_python_loop(monkeypatch, name, controller,
     (a, pa), (b, pb) = _both_loops(monkeypatch, make, 0.3, X0=X0, sim_dt=sim_dt)
     assert a.status == "completed" and len(a.t) == 301
     _same_record(a, b)
-    assert np.array_equal(pa.q, pb.q) and np.array_equal(pa.v, pb.v) and pa.t == pb.t
+    assert _close(pa.q, pb.q) and _close(pa.v, pb.v) and _close(pa.t, pb.t)
     assert pa.projections == pb.projections
-    assert np.array_equal(pa.last_applied, pb.last_applied)
+    assert _close(pa.last_applied, pb.last_applied)
     assert abs(pa.last_residual - pb.last_residual) <= 1e-15  # frames' vs closed form
-    assert np.array_equal(pa.pose(), pb.pose())
+    assert _close(pa.pose(), pb.pose())
     if limit is not None:
         assert np.abs(a.tau_applied).max() <= limit < np.abs(a.tau).max()
 
@@ -554,7 +570,7 @@ def test_a_run_stopped_in_the_compiled_loop_keeps_the_same_record(monkeypatch):
     assert str(a) == str(b) and "boom" in str(a)
     assert len(a.result.t) == 41
     _same_record(a.result, b.result)
-    assert np.array_equal(pa.q, pb.q) and pa.t == pb.t
+    assert _close(pa.q, pb.q) and _close(pa.t, pb.t)
     # Ctrl-C: what was computed, status interrupted
     (a, pa), (b, pb) = _both_loops(monkeypatch, stops(KeyboardInterrupt()), 0.1)
     assert a.status == b.status == "interrupted" and len(a.t) == 41
@@ -569,7 +585,7 @@ def test_a_run_stopped_in_the_compiled_loop_keeps_the_same_record(monkeypatch):
     assert isinstance(a, pp.SimulationError) and str(a) == str(b)
     assert "loop-closure residual" in str(a)
     _same_record(a.result, b.result)
-    assert np.array_equal(pa.q, pb.q) and pa.t == pb.t
+    assert _close(pa.q, pb.q) and _close(pa.t, pb.t)
 
 
 @needs_compiled
@@ -777,10 +793,10 @@ def test_a_controller_sees_the_same_plant_in_both_loops(monkeypatch, rebind):
 
     (a, pa), (b, pb) = _both_loops(monkeypatch, make, 0.1)
     _same_record(a, b)
-    assert np.array_equal(pa.q, pb.q)
+    assert _close(pa.q, pb.q)
     for (t1, x1, q1, l1), (t2, x2, q2, l2) in zip(watchers[0].seen, watchers[1].seen, strict=True):
-        assert t1 == t2 and np.array_equal(x1, x2) and np.array_equal(q1, q2)
-        assert np.array_equal(l1, l2)
+        assert _close(t1, t2) and _close(x1, x2) and _close(q1, q2)
+        assert _close(l1, l2)
     kept = [q for _, _, q, _ in watchers[0].seen]
     assert len({id(q) for q in kept}) == len(kept)  # its own array every period
 

@@ -14,6 +14,7 @@ import pytest
 import yaml
 import yourdfpy
 
+from planar_pm._generated import FILE_DIGITS, FILE_ZERO, generated_text_differences
 from planar_pm.errors import InvalidInputError, InvalidParametersError, NonFiniteInputError
 from planar_pm.robots import five_bar, rpr3
 
@@ -110,15 +111,17 @@ def cross2(u, v) -> float:
 
 
 @pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.generated_numbers
 def test_checked_in_files_equal_generated(kind):
+    """Number by number to one last digit (the files are the same on every CPU)."""
     module, default = KINDS[kind]
     params = default()
-    assert module.URDF_PATH.read_text() == module.generate_urdf_text(params), (
-        f"{module.URDF_PATH.name} is stale: regenerate with {module.__name__}.write_files"
-    )
-    assert module.YAML_PATH.read_text() == module.loops_yaml_text(params), (
-        f"{module.YAML_PATH.name} is stale: regenerate with {module.__name__}.write_files"
-    )
+    for path, text in (
+        (module.URDF_PATH, module.generate_urdf_text(params)),
+        (module.YAML_PATH, module.loops_yaml_text(params)),
+    ):
+        diffs = generated_text_differences(path.read_text(), text)
+        assert not diffs, f"{path.name} is stale: regenerate with make urdf: {diffs}"
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -132,6 +135,12 @@ def test_write_files_puts_the_yaml_beside_the_urdf(kind, tmp_path):
     assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["robot.urdf", "robot.yaml"]
 
 
+def _written(value):
+    """``value`` as a generated file holds it: FILE_DIGITS digits, a zero's noise 0."""
+    return pytest.approx(value, rel=10.0 ** (1 - FILE_DIGITS), abs=FILE_ZERO)
+
+
+@pytest.mark.generated_numbers
 def test_rpr3_yaml_contents():
     text = rpr3.YAML_PATH.read_text()
     assert text.startswith("# ")
@@ -149,8 +158,10 @@ def test_rpr3_yaml_contents():
             "kind": "3-RPR",
             "task_frame": "platform",
             "task_coordinates": ["x", "y", "phi"],
-            "home": [0.5, 0.28867513459481287, 1.5707963267948966],
-            "home_configuration": rpr3.joint_configuration(rpr3.RPR3Params.default(), rpr3.HOME),
+            "home": _written([0.5, math.sqrt(3.0) / 6.0, math.pi / 2.0]),
+            "home_configuration": _written(
+                rpr3.joint_configuration(rpr3.RPR3Params.default(), rpr3.HOME)
+            ),
         },
     }
     assert list(yaml.safe_load(text)) == [
@@ -163,10 +174,17 @@ def test_rpr3_yaml_contents():
     ]
 
 
+@pytest.mark.generated_numbers
 def test_five_bar_yaml_contents():
     text = five_bar.YAML_PATH.read_text()
     assert text.startswith("# ")
-    assert yaml.safe_load(text) == {
+    data = yaml.safe_load(text)
+    written = data["planar_pm"].pop("home_configuration")
+    computed = five_bar.joint_configuration(five_bar.FiveBarParams.default(), five_bar.HOME)
+    assert written.keys() == computed.keys()
+    for name, value in computed.items():  # FILE_DIGITS significant digits, one last digit
+        assert written[name] == pytest.approx(value, rel=10.0 ** (1 - FILE_DIGITS)), name
+    assert data == {
         "closed_loop": [["leg1_tip", "leg2_tip"]],
         "type": ["3d"],
         "name_mot": ["leg1_active", "leg2_active"],
@@ -178,9 +196,6 @@ def test_five_bar_yaml_contents():
             "task_coordinates": ["x", "y"],
             "home": [0.125, 0.3],
             "gravity": [0.0, -9.81, 0.0],
-            "home_configuration": five_bar.joint_configuration(
-                five_bar.FiveBarParams.default(), five_bar.HOME
-            ),
         },
     }
 
@@ -195,7 +210,10 @@ def test_kind_files_loaded_by_path_start_in_the_kinds_mode(kind):
     own = pp.load_robot(kind)
     generic = pp.load_robot({"3-RPR": rpr3, "five-bar": five_bar}[kind].URDF_PATH)
     assert type(generic) is pp.ParallelRobot
-    np.testing.assert_allclose(generic.home_configuration, own.home_configuration, atol=1e-15)
+    # the file's home configuration is written to FILE_DIGITS significant digits
+    np.testing.assert_allclose(
+        generic.home_configuration, own.home_configuration, atol=10.0 ** (1 - FILE_DIGITS)
+    )
     for dX in ([0.0, 0.0, 0.0], [0.02, -0.01, 0.05]):
         X = own.home_pose + np.array(dX[: own.task_dim])
         np.testing.assert_allclose(
@@ -203,12 +221,14 @@ def test_kind_files_loaded_by_path_start_in_the_kinds_mode(kind):
         )
 
 
-def test_yaml_floats_read_back_exactly():
-    params = rpr3.RPR3Params.default().replace(home=(1e-5, -2.5e-17, 1e20))
+def test_yaml_floats_read_back_as_written():
+    """FILE_DIGITS significant digits, floats (YAML 1.1 reads 1e-05 as a string), a zero's
+    noise 0."""
+    params = rpr3.RPR3Params.default().replace(home=(1e-5, -2.5e-17, 1e20 / 3.0))
     assert yaml.safe_load(rpr3.loops_yaml_text(params))["planar_pm"]["home"] == [
         1e-5,
-        -2.5e-17,
-        1e20,
+        0.0,
+        float(f"{1e20 / 3.0:.{FILE_DIGITS}g}"),
     ]
 
 
@@ -266,7 +286,7 @@ def test_joint_origins_lie_in_the_plane_and_do_not_tilt(kind):
         np.testing.assert_allclose(T[:3, :3], np.eye(3), atol=DATA_TOL, rtol=0, err_msg=joint.name)
         if joint.type == "revolute":
             np.testing.assert_array_equal(joint.axis, [0.0, 0.0, 1.0])
-            assert joint.limit.lower == -4 * math.pi and joint.limit.upper == 4 * math.pi
+            assert (joint.limit.lower, joint.limit.upper) == _written((-4 * math.pi, 4 * math.pi))
 
 
 def test_rpr3_stroke_limits_in_the_urdf():

@@ -12,6 +12,11 @@ import importlib.util
 import json
 from pathlib import Path
 
+import pytest
+
+#: Computed numbers against a record: run again with numpy's kernels disabled.
+pytestmark = pytest.mark.generated_numbers
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -334,13 +334,16 @@ def test_six_d_loop_matches_constraint_dynamics(tmp_path):
         assert rel(st.W @ qdd_a + st.Wdot @ qd_a, ref) <= 1e-9
 
 
+@pytest.mark.generated_numbers
 def test_checked_in_3rrr_loop_file_and_loading_it_by_path():
     from pathlib import Path
 
+    from planar_pm._generated import generated_text_differences
     from planar_pm.robots.rrr3 import urdf
 
     root = Path(__file__).resolve().parent.parent
-    assert (root / "urdf" / "planar_3rrr.yaml").read_text() == urdf.loops_yaml_text()
+    text = (root / "urdf" / "planar_3rrr.yaml").read_text()
+    assert not generated_text_differences(text, urdf.loops_yaml_text())
     r = pp.load_robot(root / "urdf" / "planar_3rrr.urdf")  # the .yaml beside it
     assert isinstance(r, pp.Robot)
     for k, v in pp.RobotParams.paper().__dict__.items():
@@ -410,10 +413,14 @@ def test_the_3rrr_helpers_take_q_guess_too():
         r.configuration(q_a, X, q_guess=q_pin)
 
 
+@pytest.mark.generated_numbers
 @pytest.mark.parametrize("name", list(pp.robots.KINDS))
 def test_checked_in_files_of_every_kind_are_the_generated_ones(name, tmp_path):
-    """``make urdf`` regenerates ``urdf/``; what is checked in must be what it writes."""
+    """``make urdf`` regenerates ``urdf/``; what is checked in must be what it writes
+    (number by number to one last digit: the files are the same on every CPU)."""
     from pathlib import Path
+
+    from planar_pm._generated import generated_text_differences
 
     root = Path(__file__).resolve().parent.parent / "urdf"
     file = pp.robots.kind_file_name(name)
@@ -421,7 +428,8 @@ def test_checked_in_files_of_every_kind_are_the_generated_ones(name, tmp_path):
     assert written[0].name == file and written[1].suffix == ".yaml"
     for w in written:
         rel_path = w.relative_to(tmp_path)
-        assert (root / rel_path).read_text() == w.read_text(), rel_path
+        diffs = generated_text_differences((root / rel_path).read_text(), w.read_text())
+        assert not diffs, f"{rel_path}: {diffs}"
     # and the kind loads from those files as a generic robot with the same dynamics
     generic = pp.load_robot(tmp_path / file)
     kind = pp.load_robot(name)

@@ -11,15 +11,18 @@ import pytest
 
 import planar_pm as pp
 from planar_pm import urdf
+from planar_pm._generated import FILE_DIGITS, generated_text_differences
 
 
+@pytest.mark.generated_numbers
 def test_checked_in_urdf_equals_generated():
+    """Number by number to one last digit (the file is the same on every CPU)."""
     params = pp.RobotParams.paper()
-    assert urdf.PAPER_URDF.read_text() == urdf.generate_urdf_text(params), (
-        "urdf/planar_3rrr.urdf is stale: regenerate with `make urdf` (planar-pm urdf)"
-    )
+    diffs = generated_text_differences(urdf.PAPER_URDF.read_text(), urdf.generate_urdf_text(params))
+    assert not diffs, f"urdf/planar_3rrr.urdf is stale: regenerate with `make urdf`: {diffs}"
     mesh = urdf.URDF_DIR / urdf.PLATFORM_MESH
-    assert mesh.read_text() == urdf.generate_platform_mesh_text(params)
+    diffs = generated_text_differences(mesh.read_text(), urdf.generate_platform_mesh_text(params))
+    assert not diffs, f"{mesh} is stale: {diffs}"
 
 
 def test_read_back_paper_params():
@@ -31,7 +34,8 @@ def test_read_back_paper_params():
         np.testing.assert_allclose(
             getattr(got, name), getattr(want, name), rtol=1e-14, err_msg=name
         )
-    np.testing.assert_allclose(got.base, want.base, rtol=0, atol=1e-16)
+    # sqrt(3)/2 is written to FILE_DIGITS significant digits (the same on every CPU)
+    np.testing.assert_allclose(got.base, want.base, rtol=0, atol=10.0**-FILE_DIGITS)
     assert (got.mp, got.Ip) == (want.mp, want.Ip)
 
 

@@ -31,7 +31,7 @@
       <geometry>
         <cylinder radius="0.015" length="0.2"/>
       </geometry>
-      <origin xyz="0.1 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.1 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="proximal">
         <color rgba="0.85 0.45 0.1 1.0"/>
       </material>
@@ -56,7 +56,7 @@
       <geometry>
         <cylinder radius="0.015" length="0.3"/>
       </geometry>
-      <origin xyz="0.15 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.15 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="distal">
         <color rgba="0.2 0.45 0.8 1.0"/>
       </material>
@@ -91,7 +91,7 @@
       <geometry>
         <cylinder radius="0.015" length="0.2"/>
       </geometry>
-      <origin xyz="0.1 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.1 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="proximal">
         <color rgba="0.85 0.45 0.1 1.0"/>
       </material>
@@ -116,7 +116,7 @@
       <geometry>
         <cylinder radius="0.015" length="0.3"/>
       </geometry>
-      <origin xyz="0.15 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.15 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="distal">
         <color rgba="0.2 0.45 0.8 1.0"/>
       </material>
@@ -137,14 +137,14 @@
     <child link="leg1_proximal"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg1_passive" type="revolute">
     <parent link="leg1_proximal"/>
     <child link="leg1_distal"/>
     <origin xyz="0.2 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg1_tip_joint" type="fixed">
     <parent link="leg1_distal"/>
@@ -156,14 +156,14 @@
     <child link="leg2_proximal"/>
     <origin xyz="0.25 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg2_passive" type="revolute">
     <parent link="leg2_proximal"/>
     <child link="leg2_distal"/>
     <origin xyz="0.2 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg2_tip_joint" type="fixed">
     <parent link="leg2_distal"/>

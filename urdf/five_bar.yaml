@@ -12,4 +12,4 @@ planar_pm:
   task_coordinates: [x, "y"]
   gravity: [0.0, -9.81, 0.0]
   home: [0.125, 0.3]
-  home_configuration: {leg1_active: 2.304650515789417, leg1_passive: -1.7753447316754487, leg2_active: 0.8369421378003761, leg2_passive: 1.7753447316754487}
+  home_configuration: {leg1_active: 2.3046505157894, leg1_passive: -1.7753447316754, leg2_active: 0.83694213780038, leg2_passive: 1.7753447316754}

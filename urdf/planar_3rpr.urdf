@@ -24,7 +24,7 @@
       <geometry>
         <cylinder radius="0.04" length="0.02"/>
       </geometry>
-      <origin xyz="0.5 0.8660254037844386 -0.02" rpy="0.0 0.0 0.0"/>
+      <origin xyz="0.5 0.86602540378444 -0.02" rpy="0.0 0.0 0.0"/>
       <material name="base">
         <color rgba="0.35 0.35 0.38 1.0"/>
       </material>
@@ -40,7 +40,7 @@
       <geometry>
         <cylinder radius="0.025" length="0.5"/>
       </geometry>
-      <origin xyz="0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="cylinder">
         <color rgba="0.2 0.45 0.8 1.0"/>
       </material>
@@ -65,7 +65,7 @@
       <geometry>
         <cylinder radius="0.012" length="0.5"/>
       </geometry>
-      <origin xyz="-0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="-0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="piston">
         <color rgba="0.85 0.45 0.1 1.0"/>
       </material>
@@ -91,7 +91,7 @@
       <geometry>
         <cylinder radius="0.025" length="0.5"/>
       </geometry>
-      <origin xyz="0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="cylinder">
         <color rgba="0.2 0.45 0.8 1.0"/>
       </material>
@@ -116,7 +116,7 @@
       <geometry>
         <cylinder radius="0.012" length="0.5"/>
       </geometry>
-      <origin xyz="-0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="-0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="piston">
         <color rgba="0.85 0.45 0.1 1.0"/>
       </material>
@@ -142,7 +142,7 @@
       <geometry>
         <cylinder radius="0.025" length="0.5"/>
       </geometry>
-      <origin xyz="0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="cylinder">
         <color rgba="0.2 0.45 0.8 1.0"/>
       </material>
@@ -167,7 +167,7 @@
       <geometry>
         <cylinder radius="0.012" length="0.5"/>
       </geometry>
-      <origin xyz="-0.25 0.0 0.0" rpy="-0.0 1.5707963267948966 0.0"/>
+      <origin xyz="-0.25 0.0 0.0" rpy="0.0 1.5707963267949 0.0"/>
       <material name="piston">
         <color rgba="0.85 0.45 0.1 1.0"/>
       </material>
@@ -209,7 +209,7 @@
     <child link="leg1_cylinder"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg1_slider" type="prismatic">
     <parent link="leg1_cylinder"/>
@@ -228,7 +228,7 @@
     <child link="leg2_cylinder"/>
     <origin xyz="1.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg2_slider" type="prismatic">
     <parent link="leg2_cylinder"/>
@@ -245,9 +245,9 @@
   <joint name="leg3_base" type="revolute">
     <parent link="base"/>
     <child link="leg3_cylinder"/>
-    <origin xyz="0.5 0.8660254037844386 0.0" rpy="0.0 0.0 0.0"/>
+    <origin xyz="0.5 0.86602540378444 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="leg3_slider" type="prismatic">
     <parent link="leg3_cylinder"/>
@@ -280,22 +280,22 @@
     <child link="platform"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359172" upper="12.566370614359172"/>
+    <limit effort="1000.0" velocity="100.0" lower="-12.566370614359" upper="12.566370614359"/>
   </joint>
   <joint name="platform_c1_joint" type="fixed">
     <parent link="platform"/>
     <child link="platform_c1"/>
-    <origin xyz="-0.17320508075688779 -0.09999999999999995 0.0" rpy="0.0 0.0 0.0"/>
+    <origin xyz="-0.17320508075689 -0.1 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <joint name="platform_c2_joint" type="fixed">
     <parent link="platform"/>
     <child link="platform_c2"/>
-    <origin xyz="0.17320508075688767 -0.10000000000000009 0.0" rpy="0.0 0.0 0.0"/>
+    <origin xyz="0.17320508075689 -0.1 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <joint name="platform_c3_joint" type="fixed">
     <parent link="platform"/>
     <child link="platform_c3"/>
-    <origin xyz="1.2246467991473533e-17 0.2 0.0" rpy="0.0 0.0 0.0"/>
+    <origin xyz="0.0 0.2 0.0" rpy="0.0 0.0 0.0"/>
   </joint>
   <material name="base">
     <color rgba="0.35 0.35 0.38 1.0"/>

@@ -10,5 +10,5 @@ planar_pm:
   kind: 3-RPR
   task_frame: platform
   task_coordinates: [x, "y", phi]
-  home: [0.5, 0.28867513459481287, 1.5707963267948966]
-  home_configuration: {leg1_base: 0.19012560334646664, leg1_slider: 0.6110100926607785, leg2_base: 2.2845207057396624, leg2_slider: 0.6110100926607785, leg3_base: -1.9042694990467288, leg3_slider: 0.6110100926607787, platform_x: 0.5, platform_y: 0.28867513459481287, platform_phi: 1.5707963267948966}
+  home: [0.5, 0.28867513459481, 1.5707963267949]
+  home_configuration: {leg1_base: 0.19012560334647, leg1_slider: 0.61101009266078, leg2_base: 2.2845207057397, leg2_slider: 0.61101009266078, leg3_base: -1.9042694990467, leg3_slider: 0.61101009266078, platform_x: 0.5, platform_y: 0.28867513459481, platform_phi: 1.5707963267949}

@@ -40,6 +40,7 @@ from typing import Any
 
 import yaml
 
+from planar_pm._generated import format_float
 from planar_pm.errors import MechanismError
 
 #: The loop types, ``3d`` (point coincidence) and ``6d`` (frame coincidence).
@@ -316,17 +317,13 @@ class LoopDeclaration:
 
 
 def _flow(value: Any) -> str:
-    """A YAML flow-style rendering (lists inline, floats with full precision)."""
+    """A YAML flow-style rendering (lists inline, floats by :func:`format_float`)."""
     if isinstance(value, dict):
         return "{" + ", ".join(f"{_flow(str(k))}: {_flow(v)}" for k, v in value.items()) + "}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_flow(v) for v in value) + "]"
-    if isinstance(value, float):
-        text = repr(value)  # YAML 1.1 reads 1e-05 as a string: write 1.0e-05
-        if "e" in text and "." not in text:
-            mantissa, exponent = text.split("e")
-            text = f"{mantissa}.0e{exponent}"
-        return text
+    if isinstance(value, float):  # 12 digits, the same on every CPU; 1.0e-05, not 1e-05
+        return format_float(value)
     if isinstance(value, str):
         return value if _plain(value) else json.dumps(value)  # JSON strings are YAML
     return str(value)

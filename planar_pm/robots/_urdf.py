@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import yourdfpy
 
+from planar_pm._generated import round_float_tokens
 from planar_pm._io import write_text
 
 #: Directory of the checked-in URDFs and loop files of the shipped kinds.
@@ -138,11 +139,24 @@ def tube(
     )
 
 
+# Attributes that hold names, not numbers.
+_NAME_ATTRIBUTES = frozenset({"name", "filename", "link", "joint", "type", "parent", "child"})
+
+
 def urdf_text(urdf: yourdfpy.URDF, header: str) -> str:
-    """The URDF's XML with ``header`` as a leading comment, pretty-printed."""
+    """The URDF's XML with ``header`` as a leading comment, pretty-printed.
+
+    Every number in an attribute is rounded to
+    :data:`planar_pm._generated.FILE_DIGITS` significant digits, so that the
+    text is the same on every CPU (:mod:`planar_pm._generated`).
+    """
     from lxml import etree
 
     tree = urdf.write_xml()
+    for element in tree.getroot().iter():
+        for key, value in element.attrib.items():
+            if key not in _NAME_ATTRIBUTES:
+                element.set(key, round_float_tokens(value))
     tree.getroot().addprevious(etree.Comment(header))
     data = etree.tostring(tree, xml_declaration=True, encoding="utf-8", pretty_print=True)
     return data.decode("utf-8")

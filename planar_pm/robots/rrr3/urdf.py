@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
+from planar_pm._generated import round_float_tokens
 from planar_pm._io import write_text
 from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.errors import UrdfError
@@ -143,7 +144,7 @@ def platform_mesh_vertices(params: RobotParams) -> tuple[np.ndarray, np.ndarray]
 
 
 def generate_platform_mesh_text(params: RobotParams) -> str:
-    """The platform plate as an ASCII STL (the text of ``meshes/platform.stl``).
+    """The platform plate as an ASCII STL (the text of ``meshes/platform.stl``), 12 digits.
 
     Args:
         params: The robot (see :func:`platform_mesh_vertices`).
@@ -154,7 +155,7 @@ def generate_platform_mesh_text(params: RobotParams) -> str:
     text = trimesh.Trimesh(vertices=vertices, faces=faces, process=False).export(
         file_type="stl_ascii"
     )
-    return str(text)
+    return round_float_tokens(str(text))  # the same text on every CPU
 
 
 def build_urdf(params: RobotParams) -> yourdfpy.URDF:

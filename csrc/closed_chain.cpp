@@ -93,7 +93,7 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 // Status codes, shared with planar_pm.core.compiled.
 constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5,
-              kFar = 6, kBusy = 7;
+              kFar = 6, kBusy = 7, kOverflow = 8;
 // The predictor (ClosedChain::start) only for actuated steps up to this [rad or m].
 constexpr double kPredictMax = 1e-2;
 
@@ -232,8 +232,10 @@ class ClosedChain {
   // The single-state calls write into arrays the caller gives (returning
   // Eigen objects costs nanobind about 0.8 us each) and return a status:
   // 0 done, 1 no convergence, 2 singular G_u, 3 a removed row not closed,
-  // 4 M_a singular, 5 an input of the wrong size or not finite. On a failure
-  // the Python side runs its own path, which raises the library's error.
+  // 4 M_a singular, 5 an input of the wrong size or not finite, 8 a result not
+  // finite for finite input (it overflowed: Eigen's allFinite on the few
+  // outputs, nanoseconds). On a failure the Python side runs its own path,
+  // which raises the library's error.
 
   // Newton on the kept rows from q_guess, into q_out.
   int assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter, OutVec q_out) {
@@ -262,6 +264,7 @@ class ClosedChain {
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     projected_id(w, w.q, qd_a, qdd_a, w.tau_a);
+    if (!w.tau_a.allFinite()) return kOverflow;
     tau_out = w.tau_a;
     q_out = w.q;
     return kOk;
@@ -283,6 +286,7 @@ class ClosedChain {
     if (status != kOk) return status;
     status = forward(w, w.q, qd_a, tau_a, w.tau_a);
     if (status != kOk) return status;
+    if (!w.tau_a.allFinite()) return kOverflow;
     qdd_out = w.tau_a;
     q_out = w.q;
     return kOk;
@@ -300,6 +304,7 @@ class ClosedChain {
     build_G(w);
     if (!factor(w)) return kSingular;
     matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
+    if (!Wd.allFinite() || !Ca.allFinite()) return kOverflow;  // M, M_a, g_a depend on q only
     return kOk;
   }
 
@@ -318,6 +323,7 @@ class ClosedChain {
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
+    if (!Wd.allFinite() || !Ca.allFinite()) return kOverflow;
     if (ordered && !order_.empty()) {
       for (int k = 0; k < model_.nv; ++k) {
         const int i = order_[k];
@@ -385,7 +391,8 @@ class ClosedChain {
 
   // Inverse dynamics of N assembled states at once: rows of Q (N, nq), QD_a and
   // QDD_a (N, n_a); returns tau_a (N, n_a) and a status per row (0; 2 singular;
-  // 3 the loops open by more than tol, every row, when tol >= 0; 5 not finite). The rows are shared among `threads` threads (0: every core),
+  // 3 the loops open by more than tol, every row, when tol >= 0; 5 not finite; 8 the
+  // result not finite). The rows are shared among `threads` threads (0: every core),
   // each with its own scratch, with the GIL released.
   std::tuple<RowMat, Eigen::VectorXi> inverse_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
                                                              nb::DRef<const Mat> QDD, double tol, int threads) {
@@ -411,13 +418,17 @@ class ClosedChain {
         return;
       }
       projected_id(w, w.q, QD.row(k).transpose(), QDD.row(k).transpose(), w.tau_a);
+      if (!w.tau_a.allFinite()) {
+        status[k] = kOverflow;
+        return;
+      }
       out.row(k) = w.tau_a.transpose();
     });
     return {out, status};
   }
 
   // Forward dynamics of N assembled states at once: qdd_a (N, n_a) for the
-  // efforts TAU_a (N, n_a); a status per row (0, 2, 4 or 5).
+  // efforts TAU_a (N, n_a); a status per row (0, 2, 4, 5 or 8).
   std::tuple<RowMat, Eigen::VectorXi> forward_dynamics_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
                                                              nb::DRef<const Mat> TAU, double tol, int threads) {
     check_batch(Q, QD, TAU);
@@ -442,6 +453,7 @@ class ClosedChain {
         return;
       }
       status[k] = forward(w, w.q, QD.row(k).transpose(), TAU.row(k).transpose(), w.tau_a);
+      if (status[k] == kOk && !w.tau_a.allFinite()) status[k] = kOverflow;
       if (status[k] == kOk) out.row(k) = w.tau_a.transpose();
     });
     return {out, status};

@@ -37,6 +37,7 @@ from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 from planar_pm.errors import (
     AssemblyError,
     ConfigError,
+    InputOverflowError,
     InvalidInputError,
     InvalidParametersError,
     MechanismError,
@@ -125,6 +126,7 @@ __all__ = [
     "Controller",
     "Friction",
     "FunctionTrajectory",
+    "InputOverflowError",
     "InvalidInputError",
     "InvalidParametersError",
     "JointReference",

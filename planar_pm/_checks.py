@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from planar_pm.errors import InvalidInputError, NonFiniteInputError
+from planar_pm.errors import InputOverflowError, InvalidInputError, NonFiniteInputError
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:
@@ -70,3 +71,23 @@ def as_number(
     if minimum is not None and (v < minimum or (strict and v == minimum)):
         raise InvalidParametersError(name, value, f"must be {'>' if strict else '>='} {minimum:g}")
     return v
+
+
+def finite_result(value: Any, call: str, **inputs: object) -> Any:
+    """``value`` (an array or a float) if it is finite, else :class:`InputOverflowError`.
+
+    For results of finite input (every public numeric call checks its
+    input first): a NaN or infinity there means the input overflowed the
+    float range, and the error names the largest argument.
+
+    Args:
+        value: The result.
+        call: The computation, for the message (``"inverse_dynamics"``).
+        inputs: The call's arguments, by name.
+    """
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return value
+    elif math.isfinite(value.sum()) or np.isfinite(value).all():  # a sum overflows first
+        return value
+    raise InputOverflowError(call, inputs)

@@ -91,6 +91,40 @@ class NonFiniteInputError(InvalidInputError):
         )
 
 
+class InputOverflowError(InvalidInputError):
+    """Finite input too large for the computation: its result overflows.
+
+    Raised instead of returning NaN or infinity, e.g. for
+    ``robot.inverse_dynamics(q_a, [1e200, 0, 0], ...)``, whose velocity
+    products exceed the float range.
+
+    Attributes:
+        name: The argument blamed: the largest in magnitude of ``sizes``.
+        value: Its value.
+        call: The computation whose result was not finite.
+        sizes: Largest magnitude of each argument, by name.
+
+    Args:
+        call: See the attributes.
+        inputs: The arguments of the call, by name (arrays or numbers).
+    """
+
+    def __init__(self, call: str, inputs: dict[str, object]) -> None:
+        self.call = call
+        self.sizes: dict[str, float] = {}
+        for key, val in inputs.items():
+            arr = np.abs(np.asarray(val, dtype=float))
+            self.sizes[key] = float(arr.max()) if arr.size else 0.0
+        name = max(self.sizes, key=lambda k: self.sizes[k]) if self.sizes else "input"
+        listed = ", ".join(f"{k} {v:.3g}" for k, v in self.sizes.items())
+        super().__init__(
+            name,
+            inputs.get(name),
+            f"too large: {call} overflows (its result is not finite) for this finite input; "
+            f"largest magnitudes: {listed}",
+        )
+
+
 class UnreachablePoseError(PlanarPMError):
     """A task pose that the robot cannot reach.
 

@@ -876,3 +876,154 @@ def test_bad_values_at_every_entry_point_raise_library_errors(entry):
         except Exception as exc:  # what this test is looking for
             raw.append(f"{value!r:.30}: {type(exc).__name__}: {exc}")
     assert not raw, "\n".join(raw)
+
+
+# -- finite input whose result overflows (issue 20) ----------------------------------
+#
+# Every public numeric call either returns finite numbers or raises the library's
+# error (InputOverflowError, naming the argument, where the result overflowed);
+# never NaN or infinity for finite input.
+
+HUGE = [1e150, 1e200, -1e200, 1e308]
+RP = pp.load_robot("3-RPR")
+RP_X = RP.home_pose
+RP_QA = RP.inverse_kinematics(RP_X)
+RP_Q = RP.pose_configuration(RP_X)
+FB_X = FB.home_pose
+FB_QA = FB_Q[FB.active_index]
+R3_Q = R3.pose_configuration(X0)
+
+
+def _huge(n: int, v: float, k: int = 0) -> np.ndarray:
+    out = np.zeros(n)
+    out[k] = v
+    return out
+
+
+def _controller_step(ctrl, robot, v):
+    """One period of ``ctrl`` on its reference but for a huge measured rate."""
+    ref = pp.JointReference(robot, robot.defaults.demo)(0.0)
+    return ctrl.step(0.0, ref.q, _huge(robot.n_active, v), ref)
+
+
+OVERFLOW = {}
+for _name, _r, _qa, _X, _q in (
+    ("R3", R3, QA, X0, R3_Q),
+    ("FB", FB, FB_QA, FB_X, FB_Q),
+    ("RP", RP, RP_QA, RP_X, RP_Q),
+):
+    _n = _r.n_active
+    OVERFLOW.update(
+        {
+            f"{_name}.inverse_dynamics qd_a guess": (
+                lambda v, r=_r, qa=_qa, X=_X, n=_n: r.inverse_dynamics(
+                    qa, _huge(n, v), np.zeros(n), X
+                )
+            ),
+            f"{_name}.inverse_dynamics qd_a q_guess": (
+                lambda v, r=_r, qa=_qa, q=_q, n=_n: r.inverse_dynamics(
+                    qa, _huge(n, v), np.zeros(n), q_guess=q
+                )
+            ),
+            f"{_name}.inverse_dynamics qdd_a q_guess": (
+                lambda v, r=_r, qa=_qa, q=_q, n=_n: r.inverse_dynamics(
+                    qa, np.zeros(n), np.full(n, v), q_guess=q
+                )
+            ),
+            f"{_name}.forward_dynamics qd_a q_guess": (
+                lambda v, r=_r, qa=_qa, q=_q, n=_n: r.forward_dynamics(
+                    qa, _huge(n, v), np.zeros(n), q_guess=q
+                )
+            ),
+            f"{_name}.forward_dynamics tau_a q_guess": (
+                lambda v, r=_r, qa=_qa, q=_q, n=_n: r.forward_dynamics(
+                    qa, np.zeros(n), np.full(n, v) * (-1.0) ** np.arange(n), q_guess=q
+                )
+            ),
+            f"{_name}.forward_dynamics qd_a guess": (
+                lambda v, r=_r, qa=_qa, X=_X, n=_n: r.forward_dynamics(
+                    qa, _huge(n, v), np.zeros(n), X
+                )
+            ),
+            f"{_name}.state_at dynamics": (
+                lambda v, r=_r, q=_q, n=_n: r.state_at(q, _huge(n, v)).dynamics()
+            ),
+            f"{_name}.state_at bias": lambda v, r=_r, q=_q, n=_n: r.state_at(q, _huge(n, v)).bias(),
+            f"{_name}.state_at kinetic_energy": (
+                lambda v, r=_r, q=_q, n=_n: r.state_at(q, _huge(n, v)).kinetic_energy()
+            ),
+            f"{_name}.state_at C": lambda v, r=_r, q=_q, n=_n: r.state_at(q, _huge(n, v)).C,
+            f"{_name}.inverse_dynamics_batch": (
+                lambda v, r=_r, q=_q, n=_n: r.inverse_dynamics_batch(
+                    [q, q], [np.zeros(n), _huge(n, v)], np.zeros((2, n))
+                )
+            ),
+            f"{_name}.forward_dynamics_batch": (
+                lambda v, r=_r, q=_q, n=_n: r.forward_dynamics_batch(
+                    [q, q], [np.zeros(n), _huge(n, v)], np.zeros((2, n))
+                )
+            ),
+            f"{_name}.forward_kinematics": (
+                lambda v, r=_r, qa=_qa, X=_X, n=_n: r.forward_kinematics(qa + _huge(n, v), guess=X)
+            ),
+            f"{_name}.inverse_kinematics": (
+                lambda v, r=_r, X=_X: r.inverse_kinematics(X + _huge(len(X), v))
+            ),
+            f"{_name}.task_jacobian": lambda v, r=_r, q=_q: r.task_jacobian(q + _huge(r.nq, v)),
+            f"{_name}.singularity_margins": (
+                lambda v, r=_r, q=_q: r.singularity_margins(q + _huge(r.nq, v))
+            ),
+            f"{_name}.Plant.step": (
+                lambda v, r=_r, X=_X, n=_n: (lambda p: (p.reset(X), p.step(_huge(n, v), 1e-3)))(
+                    pp.Plant(r)
+                )
+            ),
+            f"{_name}.CTC.step": lambda v, r=_r: _controller_step(pp.CTC(r), r, v),
+            f"{_name}.SCTC.step": lambda v, r=_r: _controller_step(pp.SCTC(r), r, v),
+            f"{_name}.ASCTC.step": lambda v, r=_r: _controller_step(pp.ASCTC(r), r, v),
+        }
+    )
+OVERFLOW["R3.active_dynamics"] = lambda v: R3.active_dynamics(QA, _huge(3, v), guess=X0)
+OVERFLOW["R3.kinetic_energy"] = lambda v: R3.kinetic_energy(QA, _huge(3, v), guess=X0)
+
+
+def _numbers(value, seen=None):
+    """Every float in a result (arrays, floats, tuples, records), flattened."""
+    if isinstance(value, (float, int, np.floating, np.integer)) and not isinstance(value, bool):
+        return [float(value)]
+    if isinstance(value, np.ndarray):
+        return value.astype(float).ravel().tolist() if value.dtype.kind in "fiu" else []
+    if isinstance(value, (tuple, list)):
+        return [x for v in value for x in _numbers(v)]
+    if hasattr(value, "__dataclass_fields__"):
+        return [x for k in value.__dataclass_fields__ for x in _numbers(getattr(value, k))]
+    return []
+
+
+@pytest.mark.parametrize("entry", sorted(OVERFLOW))
+def test_huge_finite_input_never_gives_nan_or_inf(entry):
+    """A finite input whose result would overflow gives the library's error, never
+    NaN or inf (on the compiled path the check is in C++, a status)."""
+    for value in HUGE:
+        try:
+            out = OVERFLOW[entry](value)
+        except pp.InputOverflowError as exc:
+            assert exc.name in str(exc) and "overflows" in str(exc), exc
+            continue
+        except pp.PlanarPMError:
+            continue
+        nums = np.array(_numbers(out))
+        assert np.isfinite(nums).all(), f"{entry} at {value:g}: {nums[~np.isfinite(nums)][:5]}"
+
+
+def test_the_overflow_error_names_the_argument():
+    with pytest.raises(
+        pp.InputOverflowError, match=r"invalid qd_a: too large: inverse_dynamics"
+    ) as e:
+        R3.inverse_dynamics(QA, [1e200, 0, 0], [0, 0, 0], guess=X0)
+    assert e.value.sizes["qd_a"] == 1e200 and e.value.name == "qd_a"
+    with pytest.raises(pp.InputOverflowError, match=r"invalid qdd_a: too large") as e:
+        R3.inverse_dynamics(QA, [0, 0, 0], [1e308, 1e308, 1e308], q_guess=R3_Q)
+    with pytest.raises(pp.InputOverflowError, match=r"invalid tau_a: too large: forward_dynamics"):
+        FB.forward_dynamics(FB_QA, [0, 0], [1e308, -1e308], guess=FB_X)
+    assert isinstance(e.value, pp.InvalidInputError) and isinstance(e.value, ValueError)

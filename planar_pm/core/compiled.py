@@ -142,6 +142,9 @@ FAR = 1e-2
 
 #: Status of a compiled call whose chain another thread is using (a batch).
 BUSY = 7
+#: Status of a compiled call whose result is not finite for finite input (it
+#: overflowed); the Python path then raises :class:`planar_pm.InputOverflowError`.
+OVERFLOW = 8
 
 
 def _extent(robot: Any) -> float:

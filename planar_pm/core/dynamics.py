@@ -27,6 +27,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from planar_pm._checks import finite_result
+
 if TYPE_CHECKING:
     from planar_pm.core.robot import State
 
@@ -98,6 +100,7 @@ class ActiveDynamics:
             M_a = W.T @ MW
             C_a = MW.T @ Wd + W.T @ (C @ W)
             g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
+            finite_result(C_a, "C_a", qd_a=state.qd_a)
         return cls(
             q=state.q[idx],
             qd=v[idx],
@@ -161,7 +164,7 @@ class ActiveDynamics:
     @property
     def bias(self) -> np.ndarray:
         """Coriolis and centrifugal efforts ``C_a qd_a`` (n_a,) [N m or N]."""
-        return self.C @ self.qd_a
+        return finite_result(self.C @ self.qd_a, "C_a qd_a", qd_a=self.qd_a)
 
     @property
     def M_o(self) -> np.ndarray:
@@ -176,7 +179,8 @@ class ActiveDynamics:
     @property
     def kinetic_energy(self) -> float:
         """``T = qd_a^T M_a qd_a / 2`` [J]."""
-        return 0.5 * float(self.qd_a @ self.M @ self.qd_a)
+        T = 0.5 * float(self.qd_a @ self.M @ self.qd_a)
+        return finite_result(T, "kinetic_energy", qd_a=self.qd_a)
 
     def torque(self, qdd_a: np.ndarray) -> np.ndarray:
         """``M_a qdd_a + C_a qd_a + g_a`` (n_a,) [N m or N] (frictionless eq. 27 with gravity).
@@ -184,5 +188,7 @@ class ActiveDynamics:
         Args:
             qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
         """
-        tau = self.M @ np.asarray(qdd_a, dtype=float) + self.bias
-        return tau if self.g is None else tau + self.g
+        qdd = np.asarray(qdd_a, dtype=float)
+        tau = self.M @ qdd + self.bias
+        tau = tau if self.g is None else tau + self.g
+        return finite_result(tau, "torque", qd_a=self.qd_a, qdd_a=qdd)

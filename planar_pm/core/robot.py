@@ -44,7 +44,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from planar_pm._checks import as_vector
+from planar_pm._checks import as_vector, finite_result
 from planar_pm.core.closure import (
     Closure,
     Factor,
@@ -258,7 +258,7 @@ class State:
             GdW = r.closure.jacobian_rate_times(self.data.pin, self.q, v, self.W)
             Wd = np.zeros((r.nv, r.n_active))
             Wd[r.dependent_index] = self.factor.solve(-GdW)
-            self._Wdot = Wd
+            self._Wdot = finite_result(Wd, "Wdot", qd_a=self.qd_a)
         return self._Wdot
 
     @property
@@ -283,7 +283,7 @@ class State:
         """
         r, W = self.robot, self.W
         C_o = pin.computeCoriolisMatrix(r.model, self.data.pin, self.q, self._need_v())
-        return (self.M_o @ W).T @ self.Wdot + W.T @ (C_o @ W)
+        return finite_result((self.M_o @ W).T @ self.Wdot + W.T @ (C_o @ W), "C_a", qd_a=self.qd_a)
 
     @property
     def g(self) -> np.ndarray:
@@ -304,7 +304,8 @@ class State:
         """
         r = self.robot
         qdd = as_vector(qdd_a, r.n_active, "qdd_a")
-        return r._projected_rnea(self.data, self.q, self._need_v(), self.factor, qdd)
+        tau = r._projected_rnea(self.data, self.q, self._need_v(), self.factor, qdd)
+        return finite_result(tau, "inverse_dynamics", qd_a=self.qd_a, qdd_a=qdd)
 
     def bias(self) -> np.ndarray:
         """``C_a qd_a + g_a`` (n_a,): the effort at zero actuated acceleration."""
@@ -315,7 +316,7 @@ class State:
         a[r.dependent_index] = 0.0
         a[r.dependent_index] = f.solve(-r.closure.drift(data.pin, self.q, v))
         tau = pin.rnea(r.model, data.pin, self.q, v, a)
-        return self.W.T @ tau
+        return finite_result(self.W.T @ tau, "bias", qd_a=self.qd_a)
 
     def forward_dynamics(self, tau_a: np.ndarray) -> np.ndarray:
         """``qdd_a = M_a^-1 (tau_a - C_a qd_a - g_a)`` (n_a,) [rad/s^2 or m/s^2], frictionless.
@@ -332,12 +333,13 @@ class State:
         ratio = float((d.min() / d.max()) ** 2) if info == 0 and d.max() > 0 else 0.0
         if ratio <= 1e-12:  # ~ 1 / cond(M_a), from the Cholesky factor's diagonal
             raise SingularConfigurationError("serial", ratio, 1e-12, q=self.q)
-        return _potrs(c, tau - self.bias(), lower=0)[0]
+        qdd = _potrs(c, tau - self.bias(), lower=0)[0]
+        return finite_result(qdd, "forward_dynamics", qd_a=self.qd_a, tau_a=tau)
 
     def kinetic_energy(self) -> float:
         """``T = v^T M_o v / 2`` [J]."""
         v = self._need_v()
-        return 0.5 * float(v @ self.M_o @ v)
+        return finite_result(0.5 * float(v @ self.M_o @ v), "kinetic_energy", qd_a=self.qd_a)
 
     def potential_energy(self) -> float:
         """Gravitational potential energy of the open chain [J] (Pinocchio's)."""
@@ -1935,7 +1937,8 @@ class ParallelRobot:
         v = data.v
         v[self.active_index] = qda
         v[self.dependent_index] = f.dependent_velocity(qda)
-        return self._projected_rnea(data, q, v, f, qdda), q
+        tau = self._projected_rnea(data, q, v, f, qdda)
+        return finite_result(tau, "inverse_dynamics", qd_a=qda, qdd_a=qdda), q
 
     def _compiled_chain(self, data: RobotData) -> Any:
         """``data``'s compiled closed chain, made on first use; ``None``: the Python path."""

@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from planar_pm._checks import as_modes, as_vector
+from planar_pm._checks import as_modes, as_vector, finite_result
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
 from planar_pm.errors import (
@@ -1092,7 +1092,9 @@ class Robot(ParallelRobot):
         v = data.v
         v[self.active_index] = qda
         v[self.dependent_index] = f.dependent_velocity(qda)
-        return self._projected_rnea(data, q_pin, v, f, as_vector(qdd_a, 3, "qdd_a"))
+        qdda = as_vector(qdd_a, 3, "qdd_a")
+        tau = self._projected_rnea(data, q_pin, v, f, qdda)
+        return finite_result(tau, "inverse_dynamics", qd_a=qda, qdd_a=qdda)
 
     def kinetic_energy(
         self, q_a: object, qd_a: object, guess: object = None, *, q_guess: object = None

@@ -147,13 +147,18 @@ class Study:
             path: The study's TOML file (the module docstring shows one).
 
         Raises:
-            ConfigError: Missing file, not TOML, or malformed tables.
+            ConfigError: Missing or unreadable file (a folder, no permission),
+                not UTF-8, not TOML, or malformed tables.
         """
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ConfigError("", str(path), "no such study file") from None
+        except IsADirectoryError:
+            raise ConfigError("", str(path), "a folder, not a study file") from None
+        except OSError as exc:
+            raise ConfigError("", str(path), f"cannot be read: {exc.strerror or exc}") from None
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError("", str(path), f"not valid TOML: {exc}") from None
         return cls.from_dict(data, str(path))
@@ -237,16 +242,35 @@ class Study:
             for i, part in enumerate(parts):  # "a+b": one value for both, or one each
                 each = example[i] if len(parts) > 1 and isinstance(example, list) else example
                 check_value(part, each, source)
+        controllers = design.get("controllers", ["ctc", "sctc", "asctc"])
+        if not isinstance(controllers, list) or not all(isinstance(c, str) for c in controllers):
+            raise ConfigError(
+                "design.controllers", source, f"expected a list of names, got {controllers!r}"
+            )
+        seed = design.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError("design.seed", source, f"expected an integer >= 0, got {seed!r}")
         transient = report.get("transient")
+        if transient is not None and (
+            isinstance(transient, bool)
+            or not isinstance(transient, (int, float))
+            or not (math.isfinite(transient) and transient >= 0)
+        ):
+            raise ConfigError(
+                "report.transient", source, f"expected a time >= 0 [s], got {transient!r}"
+            )
+        name = data.get("name", Path(source).stem)
+        if not isinstance(name, str):
+            raise ConfigError("name", source, f"expected a string, got {name!r}")
         return cls(
-            name=str(data.get("name", Path(source).stem)),
+            name=name,
             base=base,
-            controllers=tuple(design.get("controllers", ("ctc", "sctc", "asctc"))),
+            controllers=tuple(controllers),
             grid=grid,
             random=random,
             samples=design.get("samples", 1 if not random else 10),
             replicates=design.get("replicates", 1),
-            seed=int(design.get("seed", 0)),
+            seed=seed,
             transient=None if transient is None else float(transient),
         )
 
@@ -555,7 +579,7 @@ def run_study(
         raise ConfigError("out", str(out), "an existing file, not a folder")
     defn = out / "study.json"
     text = study.to_json()
-    if defn.is_file() and defn.read_text(encoding="utf-8") != text:
+    if defn.is_file() and _read_text(defn, out) != text:
         if not force:
             raise ConfigError(
                 "out",
@@ -673,6 +697,53 @@ def _run_dask(
             own.close()
 
 
+def _read_text(path: Path, out: Path) -> str:
+    """A study folder's text file (``study.json``); :class:`ConfigError` if it cannot be read."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(
+            "out", str(out), f"{path.name} cannot be read: {exc.strerror or exc}"
+        ) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("out", str(out), f"{path.name} is not UTF-8 text: {exc}") from None
+
+
+def _definition(out: Path) -> dict[str, Any] | None:
+    """The study folder's ``study.json`` as a dict, ``None`` without one.
+
+    Raises:
+        ConfigError: A ``study.json`` that cannot be read, is not JSON, or is
+            not a JSON object.
+    """
+    defn = out / "study.json"
+    if not defn.is_file():
+        return None
+    try:
+        data = json.loads(_read_text(defn, out))
+    except json.JSONDecodeError as exc:
+        raise ConfigError("out", str(out), f"study.json is not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise ConfigError("out", str(out), "study.json is not a study definition (an object)")
+    return data
+
+
+def _read_row(path: Path, out: Path) -> dict[str, Any]:
+    """One run's row (``runs/<hash>.parquet``); :class:`ConfigError` if it is not one."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        rows = pq.read_table(path).to_pylist()
+    except (OSError, pa.ArrowException) as exc:
+        raise ConfigError(
+            "out", str(out), f"runs/{path.name} is not a readable row: {exc}"
+        ) from None
+    if len(rows) != 1 or not isinstance(rows[0].get("hash"), str):
+        raise ConfigError("out", str(out), f"runs/{path.name} is not one run's row")
+    return rows[0]
+
+
 def load_rows(out: str | Path) -> list[dict[str, Any]]:
     """Every row of a study folder, in the order of the study's runs.
 
@@ -680,30 +751,39 @@ def load_rows(out: str | Path) -> list[dict[str, Any]]:
 
     Args:
         out: The study folder.
-    """
-    import pyarrow.parquet as pq
 
+    Raises:
+        ConfigError: A ``study.json`` or a row file that cannot be read or
+            is not what the study wrote.
+    """
     out = Path(out)
     rows: dict[str, dict[str, Any]] = {}
     for p in sorted((out / "runs").glob("*.parquet"), key=lambda p: -len(p.name)):
-        row = pq.read_table(p).to_pylist()[0]
+        row = _read_row(p, out)
         rows[row["hash"]] = row  # a finished row replaces a lost one (sorted after it)
     order = {}
-    defn = out / "study.json"
-    if defn.is_file():
-        data = json.loads(defn.read_text(encoding="utf-8"))
-        study = Study(
-            name=data["name"],
-            base=data["base"],
-            controllers=tuple(data["controllers"]),
-            grid=data["grid"],
-            random=data["random"],
-            samples=data["samples"],
-            replicates=data["replicates"],
-            seed=data["seed"],
-            transient=data["transient"],
-        )
-        order = {r["hash"]: i for i, r in enumerate(configs(study))}
+    data = _definition(out)
+    if data is not None:
+        try:
+            study = Study(
+                name=data["name"],
+                base=data["base"],
+                controllers=tuple(data["controllers"]),
+                grid=data["grid"],
+                random=data["random"],
+                samples=data["samples"],
+                replicates=data["replicates"],
+                seed=data["seed"],
+                transient=data["transient"],
+            )
+            runs = configs(study)
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, ConfigError):
+                raise ConfigError("out", str(out), f"study.json: {exc}") from None
+            raise ConfigError(
+                "out", str(out), f"study.json is not a study definition ({exc!r})"
+            ) from None
+        order = {r["hash"]: i for i, r in enumerate(runs)}
     return sorted(rows.values(), key=lambda r: order.get(r["hash"], len(order)))
 
 
@@ -767,8 +847,7 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
         # every column of every row (from_pylist alone takes the first row's)
         columns = list(dict.fromkeys(k for r in rows for k in r))
         pq.write_table(pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]), tmp)
-    defn = out / "study.json"  # the study's own name; the folder's for rows alone
-    data = json.loads(defn.read_text(encoding="utf-8")) if defn.is_file() else {}
+    data = _definition(out) or {}  # the study's own name; the folder's for rows alone
     unit = metric_unit(metric, data.get("base"))
     column = f"{metric} [{unit}]" if unit else metric
     lines = [
@@ -866,8 +945,8 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     if not rows:
         raise ConfigError("out", str(out), f"no finished run has the metric {metric!r}")
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
-    defn = out / "study.json"
-    unit = metric_unit(metric, json.loads(defn.read_text()).get("base") if defn.is_file() else None)
+    definition = _definition(out)
+    unit = metric_unit(metric, None if definition is None else definition.get("base"))
     label = f"{metric} [{unit}]" if unit else metric
     written = []
     ratios = _paired_ratios(rows, metric)
@@ -900,9 +979,8 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     fig.tight_layout()
     written.append(save(fig, out / f"box_{metric}.png"))
     keys = [k for k in rows[0] if k.startswith("x:")]
-    defn = out / "study.json"
-    if defn.is_file():  # the grid's keys: random draws are not axes of a heatmap
-        grid = json.loads(defn.read_text(encoding="utf-8"))["grid"]
+    if definition is not None:  # the grid's keys: random draws are not axes of a heatmap
+        grid = definition.get("grid", {})
         keys = [k for k in keys if k[2:] in grid]
     swept = [k for k in keys if 1 < len({json.dumps(r.get(k)) for r in rows}) <= 50]
     if len(swept) in (2, 3) and len(controllers) >= 2:

@@ -57,7 +57,7 @@ def test_cli_urdf_and_error_exit(tmp_path, capsys):
     assert cli.main(["urdf", "--out", str(out), "--payload", "1.0"]) == 0
     assert pp.Robot.from_urdf(out).params.mp == pytest.approx(4.84)
     assert cli.main(["info", "--urdf", str(tmp_path / "none.urdf")]) == 2
-    assert "planar-pm: error: URDF" in capsys.readouterr().err
+    assert "planar-pm: error: argument --urdf: no such file" in capsys.readouterr().err
 
 
 def test_cli_entry_point_help():

@@ -26,6 +26,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -34,6 +35,29 @@ from pathlib import Path
 
 import numpy as np
 
+from planar_pm.app.arguments import (
+    CONFIG_FILE,
+    DURATION,
+    HTML_FILE,
+    LOOP_FILE,
+    N_PHI,
+    OUT_FOLDER,
+    PACKAGE,
+    PAYLOAD,
+    PHI,
+    RESOLUTION,
+    RESULT_FILE,
+    ROBOT,
+    SAMPLES_INFO,
+    SAMPLES_PATH,
+    SPEED,
+    STUDY_FILE,
+    STUDY_FOLDER,
+    URDF_FILE,
+    URDF_OUT,
+    WORKERS,
+    Parser,
+)
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import (
     ConfigError,
@@ -267,16 +291,19 @@ class _Interrupted(Exception):
 
 
 def _check_out_dir(path: str | Path, what: str = "--out") -> Path:
-    """An output folder: absent or a folder, never a file, never inside the package."""
+    """An output folder: absent or a folder, never a file, never inside the package.
+
+    ``--out`` itself is checked by the parser (:class:`OutputFolder`); this is
+    the check again where the command runs, and of the folders it derives.
+    """
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ConfigError(what, "command line", f"{out} is an existing file, not a folder")
-    package = Path(__file__).resolve().parents[1]
     try:
-        out.resolve().relative_to(package)
+        out.resolve().relative_to(PACKAGE)
     except ValueError:
         return out
-    raise ConfigError(what, "command line", f"{out} is inside the installed package {package}")
+    raise ConfigError(what, "command line", f"{out} is inside the installed package {PACKAGE}")
 
 
 def _slug(kind: str) -> str:
@@ -359,7 +386,10 @@ def _print_path_check(p: object) -> None:
         robot = load_robot(p.robot, params=p.model_params)
     else:
         robot = load_robot(p.robot, p.loops)
-    t = np.linspace(0.0, p.duration, min(2001, max(2, int(p.duration / p.dt) + 1)))
+    periods = p.duration / p.dt if p.dt > 0 else math.inf
+    if not (p.duration > 0 and math.isfinite(periods)):
+        return  # settings the run refuses, with the library's error
+    t = np.linspace(0.0, p.duration, min(2001, max(2, int(periods) + 1)))
     try:
         chk = robot.check_path(p.trajectory, t)
     except PlanarPMError as exc:  # the run itself says what is wrong
@@ -384,11 +414,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Replay result files live, or export them as one HTML file."""
     from planar_pm.viz.visualization import Visualizer, load_results
 
-    if args.html and Path(args.html).is_dir():
-        raise ConfigError("--html", "command line", f"{args.html} is a folder; give a file name")
-    if args.html:
-        _check_out_dir(Path(args.html).parent, "--html")
-    results = load_results(args.runs)
+    results = load_results(args.runs)  # --html and the files' kind: checked by the parser
     fallback = _robot(args.robot, args.loops) if args.robot is not None else None
     robot = _recorded_robot(results, fallback)
     if args.html:
@@ -492,8 +518,6 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     robot = _robot(args.robot, args.loops)
     if not robot.has_task:
         raise ConfigError("--robot", "command line", f"{robot.name} declares no task frame")
-    if args.resolution < 8 or args.resolution > 2000:
-        raise ConfigError("--resolution", "command line", "expected 8 <= N <= 2000")
     modes = _parse_mode(args.mode, robot)
     has_phi = "phi" in robot.task_coordinates
     demo = None if args.no_path else _demo_path(robot)
@@ -504,8 +528,8 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         phi = float(demo[1][0, 2]) if demo is not None else float(robot.home_pose[2])
     if args.phi_range is not None and not has_phi:
         raise ConfigError("--phi-range", "command line", f"{robot.name} has no orientation")
-    if phi is not None and not np.isfinite(phi):
-        raise ConfigError("--phi", "command line", "must be finite")
+    if args.phi_range is not None and args.phi_range[1] < args.phi_range[0]:
+        raise ConfigError("--phi-range", "command line", "expected LO <= HI")
     t0 = time.perf_counter()
     wmap = maps.workspace(
         robot, phi, modes, resolution=args.resolution, dynamic=not args.no_dynamic
@@ -514,8 +538,6 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     ows = None
     if args.phi_range is not None:
         lo, hi = args.phi_range
-        if not (np.isfinite(lo) and np.isfinite(hi)) or hi < lo:
-            raise ConfigError("--phi-range", "command line", "expected finite LO <= HI")
         ows = maps.orientation_workspace(
             robot, (lo, hi), modes, n_phi=args.n_phi, resolution=min(args.resolution, 200)
         )
@@ -581,8 +603,6 @@ def cmd_check_path(args: argparse.Namespace) -> int:
         settings[key] = value
     if args.duration is not None:
         settings["duration"] = config.check_value("duration", args.duration, "--duration")
-    if args.samples < 2 or args.samples > 10**6:
-        raise ConfigError("--samples", "command line", "expected 2 <= N <= 1000000")
     p, _ = config.build(settings)
     if not p.duration > 0:
         raise ConfigError("duration", "settings", f"expected a length > 0 s, got {p.duration}")
@@ -603,8 +623,6 @@ def cmd_study_run(args: argparse.Namespace) -> int:
     from planar_pm import study as st
 
     out = _check_out_dir(args.out)
-    if isinstance(args.workers, int) and args.workers < 1:
-        raise ConfigError("--workers", "command line", "expected an integer >= 1")
     s = st.Study.from_toml(args.study)
     bar = None
     if args.progress or (args.progress is None and sys.stderr.isatty()):
@@ -669,9 +687,7 @@ def cmd_study_report(args: argparse.Namespace) -> int:
     """Merge a study's rows and print the summary."""
     from planar_pm import study as st
 
-    out = Path(args.out)
-    if not (out / "study.json").is_file():
-        raise ConfigError("DIR", str(out), "not a study folder (no study.json)")
+    out = Path(args.out)  # a study folder with its study.json: checked by the parser
     print(st.report(out, metric=args.metric))
     if not args.no_figures:
         for path in st.plots(out, metric=args.metric):
@@ -681,8 +697,14 @@ def cmd_study_report(args: argparse.Namespace) -> int:
 
 def _robot_options(p: argparse.ArgumentParser, what: str) -> None:
     kinds = ", ".join(KINDS)
-    p.add_argument("--robot", help=f"{kinds}, or a URDF of the open chain ({what})")
-    p.add_argument("--loops", help="the loop file (YAML) of a --robot URDF (default: beside it)")
+    p.add_argument(
+        "--robot", type=ROBOT, help=f"{kinds}, or a .urdf file of the open chain ({what})"
+    )
+    p.add_argument(
+        "--loops",
+        type=LOOP_FILE,
+        help="the loop file (.yaml) of a --robot URDF (default: the .yaml beside it)",
+    )
 
 
 def _comparison_options(p: argparse.ArgumentParser) -> None:
@@ -707,7 +729,7 @@ def build_parser() -> argparse.ArgumentParser:
     from planar_pm.app.experiments import PRESETS
     from planar_pm.control import CONTROLLERS
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="planar-pm",
         description="Planar parallel manipulators on Pinocchio (planar_pm): the paper's "
         "3-RRR, a 3-RPR, a five-bar, or a URDF plus a loop file.",
@@ -722,7 +744,7 @@ def build_parser() -> argparse.ArgumentParser:
         "where the adaptation matters) and write, per preset, one .npz per controller, "
         "figure5-8.png, metrics.md and metrics.csv; then summary.md.",
     )
-    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--out", type=OUT_FOLDER, default="out", help="output folder (default: out)")
     p.add_argument(
         "--preset",
         nargs="+",
@@ -730,7 +752,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["all", *PRESETS],
         help="presets to run (default: all)",
     )
-    p.add_argument("--duration", type=float, help="override the run length [s] (default 20)")
+    p.add_argument(
+        "--duration",
+        type=DURATION,
+        help=f"override the run length [s], in {DURATION.interval} (default: the preset's, 20)",
+    )
     _comparison_options(p)
     p.set_defaults(func=cmd_paper)
 
@@ -748,8 +774,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the robot kind; all: every kind but the 3-RRR (its comparison is 'paper'), "
         "each into --out/<kind>",
     )
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--duration", type=float, help="override the run length [s]")
+    p.add_argument("--out", type=OUT_FOLDER, required=True, help="output folder")
+    p.add_argument(
+        "--duration",
+        type=DURATION,
+        help=f"override the run length [s], in {DURATION.interval} (default: the kind's)",
+    )
     _comparison_options(p)
     p.set_defaults(func=cmd_demo)
 
@@ -762,9 +792,16 @@ def build_parser() -> argparse.ArgumentParser:
         "server by default (the URL is printed); --html writes one standalone HTML file "
         "with an animation and play controls.",
     )
-    p.add_argument("runs", nargs="+", help="SimResult files (.npz) from paper or simulate")
-    p.add_argument("--html", help="write a standalone HTML replay here instead")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1)")
+    p.add_argument(
+        "runs", nargs="+", type=RESULT_FILE, help="SimResult files (.npz) from paper or simulate"
+    )
+    p.add_argument("--html", type=HTML_FILE, help="write a standalone HTML replay here instead")
+    p.add_argument(
+        "--speed",
+        type=SPEED,
+        default=1.0,
+        help=f"playback speed, 1 = real time, in {SPEED.interval} (default 1)",
+    )
     p.add_argument("--loop", action="store_true", help="replay live until Ctrl-C")
     _robot_options(p, "for result files that record no robot")
     p.set_defaults(func=cmd_replay)
@@ -784,7 +821,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=[*PRESETS, "demo"],
         help="base settings (default: paper for the 3-RRR, demo for the other kinds)",
     )
-    p.add_argument("--config", help="TOML file of settings (see the keys below)")
+    p.add_argument("--config", type=CONFIG_FILE, help="TOML file of settings (see the keys below)")
     p.add_argument(
         "--set",
         action="append",
@@ -792,8 +829,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override one setting, e.g. --set controller_params.Kp=80",
     )
-    p.add_argument("--duration", type=float, help="run length [s]")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--duration", type=DURATION, help=f"run length [s], in {DURATION.interval}")
+    p.add_argument("--out", type=OUT_FOLDER, required=True, help="output folder")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
     p.set_defaults(func=cmd_simulate)
@@ -805,12 +842,15 @@ def build_parser() -> argparse.ArgumentParser:
         "see planar_pm.study) into a folder, one Parquet row per finished run, resumable; "
         "or report a study folder.",
     )
-    ssub = p.add_subparsers(dest="study_command", required=True)
+    ssub = p.add_subparsers(dest="study_command", metavar="{run,report}", required=True)
     q = ssub.add_parser("run", help="run or resume a study")
-    q.add_argument("study", help="the study file (TOML)")
-    q.add_argument("--out", required=True, help="the study folder")
+    q.add_argument("study", type=STUDY_FILE, help="the study file (TOML)")
+    q.add_argument("--out", type=OUT_FOLDER, required=True, help="the study folder")
     q.add_argument(
-        "--workers", type=int, default=1, help="local processes, or Dask workers (default 1)"
+        "--workers",
+        type=WORKERS,
+        default=1,
+        help=f"local processes, or Dask workers, in {WORKERS.interval} (default 1)",
     )
     q.add_argument("--dask", action="store_true", help="run on a Dask LocalCluster (127.0.0.1)")
     q.add_argument("--scheduler", help="an existing Dask cluster, tcp://HOST:PORT")
@@ -819,7 +859,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--progress", action="store_true", default=None, help="show a progress bar")
     q.set_defaults(func=cmd_study_run)
     q = ssub.add_parser("report", help="merge a study's rows: results.parquet, summary.md")
-    q.add_argument("out", help="the study folder")
+    q.add_argument("out", type=STUDY_FOLDER, help="the study folder (with its study.json)")
     q.add_argument("--metric", default="late_joint_rms", help="the metric to summarise")
     q.add_argument("--no-figures", action="store_true", help="skip the PNG plots")
     q.set_defaults(func=cmd_study_report)
@@ -832,8 +872,17 @@ def build_parser() -> argparse.ArgumentParser:
         "FK(IK(X)) at its home pose, and the loop-closure residual along its demo path.",
     )
     _robot_options(p, "default: the paper's 3-RRR")
-    p.add_argument("--urdf", help="a 3-RRR URDF of the paper's structure (older form of --robot)")
-    p.add_argument("--samples", type=int, default=121, help="samples along the path (default 121)")
+    p.add_argument(
+        "--urdf",
+        type=URDF_FILE,
+        help="a 3-RRR .urdf file of the paper's structure (older form of --robot)",
+    )
+    p.add_argument(
+        "--samples",
+        type=SAMPLES_INFO,
+        default=121,
+        help=f"samples along the path, in {SAMPLES_INFO.interval} (default 121)",
+    )
     p.set_defaults(func=cmd_info)
     p = sub.add_parser(
         "urdf",
@@ -847,8 +896,17 @@ def build_parser() -> argparse.ArgumentParser:
         choices=[*KINDS, "all"],
         help="the kind (default: 3-RRR); all: every kind into --out DIR",
     )
-    p.add_argument("--out", type=Path, help="output .urdf file (default: standard output)")
-    p.add_argument("--payload", type=float, default=0.0, help="payload mass at P [kg]")
+    p.add_argument(
+        "--out",
+        type=URDF_OUT,
+        help="output .urdf file, or folder with --robot all (default: standard output)",
+    )
+    p.add_argument(
+        "--payload",
+        type=PAYLOAD,
+        default=0.0,
+        help=f"payload mass at P [kg], in {PAYLOAD.interval} (default 0)",
+    )
     p.set_defaults(func=cmd_urdf)
 
     p = sub.add_parser(
@@ -859,20 +917,35 @@ def build_parser() -> argparse.ArgumentParser:
         "orientation and working mode, with the base, home and the demo path drawn.",
     )
     _robot_options(p, "default: the paper's 3-RRR")
-    p.add_argument("--phi", type=float, help="orientation [rad] (default: the demo path's)")
+    p.add_argument(
+        "--phi",
+        type=PHI,
+        help=f"orientation [rad], in {PHI.interval} (default: the demo path's)",
+    )
     p.add_argument("--mode", help="working mode, e.g. +1,+1,-1 or ++- (default: the kind's)")
     p.add_argument(
         "--phi-range",
-        type=float,
+        type=PHI,
         nargs=2,
         metavar=("LO", "HI"),
-        help="also the total and maximal workspaces over this range [rad]",
+        help=f"also the total and maximal workspaces over this range [rad], LO <= HI, "
+        f"each in {PHI.interval}",
     )
-    p.add_argument("--n-phi", type=int, default=19, help="orientations in --phi-range (19)")
-    p.add_argument("--resolution", type=int, default=400, help="grid points per axis (400)")
+    p.add_argument(
+        "--n-phi",
+        type=N_PHI,
+        default=19,
+        help=f"orientations in --phi-range, in {N_PHI.interval} (19)",
+    )
+    p.add_argument(
+        "--resolution",
+        type=RESOLUTION,
+        default=400,
+        help=f"grid points per axis, in {RESOLUTION.interval} (400)",
+    )
     p.add_argument("--no-dynamic", action="store_true", help="skip the effort map")
     p.add_argument("--no-path", action="store_true", help="do not draw or check the demo path")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", type=OUT_FOLDER, required=True, help="output folder")
     p.set_defaults(func=cmd_workspace)
 
     p = sub.add_parser(
@@ -884,7 +957,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _robot_options(p, "default: the paper's 3-RRR")
     p.add_argument("--preset", choices=[*PRESETS, "demo"], help="base settings (as simulate)")
-    p.add_argument("--config", help="TOML file of settings (as simulate)")
+    p.add_argument("--config", type=CONFIG_FILE, help="TOML file of settings (as simulate)")
     p.add_argument(
         "--set",
         action="append",
@@ -892,15 +965,31 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override one setting (as simulate)",
     )
-    p.add_argument("--duration", type=float, help="length of the path [s]")
-    p.add_argument("--samples", type=int, default=2001, help="samples along it (2001)")
+    p.add_argument(
+        "--duration", type=DURATION, help=f"length of the path [s], in {DURATION.interval}"
+    )
+    p.add_argument(
+        "--samples",
+        type=SAMPLES_PATH,
+        default=2001,
+        help=f"samples along it, in {SAMPLES_PATH.interval} (2001)",
+    )
     p.add_argument("--mode", help="working mode (default: the kind's)")
     p.set_defaults(func=cmd_check_path)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; library errors print one line and exit with status 2, Ctrl-C with 130.
+    """Run the CLI; errors print one line on stderr and return 2, Ctrl-C returns 130.
+
+    A bad argument (a number out of its range, a path that is not a
+    readable file of its kind, an output folder that is a file or inside the
+    package) is refused by the parser before anything runs:
+    ``planar-pm: error: argument --duration: expected a number in (0, 1000],
+    got 'nan' (planar-pm simulate --help)``. What only the run can find (a
+    bad key in a config, a result file that is not a result) is the
+    library's error (:class:`planar_pm.PlanarPMError`), one line too.
+    ``--help`` returns 0.
 
     A run that fails or is interrupted saves what it computed first (its
     ``.npz`` with status ``failed`` or ``interrupted``, and ``metrics.md``
@@ -910,7 +999,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     Args:
         argv: The arguments (default: ``sys.argv[1:]``).
     """
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a bad argument (2: one line printed)
+        return 0 if exc.code is None else int(exc.code)
     try:
         return int(args.func(args))
     except BrokenPipeError:
@@ -922,8 +1014,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, ValueError):  # a stdout without a descriptor (a test's capture)
             pass
         return 141
-    except PlanarPMError as exc:
-        print(f"planar-pm: error: {exc}", file=sys.stderr)
+    except PlanarPMError as exc:  # one line, whatever the message (YAML's span several)
+        text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        print(f"planar-pm: error: {text}", file=sys.stderr)
         return 2
     except _Interrupted as exc:
         print(f"planar-pm: {exc}", file=sys.stderr)

@@ -128,12 +128,27 @@ def check_value(key: str, value: Any, source: str) -> Any:
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read and check a TOML configuration (flat dotted keys)."""
+    """Read and check a TOML configuration (flat dotted keys).
+
+    Args:
+        path: The TOML file (UTF-8).
+
+    Raises:
+        ConfigError: A missing or unreadable file (a folder, no permission),
+            one that is not UTF-8 or not TOML, an unknown key or a value of
+            the wrong type.
+    """
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError("", str(path), "no such file") from None
+    except IsADirectoryError:
+        raise ConfigError("", str(path), "a folder, not a TOML file") from None
+    except OSError as exc:
+        raise ConfigError("", str(path), f"cannot be read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", str(path), f"not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("", str(path), f"not valid TOML: {exc}") from None
     return {k: check_value(k, v, str(path)) for k, v in _flatten(data).items()}

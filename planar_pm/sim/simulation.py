@@ -172,13 +172,26 @@ class SimResult:
             path: The ``.npz`` file.
 
         Raises:
-            ResultFileError: Missing, unreadable, truncated, or not a SimResult.
+            ResultFileError: Missing, a folder, unreadable (no permission),
+                empty, truncated, not a zip archive, or a zip or ``.npz``
+                that is not a SimResult (no header, a header that is not
+                this format's, arrays missing, of the wrong shape or not
+                numbers).
         """
         if not isinstance(path, (str, Path)):
             raise InvalidInputError("path", path, "expected a file path")
         path = Path(path)
+        if path.is_dir():
+            raise ResultFileError(str(path), "a folder, not a file")
         if not path.is_file():
             raise ResultFileError(str(path), "no such file")
+        try:
+            with open(path, "rb") as f:
+                empty = not f.read(1)
+        except OSError as exc:
+            raise ResultFileError(str(path), f"cannot be read: {exc.strerror or exc}") from None
+        if empty:
+            raise ResultFileError(str(path), "an empty file")
         if not zipfile.is_zipfile(path):
             raise ResultFileError(str(path), "unreadable: not a .npz (zip) archive")
         try:
@@ -186,12 +199,20 @@ class SimResult:
                 data = {k: npz[k] for k in npz.files}
         except Exception as exc:  # zipfile, OSError, ValueError: all mean unreadable
             raise ResultFileError(str(path), f"unreadable: {exc}") from None
+        # a zip's members that are not .npy files come back as bytes
+        odd = sorted(k for k, v in data.items() if not isinstance(v, np.ndarray))
+        if odd:
+            raise ResultFileError(str(path), f"members that are not arrays: {odd[:5]}")
         if "header" not in data:
             raise ResultFileError(str(path), "no header")
+        if data["header"].shape != () or data["header"].dtype.kind != "U":
+            raise ResultFileError(str(path), "bad header: not one string")
         try:
             header = json.loads(str(data["header"]))
         except json.JSONDecodeError as exc:
             raise ResultFileError(str(path), f"bad header: {exc}") from None
+        if not isinstance(header, dict):
+            raise ResultFileError(str(path), "bad header: not a JSON object")
         if header.get("format") != FORMAT:
             raise ResultFileError(
                 str(path), f"format {header.get('format')!r}, expected {FORMAT!r}"
@@ -199,10 +220,23 @@ class SimResult:
         missing = [k for k in _ARRAYS if k not in data]
         if missing:
             raise ResultFileError(str(path), f"missing arrays {missing}")
+        not_numbers = sorted(
+            k for k, v in data.items() if k != "header" and v.dtype.kind not in "fiub"
+        )
+        if not_numbers:
+            raise ResultFileError(str(path), f"arrays that are not numbers: {not_numbers[:5]}")
         if data["t"].ndim != 1:
             raise ResultFileError(str(path), f"array 't' has shape {data['t'].shape}, not (N,)")
         n = data["t"].shape[0]
-        meta = header.get("meta", {}) if isinstance(header.get("meta"), dict) else {}
+        meta = header.get("meta", {})
+        if not isinstance(meta, dict):
+            raise ResultFileError(str(path), "bad header: 'meta' is not a JSON object")
+        for key in ("actuated_joints", "task_coordinates"):
+            if not isinstance(meta.get(key, []), list):
+                raise ResultFileError(str(path), f"bad header: meta {key!r} is not a list")
+        for key in ("status", "message"):
+            if not isinstance(header.get(key, ""), str):
+                raise ResultFileError(str(path), f"bad header: {key!r} is not a string")
         n_a = len(meta.get("actuated_joints", [None] * 3))
         m = len(meta.get("task_coordinates", [None] * 3))
         for k in _ARRAYS:
@@ -215,7 +249,7 @@ class SimResult:
         return cls(
             **{k: data[k] for k in _ARRAYS},
             signals=signals,
-            meta=header.get("meta", {}),
+            meta=meta,
             status=header.get("status", "completed"),
             message=header.get("message", ""),
         )
@@ -316,20 +350,20 @@ def simulate(
     sub = int(round(dt / h)) if h > 0 else 0
     if sub < 1 or abs(sub * h - dt) > 1e-9 * dt:
         raise InvalidParametersError("sim_dt", sim_dt, f"must divide the controller period {dt}")
-    n = int(round(duration / dt))
+    periods = duration / dt  # finite numbers, but their ratio may overflow (1e308 / 1e-3)
+    if not math.isfinite(periods) or periods > MAX_PERIODS + 0.5:
+        raise InvalidParametersError(
+            "duration",
+            duration,
+            f"{periods:.3g} controller periods of {dt} s is more than {MAX_PERIODS}: split the run",
+        )
+    n = int(round(periods))
     if n < 1:
         raise InvalidParametersError(
             "duration", duration, f"shorter than one controller period ({dt} s): nothing to run"
         )
     if meta is not None and not isinstance(meta, dict):
         raise InvalidInputError("meta", meta, "expected a dict of extra record entries")
-    if n > MAX_PERIODS:
-        raise InvalidParametersError(
-            "duration",
-            duration,
-            f"{n} controller periods is more than {MAX_PERIODS} (the record alone would need "
-            f"{(n + 1) * 8 * (8 * 3 + 2) / 1e9:.3g} GB); split the run",
-        )
     times = dt * np.arange(n + 1)
 
     table = None

@@ -56,6 +56,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check planar_pm tests benchmarks studies examples docs
 	$(VENV)/bin/ruff format --check planar_pm tests benchmarks studies examples docs
 	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports --no-cache
 
 # The documentation site, strict: every warning (a broken reference, a name
 # not found, an undocumented parameter) fails the build. Open
@@ -83,4 +84,4 @@ urdf: $(STAMP)
 	$(VENV)/bin/planar-pm urdf --robot all --out urdf
 
 clean:
-	rm -rf $(VENV) $(OUT) build docs/_build docs/api planar_pm/_compiled*.so .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) build docs/_build docs/api planar_pm/_compiled*.so .pytest_cache .mypy_cache .ruff_cache .import_linter_cache

@@ -13,7 +13,7 @@ import contextlib
 import os
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 #: Age [s] after which a partial file of ours is taken as left by a dead writer.
@@ -61,3 +61,33 @@ def write_text(path: str | Path, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+def read_text(path: str | Path, error: Callable[[str], Exception]) -> str:
+    """The UTF-8 text of ``path``, or ``error(reason)`` raised for what a user can mistype.
+
+    A folder, a file that cannot be read (permissions, I/O) and content that
+    is not UTF-8 text (a binary file) each get their reason in words.
+
+    Args:
+        path: The file to read.
+        error: Makes the library's exception from a reason (e.g.
+            ``lambda why: UrdfError(str(path), why)``).
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except IsADirectoryError:
+        raise error("is a folder, not a file") from None
+    except PermissionError:
+        raise error("permission denied") from None
+    except OSError as exc:
+        raise error(f"cannot be read ({exc.strerror or exc})") from None
+    if b"\x00" in data:
+        raise error("is a binary file, not text") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"is not UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start})"
+        ) from None

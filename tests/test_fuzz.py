@@ -554,7 +554,7 @@ CLI = [
     ("replay html is a folder", lambda p: ["replay", p / "f", "--html", p], "is a folder"),
     ("info missing urdf", lambda p: ["info", "--robot", p / "none.urdf"], "no such file"),
     ("info unknown kind", lambda p: ["info", "--robot", "hexapod"], "unknown robot kind"),
-    ("info loops without robot", lambda p: ["info", "--loops", p / "f"], "--loops"),
+    ("info loops without robot", lambda p: ["info", "--loops", p / "f.yaml"], "with --loops"),
     ("urdf out is a folder", lambda p: ["urdf", "--robot", "3-RPR", "--out", p], "is a directory"),
     (
         "urdf payload five-bar",
@@ -663,6 +663,7 @@ CLI += [
 @pytest.mark.parametrize(("label", "argv", "pattern"), CLI, ids=[c[0] for c in CLI])
 def test_cli_faults_exit_2_with_one_line(label, argv, pattern, tmp_path, capsys):
     (tmp_path / "f").write_text("a file [")
+    (tmp_path / "f.yaml").write_text("closed_loop: []\n")
     code, err = _cli(argv(tmp_path), capsys)
     assert code == 2, (label, err)
     assert err.startswith("planar-pm: error:") and pattern in err, err
@@ -1027,3 +1028,26 @@ def test_the_overflow_error_names_the_argument():
     with pytest.raises(pp.InputOverflowError, match=r"invalid tau_a: too large: forward_dynamics"):
         FB.forward_dynamics(FB_QA, [0, 0], [1e308, -1e308], guess=FB_X)
     assert isinstance(e.value, pp.InvalidInputError) and isinstance(e.value, ValueError)
+
+
+def test_robot_files_that_are_not_text_are_refused(tmp_path):
+    """A binary URDF, a non-UTF-8 loop file, a folder: the library's error, named."""
+    good_urdf = ROOT / "urdf" / "five_bar.urdf"
+    good_yaml = ROOT / "urdf" / "five_bar.yaml"
+    binary = tmp_path / "bin.urdf"
+    binary.write_bytes(b"\x00\xff\xfe<robot/>")
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(b"closed_loop: [[a, b]] # caf\xe9\n")
+    with pytest.raises(pp.UrdfError, match="is a binary file, not text"):
+        pp.load_robot(binary, loops=good_yaml)
+    with pytest.raises(pp.MechanismError, match=r"is not UTF-8 text \(byte 0xe9 at offset 27\)"):
+        pp.load_robot(good_urdf, loops=latin)
+    with pytest.raises(pp.MechanismError, match="no such loop file"):
+        pp.load_robot(good_urdf, loops=tmp_path)
+    with pytest.raises(pp.UrdfError, match="is a binary file"):
+        pp.Robot.from_urdf(binary)
+
+
+def test_a_duration_whose_period_count_overflows_is_refused():
+    with pytest.raises(pp.InvalidParametersError, match="controller periods .* split the run"):
+        pp.simulate(pp.Plant(R3), pp.OpenLoop(), None, 1e308, X0=X0)

@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any, Iterator
 import numpy as np
 import pinocchio as pin
 
+from planar_pm.core.numerics import TWO_PI, wrap_angle
 from planar_pm.core.planar import PlanarChain
 
 if TYPE_CHECKING:
@@ -63,7 +64,6 @@ MERGE_MARGIN = 1e-6
 #: is below this: at a double root the coordinates are only good to about
 #: sqrt(eps) ~ 1e-8.
 LABEL_TOL = 1e-7
-_TWO_PI = 2.0 * math.pi
 
 
 class ContinuumError(Exception):
@@ -207,7 +207,7 @@ def planar_platform_direct(
         c: Platform points in the platform frame (3, 2) [m].
         L: Distances (3,) [m].
     """
-    phis = np.arange(16) * (_TWO_PI / 16.0)
+    phis = np.arange(16) * (TWO_PI / 16.0)
     F, D, Nx, Ny, _, v1 = _eliminant(b, c, L, phis)
     f = np.fft.fft(F) / 16.0  # f[n] = coefficient of e^{i n phi}, n mod 16
     coeffs = np.array([f[n % 16] for n in range(5, -6, -1)])  # z^10 .. z^0
@@ -295,13 +295,13 @@ def _eliminant(b: np.ndarray, c: np.ndarray, L: np.ndarray, phis: np.ndarray) ->
 def _wrapped_gap(robot: ParallelRobot, q1: np.ndarray, q2: np.ndarray) -> float:
     d = q1 - q2
     idx = robot._revolute_indices
-    d[idx] = (d[idx] + math.pi) % _TWO_PI - math.pi
+    d[idx] = wrap_angle(d[idx])
     return float(np.abs(d).max())
 
 
 def _wrap_revolute(robot: ParallelRobot, q: np.ndarray, keep: np.ndarray | None = None) -> None:
     idx = [i for i in robot._revolute_indices if keep is None or i not in keep]
-    q[idx] = math.pi - (math.pi - q[idx]) % _TWO_PI
+    q[idx] = math.pi - (math.pi - q[idx]) % TWO_PI
 
 
 def polish_assembly(
@@ -364,7 +364,7 @@ def polish_working(
         pin.framesForwardKinematics(model, d, qq)
         e = robot._task_from_data(d) - X
         for k in phi:
-            e[k] = (e[k] + math.pi) % _TWO_PI - math.pi
+            e[k] = wrap_angle(e[k])
         full = closure.residual_from_data(d)
         res = float(max(np.abs(full).max() if full.size else 0.0, np.abs(e).max()))
         G = closure.jacobian(d, qq)
@@ -464,7 +464,7 @@ def finish(
     """Polish, merge, label and sort candidate configurations (steps 2-4 of the module).
 
     Solutions outside the URDF's position limits are dropped
-    (:func:`planar_pm.core.maps.within_limits`: the 3-RPR's strokes). A
+    (:meth:`planar_pm.ParallelRobot.within_limits`: the 3-RPR's strokes). A
     singular solution through which a curve of solutions passes (a
     continuum) is not listed; :attr:`planar_pm.Solutions.continuum` says where.
 
@@ -480,8 +480,6 @@ def finish(
             an exact method's name (multiplicities from the merges).
         data: Per-user scratch (:class:`planar_pm.RobotData`) to compute on.
     """
-    from planar_pm.core.maps import within_limits
-
     exact = method != "multi-start"
     kept: list[tuple[np.ndarray, float, int]] = []
     for q0 in candidates:
@@ -491,7 +489,7 @@ def finish(
             q, res = polish_assembly(robot, given, q0, data)
         else:
             q, res = polish_working(robot, given, q0, data)
-        if res > SOLUTION_TOL or not within_limits(robot, q[None, :])[0]:
+        if res > SOLUTION_TOL or not robot.within_limits(q[None, :])[0]:
             continue
         _wrap_revolute(robot, q, robot.active_index if problem == "assembly" else None)
         for k, (qk, rk, mk) in enumerate(kept):
@@ -570,7 +568,7 @@ def _sort_key(robot: ParallelRobot, s: KinematicSolution, problem: str) -> tuple
     vals = dict(zip(robot.task_coordinates, s.X.tolist()))
     key = []
     if "phi" in vals:
-        key.append(round(math.pi - (math.pi - vals.pop("phi")) % _TWO_PI, 9))
+        key.append(round(math.pi - (math.pi - vals.pop("phi")) % TWO_PI, 9))
     key += [round(v, 9) for v in vals.values()]
     return tuple(key)
 
@@ -653,7 +651,7 @@ def batched_newton(
                 e[:, k] = yaw[:, -1] if t == 2 else pos[:, -1, t]
             e -= X
             for k in phi:
-                e[:, k] = (e[:, k] + math.pi) % _TWO_PI - math.pi
+                e[:, k] = wrap_angle(e[:, k])
             r = np.concatenate((r, e), axis=1)
             G = np.concatenate((G, J[:, -1][:, trow]), axis=1)
         res = np.abs(r).max(axis=1) if r.shape[1] else np.zeros(Q.shape[0])

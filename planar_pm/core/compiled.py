@@ -44,6 +44,7 @@ its own ``robot.create_data()``, as for the Python path).
 
 from __future__ import annotations
 
+import enum
 import os
 import warnings
 from typing import Any
@@ -120,13 +121,7 @@ def closed_chain(robot: Any, planar: bool = True) -> Any:
     spec = planar_spec(robot) if planar else None
     if spec is not None:
         cc.set_planar(*spec)
-    from planar_pm.core.robot import ParallelRobot
-
-    cls = type(robot)
-    if (
-        cls._assemble is not ParallelRobot._assemble
-        or cls._fk_closed_form is not ParallelRobot._fk_closed_form
-    ):  # a kind's own forward kinematics: the compiled Newton only near the guess
+    if robot.has_own_assembly:  # a kind's own forward kinematics: compiled Newton near the guess
         cc.set_far(FAR * _extent(robot))
     return cc
 
@@ -140,11 +135,40 @@ def closed_chain(robot: Any, planar: bool = True) -> Any:
 #: of it. (For a robot from files both paths run the same Newton method.)
 FAR = 1e-2
 
-#: Status of a compiled call whose chain another thread is using (a batch).
-BUSY = 7
-#: Status of a compiled call whose result is not finite for finite input (it
-#: overflowed); the Python path then raises :class:`planar_pm.InputOverflowError`.
-OVERFLOW = 8
+
+class Status(enum.IntEnum):
+    """The status a compiled call returns (``csrc/closed_chain.cpp``'s ``kOk``, ...).
+
+    On any but :attr:`OK` the caller runs the Python path, which raises the
+    library's error with every detail (so both paths fail alike); on
+    :attr:`BUSY` it raises :func:`busy`'s error at once.
+    """
+
+    #: Done.
+    OK = 0
+    #: Newton did not converge.
+    NO_CONVERGENCE = 1
+    #: ``G_u`` singular (a parallel singularity).
+    SINGULAR = 2
+    #: A closure row the solve does not keep is not closed.
+    ROW_OPEN = 3
+    #: ``M_a`` numerically singular.
+    SINGULAR_MASS = 4
+    #: An input of the wrong size, or not finite.
+    BAD_INPUT = 5
+    #: The start is far from closing the loops (a kind's own method assembles).
+    FAR = 6
+    #: The chain is in use by another thread (a batch).
+    BUSY = 7
+    #: The result is not finite for finite input (it overflowed); the Python
+    #: path raises :class:`planar_pm.InputOverflowError`.
+    OVERFLOW = 8
+
+
+#: :attr:`Status.BUSY` as a plain int, for the hot paths' comparisons.
+BUSY = int(Status.BUSY)
+#: :attr:`Status.OVERFLOW` as a plain int.
+OVERFLOW = int(Status.OVERFLOW)
 
 
 def _extent(robot: Any) -> float:

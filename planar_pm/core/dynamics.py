@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_pm._checks import finite_result
+from planar_pm.core import compiled
 
 if TYPE_CHECKING:
     from planar_pm.core.robot import State
@@ -88,9 +89,7 @@ class ActiveDynamics:
         W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
         M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
         status = -1 if cc is None else cc.dynamics(state.q, state.qd_a, W, Wd, M, C, M_a, C_a, g)
-        if status == 7:  # planar_pm.core.compiled.BUSY
-            from planar_pm.core import compiled
-
+        if status == compiled.BUSY:
             raise compiled.busy(state.data)
         if status != 0:
             W, Wd = state.W, state.Wdot
@@ -152,9 +151,7 @@ class ActiveDynamics:
             )
         except TypeError:  # not float arrays: the Python path's checks say what is wrong
             return None
-        if status == 7:  # planar_pm.core.compiled.BUSY
-            from planar_pm.core import compiled
-
+        if status == compiled.BUSY:
             raise compiled.busy(data)
         if status != 0:
             return None

@@ -41,6 +41,7 @@ from typing import Any
 import yaml
 
 from planar_pm._generated import format_float
+from planar_pm._io import read_text
 from planar_pm.errors import MechanismError
 
 #: The loop types, ``3d`` (point coincidence) and ``6d`` (frame coincidence).
@@ -148,7 +149,8 @@ class LoopDeclaration:
         path = Path(path)
         if not path.is_file():
             raise MechanismError(str(path), "no such loop file")
-        return cls.from_yaml_text(path.read_text(encoding="utf-8"), source=str(path))
+        text = read_text(path, lambda why: MechanismError(str(path), why))
+        return cls.from_yaml_text(text, source=str(path))
 
     @classmethod
     def from_yaml_text(cls, text: str, source: str = "<memory>") -> LoopDeclaration:

@@ -44,12 +44,11 @@ import numpy as np
 import pinocchio as pin
 
 from planar_pm.core import analysis
+from planar_pm.core.numerics import SINGULAR_THRESHOLD, inverse_condition_batch, wrap_angle
 from planar_pm.errors import InvalidInputError, UnreachablePoseError
 
 if TYPE_CHECKING:
     from planar_pm.core.robot import ParallelRobot
-
-_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -246,33 +245,8 @@ def configurations(
         Q = _march(robot, chain, X, start, grid)
     else:
         Q = _solve_from(robot, chain, X, np.tile(start, (X.shape[0], 1)))
-    Q[~within_limits(robot, Q)] = np.nan
+    Q[~robot.within_limits(Q)] = np.nan
     return Q
-
-
-def within_limits(robot: ParallelRobot, Q: np.ndarray) -> np.ndarray:
-    """Rows (N,) of ``Q`` inside the URDF's position limits.
-
-    Prismatic joints always (the 3-RPR's strokes); revolute ones only where
-    the limits span less than a turn (wider ones are no limit once angles
-    are wrapped). Limits are met to 1e-12.
-
-    Args:
-        robot: The robot (its ``model``'s position limits).
-        Q: Configurations (N, nq), Pinocchio order [rad or m].
-    """
-    lo = np.asarray(robot.model.lowerPositionLimit, dtype=float)
-    hi = np.asarray(robot.model.upperPositionLimit, dtype=float)
-    ok = np.ones(Q.shape[0], dtype=bool)
-    rev = set(robot._revolute_indices)
-    with np.errstate(invalid="ignore"):
-        for i in range(robot.nq):
-            if not (np.isfinite(lo[i]) and np.isfinite(hi[i])) or hi[i] <= lo[i]:
-                continue
-            if i in rev and hi[i] - lo[i] >= _TWO_PI:
-                continue
-            ok &= (Q[:, i] >= lo[i] - 1e-12) & (Q[:, i] <= hi[i] + 1e-12)
-    return ok
 
 
 def start_configuration(robot: ParallelRobot, modes: object) -> np.ndarray:
@@ -377,7 +351,7 @@ def _march(
         tries[c] += 1
         Qn = _solve_from(robot, chain, X[c], out[pa], iterations=20)
         jump = Qn - out[pa]
-        jump[:, idx] = (jump[:, idx] + math.pi) % _TWO_PI - math.pi
+        jump[:, idx] = wrap_angle(jump[:, idx])
         good = np.isfinite(Qn).all(axis=1) & (np.abs(jump).max(axis=1) <= 0.5)
         out[c[good]] = Qn[good]
         done[c[good]] = True
@@ -452,10 +426,8 @@ def measures(
             sv[fe] = np.linalg.svd(E[fe], compute_uv=False)[:, 0]
             out["effort"] = sv
     if margins:
-        from planar_pm.core.robot import _inverse_condition_batch
-
-        out["parallel_margin"] = _inverse_condition_batch(G[:, :, iu])
-        out["serial_margin"] = _inverse_condition_batch(GJ)
+        out["parallel_margin"] = inverse_condition_batch(G[:, :, iu])
+        out["serial_margin"] = inverse_condition_batch(GJ)
     return out
 
 
@@ -834,10 +806,8 @@ def check_path(
         modes: Working mode of the kind's closed form, or a start
             configuration (nq,) (:func:`start_configuration`).
         threshold: Margin below which a sample is too near a singularity
-            (default :data:`planar_pm.core.robot.SINGULAR_THRESHOLD`).
+            (default :data:`planar_pm.core.numerics.SINGULAR_THRESHOLD`).
     """
-    from planar_pm.core.robot import SINGULAR_THRESHOLD
-
     robot._need_task()
     if hasattr(X, "position"):
         if times is None:

@@ -45,6 +45,8 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from planar_pm._checks import as_vector, finite_result
+from planar_pm._io import read_text
+from planar_pm.core import compiled
 from planar_pm.core.closure import (
     Closure,
     Factor,
@@ -54,6 +56,17 @@ from planar_pm.core.closure import (
 )
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.numerics import (
+    FK_TOL,
+    FLOOR_TOL,
+    MAX_TOL,
+    SINGULAR_THRESHOLD,
+    TWO_PI,
+    inverse_condition,
+    inverse_condition_batch,
+    within_limits,
+    wrap_angle,
+)
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
@@ -72,18 +85,6 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _gesv = lapack.dgesv
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
-#: Default closure tolerance of the Newton solves [m, rad], on the max-norm of
-#: the kept closure rows (every row is checked to ``max(FLOOR_TOL, tol)`` at the end).
-FK_TOL = 1e-14
-#: Residual accepted when Newton stalls at the rounding floor [m, rad].
-FLOOR_TOL = 1e-11
-#: Default thresholds of :meth:`planar_pm.ParallelRobot.check_singularity_margins`, for
-#: both margins. On the 3-RRR (2000 random poses) the parallel margin is about
-#: 0.48 times the 3-RRR's own measure (5-95 %: 0.41-0.54), so 0.02 sits where
-#: its 0.05 does; the serial margin is about 0.20 times ``min |sin q_p|``
-#: (0.13-0.52), so on the serial side 0.02 is stricter than the 3-RRR's 0.05.
-SINGULAR_THRESHOLD = 0.02
-_TWO_PI = 2.0 * math.pi
 _TASK_ROW = {"x": 0, "y": 1, "phi": 5}
 
 
@@ -533,7 +534,7 @@ class ParallelRobot:
             raise InvalidInputError(
                 "loops", loops, "expected a loop file path or a LoopDeclaration"
             )
-        text = path.read_text(encoding="utf-8")
+        text = read_text(path, lambda why: UrdfError(str(path), why))
         _check_urdf_xml(text, str(path))
         try:
             model = pin.buildModelFromUrdf(str(path))
@@ -1072,7 +1073,7 @@ class ParallelRobot:
             full = closure.residual_from_data(d)
             e = self._task_from_data(d) - X
             for k in phi:
-                e[k] = (e[k] + math.pi) % (2.0 * math.pi) - math.pi
+                e[k] = wrap_angle(e[k])
             both = np.concatenate((full, e))
             return float(np.abs(both).max()), np.concatenate((closure.selected_residual(d), e))
 
@@ -1359,7 +1360,7 @@ class ParallelRobot:
                 a trajectory).
             modes: Working mode (or start configuration), as :meth:`workspace`.
             threshold: Margin below which a sample is too near a singularity
-                (default :data:`planar_pm.core.robot.SINGULAR_THRESHOLD`).
+                (default :data:`planar_pm.core.numerics.SINGULAR_THRESHOLD`).
 
         Returns:
             The :class:`planar_pm.PathCheck`.
@@ -1491,8 +1492,8 @@ class ParallelRobot:
         """
         if not len(G_u):
             return
-        par = _inverse_condition_batch(G_u)
-        ser = _inverse_condition_batch(GJ)
+        par = inverse_condition_batch(G_u)
+        ser = inverse_condition_batch(GJ)
         bad = np.flatnonzero((par < SINGULAR_THRESHOLD) | (ser < SINGULAR_THRESHOLD))
         if bad.size:
             k = int(bad[0])
@@ -1504,7 +1505,7 @@ class ParallelRobot:
         """``q`` with each revolute coordinate shifted by ``2 pi k`` nearest to ``ref``."""
         out = q.copy()
         for i in self._revolute_indices:
-            out[i] += _TWO_PI * round((ref[i] - q[i]) / _TWO_PI)
+            out[i] += TWO_PI * round((ref[i] - q[i]) / TWO_PI)
         return out
 
     # -- singularities ----------------------------------------------------------------------
@@ -1522,10 +1523,10 @@ class ParallelRobot:
         d = self._d(data).pin
         qv = as_vector(q, self.nq, "q")
         G = self.closure.jacobian(d, qv)
-        par = _inverse_condition(G[:, self.dependent_index])
+        par = inverse_condition(G[:, self.dependent_index])
         ser = None
         if self.has_task:
-            ser = _inverse_condition(np.vstack((G, self._task_jacobian_from_data(d))))
+            ser = inverse_condition(np.vstack((G, self._task_jacobian_from_data(d))))
         return SingularityMargins(par, ser)
 
     def check_singularity_margins(
@@ -1559,6 +1560,24 @@ class ParallelRobot:
         if m.parallel < parallel_threshold or m.parallel == 0.0:
             raise SingularConfigurationError("parallel", m.parallel, parallel_threshold, q=q)
         return m
+
+    def within_limits(self, Q: object) -> np.ndarray:
+        """Which configurations lie inside the URDF's position limits (N,) bool.
+
+        Prismatic joints always (the 3-RPR's strokes); revolute ones only
+        where the limits span less than a turn
+        (:func:`planar_pm.core.numerics.within_limits`).
+
+        Args:
+            Q: Configurations (N, nq) or one (nq,), Pinocchio order [rad or m].
+        """
+        arr = np.atleast_2d(np.asarray(Q, dtype=float))
+        if arr.ndim != 2 or arr.shape[1] != self.nq:
+            raise InvalidInputError("Q", Q, f"expected (N, {self.nq}) configurations")
+        m = self.model
+        return within_limits(
+            m.lowerPositionLimit, m.upperPositionLimit, self._revolute_indices, arr
+        )
 
     def in_workspace(
         self,
@@ -1944,10 +1963,24 @@ class ParallelRobot:
         """``data``'s compiled closed chain, made on first use; ``None``: the Python path."""
         cc = data.compiled
         if cc is None:
-            from planar_pm.core import compiled
-
             cc = data.compiled = compiled.closed_chain(self) or False
         return cc or None
+
+    @property
+    def has_own_assembly(self) -> bool:
+        """Whether this robot's kind assembles by a method of its own.
+
+        True where a kind overrides forward kinematics (a closed form, the
+        3-RRR's Newton on the platform pose): the compiled core then runs its
+        Newton method only from starts near closing the loops
+        (:data:`planar_pm.core.compiled.FAR`), so that both paths reach the
+        kind's assembly mode.
+        """
+        cls = type(self)
+        return (
+            cls._assemble is not ParallelRobot._assemble
+            or cls._fk_closed_form is not ParallelRobot._fk_closed_form
+        )
 
     def _projected_rnea(
         self, data: RobotData, q: np.ndarray, v: np.ndarray, f: Factor, qdd_a: np.ndarray
@@ -2067,13 +2100,11 @@ def _check_urdf_xml(text: str, source: str) -> None:
         raise UrdfError(source, f"not a URDF: the root element is <{root.tag}>, not <robot>")
 
 
-#: planar_pm.core.compiled.BUSY: the compiled chain is in use by another thread.
-_BUSY = 7
+#: The status of a compiled call whose chain another thread is using.
+_BUSY = compiled.BUSY
 
 
 def _busy(data: RobotData) -> Exception:
-    from planar_pm.core import compiled
-
     return compiled.busy(data)
 
 
@@ -2104,10 +2135,6 @@ def _positive(name: str, value: object, allow_zero: bool = False) -> float:
     return v
 
 
-#: Largest closure tolerance a solve accepts [m, rad]; a looser one assembles nothing.
-MAX_TOL = 1e-6
-
-
 def _tolerance(value: object) -> float:
     """A solver tolerance in ``(0, MAX_TOL]``."""
     tol = _positive("tol", value)
@@ -2133,27 +2160,3 @@ def _starts(starts: object, seed: object) -> tuple[int, int]:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidInputError("seed", seed, "expected an integer >= 0")
     return n, int(seed)
-
-
-def _inverse_condition_batch(A: np.ndarray) -> np.ndarray:
-    """:func:`_inverse_condition` of a stack of matrices (N, m, n), one SVD call."""
-    if A.shape[-1] == 0:
-        return np.ones(A.shape[0])
-    n = np.linalg.norm(A, axis=-2)
-    ok = (n > 0).all(axis=-1)
-    scaled = A / np.where(n > 0, n, 1.0)[:, None, :]
-    s = np.linalg.svd(scaled, compute_uv=False)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.where(s[:, 0] > 0, s[:, -1] / s[:, 0], 0.0)
-    return np.where(ok, out, 0.0)
-
-
-def _inverse_condition(A: np.ndarray) -> float:
-    """Inverse condition number of ``A`` with its columns scaled to unit norm."""
-    if A.size == 0:
-        return 1.0
-    n = np.linalg.norm(A, axis=0)
-    if not np.all(n > 0):
-        return 0.0
-    s = np.linalg.svd(A / n, compute_uv=False)
-    return float(s[-1] / s[0]) if s[0] > 0 else 0.0

@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_pm._checks import as_modes, as_vector, finite_result
+from planar_pm._io import read_text
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
 from planar_pm.errors import (
@@ -164,7 +165,7 @@ class Robot(ParallelRobot):
         if missing:
             raise UrdfError(source, "missing expected frames", missing=missing, found=frames)
         if urdf_text is None and urdf_path is not None:
-            urdf_text = Path(urdf_path).read_text(encoding="utf-8")
+            urdf_text = read_text(urdf_path, lambda why: UrdfError(str(urdf_path), why))
         try:
             super().__init__(
                 model,

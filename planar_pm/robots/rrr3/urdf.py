@@ -41,7 +41,7 @@ import numpy as np
 import yourdfpy
 
 from planar_pm._generated import round_float_tokens
-from planar_pm._io import write_text
+from planar_pm._io import read_text, write_text
 from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.errors import UrdfError
 from planar_pm.robots._urdf import (
@@ -345,6 +345,7 @@ def read_params(path: str | Path) -> RobotParams:
         raise UrdfError(str(path), "no such file")
     from lxml import etree
 
+    read_text(path, lambda why: UrdfError(str(path), why))  # a folder, binary, not UTF-8
     try:  # XML first: yourdfpy reports a non-XML file as "NoneType" and prints to stderr
         root = etree.parse(str(path)).getroot()
     except (etree.XMLSyntaxError, OSError) as exc:

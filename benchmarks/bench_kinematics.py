@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, markdown_table, median_us, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
-from planar_pm import kinematics  # noqa: E402
+from planar_pm.robots.rrr3 import kinematics  # noqa: E402
 
 
 def main() -> None:

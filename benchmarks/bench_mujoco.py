@@ -43,7 +43,7 @@ import mujoco_3rrr as mj3  # noqa: E402
 from _common import machine, markdown_table, median_us, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
-from planar_pm import experiments  # noqa: E402
+from planar_pm.app import experiments  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 DT = 1e-3

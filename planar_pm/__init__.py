@@ -70,42 +70,18 @@ from planar_pm.sim.trajectory import (
 
 __version__ = "0.2.0.dev0"
 
-#: Module names from before the package was split into core/robots/control/
-#: sim/viz/app: ``planar_pm.robot`` etc. still import (each file is an alias),
-#: and ``planar_pm.<name>`` resolves on first use.
-_MOVED = (
-    "analytic",
-    "cli",
-    "config",
-    "constrained",
-    "controllers",
-    "dynamics",
-    "experiments",
-    "figures",
-    "friction",
-    "kinematics",
-    "params",
-    "plant",
-    "robot",
-    "simulation",
-    "trajectory",
-    "urdf",
-    "visualization",
-)
-
-
 #: Subpackages and modules that ``planar_pm.<name>`` imports on first use
 #: (``pp.study.load_rows(...)`` without ``import planar_pm.study``).
 _LAZY = ("app", "control", "core", "robots", "sim", "study", "viz")
 
 
 def __getattr__(name: str) -> object:
-    """Resolve the moved module names and the lazily imported modules (PEP 562).
+    """Resolve the lazily imported subpackages (PEP 562).
 
     Args:
         name: The attribute asked for.
     """
-    if name in _MOVED or name in _LAZY:
+    if name in _LAZY:
         import importlib
 
         return importlib.import_module(f"planar_pm.{name}")

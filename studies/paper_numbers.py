@@ -33,7 +33,7 @@ def record_path(duration: float) -> Path:
 
 def compute(duration: float) -> dict[str, dict[str, dict[str, list[float]]]]:
     """Every metric of every preset, controller and window, as plain floats."""
-    from planar_pm import experiments
+    from planar_pm.app import experiments
 
     out: dict[str, dict[str, dict[str, list[float]]]] = {}
     for name in experiments.presets():

@@ -482,7 +482,7 @@ def test_simulate_records_the_path_check():
 
 
 def test_cli_workspace_writes_the_maps(tmp_path, capsys):
-    from planar_pm import cli
+    from planar_pm.app import cli
 
     out = tmp_path / "fb"
     assert (
@@ -519,7 +519,7 @@ def test_cli_workspace_writes_the_maps(tmp_path, capsys):
 
 
 def test_cli_check_path_exit_status(capsys):
-    from planar_pm import cli
+    from planar_pm.app import cli
 
     assert cli.main(["check-path", "--samples", "101"]) == 0
     assert "stays in it" in capsys.readouterr().out

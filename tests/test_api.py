@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import planar_pm as pp
-from planar_pm import cli
+from planar_pm.app import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -62,7 +62,7 @@ def test_cli_urdf_and_error_exit(tmp_path, capsys):
 
 def test_cli_entry_point_help():
     res = subprocess.run(
-        [sys.executable, "-m", "planar_pm.cli", "--help"], capture_output=True, text=True
+        [sys.executable, "-m", "planar_pm", "--help"], capture_output=True, text=True
     )
     assert res.returncode == 0 and "info" in res.stdout and "urdf" in res.stdout
 
@@ -110,7 +110,7 @@ def test_cli_help_lists_the_commands_and_keys():
         ),
     ):
         res = subprocess.run(
-            [sys.executable, "-m", "planar_pm.cli", *argv], capture_output=True, text=True
+            [sys.executable, "-m", "planar_pm", *argv], capture_output=True, text=True
         )
         assert res.returncode == 0
         for w in words:
@@ -146,7 +146,7 @@ def test_cli_simulate_bad_path_names_the_key(tmp_path, capsys):
 def test_cli_output_into_a_closed_pipe_ends_quietly():
     """``planar-pm info | head -1``: status 141 (as SIGPIPE), no traceback."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "planar_pm.cli", "info", "--samples", "5"],
+        [sys.executable, "-m", "planar_pm", "info", "--samples", "5"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         bufsize=0,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import planar_pm as pp
-from planar_pm import cli
+from planar_pm.app import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 

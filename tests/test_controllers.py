@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import planar_pm as pp
-from planar_pm.controllers import RBFBank, coupling, grid_centers, lyapunov_P, sync_errors
-from planar_pm.trajectory import ReferenceSample
+from planar_pm.control import RBFBank, coupling, grid_centers, lyapunov_P, sync_errors
+from planar_pm.sim.trajectory import ReferenceSample
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import planar_pm as pp
-from planar_pm import config, experiments, figures
+from planar_pm.app import config, experiments
+from planar_pm.viz import figures
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import planar_pm as pp
-from planar_pm import analytic, kinematics
+from planar_pm.robots.rrr3 import analytic, kinematics
 
 FD_STEP = 1e-6
 FD_TOL = 1e-7  # central differences: O(h^2) truncation + O(eps/h) rounding

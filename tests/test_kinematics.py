@@ -7,7 +7,7 @@ import pytest
 from conftest import angle_diff, sample_poses
 
 import planar_pm as pp
-from planar_pm import kinematics
+from planar_pm.robots.rrr3 import kinematics
 
 ROUND_TRIP_TOL = 1e-10  # [m, rad]
 CLOSURE_TOL = 1e-12  # [m]
@@ -148,7 +148,7 @@ def test_coordinate_map_round_trip(robot):
     q = np.arange(9.0)
     np.testing.assert_array_equal(robot.from_pinocchio(robot.to_pinocchio(q)), q)
     # the map follows joint names, not parse order
-    for k, name in enumerate(pp.urdf.PAPER_JOINT_ORDER):
+    for k, name in enumerate(pp.robots.rrr3.urdf.PAPER_JOINT_ORDER):
         jid = robot.model.getJointId(name)
         assert robot.to_pinocchio(q)[robot.model.joints[jid].idx_q] == q[k]
 

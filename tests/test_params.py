@@ -83,10 +83,7 @@ def test_array_rejects_unknown_name():
         pp.RobotParams.paper().array("mass")
 
 
-def test_with_scaled_masses_and_the_deprecated_name():
-    with pytest.warns(DeprecationWarning, match="use with_scaled_masses"):
-        old = pp.RobotParams.paper().with_scaled_links(1.5)
-    assert old == pp.RobotParams.paper().with_scaled_masses(1.5)
+def test_with_scaled_masses():
     p = pp.RobotParams.paper().with_scaled_masses(1.5)
     assert p.m1[0] == pytest.approx(7.68) and p.I2[2] == pytest.approx(0.4005)
     assert p.mp == 3.84

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import planar_pm as pp
-from planar_pm import cli
 from planar_pm import study as st
+from planar_pm.app import cli
 
 TINY = """
 name = "tiny"

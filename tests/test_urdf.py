@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 import planar_pm as pp
-from planar_pm import urdf
 from planar_pm._generated import FILE_DIGITS, generated_text_differences
+from planar_pm.robots.rrr3 import urdf
 
 
 @pytest.mark.generated_numbers
@@ -27,8 +27,6 @@ def test_checked_in_urdf_equals_generated():
 
 def test_read_back_paper_params():
     got = urdf.read_params(urdf.PAPER_URDF)
-    with pytest.warns(DeprecationWarning, match="use planar_pm.urdf.read_params"):
-        assert pp.RobotParams.from_urdf(urdf.PAPER_URDF) == got
     want = pp.RobotParams.paper()
     for name in ("l1", "l2", "lc1", "lc2", "m1", "m2", "I1", "I2", "l3", "psi"):
         np.testing.assert_allclose(
@@ -200,7 +198,7 @@ def test_pinocchio_model_check(robot):
 
 def test_paper_robot_without_the_checked_in_file(monkeypatch, tmp_path):
     """A wheel has no urdf/ folder: Robot.paper() generates the same model."""
-    monkeypatch.setattr(pp.robot, "PAPER_URDF", tmp_path / "absent.urdf")
+    monkeypatch.setattr(pp.robots.rrr3.robot, "PAPER_URDF", tmp_path / "absent.urdf")
     robot = pp.Robot.paper()
     assert robot.urdf_path is None
     q = robot.configuration_from_pose([0.5, 0.3, 0.1])

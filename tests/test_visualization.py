@@ -16,8 +16,8 @@ import pytest
 import umsgpack
 
 import planar_pm as pp
-from planar_pm import cli
-from planar_pm.visualization import Visualizer, base_points
+from planar_pm.app import cli
+from planar_pm.viz.visualization import Visualizer, base_points
 
 KINDS = ("3-RRR", "3-RPR", "five-bar")
 #: Links of each kind's URDF that the scene must name.
@@ -206,7 +206,7 @@ def test_bad_result_files(tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     bad.write_text("hello")
     with pytest.raises(pp.ResultFileError, match="bad.npz: not a planar_pm SimResult"):
-        pp.visualization.load_results([bad])
+        pp.viz.visualization.load_results([bad])
     assert cli.main(["replay", str(bad), "--html", str(tmp_path / "x.html")]) == 2
     assert "planar-pm: error:" in capsys.readouterr().err
     assert not (tmp_path / "x.html").exists()

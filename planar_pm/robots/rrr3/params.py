@@ -18,7 +18,6 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -175,28 +174,6 @@ class RobotParams:
             Ip=65e-3,
         )
 
-    @classmethod
-    def from_urdf(cls, path: str | Path) -> RobotParams:
-        """Deprecated: use :func:`planar_pm.robots.rrr3.urdf.read_params`.
-
-        Or ``Robot.from_urdf(path).params``. Kept working until it is removed:
-        it made the parameters depend on their own file reader (``params`` and
-        ``urdf`` imported each other).
-
-        Args:
-            path: A URDF of the equivalent open chain.
-        """
-        import warnings
-
-        from planar_pm.robots.rrr3.urdf import read_params  # the one lazy back-edge left
-
-        warnings.warn(
-            "RobotParams.from_urdf is deprecated; use planar_pm.urdf.read_params(path)",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return read_params(path)
-
     def replace(self, **changes: Any) -> RobotParams:
         """Return a copy with some fields changed (validated again).
 
@@ -246,22 +223,6 @@ class RobotParams:
             I1=tuple(factor * i for i in self.I1),
             I2=tuple(factor * i for i in self.I2),
         )
-
-    def with_scaled_links(self, factor: float) -> RobotParams:
-        """Deprecated: :meth:`with_scaled_masses` (the name said lengths; it never scaled them).
-
-        Args:
-            factor: Scale of the links' masses and inertias, > 0.
-        """
-        import warnings
-
-        warnings.warn(
-            "RobotParams.with_scaled_links is deprecated; use with_scaled_masses "
-            "(masses and inertias; lengths are unchanged)",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return self.with_scaled_masses(factor)
 
     # -- numpy views used by the kinematics (computed once) ---------------
 

@@ -920,26 +920,6 @@ class Robot(ParallelRobot):
         assert st.v is not None
         return self.from_pinocchio(st.q), self.from_pinocchio(st.v)
 
-    def project_pinocchio_state(
-        self, q_pin: np.ndarray, v_pin: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Deprecated alias of :meth:`planar_pm.ParallelRobot.project_state`.
-
-        Args:
-            q_pin: Full configuration (9,), Pinocchio order [rad or m], near
-                the constraint manifold (``q`` of ``project_state``).
-            v_pin: Full velocity (9,), Pinocchio order [rad/s or m/s] (``v`` of
-                ``project_state``).
-        """
-        import warnings
-
-        warnings.warn(
-            "Robot.project_pinocchio_state is deprecated; use Robot.project_state",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return self.project_state(q_pin, v_pin)
-
     def velocity_map(self, q: object) -> np.ndarray:
         """``W = [I; dq_p/dq_a; dX/dq_a]`` (9, 3) at an assembled ``q`` (eq. 19).
 

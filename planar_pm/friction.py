@@ -1,9 +1,0 @@
-"""Alias of :mod:`planar_pm.sim.friction`.
-
-The module moved there; this name keeps working.
-"""
-
-import importlib
-import sys
-
-sys.modules[__name__] = importlib.import_module("planar_pm.sim.friction")

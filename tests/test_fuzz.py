@@ -982,9 +982,22 @@ for _name, _r, _qa, _X, _q in (
             f"{_name}.CTC.step": lambda v, r=_r: _controller_step(pp.CTC(r), r, v),
             f"{_name}.SCTC.step": lambda v, r=_r: _controller_step(pp.SCTC(r), r, v),
             f"{_name}.ASCTC.step": lambda v, r=_r: _controller_step(pp.ASCTC(r), r, v),
+            f"{_name}.joint_motion": (
+                lambda v, r=_r, X=_X: r.joint_motion(
+                    np.zeros(1), X[None], _huge(len(X), v)[None], np.zeros((1, len(X)))
+                )
+            ),
         }
     )
 OVERFLOW["R3.active_dynamics"] = lambda v: R3.active_dynamics(QA, _huge(3, v), guess=X0)
+OVERFLOW["Friction.torque"] = lambda v: pp.Friction(1e300, 1e300).torque([v, 0.0, 0.0])
+OVERFLOW["Friction.power"] = lambda v: pp.Friction(1.0, 1e300).power([v, 0.0, 0.0])
+OVERFLOW["Quintic.acceleration"] = lambda v: pp.Quintic(
+    start=(0, 0, 0), end=(v, 0, 0), duration=1e-300
+).acceleration(np.array([0.3e-300]))
+OVERFLOW["Line.velocity"] = lambda v: pp.Line(
+    start=(-v, 0, 0), end=(v, 0, 0), duration=1e-300
+).velocity(np.array([0.0]))
 OVERFLOW["R3.kinetic_energy"] = lambda v: R3.kinetic_energy(QA, _huge(3, v), guess=X0)
 
 

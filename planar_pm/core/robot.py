@@ -1476,6 +1476,7 @@ class ParallelRobot:
             acc = pin.getFrameClassicalAcceleration(model, d, self._task_id, _LWA)
             jd = np.concatenate((acc.linear, acc.angular))[self._task_rows]
             a = np.linalg.solve(J, np.concatenate((-drift, Xdd[k] - jd)))
+            finite_result(a, "joint_motion", X=X[k], Xd=Xd[k], Xdd=Xdd[k])  # NaN: unreachable only
             out[0][k], out[1][k], out[2][k] = q.take(ia), v.take(ia), a.take(ia)
         if check:
             self._check_margins(times, X, G_u[:failed], GJ[:failed])

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planar_pm._checks import finite_result
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
 
@@ -88,7 +89,8 @@ class Friction:
             raise InvalidInputError("qd_a", qd_a, "not numeric") from None
         if not np.isfinite(qd).all():
             raise InvalidInputError("qd_a", qd_a, "must be finite")
-        return np.array([self.scalar(w) for w in qd.tolist()])
+        tau = np.array([self.scalar(w) for w in qd.tolist()])
+        return finite_result(tau, "Friction.torque", qd_a=qd)
 
     def open_chain(self, qd_a: np.ndarray) -> np.ndarray:
         """``F_o`` of eq. 17 for the 3-RRR (9,), paper order: friction at the active joints only.
@@ -109,4 +111,4 @@ class Friction:
             qd_a: Actuated joint rates (n_a,) [rad/s or m/s].
         """
         qd = np.asarray(qd_a, dtype=float)
-        return float(self.torque(qd) @ qd)
+        return finite_result(float(self.torque(qd) @ qd), "Friction.power", qd_a=qd)

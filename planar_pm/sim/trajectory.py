@@ -24,7 +24,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from planar_pm._checks import as_number, as_vector
+from planar_pm._checks import as_number, as_vector, finite_result
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
@@ -201,7 +201,7 @@ class Line(_Move):
         """
         s, _, scalar = self._s(t)
         a, b = np.array(self.start), np.array(self.end)
-        out = a + s[:, None] * (b - a)
+        out = finite_result(a + s[:, None] * (b - a), "Line.position", start=a, end=b)
         return out[0] if scalar else out
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
@@ -213,7 +213,9 @@ class Line(_Move):
         _, ts, scalar = self._s(t)
         moving = ((ts >= self.t0) & (ts < self.t0 + self.duration)).astype(float)
         rate = (np.array(self.end) - np.array(self.start)) / self.duration
-        out = moving[:, None] * rate
+        out = finite_result(
+            moving[:, None] * rate, "Line.velocity", duration=self.duration, end=rate
+        )
         return out[0] if scalar else out
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
@@ -254,7 +256,8 @@ class Quintic(_Move):
             s = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
         d = np.array(self.end) - np.array(self.start)
         out = s[:, None] * d + (np.array(self.start) if order == 0 else 0.0)
-        return out, scalar
+        call = ("position", "velocity", "acceleration")[order]
+        return finite_result(out, f"Quintic.{call}", t=ts, duration=T, end=d), scalar
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
         """``X(t)``.

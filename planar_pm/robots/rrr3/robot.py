@@ -425,7 +425,11 @@ class Robot(ParallelRobot):
         q = self.analytic.configurations(X, m)
         if check:
             self._check_path(times, X, q, m)
-        return self.analytic.joint_motion(q, Xd, Xdd)
+        out = self.analytic.joint_motion(q, Xd, Xdd)
+        reached = np.isfinite(q).all(axis=-1)  # NaN rows: out of reach, by design
+        for part in out:
+            finite_result(part[reached], "joint_motion", Xd=Xd, Xdd=Xdd)
+        return out
 
     def _check_path(
         self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray

@@ -332,9 +332,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
-    """One run from a preset, a TOML file and ``--set`` overrides."""
-    from planar_pm.app import config, experiments
+def _settings(args: argparse.Namespace) -> dict:
+    """The settings of ``simulate`` and ``check-path``: flags, then ``--config``, ``--set``.
+
+    ``--robot``, ``--loops`` and ``--preset`` first, the TOML file over them,
+    each ``--set`` over that, and ``--controller`` and ``--duration`` last.
+    """
+    from planar_pm.app import config
 
     settings: dict = {}
     if args.robot:
@@ -348,10 +352,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for item in args.set:
         key, value = config.parse_set(item)
         settings[key] = value
-    if args.controller:
+    if getattr(args, "controller", None):
         settings["controller"] = args.controller
     if args.duration is not None:
         settings["duration"] = config.check_value("duration", args.duration, "--duration")
+    return settings
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """One run from a preset, a TOML file and ``--set`` overrides."""
+    from planar_pm.app import config, experiments
+
+    settings = _settings(args)
     out = _check_out_dir(args.out)
     p, controller = config.build(settings)
     _print_path_check(p)
@@ -589,20 +601,7 @@ def cmd_check_path(args: argparse.Namespace) -> int:
     """Margins to the singularities and the assembly mode along a run's task path."""
     from planar_pm.app import config
 
-    settings: dict = {}
-    if args.robot:
-        settings["robot"] = args.robot
-    if args.loops:
-        settings["loops"] = args.loops
-    if args.preset:
-        settings["preset"] = args.preset
-    if args.config:
-        settings.update(config.load_toml(args.config))
-    for item in args.set:
-        key, value = config.parse_set(item)
-        settings[key] = value
-    if args.duration is not None:
-        settings["duration"] = config.check_value("duration", args.duration, "--duration")
+    settings = _settings(args)  # check-path has no --controller
     p, _ = config.build(settings)
     if not p.duration > 0:
         raise ConfigError("duration", "settings", f"expected a length > 0 s, got {p.duration}")

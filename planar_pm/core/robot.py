@@ -1750,21 +1750,7 @@ class ParallelRobot:
             AssemblyError: A row does not close the loops to ``tol``.
             SingularConfigurationError: A row is at a parallel singularity.
         """
-        Qa, QD, QDD, d, tol = self._batch(Q, qd_a, qdd_a, "qdd_a", tol, data, threads)
-        cc = self._compiled_chain(d)
-        if cc is not None:  # it checks the closure of every row itself (status 3)
-            tau, status = cc.inverse_dynamics_batch(
-                Qa, QD, QDD, _tol_or_none(tol), _threads(threads)
-            )
-            if not status.any():
-                return tau
-            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: st.inverse_dynamics(QDD[k]))
-        self._check_closed(Qa, tol, d)
-        out = np.empty((len(Qa), self.n_active))
-        for k in range(len(Qa)):  # the Python path, and the compiled one's errors
-            st = self.state_at(Qa[k], QD[k], data=d, tol=None)
-            out[k] = st.inverse_dynamics(QDD[k])
-        return out
+        return self._run_batch("inverse_dynamics", Q, qd_a, qdd_a, "qdd_a", tol, data, threads)
 
     def forward_dynamics_batch(
         self,
@@ -1799,20 +1785,40 @@ class ParallelRobot:
             SingularConfigurationError: A row is at a parallel singularity,
                 or its ``M_a`` is singular.
         """
-        Qa, QD, TAU, d, tol = self._batch(Q, qd_a, tau_a, "tau_a", tol, data, threads)
+        return self._run_batch("forward_dynamics", Q, qd_a, tau_a, "tau_a", tol, data, threads)
+
+    def _run_batch(
+        self,
+        method: str,
+        Q: object,
+        qd_a: object,
+        third: object,
+        name: str,
+        tol: float | None,
+        data: RobotData | None,
+        threads: int | None,
+    ) -> np.ndarray:
+        """A batched ``method`` (``"inverse_dynamics"`` or ``"forward_dynamics"``).
+
+        The compiled core's ``<method>_batch`` over every row (it checks the
+        closure of each row itself, status 3); where it refuses a row, that
+        row through the Python path raises the library's error. Without the
+        compiled core, a :meth:`state_at` per row.
+        """
+        Qa, QD, B, d, tol = self._batch(Q, qd_a, third, name, tol, data, threads)
         cc = self._compiled_chain(d)
         if cc is not None:
-            qdd, status = cc.forward_dynamics_batch(
-                Qa, QD, TAU, _tol_or_none(tol), _threads(threads)
+            out, status = getattr(cc, f"{method}_batch")(
+                Qa, QD, B, _tol_or_none(tol), _threads(threads)
             )
             if not status.any():
-                return qdd
-            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: st.forward_dynamics(TAU[k]))
+                return out
+            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: getattr(st, method)(B[k]))
         self._check_closed(Qa, tol, d)
         out = np.empty((len(Qa), self.n_active))
         for k in range(len(Qa)):  # the Python path, and the compiled one's errors
             st = self.state_at(Qa[k], QD[k], data=d, tol=None)
-            out[k] = st.forward_dynamics(TAU[k])
+            out[k] = getattr(st, method)(B[k])
         return out
 
     def _batch(
@@ -1924,6 +1930,8 @@ class ParallelRobot:
             if cc is None:
                 cc = self._compiled_chain(d)
             if cc:  # the compiled core: assembly from q_guess and the projection, one call
+                # Inlined, as in forward_dynamics: a shared helper costs one more
+                # Python frame, 0.09 us of a 3.7 us call (the controllers' call).
                 tau_c = np.empty(self.n_active)
                 q_c = np.empty(self.nq)
                 try:  # it checks sizes and finiteness itself (status 5)

@@ -30,6 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, markdown_table, print_hot_path, write_json  # noqa: E402
 
 from planar_pm import study as st  # noqa: E402
+from planar_pm.study import storage  # noqa: E402
+from planar_pm.study.records import Row  # noqa: E402
 
 
 def make_study(runs: int, seconds: float) -> st.Study:
@@ -56,7 +58,7 @@ def direct_run(seconds: float, settings: dict | None = None) -> float:
 def study_run(run: dict, out: Path) -> float:
     """Wall time of the study machinery's path for one run: run_one and its row file [s]."""
     t0 = time.perf_counter()
-    st._write_row(out, st.run_one(run))
+    storage.write_row(out, Row.from_dict(st.run_one(run)))
     return time.perf_counter() - t0
 
 

@@ -163,4 +163,4 @@ def test_study_module_without_importing_it():
     code = "import sys, planar_pm as pp; assert 'planar_pm.study' not in sys.modules; "
     code += "print(pp.study.load_rows.__module__)"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert res.returncode == 0 and res.stdout.strip() == "planar_pm.study", res.stderr
+    assert res.returncode == 0 and res.stdout.strip().startswith("planar_pm.study."), res.stderr

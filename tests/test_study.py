@@ -17,6 +17,9 @@ import pytest
 import planar_pm as pp
 from planar_pm import study as st
 from planar_pm.app import cli
+from planar_pm.study import backends, design, records, storage, summary
+from planar_pm.study.records import Row, Run
+from planar_pm.study.run import _perturb_inertia
 
 TINY = """
 name = "tiny"
@@ -130,13 +133,13 @@ def test_a_failing_run_is_a_row_not_the_end(tmp_path):
 
 def test_inertia_perturbation_is_seeded_and_bounded():
     p = pp.RobotParams.paper()
-    a = st._perturb_inertia(p, 0.2, 5)
-    assert a == st._perturb_inertia(p, 0.2, 5) and a != st._perturb_inertia(p, 0.2, 6)
+    a = _perturb_inertia(p, 0.2, 5)
+    assert a == _perturb_inertia(p, 0.2, 5) and a != _perturb_inertia(p, 0.2, 6)
     for name in ("m1", "m2", "I1", "I2"):
         ratio = np.array(getattr(a, name)) / np.array(getattr(p, name))
         assert np.all((0.8 <= ratio) & (ratio <= 1.2)) and not np.allclose(ratio, 1.0)
     assert a.l1 == p.l1 and 0.8 <= a.mp / p.mp <= 1.2
-    fb = st._perturb_inertia(pp.load_robot("five-bar").params, 0.3, 1)
+    fb = _perturb_inertia(pp.load_robot("five-bar").params, 0.3, 1)
     assert fb.l1 == 0.2 and fb.m1 != 0.4
 
 
@@ -187,8 +190,10 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert "holds another study" in err and "Traceback" not in err
     assert len(st.done_hashes(tmp_path / "o")) == 8  # and nothing of it removed
     # Ctrl-C after two runs: they are kept, the command exits 130, a rerun resumes
+    # (run_study calls the back ends' run_one: the one to replace)
     calls = {"n": 0}
-    real = st.run_one
+    real = backends.run_one
+    assert real is st.run_one
 
     def interrupted(run, trace_dir=None):
         calls["n"] += 1
@@ -196,11 +201,11 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
             raise KeyboardInterrupt
         return real(run, trace_dir)
 
-    monkeypatch.setattr(st, "run_one", interrupted)
+    monkeypatch.setattr(backends, "run_one", interrupted)
     assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 130
     assert "2 finished runs are in" in capsys.readouterr().err
     assert len(st.done_hashes(tmp_path / "p")) == 2
-    monkeypatch.setattr(st, "run_one", real)
+    monkeypatch.setattr(backends, "run_one", real)
     seen = []
     st.run_study(st.Study.from_toml(path), tmp_path / "q", progress=lambda *a: seen.append(a))
     assert seen[0] == (0, 8, 0) and seen[-1] == (8, 8, 0) and len(seen) == 9
@@ -390,16 +395,33 @@ def test_joint_keys_and_the_report_plots(tmp_path, capsys):
     assert imread(heat).shape[1] > 1.5 * imread(files[1]).shape[1]
 
 
+def _row(controller, sample, **metrics):
+    return Row(
+        hash=f"{controller}{sample}",
+        controller=controller,
+        grid_point=0,
+        sample=sample,
+        replicate=0,
+        seed=1,
+        varied={},
+        status="completed",
+        message="",
+        metrics=metrics,
+        wall_time=0.1,
+    )
+
+
 def test_the_paired_table_pairs_by_sample():
     rows = [
-        {"controller": c, "grid_point": 0, "sample": k, "replicate": 0, "m": v}
+        _row(c, k, m=v)
         for c, vals in (("ctc", [1.0, 2.0, 4.0, 3.0]), ("sctc", [0.5, 3.0, 2.0, 1.5]))
         for k, v in enumerate(vals)
     ]
-    rows[-1]["m"] = float("nan")  # a failed run's metric: its pair is left out
-    lines = st._paired(rows, "m")
+    rows[-1] = _row("sctc", 3, m=float("nan"))  # a failed run's metric: its pair is left out
+    lines = summary._paired_table(rows, "m")
     assert lines[-1].startswith("| SCTC | 3 | 0.500 |") and "| 2/3 |" in lines[-1]
-    assert st._paired_ratios(rows, "m")["sctc"].tolist() == [0.5, 1.5, 0.5]
+    assert summary.paired_ratios(rows, "m")["sctc"].tolist() == [0.5, 1.5, 0.5]
+    assert summary._paired_table(rows[:4], "m") == []  # one controller: no pairs
 
 
 STUDIES = sorted((Path(__file__).resolve().parents[1] / "studies").glob("*.toml"))
@@ -496,4 +518,228 @@ def test_inertia_perturbation_of_a_robot_from_files_is_refused_when_read(tmp_pat
     with pytest.raises(pp.ConfigError, match="perturbs a robot kind's parameters"):
         st.Study.from_toml(toml)
     with pytest.raises(pp.ConfigError, match="no parameters to perturb"):
-        st._perturb_inertia(None, 0.2, 1)
+        _perturb_inertia(None, 0.2, 1)
+
+
+# -- the package, its records, and a folder of the code before it --------------------------
+
+NAMES = [
+    "DISTRIBUTIONS",
+    "FORMAT",
+    "INERTIA_KEY",
+    "Study",
+    "configs",
+    "done_hashes",
+    "load_rows",
+    "metric_unit",
+    "plots",
+    "report",
+    "run_one",
+    "run_study",
+    "study_rows_equal",
+]
+
+
+def test_the_package_exports_the_names_of_the_module_it_was():
+    assert st.__all__ == sorted(st.__all__) == NAMES
+    assert pp.study is st
+    for name in NAMES:
+        obj = getattr(st, name)
+        assert obj is not None, name
+        if callable(obj):  # defined in one of the package's modules, not in __init__
+            assert obj.__module__.startswith("planar_pm.study."), (name, obj.__module__)
+    assert st.Study is design.Study and st.load_rows is storage.load_rows
+
+
+def test_runs_are_records_and_configs_their_dicts(tiny):
+    runs = design.runs(tiny)
+    dicts = st.configs(tiny)
+    assert dicts == [r.to_dict() for r in runs]
+    assert list(dicts[0]) == [
+        "settings",
+        "varied",
+        "controller",
+        "grid_point",
+        "sample",
+        "replicate",
+        "seed",
+        "transient",
+        "hash",
+    ]
+    for run in runs:
+        assert Run.from_dict(run.to_dict()) == run
+        fields = {k: v for k, v in run.to_dict().items() if k != "hash"}
+        assert Run.create(**fields).hash == run.hash  # the hash is of everything else
+    with pytest.raises(pp.ConfigError, match="key 'hash': missing: not a run"):
+        st.run_one({k: v for k, v in dicts[0].items() if k != "hash"})
+    with pytest.raises(pp.ConfigError, match="key 'seed': expected an integer >= 0, got -1"):
+        Run.from_dict({**dicts[0], "seed": -1})
+    with pytest.raises(pp.ConfigError, match="key 'settings': expected a dict"):
+        Run.from_dict({**dicts[0], "settings": None})
+
+
+def test_a_row_is_a_record_with_its_columns_in_one_place():
+    run = Run.create(
+        settings={"preset": "paper"},
+        varied={"start.X0": [1.0, 2.0, 0.0], "plant.payload_mass": 0.5},
+        controller="ctc",
+        grid_point=1,
+        sample=2,
+        replicate=0,
+        seed=9,
+        transient=None,
+    )
+    row = Row.of(run, "completed", "", {"joint_rms": 0.1, "tau_max": 2.0}, wall_time=0.5)
+    columns = row.to_dict()
+    assert list(columns) == [
+        *records.RUN_COLUMNS,
+        "x:start.X0",
+        "x:plant.payload_mass",
+        "status",
+        "message",
+        "joint_rms",
+        "tau_max",
+        "wall_time",
+    ]
+    assert Row.from_dict(columns) == row and list(Row.from_dict(columns).to_dict()) == list(columns)
+    assert row.value("tau_max") == 2.0 and row.value("x:plant.payload_mass") == 0.5
+    assert row.value("status") == "completed" and row.value("lost") is None
+    assert row.value("late_joint_rms") is None
+    lost = backends._lost(run, RuntimeError("gone"))
+    assert lost.to_dict()["lost"] is True and lost.metrics == {} and np.isnan(lost.wall_time)
+    assert lost.message == "task failed: RuntimeError: gone" and Row.from_dict(lost.to_dict()).lost
+    for change, pattern in (
+        ({"status": None}, "key 'status': missing"),
+        ({"status": "done"}, "'done' is no status. Known: completed, failed, interrupted"),
+        ({"grid_point": -1}, "key 'grid_point': expected an integer >= 0, got -1"),
+        ({"hash": 7}, "key 'hash': expected a non-empty string, got 7"),
+        ({"lost": "yes"}, "key 'lost': expected true or false, got 'yes'"),
+        ({"wall_time": "1 s"}, "key 'wall_time': expected seconds"),
+    ):
+        bad = {**columns, **change}
+        bad = {k: v for k, v in bad.items() if v is not None}
+        with pytest.raises(pp.ConfigError, match=pattern):
+            Row.from_dict(bad)
+
+
+def test_a_definition_round_trips_through_study_json(tiny, tmp_path):
+    import json
+
+    data = json.loads(tiny.to_json())
+    assert data["format"] == st.FORMAT
+    assert design.Study.from_definition(data) == tiny
+    for change, pattern in (
+        ({"samples": "2"}, "study.json: key 'samples': expected an integer, got '2'"),
+        ({"transient": True}, "key 'transient': expected a time"),
+        ({"grid": []}, "key 'grid': expected an object"),
+    ):
+        with pytest.raises(pp.ConfigError, match=pattern):
+            design.Study.from_definition({**data, **change})
+    with pytest.raises(pp.ConfigError, match="key 'seed': missing"):
+        design.Study.from_definition({k: v for k, v in data.items() if k != "seed"})
+    # in a folder: the reader's message names the file
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "study.json").write_text(json.dumps({**data, "controllers": "ctc"}))
+    with pytest.raises(pp.ConfigError, match=r"study.json is not a study definition \(key 'con"):
+        st.load_rows(tmp_path)
+
+
+def test_a_parquet_table_that_is_not_a_row_is_refused(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    (tmp_path / "runs").mkdir()
+    pq.write_table(
+        pa.Table.from_pylist([{"hash": "ab12", "controller": "ctc"}]),
+        tmp_path / "runs" / "ab12.parquet",
+    )
+    with pytest.raises(
+        pp.ConfigError, match=r"runs/ab12.parquet is not one run's row \(key 'grid_point"
+    ):
+        st.load_rows(tmp_path)
+
+
+#: The study of ``tests/data/study_v1``, a folder that planar_pm/study.py wrote before it
+#: became a package (commit b845a2b): it ran all four runs, then the second run's row
+#: was replaced by a lost task's row (``_lost``) and the first run's row deleted (a
+#: run in flight), and ``report`` wrote ``summary.md`` and ``results.parquet``;
+#: ``tests/data/study_v1_rows.json`` is what its ``load_rows`` returned.
+V1 = """
+name = "v1"
+[base]
+preset = "paper"
+duration = 0.05
+[design]
+controllers = ["sctc", "asctc"]
+seed = 3
+samples = 1
+[design.grid]
+"start.X0" = [[3.0, 3.0, 0.0], [0.528, 0.368, 1.5708]]
+"plant.payload_mass+plant.mass_scale" = [[0.5, 1.1]]
+[design.random]
+"controller_params.mu" = {dist = "uniform", low = 1.0, high = 10.0}
+"plant.inertia_perturbation" = 0.1
+[report]
+transient = 0.02
+"""
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def _same(a, b):
+    """Rows or tables equal value for value, NaN equal to NaN (JSON writes both 'NaN')."""
+    import json
+
+    return json.dumps(a) == json.dumps(b)
+
+
+@pytest.mark.generated_numbers
+def test_a_folder_written_before_the_package_is_read_and_resumed(tmp_path):
+    import json
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    old = DATA / "study_v1"
+    out = tmp_path / "v1"
+    shutil.copytree(old, out)
+    (tmp_path / "v1.toml").write_text(V1)
+    study = st.Study.from_toml(tmp_path / "v1.toml")
+    assert study.to_json() == (old / "study.json").read_text()  # the same study: resumable
+    runs = st.configs(study)
+    hashes = ["582410137906317e", "e30953f685eafb01", "aea8b60316e8131d", "f2889e734e300ae4"]
+    assert [r["hash"] for r in runs] == hashes  # the old hashes, in the old order
+    # read: the rows, their columns in their order, and the report of the old code
+    expected = json.loads((DATA / "study_v1_rows.json").read_text())
+    rows = st.load_rows(out)
+    assert _same(rows, expected) and [list(r) for r in rows] == [list(r) for r in expected]
+    assert st.done_hashes(out) == set(hashes[2:])
+    assert st.report(out) == (old / "summary.md").read_text()
+    new, before = pq.read_table(out / "results.parquet"), pq.read_table(old / "results.parquet")
+    assert new.schema == before.schema and _same(new.to_pylist(), before.to_pylist())
+    assert [f.name for f in st.plots(out)] == ["box_late_joint_rms.png"]
+    # a row written now has the old row's columns, types and (to the last digits) numbers
+    again = tmp_path / "again"
+    (again / "runs").mkdir(parents=True)
+    storage.write_row(again, Row.from_dict(st.run_one(runs[2])))
+    storage.write_row(again, backends._lost(Run.from_dict(runs[1]), RuntimeError("worker gone")))
+    for name in (f"{hashes[2]}.parquet", f"{hashes[1]}.lost.parquet"):
+        a, b = pq.read_table(again / "runs" / name), pq.read_table(old / "runs" / name)
+        assert a.schema == b.schema, name
+    fresh = pq.read_table(again / "runs" / f"{hashes[2]}.parquet").to_pylist()[0]
+    stored = expected[1]
+    for k, v in stored.items():
+        if k == "wall_time":
+            continue
+        if isinstance(v, float):
+            assert fresh[k] == pytest.approx(v, rel=1e-9, abs=1e-15), k
+        else:
+            assert fresh[k] == v, k
+    lost = pq.read_table(again / "runs" / f"{hashes[1]}.lost.parquet").to_pylist()
+    assert _same(lost, pq.read_table(old / "runs" / f"{hashes[1]}.lost.parquet").to_pylist())
+    # resumed: the missing run and the lost one run again (both unreachable: failed rows)
+    assert st.run_study(study, out) == {"total": 4, "skipped": 2, "run": 2, "failed": 2}
+    assert st.done_hashes(out) == set(hashes) and not list((out / "runs").glob("*.lost.*"))
+    rows = st.load_rows(out)
+    assert [r["hash"] for r in rows] == hashes and _same(rows[2:], expected[1:])
+    assert [r["status"] for r in rows[:2]] == ["failed", "failed"]
+    assert "unreachable" in rows[1]["message"] and "lost" not in rows[1]

@@ -88,6 +88,9 @@ def finite_result(value: Any, call: str, **inputs: object) -> Any:
     if isinstance(value, float):
         if math.isfinite(value):
             return value
+    elif value.size <= 64:  # a Python sum of a small array: 0.25 us, numpy's sum 1.3 us
+        if math.isfinite(sum(value.ravel().tolist())) or np.isfinite(value).all():
+            return value
     elif math.isfinite(value.sum()) or np.isfinite(value).all():  # a sum overflows first
         return value
     raise InputOverflowError(call, inputs)

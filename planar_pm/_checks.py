@@ -1,4 +1,13 @@
-"""Input conversion and validation shared by the public API (internal)."""
+"""Input conversion and validation shared by the public API (internal): the one module.
+
+The policy: an argument of a call that is not a number, has the wrong shape
+or lies out of range raises :class:`planar_pm.InvalidInputError` naming it
+(NaN or infinity in an array: :class:`planar_pm.NonFiniteInputError`); a
+parameter of a model (a robot's, a controller's, a plant's) raises
+:class:`planar_pm.InvalidParametersError` (:func:`as_number`); a finite input
+whose result overflows raises :class:`planar_pm.InputOverflowError`
+(:func:`finite_result`).
+"""
 
 from __future__ import annotations
 
@@ -94,3 +103,83 @@ def finite_result(value: Any, call: str, **inputs: object) -> Any:
     elif math.isfinite(value.sum()) or np.isfinite(value).all():  # a sum overflows first
         return value
     raise InputOverflowError(call, inputs)
+
+
+# -- numbers of a call (InvalidInputError; parameters of a model: as_number) ---------
+
+
+def finite_number(name: str, value: object) -> float:
+    """``value`` as a finite float (not a bool), or :class:`InvalidInputError` naming it.
+
+    Args:
+        name: The argument's name, for the message.
+        value: The value given.
+    """
+    if isinstance(value, bool):
+        raise InvalidInputError(name, value, "expected a number")
+    try:
+        f = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "expected a number") from None
+    if not math.isfinite(f):
+        raise InvalidInputError(name, value, "must be finite")
+    return f
+
+
+def positive_number(name: str, value: object, allow_zero: bool = False) -> float:
+    """A finite number > 0 (or >= 0), or :class:`InvalidInputError` naming it.
+
+    Args:
+        name: The argument's name, for the message.
+        value: The value given.
+        allow_zero: Take 0 too.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidInputError(name, value, "expected a number")
+    v = float(value)
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        raise InvalidInputError(name, value, "expected a finite number > 0")
+    return v
+
+
+def tolerance(value: object, maximum: float) -> float:
+    """A solver tolerance in ``(0, maximum]`` [m, rad], or :class:`InvalidInputError`.
+
+    Args:
+        value: The tolerance given (``tol``).
+        maximum: The loosest one accepted
+            (:data:`planar_pm.core.numerics.MAX_TOL`).
+    """
+    tol = positive_number("tol", value)
+    if tol > maximum:
+        raise InvalidInputError(
+            "tol", value, f"a closure tolerance above {maximum:g} assembles nothing: use <= it"
+        )
+    return tol
+
+
+def count(name: str, value: object) -> int:
+    """An integer >= 1, or :class:`InvalidInputError` naming it.
+
+    Args:
+        name: The argument's name, for the message.
+        value: The value given.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidInputError(name, value, "expected an integer >= 1")
+    return int(value)
+
+
+def starts_and_seed(starts: object, seed: object) -> tuple[int, int]:
+    """``starts`` (1 to 100 000) and ``seed`` (an integer >= 0) of the multi-start methods.
+
+    Args:
+        starts: How many random starts.
+        seed: The random generator's seed.
+    """
+    n = count("starts", starts)
+    if n > 100_000:
+        raise InvalidInputError("starts", starts, "expected at most 100000")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidInputError("seed", seed, "expected an integer >= 0")
+    return n, int(seed)

@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from planar_pm._checks import finite_number
 from planar_pm.core import analysis
 from planar_pm.core.numerics import SINGULAR_THRESHOLD, inverse_condition_batch, wrap_angle
 from planar_pm.errors import InvalidInputError, UnreachablePoseError
@@ -507,7 +508,7 @@ def workspace(
         raise InvalidInputError("dynamic", dynamic, "expected True or False")
     has_phi = "phi" in robot.task_coordinates
     if has_phi:
-        phi = float(_home(robot, modes)[2]) if phi is None else _finite("phi", phi)
+        phi = float(_home(robot, modes)[2]) if phi is None else finite_number("phi", phi)
     elif phi is not None:
         raise InvalidInputError("phi", phi, f"{robot.name} has no orientation coordinate")
     if bounds is not None:
@@ -572,18 +573,6 @@ def _bounds(bounds: object) -> np.ndarray:
             "bounds", bounds, "expected finite (x0, x1, y0, y1), x0 < x1, y0 < y1"
         )
     return b
-
-
-def _finite(name: str, v: object) -> float:
-    if isinstance(v, bool):
-        raise InvalidInputError(name, v, "expected a number")
-    try:
-        f = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, v, "expected a number") from None
-    if not math.isfinite(f):
-        raise InvalidInputError(name, v, "must be finite")
-    return f
 
 
 def _free_region(
@@ -664,7 +653,7 @@ def orientation_workspace(
     if "phi" not in robot.task_coordinates:
         raise InvalidInputError("phi_range", phi_range, f"{robot.name} has no orientation")
     try:
-        lo, hi = (_finite("phi_range", v) for v in phi_range)
+        lo, hi = (finite_number("phi_range", v) for v in phi_range)
     except (TypeError, ValueError):
         raise InvalidInputError("phi_range", phi_range, "expected (phi_min, phi_max)") from None
     if hi < lo:
@@ -828,7 +817,7 @@ def check_path(
         raise InvalidInputError("X", X, f"expected task poses (N, {robot.task_dim})")
     if t.shape != (len(Xa),) or not np.isfinite(t).all() or not np.isfinite(Xa).all():
         raise InvalidInputError("times", times, f"expected {len(Xa)} finite times and poses")
-    thr = SINGULAR_THRESHOLD if threshold is None else _finite("threshold", threshold)
+    thr = SINGULAR_THRESHOLD if threshold is None else finite_number("threshold", threshold)
     Q = _path_configurations(robot, Xa, modes)
     ok = np.isfinite(Q).all(axis=1)
     par = np.full(len(Xa), np.nan)

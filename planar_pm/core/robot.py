@@ -44,7 +44,14 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from planar_pm._checks import as_vector, finite_result
+from planar_pm._checks import (
+    as_vector,
+    count,
+    finite_result,
+    positive_number,
+    starts_and_seed,
+    tolerance,
+)
 from planar_pm._io import read_text
 from planar_pm.core import compiled
 from planar_pm.core.closure import (
@@ -875,7 +882,7 @@ class ParallelRobot:
                 the removed ones too) is not closed.
         """
         qa = as_vector(q_a, self.n_active, "q_a")
-        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
+        tol, max_iter = tolerance(tol, MAX_TOL), count("max_iter", max_iter)
         return self._assemble(qa, guess, q_guess, self._d(data), tol, max_iter)
 
     def _assemble(
@@ -1033,7 +1040,7 @@ class ParallelRobot:
         """
         self._need_task()
         Xv = as_vector(X, self.task_dim, "X")
-        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
+        tol, max_iter = tolerance(tol, MAX_TOL), count("max_iter", max_iter)
         q = None
         if q_guess is None:
             q = self._ik_closed_form(Xv, modes)
@@ -1201,7 +1208,7 @@ class ParallelRobot:
         from planar_pm.core import analysis
 
         qa = as_vector(q_a, self.n_active, "q_a")
-        starts, seed = _starts(starts, seed)
+        starts, seed = starts_and_seed(starts, seed)
         d = self._d(data)
         try:
             cands = self._assembly_candidates(qa, d)
@@ -1242,7 +1249,7 @@ class ParallelRobot:
 
         self._need_task()
         Xv = as_vector(X, self.task_dim, "X")
-        starts, seed = _starts(starts, seed)
+        starts, seed = starts_and_seed(starts, seed)
         d = self._d(data)
         cands = self._working_candidates(Xv, d)
         method = "multi-start" if cands is None else "closed form"
@@ -1553,8 +1560,10 @@ class ParallelRobot:
         Raises:
             SingularConfigurationError: A margin below its threshold, or zero.
         """
-        serial_threshold = _positive("serial_threshold", serial_threshold, allow_zero=True)
-        parallel_threshold = _positive("parallel_threshold", parallel_threshold, allow_zero=True)
+        serial_threshold = positive_number("serial_threshold", serial_threshold, allow_zero=True)
+        parallel_threshold = positive_number(
+            "parallel_threshold", parallel_threshold, allow_zero=True
+        )
         m = self.singularity_margins(q, data=data)
         if m.serial is not None and (m.serial < serial_threshold or m.serial == 0.0):
             raise SingularConfigurationError("serial", m.serial, serial_threshold, q=q)
@@ -1676,7 +1685,7 @@ class ParallelRobot:
         data = self._d(data)
         qv = as_vector(q, self.nq, "q")
         if tol is not None:
-            tol = _positive("tol", tol)
+            tol = positive_number("tol", tol)
             res = self.closure.residual(data.pin, qv)
             worst = float(np.abs(res).max()) if res.size else 0.0
             if worst > tol:
@@ -1849,7 +1858,7 @@ class ParallelRobot:
         if not len(Qa) == len(A) == len(B):
             raise InvalidInputError("qd_a", qd_a, f"Q, qd_a and {name} need as many rows")
         _threads(threads)
-        return Qa, A, B, self._d(data), None if tol is None else _positive("tol", tol)
+        return Qa, A, B, self._d(data), None if tol is None else positive_number("tol", tol)
 
     def _batch_failed(
         self,
@@ -2132,40 +2141,3 @@ def _threads(value: object) -> int:
 def _tol_or_none(tol: float | None) -> float:
     """A batch's closure tolerance for the compiled core (-1: no check)."""
     return -1.0 if tol is None else tol
-
-
-def _positive(name: str, value: object, allow_zero: bool = False) -> float:
-    """A finite number > 0 (or >= 0), or :class:`planar_pm.InvalidInputError` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InvalidInputError(name, value, "expected a number")
-    v = float(value)
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        raise InvalidInputError(name, value, "expected a finite number > 0")
-    return v
-
-
-def _tolerance(value: object) -> float:
-    """A solver tolerance in ``(0, MAX_TOL]``."""
-    tol = _positive("tol", value)
-    if tol > MAX_TOL:
-        raise InvalidInputError(
-            "tol", value, f"a closure tolerance above {MAX_TOL:g} assembles nothing: use <= it"
-        )
-    return tol
-
-
-def _count(name: str, value: object) -> int:
-    """An integer >= 1, or :class:`planar_pm.InvalidInputError` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidInputError(name, value, "expected an integer >= 1")
-    return int(value)
-
-
-def _starts(starts: object, seed: object) -> tuple[int, int]:
-    """``starts`` (1 to 100 000) and ``seed`` (an integer >= 0) of the multi-start methods."""
-    n = _count("starts", starts)
-    if n > 100_000:
-        raise InvalidInputError("starts", starts, "expected at most 100000")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InvalidInputError("seed", seed, "expected an integer >= 0")
-    return n, int(seed)

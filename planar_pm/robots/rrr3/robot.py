@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from planar_pm._checks import as_modes, as_vector, finite_result
+from planar_pm._checks import as_modes, as_vector, count, finite_result, tolerance
 from planar_pm._io import read_text
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
@@ -584,10 +584,10 @@ class Robot(ParallelRobot):
             AssemblyError: Newton did not converge (no assembly near ``guess``,
                 or a parallel singularity).
         """
-        from planar_pm.core.robot import _count, _tolerance
+        from planar_pm.core.numerics import MAX_TOL
 
         qa = as_vector(q_a, 3, "q_a")
-        tol, max_iter = _tolerance(tol), _count("max_iter", max_iter)
+        tol, max_iter = tolerance(tol, MAX_TOL), count("max_iter", max_iter)
         if q_guess is not None:
             if guess is not None:
                 raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")

@@ -16,7 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from planar_pm.errors import InputOverflowError, InvalidInputError, NonFiniteInputError
+from planar_pm.errors import (
+    InputOverflowError,
+    InvalidInputError,
+    InvalidParametersError,
+    NonFiniteInputError,
+)
 
 
 def as_vector(value: object, size: int, name: str) -> np.ndarray:
@@ -70,8 +75,6 @@ def as_number(
     Raises:
         InvalidParametersError: Not a finite number, or out of range (the name says which).
     """
-    from planar_pm.errors import InvalidParametersError
-
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise InvalidParametersError(name, value, "expected a number")
     v = float(value)
@@ -183,3 +186,75 @@ def starts_and_seed(starts: object, seed: object) -> tuple[int, int]:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidInputError("seed", seed, "expected an integer >= 0")
     return n, int(seed)
+
+
+# -- parameters of a robot kind or a controller (InvalidParametersError) ------------
+
+
+def param_number(name: str, value: Any) -> float:
+    """A parameter as a float, or :class:`InvalidParametersError` naming it."""
+    if isinstance(value, bool):
+        raise InvalidParametersError(name, value, "expected a number")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InvalidParametersError(name, value, "expected a number") from None
+
+
+def param_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """A parameter as a finite float array of ``shape``."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(1, np.nan)
+    if arr.shape != shape:
+        raise InvalidParametersError(name, value, f"expected shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InvalidParametersError(name, value, "must be finite")
+    return arr
+
+
+def input_rows(value: object, width: int, name: str, single: bool = False) -> np.ndarray:
+    """An input as a finite (N, width) float array.
+
+    With ``single`` the input must be one (width,) vector, returned as (1, width).
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
+    if single:
+        if arr.shape != (width,):
+            raise InvalidInputError(name, value, f"expected shape ({width},), got {arr.shape}")
+        arr = arr[None, :]
+    elif arr.ndim != 2 or arr.shape[1] != width:
+        raise InvalidInputError(name, value, f"expected shape (N, {width}), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise NonFiniteInputError(name, arr)
+    return arr
+
+
+def gain(name: str, value: object, n: int = 3) -> np.ndarray:
+    """A positive diagonal gain: a number or ``n``, as an (n,) array."""
+    if isinstance(value, bool):
+        raise InvalidParametersError(name, value, f"expected a number or {n} numbers")
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise InvalidParametersError(name, value, f"expected a number or {n} numbers") from None
+    if not (np.isfinite(arr).all() and (arr > 0).all()):
+        raise InvalidParametersError(name, value, "gains must be > 0 and finite")
+    return arr
+
+
+def positive_parameter(name: str, value: float, allow_zero: bool = False) -> float:
+    """A positive (or non-negative) finite scalar."""
+    if isinstance(value, bool):
+        raise InvalidParametersError(name, value, "expected a number")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidParametersError(name, value, "expected a number") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise InvalidParametersError(name, value, "must be > 0 and finite")
+    return v

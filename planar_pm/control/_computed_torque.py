@@ -16,39 +16,12 @@ its own :class:`planar_pm.RobotData`, never the plant's.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from planar_pm._checks import gain
 from planar_pm.control.base import Controller
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
-
-
-def gain(name: str, value: object, n: int = 3) -> np.ndarray:
-    """A positive diagonal gain: a number or ``n``, as an (n,) array."""
-    if isinstance(value, bool):
-        raise InvalidParametersError(name, value, f"expected a number or {n} numbers")
-    try:
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, f"expected a number or {n} numbers") from None
-    if not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise InvalidParametersError(name, value, "gains must be > 0 and finite")
-    return arr
-
-
-def positive(name: str, value: float, allow_zero: bool = False) -> float:
-    """A positive (or non-negative) finite scalar."""
-    if isinstance(value, bool):
-        raise InvalidParametersError(name, value, "expected a number")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InvalidParametersError(name, value, "must be > 0 and finite")
-    return v
 
 
 class ComputedTorque(Controller):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from planar_pm.control._computed_torque import positive
+from planar_pm._checks import positive_parameter as positive
 from planar_pm.control.rbf import RBFBank, grid_centers
 from planar_pm.control.sctc import SCTC
 from planar_pm.core.robot import ParallelRobot

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planar_pm.control._computed_torque import positive
+from planar_pm._checks import positive_parameter as positive
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
 #: The paper's grid of centre coordinates (text after eq. 61).

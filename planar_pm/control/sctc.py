@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planar_pm.control._computed_torque import ComputedTorque, positive
+from planar_pm._checks import positive_parameter as positive
+from planar_pm.control._computed_torque import ComputedTorque
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
 from planar_pm.sim.trajectory import ReferenceSample

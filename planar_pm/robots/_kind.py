@@ -18,35 +18,12 @@ import pinocchio as pin
 
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
-from planar_pm.errors import InvalidInputError, InvalidParametersError, NonFiniteInputError
+from planar_pm.errors import InvalidInputError, InvalidParametersError
 
 TWO_PI = 2.0 * np.pi
 
 
-# -- validation shared by the kinds' parameters and closed forms ---------------------
-
-
-def param_number(name: str, value: Any) -> float:
-    """A parameter as a float, or :class:`InvalidParametersError` naming it."""
-    if isinstance(value, bool):
-        raise InvalidParametersError(name, value, "expected a number")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number") from None
-
-
-def param_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """A parameter as a finite float array of ``shape``."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.full(1, np.nan)
-    if arr.shape != shape:
-        raise InvalidParametersError(name, value, f"expected shape {shape}, got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise InvalidParametersError(name, value, "must be finite")
-    return arr
+# -- what the kinds share besides validation (planar_pm._checks) --------------------
 
 
 def replace_params(params: Any, **changes: Any) -> Any:
@@ -58,26 +35,6 @@ def replace_params(params: Any, **changes: Any) -> Any:
         raise InvalidParametersError(
             "changes", sorted(changes), f"{exc}. Available: {names}"
         ) from None
-
-
-def input_rows(value: object, width: int, name: str, single: bool = False) -> np.ndarray:
-    """An input as a finite (N, width) float array.
-
-    With ``single`` the input must be one (width,) vector, returned as (1, width).
-    """
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(name, value, f"not numeric ({exc})") from None
-    if single:
-        if arr.shape != (width,):
-            raise InvalidInputError(name, value, f"expected shape ({width},), got {arr.shape}")
-        arr = arr[None, :]
-    elif arr.ndim != 2 or arr.shape[1] != width:
-        raise InvalidInputError(name, value, f"expected shape (N, {width}), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise NonFiniteInputError(name, arr)
-    return arr
 
 
 class KindRobot(ParallelRobot):

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
+from planar_pm._checks import input_rows, param_array, param_number
 from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.core.robot import KindDefaults
 from planar_pm.errors import (
@@ -52,13 +53,7 @@ from planar_pm.errors import (
     InvalidParametersError,
     UnreachablePoseError,
 )
-from planar_pm.robots._kind import (
-    KindRobot,
-    input_rows,
-    param_array,
-    param_number,
-    replace_params,
-)
+from planar_pm.robots._kind import KindRobot, replace_params
 from planar_pm.robots._urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,

@@ -18,9 +18,9 @@ that path (:class:`planar_pm.ParallelRobot`, :class:`planar_pm.RobotData`,
 """
 
 from planar_pm.core.closure import Closure, Factor
+from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.core.robot import (
-    KindDefaults,
     ParallelRobot,
     RobotData,
     SingularityMargins,

@@ -49,8 +49,8 @@ import numpy as np
 import yourdfpy
 
 from planar_pm._checks import input_rows, param_array, param_number
+from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.loops import Loop, LoopDeclaration
-from planar_pm.core.robot import KindDefaults
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,

@@ -34,8 +34,9 @@ import pinocchio as pin
 
 from planar_pm._checks import as_modes, as_vector, count, finite_result, tolerance
 from planar_pm._io import read_text
+from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
-from planar_pm.core.robot import KindDefaults, ParallelRobot, RobotData
+from planar_pm.core.robot import ParallelRobot, RobotData
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,

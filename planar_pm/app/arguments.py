@@ -9,6 +9,7 @@ in one line on stderr with exit status 2 (:class:`Parser`).
 
 from __future__ import annotations
 
+import abc
 import argparse
 import math
 import os
@@ -103,7 +104,7 @@ def _refuse(text: str, reason: str) -> argparse.ArgumentTypeError:
     return argparse.ArgumentTypeError(f"{text!r} {reason}")
 
 
-class _PathType:
+class _PathType(abc.ABC):
     """An argparse ``type=`` for a path: ``_check`` raises what is wrong with it.
 
     An :class:`OSError` while checking (a folder above that may not be
@@ -128,9 +129,9 @@ class _PathType:
         except OSError as exc:
             raise _refuse(text, f"cannot be checked: {exc.strerror or exc}") from None
 
+    @abc.abstractmethod
     def _check(self, text: str) -> str:
         """``text`` if it is a path of this kind; :class:`argparse.ArgumentTypeError` otherwise."""
-        raise NotImplementedError
 
 
 def _dangling(path: Path) -> bool:

@@ -20,12 +20,8 @@ that path (:class:`planar_pm.ParallelRobot`, :class:`planar_pm.RobotData`,
 from planar_pm.core.closure import Closure, Factor
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.loops import Loop, LoopDeclaration
-from planar_pm.core.robot import (
-    ParallelRobot,
-    RobotData,
-    SingularityMargins,
-    State,
-)
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.core.state import RobotData, SingularityMargins, State
 
 __all__ = [
     "Closure",

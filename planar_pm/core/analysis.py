@@ -50,7 +50,8 @@ from planar_pm.core.numerics import TWO_PI, wrap_angle
 from planar_pm.core.planar import PlanarChain
 
 if TYPE_CHECKING:
-    from planar_pm.core.robot import ParallelRobot, RobotData
+    from planar_pm.core.robot import ParallelRobot
+    from planar_pm.core.state import RobotData
 
 #: Closure (and task) residual every returned solution meets, max-norm [m, rad].
 SOLUTION_TOL = 1e-12

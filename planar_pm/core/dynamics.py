@@ -31,7 +31,7 @@ from planar_pm._checks import finite_result
 from planar_pm.core import compiled
 
 if TYPE_CHECKING:
-    from planar_pm.core.robot import State
+    from planar_pm.core.state import State
 
 
 @dataclass(frozen=True)

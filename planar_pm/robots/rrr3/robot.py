@@ -36,7 +36,8 @@ from planar_pm._checks import as_modes, as_vector, count, finite_result, toleran
 from planar_pm._io import read_text
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
-from planar_pm.core.robot import ParallelRobot, RobotData
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.core.state import RobotData
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
@@ -966,7 +967,7 @@ class Robot(ParallelRobot):
 
     def _state_paper(self, q: object, qd_a: object = None, data: RobotData | None = None):  # noqa: ANN202
         """The generic state at a paper-order configuration (not re-checked for closure)."""
-        from planar_pm.core.robot import State
+        from planar_pm.core.state import State
 
         data = data or self._data
         q_pin = self._pin_q(q)

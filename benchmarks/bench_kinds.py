@@ -70,8 +70,17 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
         st = robot.state_at(q, qd_a)
         ref = cd(q, st.v, robot.actuated_vector(tau))[ia]
         err = max(err, float(np.abs(st.forward_dynamics(tau) - ref).max() / np.abs(ref).max()))
-    full = [
-        (q, qp, robot.state_at(q, qd).v, robot.actuated_vector(tau), qd, qdd, tau)
+    full = [  # the last: the task pose of 1 ms before, the README's guess=X
+        (
+            q,
+            qp,
+            robot.state_at(q, qd).v,
+            robot.actuated_vector(tau),
+            qd,
+            qdd,
+            tau,
+            robot.task_pose(qp),
+        )
         for q, qp, qd, qdd, tau in ss
     ]
 
@@ -82,35 +91,37 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
     t = {
         "constraintDynamics": timed(lambda q, qp, v, tau_full, *_: cd(q, v, tau_full)),
         "inverse_dynamics": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.inverse_dynamics_and_configuration(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.inverse_dynamics_and_configuration(
                 q[ia], qd, qdd, q_guess=qp, data=data
             )
         ),
         "inverse_dynamics_python": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.inverse_dynamics_and_configuration(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.inverse_dynamics_and_configuration(
                 q[ia], qd, qdd, q_guess=qp, data=data_py
             )
         ),
         "state_inverse": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.state_at(
                 q, qd, data=data, tol=None
             ).inverse_dynamics(qdd)
         ),
         "forward_dynamics": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.forward_dynamics(
                 q[ia], qd, tau, q_guess=qp, data=data
             )
         ),
         "forward_dynamics_python": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.forward_dynamics(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.forward_dynamics(
                 q[ia], qd, tau, q_guess=qp, data=data_py
             )
         ),
         "state_dynamics": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(q, qd, data=data, tol=None).dynamics()
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.state_at(
+                q, qd, data=data, tol=None
+            ).dynamics()
         ),
         "state_dynamics_python": timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.state_at(
+            lambda q, qp, v, tf, qd, qdd, tau, *_: robot.state_at(
                 q, qd, data=data_py, tol=None
             ).dynamics()
         ),
@@ -118,10 +129,20 @@ def bench_kind(name: str, n: int, run_seconds: float) -> dict:
             lambda q, qp, *_: robot.full_configuration(q[ia], q_guess=qp, data=data)
         ),
     }
-    if hasattr(robot, "active_dynamics"):  # the 3-RRR's, paper order, one compiled call
-        t["active_dynamics"] = timed(
-            lambda q, qp, v, tf, qd, qdd, tau: robot.active_dynamics(q[ia], qd, q_guess=qp)
+    t["inverse_dynamics_pose"] = timed(
+        lambda q, qp, v, tf, qd, qdd, tau, Xp: robot.inverse_dynamics(q[ia], qd, qdd, Xp, data=data)
+    )
+    t["inverse_dynamics_pose_python"] = timed(
+        lambda q, qp, v, tf, qd, qdd, tau, Xp: robot.inverse_dynamics(
+            q[ia], qd, qdd, Xp, data=data_py
         )
+    )
+    t["active_dynamics"] = timed(
+        lambda q, qp, v, tf, qd, qdd, tau, *_: robot.active_dynamics(q[ia], qd, q_guess=qp)
+    )
+    t["active_dynamics_pose"] = timed(
+        lambda q, qp, v, tf, qd, qdd, tau, Xp: robot.active_dynamics(q[ia], qd, Xp)
+    )
     # batched, on assembled states (every core), as microseconds per state
     reps = max(1, 20000 // len(ss))
     Q = np.tile(np.array([s[0] for s in ss]), (reps, 1))
@@ -174,7 +195,10 @@ LABELS = [
     ("forward_dynamics_python", "same, Python path"),
     ("state_dynamics", "State.dynamics(): M_a, C_a, g_a, W, Wdot (assembled state), hot path"),
     ("state_dynamics_python", "same, Python path"),
-    ("active_dynamics", "3-RRR active_dynamics from q_a (FK + every matrix, paper order)"),
+    ("inverse_dynamics_pose", "inverse_dynamics from q_a, guess= the task pose 1 ms before"),
+    ("inverse_dynamics_pose_python", "same, Python path"),
+    ("active_dynamics", "active_dynamics from q_a (FK + every matrix), q_guess= as above"),
+    ("active_dynamics_pose", "active_dynamics from q_a, guess= the task pose 1 ms before"),
     ("inverse_dynamics_batch", "inverse_dynamics_batch, per state (assembled, every core)"),
     ("forward_dynamics_batch", "forward_dynamics_batch, per state (assembled, every core)"),
     ("plant_step", "plant step: RK4 over constraintDynamics, 1 ms, friction"),

@@ -93,7 +93,7 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 // Status codes, shared with planar_pm.core.compiled.
 constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5,
-              kFar = 6, kBusy = 7, kOverflow = 8;
+              kFar = 6, kBusy = 7, kOverflow = 8, kNoPoseStart = 9;
 // The predictor (ClosedChain::start) only for actuated steps up to this [rad or m].
 constexpr double kPredictMax = 1e-2;
 
@@ -226,6 +226,79 @@ class ClosedChain {
     far_ = far > 0.0 ? far : std::numeric_limits<double>::infinity();
   }
 
+  // The task pose as a guess (pose = true in the single-state calls): the task
+  // frame and the row of each task coordinate (0 x, 1 y, 5 phi: rows of its
+  // LOCAL_WORLD_ALIGNED Jacobian), and how a pose becomes a start
+  // configuration (planar_pm.ParallelRobot.pose_configuration, unchecked):
+  // a kind's closed-form program, or with no program Levenberg-Marquardt on
+  // [closure; task(q) - X] from `home` (planar_pm.core.robot._newton_ik, to
+  // `tol` in `max_iter` steps). Where neither finds a configuration the start
+  // is `home`, as in the Python path. A program row (12 numbers) is one leg:
+  //   (0, ., ., ., ., ., ., ., ., ix, iy, iphi): q[ix], q[iy], q[iphi] = x, y, phi
+  //       (an index -1: none), the platform's own coordinates;
+  //   (1, ax, ay, rad, ang, l1, l2, s, flags, i1, i2, .): an RR dyad from the
+  //       base point A to the platform point T = (x, y) + rad e(phi + ang):
+  //       q[i1] = atan2(T - A) + s acos((l1^2 - l2^2 + r^2) / (2 l1 r)), the
+  //       first link's absolute angle (flags & 1: wrapped into (-pi, pi]), and
+  //       q[i2] the second's relative to it: -s (pi - acos((l1^2 + l2^2 - r^2)
+  //       / (2 l1 l2))), or with flags & 2 atan2(T - B) - q[i1] wrapped into
+  //       (-pi, pi] (B the elbow);
+  //   (2, ax, ay, rad, ang, lo, hi, ., ., ia, ir, .): an RP leg: q[ia] =
+  //       atan2(T - A), q[ir] = |T - A| within [lo, hi].
+  // Unset coordinates are 0 (planar_pm.robots KindRobot.configuration_from_values).
+  void set_pose_start(int task_frame, const std::vector<int>& task_rows, nb::DRef<const Mat> program, RefVec home,
+                      double tol, int max_iter) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
+    if (task_frame < 0 || task_frame >= static_cast<int>(model_.nframes) || task_rows.empty() ||
+        home.size() != model_.nq || (program.rows() > 0 && program.cols() != 12))
+      throw std::invalid_argument("set_pose_start: bad task frame, rows, program or home");
+    if (program.rows() == 0 && model_.nq != model_.nv)
+      throw std::invalid_argument("set_pose_start: Levenberg-Marquardt needs nq == nv");
+    ix_ = iy_ = iphi_ = -1;
+    for (size_t k = 0; k < task_rows.size(); ++k) {
+      const int r = task_rows[k];
+      if (r != 0 && r != 1 && r != 5) throw std::invalid_argument("set_pose_start: task rows are 0, 1 or 5");
+      (r == 0 ? ix_ : r == 1 ? iy_ : iphi_) = static_cast<int>(k);
+    }
+    if (program.rows() > 0 && (ix_ < 0 || iy_ < 0)) throw std::invalid_argument("set_pose_start: a program needs x and y");
+    for (int k = 0; k < program.rows(); ++k) {
+      const double type = program(k, 0);
+      if (type != 0.0 && type != 1.0 && type != 2.0) throw std::invalid_argument("set_pose_start: a row type is 0, 1 or 2");
+      for (int c : {9, 10, 11}) {
+        const double lo = (c == 11) ? -1.0 : 0.0;  // column 11: phi's index of a type-0 row, optional
+        if (program(k, c) >= model_.nq || program(k, c) < lo || program(k, c) != std::floor(program(k, c)))
+          throw std::invalid_argument("set_pose_start: a program index out of range");
+      }
+    }
+    task_id_ = static_cast<pin::FrameIndex>(task_frame);
+    task_rows_ = task_rows;
+    program_ = program;
+    home_ = home;
+    pose_tol_ = tol;
+    pose_iter_ = max_iter;
+    const int m = nu_ + static_cast<int>(task_rows.size());
+    lm_r_ = Vec::Zero(m);
+    lm_rn_ = Vec::Zero(m);
+    lm_rk_ = Vec::Zero(nu_);
+    lm_qn_ = Vec::Zero(model_.nq);
+    lm_J_ = Mat::Zero(m, model_.nv);
+    lm_J6_ = pin::Data::Matrix6x::Zero(6, model_.nv);
+    has_pose_ = true;
+  }
+
+  // The start configuration of a task pose X (the test of set_pose_start):
+  // 0, or kNoPoseStart without one, kBadInput for a bad X.
+  int pose_start(RefVec X, OutVec q_out) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
+    if (!has_pose_) return kNoPoseStart;
+    if (!ok(X, static_cast<int>(task_rows_.size())) || q_out.size() != model_.nq) return kBadInput;
+    pose_configuration(*work_, X);
+    q_out = work_->q;
+    return kOk;
+  }
+
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
 
@@ -238,11 +311,12 @@ class ClosedChain {
   // which raises the library's error.
 
   // Newton on the kept rows from q_guess, into q_out.
-  int assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter, OutVec q_out) {
+  int assemble(RefVec q_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, bool pose) {
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
-    if (!start(w, q_a, q_guess) || q_out.size() != model_.nq) return kBadInput;
+    if (q_out.size() != model_.nq) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
     const int status = newton(w, w.q, tol, max_iter);
     if (status == kOk) {  // a root at a singularity is still a root, but no W to remember
       build_G(w);
@@ -254,13 +328,12 @@ class ClosedChain {
 
   // tau_a at (q_a, qd_a, qdd_a) and the configuration, assembled from q_guess.
   int inverse_dynamics(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol, int max_iter,
-                       OutVec tau_out, OutVec q_out) {
+                       OutVec tau_out, OutVec q_out, bool pose) {
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
-    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(qdd_a, na_) || tau_out.size() != na_ ||
-        q_out.size() != model_.nq)
-      return kBadInput;
+    if (!ok(qd_a, na_) || !ok(qdd_a, na_) || tau_out.size() != na_ || q_out.size() != model_.nq) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     projected_id(w, w.q, qd_a, qdd_a, w.tau_a);
@@ -275,13 +348,12 @@ class ClosedChain {
   // projected RNEA at qdd_a = 0. Status 4: M_a numerically singular (the Python
   // path then raises SingularConfigurationError).
   int forward_dynamics(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol, int max_iter,
-                       OutVec qdd_out, OutVec q_out) {
+                       OutVec qdd_out, OutVec q_out, bool pose) {
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
-    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || !ok(tau_a, na_) || qdd_out.size() != na_ ||
-        q_out.size() != model_.nq)
-      return kBadInput;
+    if (!ok(qd_a, na_) || !ok(tau_a, na_) || qdd_out.size() != na_ || q_out.size() != model_.nq) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
     int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     status = forward(w, w.q, qd_a, tau_a, w.tau_a);
@@ -313,13 +385,14 @@ class ClosedChain {
   // With `ordered`, the rows of q, v, W and Wdot come in the order set_order gave
   // (the 3-RRR's paper order), M_o and C_o stay in Pinocchio's.
   int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, OutVec v_out,
-                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga, bool ordered) {
+                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga, bool ordered,
+                     bool pose) {
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
-    if (!start(w, q_a, q_guess) || !ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv ||
-        !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
+    if (!ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv || !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
       return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
     matrices(w, w.q, qd_a, W, Wd, M, C, Ma, Ca, ga);
@@ -494,6 +567,149 @@ class ClosedChain {
     }
     for (int k = 0; k < std::min(n, chunk); ++k) fn(*work_, k);
     for (auto& t : ts) t.join();
+  }
+
+  // w.q from the guess with q_a in place: q_guess (nq,) as start(), or with
+  // `pose` a task pose (task_dim,) made a configuration (set_pose_start).
+  int begin(Work& w, const RefVec& q_a, const RefVec& guess, bool pose) {
+    if (!pose) return start(w, q_a, guess) ? kOk : kBadInput;
+    if (!has_pose_) return kNoPoseStart;
+    if (!ok(q_a, na_) || !ok(guess, static_cast<int>(task_rows_.size()))) return kBadInput;
+    pose_configuration(w, guess);
+    for (int i = 0; i < na_; ++i) w.q[active_[i]] = q_a[i];
+    return kOk;
+  }
+
+  // Angles into (-pi, pi] (numpy's pi - mod(pi - a, 2 pi), five_bar._wrap).
+  static double wrap_upper(double a) {
+    constexpr double kTwoPi = 2.0 * M_PI;
+    double m = std::fmod(M_PI - a, kTwoPi);
+    if (m != 0.0 && m < 0.0) m += kTwoPi;
+    return M_PI - m;
+  }
+
+  // Angles into [-pi, pi) (planar_pm.core.numerics.wrap_angle, Python's %).
+  static double wrap_lower(double a) {
+    constexpr double kTwoPi = 2.0 * M_PI;
+    double m = std::fmod(a + M_PI, kTwoPi);
+    if (m != 0.0 && m < 0.0) m += kTwoPi;
+    return m - M_PI;
+  }
+
+  // w.q: the configuration of the task pose X (set_pose_start), home where none is found.
+  void pose_configuration(Work& w, const RefVec& X) {
+    if (program_.rows() > 0) {
+      if (!run_program(X, w.q)) w.q = home_;
+      return;
+    }
+    w.q = home_;
+    if (!levenberg_marquardt(w, X)) w.q = home_;
+  }
+
+  bool run_program(const RefVec& X, Vec& q) const {
+    const double x = X[ix_], y = X[iy_], phi = iphi_ >= 0 ? X[iphi_] : 0.0;
+    q.setZero();
+    for (int k = 0; k < program_.rows(); ++k) {
+      const auto p = program_.row(k);
+      const int type = static_cast<int>(p[0]);
+      const int i1 = static_cast<int>(p[9]), i2 = static_cast<int>(p[10]), i3 = static_cast<int>(p[11]);
+      if (type == 0) {
+        q[i1] = x;
+        q[i2] = y;
+        if (i3 >= 0) q[i3] = phi;
+        continue;
+      }
+      const double a = phi + p[4];
+      const double dx = x + p[3] * std::cos(a) - p[1], dy = y + p[3] * std::sin(a) - p[2];
+      if (type == 2) {
+        const double rho = std::hypot(dx, dy);
+        if (!(rho >= p[5] && rho <= p[6])) return false;
+        q[i1] = std::atan2(dy, dx);
+        q[i2] = rho;
+        continue;
+      }
+      const double l1 = p[5], l2 = p[6], s = p[7];
+      const int flags = static_cast<int>(p[8]);
+      const double r2 = dx * dx + dy * dy;
+      if (r2 == 0.0) return false;
+      const double r = std::sqrt(r2);
+      const double cos_a = (l1 * l1 - l2 * l2 + r2) / (2.0 * l1 * r);
+      const double cos_b = (l1 * l1 + l2 * l2 - r2) / (2.0 * l1 * l2);
+      if (!(std::abs(cos_a) <= 1.0 + 1e-12) || !(std::abs(cos_b) <= 1.0 + 1e-12)) return false;
+      double th = std::atan2(dy, dx) + s * std::acos(std::clamp(cos_a, -1.0, 1.0));
+      if (flags & 1) th = wrap_upper(th);
+      q[i1] = th;
+      if (flags & 2) {
+        const double ex = dx - l1 * std::cos(th), ey = dy - l1 * std::sin(th);
+        q[i2] = wrap_upper(std::atan2(ey, ex) - th);
+      } else {
+        q[i2] = -s * (M_PI - std::acos(std::clamp(cos_b, -1.0, 1.0)));
+      }
+    }
+    return true;
+  }
+
+  // The max-norm of [every closure row; task(q) - X] and the residual r = [kept rows; task(q) - X].
+  double lm_evaluate(Work& w, const Vec& q, const RefVec& X, Vec& r) {
+    pin_evaluate(w, q, lm_rk_);
+    double worst = pin_full_residual(w);
+    pin::updateFramePlacement(model_, w.data, task_id_);
+    const pin::SE3& M = w.data.oMf[task_id_];
+    r.head(nu_) = lm_rk_;
+    for (size_t k = 0; k < task_rows_.size(); ++k) {
+      const int row = task_rows_[k];
+      double e = row == 5 ? wrap_lower(std::atan2(M.rotation()(1, 0), M.rotation()(0, 0)) - X[k])
+                          : M.translation()[row] - X[k];
+      r[nu_ + static_cast<int>(k)] = e;
+      worst = std::max(worst, std::abs(e));
+    }
+    return worst;
+  }
+
+  // planar_pm.core.robot._newton_ik step for step: (J^T J + mu s I) dq = J^T r, mu
+  // from 1e-12, tenfold up on a step that does not lower |r|^2, tenfold down on one
+  // that does. From w.q; true with w.q the solution.
+  bool levenberg_marquardt(Work& w, const RefVec& X) {
+    Vec q = w.q;
+    double res = lm_evaluate(w, q, X, lm_r_);
+    double mu = 1e-12;
+    for (int it = 0; res > pose_tol_ && it < pose_iter_; ++it) {
+      pin_build_G(w);
+      lm_J_.topRows(nu_) = w.G;
+      lm_J6_.setZero();
+      pin::getFrameJacobian(model_, w.data, task_id_, pin::LOCAL_WORLD_ALIGNED, lm_J6_);
+      for (size_t k = 0; k < task_rows_.size(); ++k) lm_J_.row(nu_ + static_cast<int>(k)) = lm_J6_.row(task_rows_[k]);
+      const Mat A = lm_J_.transpose() * lm_J_;
+      const Vec g = lm_J_.transpose() * lm_r_;
+      const double scale = std::max(A.diagonal().maxCoeff(), 1e-300);
+      const double norm = lm_r_.squaredNorm();
+      bool descended = false;
+      double res_n = res;
+      for (int h = 0; h < 40; ++h) {
+        Mat Ad = A;
+        Ad.diagonal().array() += mu * scale;
+        Eigen::PartialPivLU<Mat> lu(Ad);
+        if (lu.matrixLU().diagonal().cwiseAbs().minCoeff() == 0.0) {
+          mu *= 10.0;
+          continue;
+        }
+        lm_qn_ = q - lu.solve(g);
+        res_n = lm_evaluate(w, lm_qn_, X, lm_rn_);
+        if (lm_rn_.squaredNorm() < norm || res_n <= pose_tol_) {
+          mu = std::max(mu / 10.0, 1e-15);
+          descended = true;
+          break;
+        }
+        mu *= 10.0;
+      }
+      if (!descended) break;
+      q.swap(lm_qn_);
+      lm_r_.swap(lm_rn_);
+      res = res_n;
+    }
+    if (res > std::max(pose_tol_, kFloorTol)) return false;
+    w.q = q;
+    return true;
   }
 
   // w.q = q_guess with q_a in place. When q_guess is the configuration the
@@ -970,6 +1186,12 @@ class ClosedChain {
   // kept rows of the residual with their max-norm.
   double evaluate(Work& w, const Vec& q, Vec& r) const {
     if (planar_) return p_evaluate(w, q, r);
+    return pin_evaluate(w, q, r);
+  }
+
+  // evaluate on Pinocchio's algorithms, whatever the kernel (the pose start's
+  // Levenberg-Marquardt needs the joint Jacobians in w.data for the task frame).
+  double pin_evaluate(Work& w, const Vec& q, Vec& r) const {
     pin::computeJointJacobians(model_, w.data, q);
     for (const Loop& lp : loops_) {
       pin::updateFramePlacement(model_, w.data, lp.a);
@@ -987,6 +1209,10 @@ class ClosedChain {
 
   double full_residual(const Work& w) const {
     if (planar_) return p_full_residual(w);
+    return pin_full_residual(w);
+  }
+
+  double pin_full_residual(const Work& w) const {
     double worst = 0.0;
     for (const Loop& lp : loops_) {
       if (lp.six) {
@@ -1014,6 +1240,10 @@ class ClosedChain {
   // numbers as getFrameJacobian's without two 6 x nv matrices per loop.
   void build_G(Work& w) const {
     if (planar_) return p_build_G(w);
+    pin_build_G(w);
+  }
+
+  void pin_build_G(Work& w) const {
     w.G.setZero();
     for (const Loop& lp : loops_) {
       if (lp.six) {  // Jlog6(M_ab) (J_b - Ad(M_ba) J_a), LOCAL (closure._jacobian_6d)
@@ -1109,6 +1339,18 @@ class ClosedChain {
   bool has_last_ = false;
   Vec last_q_;
   Mat last_Wu_;
+  // the pose start (set_pose_start)
+  bool has_pose_ = false;
+  pin::FrameIndex task_id_ = 0;
+  std::vector<int> task_rows_;
+  int ix_ = -1, iy_ = -1, iphi_ = -1;
+  Mat program_;
+  Vec home_;
+  double pose_tol_ = 1e-14;
+  int pose_iter_ = 50;
+  Vec lm_r_, lm_rn_, lm_rk_, lm_qn_;
+  Mat lm_J_;
+  pin::Data::Matrix6x lm_J6_;
 };
 
 // The plant's RK4 step over pinocchio::constraintDynamics (planar_pm.sim.plant.Plant.step),
@@ -1310,10 +1552,14 @@ NB_MODULE(_compiled, m) {
       .def("set_far", &ClosedChain::set_far, nb::arg("far"))
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)
+      .def("set_pose_start", &ClosedChain::set_pose_start, nb::arg("task_frame"), nb::arg("task_rows"),
+           nb::arg("program"), nb::arg("home"), nb::arg("tol"), nb::arg("max_iter"))
+      .def("pose_start", &ClosedChain::pose_start, nb::arg("X"), nb::arg("q_out"))
       .def("assemble", &ClosedChain::assemble, nb::arg("q_a"), nb::arg("q_guess"), nb::arg("tol"),
-           nb::arg("max_iter"), nb::arg("q_out"))
+           nb::arg("max_iter"), nb::arg("q_out"), nb::arg("pose") = false)
       .def("inverse_dynamics", &ClosedChain::inverse_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("qdd_a"),
-           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("tau_out"), nb::arg("q_out"))
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("tau_out"), nb::arg("q_out"),
+           nb::arg("pose") = false)
       .def("inverse_dynamics_batch", &ClosedChain::inverse_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
            nb::arg("QDD_a"), nb::arg("tol"), nb::arg("threads"))
       .def("forward_dynamics_batch", &ClosedChain::forward_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
@@ -1323,10 +1569,12 @@ NB_MODULE(_compiled, m) {
            nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
       .def("state_dynamics", &ClosedChain::state_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("q_guess"),
            nb::arg("tol"), nb::arg("max_iter"), nb::arg("q_out"), nb::arg("v_out"), nb::arg("W"), nb::arg("Wdot"),
-           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"), nb::arg("ordered"))
+           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"), nb::arg("ordered"),
+           nb::arg("pose") = false)
       .def("set_order", &ClosedChain::set_order, nb::arg("order"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
-           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"));
+           nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"),
+           nb::arg("pose") = false);
   nb::class_<PlantStepper>(m, "PlantStepper")
       .def(nb::init<const std::string&, const std::vector<std::tuple<bool, int, Mat, int, Mat>>&, double, double,
                     double, double, int, const std::vector<int>&,

@@ -65,6 +65,7 @@ def test_compiled_inverse_dynamics_equals_the_python_path(label, robot):
     X0 = np.array(robot.defaults.start if robot.kind != "urdf" else robot.home_pose)
     q0 = robot.pose_configuration(X0, check=False)
     d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False  # this user's calls take the Python path
     for _ in range(25):
         q = robot.full_configuration(
             q0[robot.active_index] + rng.normal(0, 0.02, robot.n_active), q_guess=q0
@@ -678,6 +679,115 @@ def test_the_3rrr_active_dynamics_in_one_compiled_call_equals_the_python_path():
     assert a._data.compiled_order is not None and b._data.compiled_order is None
     with pytest.raises(pp.InvalidInputError):
         a.active_dynamics(qa, [1.0, 2.0], q_guess=guess)
+
+
+def _pose_robots():
+    out = _robots()
+    stem = ROOT / "urdf" / FILES["3-RRR"]  # no home: Levenberg-Marquardt from zero
+    out.append(("3-RRR files", pp.ParallelRobot.from_urdf(f"{stem}.urdf", f"{stem}.yaml")))
+    return out
+
+
+def _start_pose(label):
+    kind = label.split()[0]
+    return np.array(pp.load_robot(kind).defaults.start)
+
+
+@needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _pose_robots(), ids=[r[0] for r in _pose_robots()])
+def test_the_compiled_start_of_a_task_pose_is_the_python_one(label, robot):
+    """A task pose as the guess becomes a configuration in C++ (a kind's closed form
+    as a program of legs, Levenberg-Marquardt for a robot from files) equal to the
+    Python path's (_start: pose_configuration unchecked, home where out of reach)."""
+    rng = np.random.default_rng(61)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    cc = robot._compiled_chain(d_c)
+    X0 = _start_pose(label)
+    q_c = np.empty(robot.nq)
+    reached = 0
+    for spread in (0.01, 0.05, 2.0):  # 2 m: out of reach, the home configuration
+        for _ in range(15):
+            X = X0 + rng.normal(0, spread, robot.task_dim)
+            assert cc.pose_start(X, q_c) == 0
+            q_p = robot._start(X, None, d_p)
+            assert np.abs(q_c - q_p).max() <= 1e-12, (label, X)
+            reached += not np.array_equal(q_p, robot.home_configuration)
+    assert reached >= 25  # most of them are reachable poses, not the fallback
+    assert cc.pose_start(np.full(robot.task_dim, np.nan), q_c) == compiled.Status.BAD_INPUT
+    assert cc.pose_start(np.zeros(robot.task_dim + 1), q_c) == compiled.Status.BAD_INPUT
+
+
+@needs_compiled
+@pytest.mark.parametrize(("label", "robot"), _robots(), ids=[r[0] for r in _robots()])
+def test_every_call_with_a_task_pose_guess_is_compiled_and_equal(label, robot):
+    """guess= a task pose (the README's call) runs the compiled core, no silent
+    fallback, and equals the Python path to 1e-12: inverse and forward dynamics,
+    assembly, active_dynamics and the State."""
+    rng = np.random.default_rng(62)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    X0 = _start_pose(label)
+    q0 = robot.pose_configuration(X0, check=False)
+    n = robot.n_active
+    for _ in range(12):
+        q = robot.full_configuration(q0[robot.active_index] + rng.normal(0, 0.02, n), q_guess=q0)
+        qa = q[robot.active_index]
+        X = robot.task_pose(q) + rng.normal(0, 1e-3, robot.task_dim)  # a control period away
+        qd, qdd = rng.normal(0, 1, n), rng.normal(0, 3, n)
+        raw_tau, raw_q = np.empty(n), np.empty(robot.nq)
+        cc = robot._compiled_chain(d_c)
+        assert cc.inverse_dynamics(qa, qd, qdd, X, 1e-14, 50, raw_tau, raw_q, True) == 0
+        tau_c, qc = robot.inverse_dynamics_and_configuration(qa, qd, qdd, X, data=d_c)
+        assert np.array_equal(tau_c, raw_tau) and np.array_equal(qc, raw_q)
+        tau_p, qp = robot.inverse_dynamics_and_configuration(qa, qd, qdd, X, data=d_p)
+        scale = max(np.abs(tau_p).max(), 1.0)
+        assert np.abs(qc - qp).max() <= 1e-12 and np.abs(tau_c - tau_p).max() <= 1e-12 * scale
+        a_c = robot.forward_dynamics(qa, qd, tau_p, X, data=d_c)
+        a_p = robot.forward_dynamics(qa, qd, tau_p, X, data=d_p)
+        assert np.abs(a_c - a_p).max() <= 1e-12 * max(np.abs(a_p).max(), 1.0)
+        assert np.abs(a_c - qdd).max() <= 1e-9 * max(np.abs(qdd).max(), 1.0)
+        f_c = robot.full_configuration(qa, X, data=d_c)
+        assert np.abs(f_c - robot.full_configuration(qa, X, data=d_p)).max() <= 1e-12
+        ad_c = robot.active_dynamics(qa, qd, X, data=d_c)
+        ad_p = robot.active_dynamics(qa, qd, X, data=d_p)
+        for name in ("q", "qd", "qd_a", "W", "Wdot", "M", "C", "g", "M_o", "C_o"):
+            u, v = getattr(ad_c, name), getattr(ad_p, name)
+            assert np.abs(u - v).max() <= 1e-12 * max(np.abs(v).max(), 1.0), name
+        st_c, st_p = robot.state(qa, qd, X, data=d_c), robot.state(qa, qd, X, data=d_p)
+        assert np.abs(st_c.q - st_p.q).max() <= 1e-12
+    with pytest.raises(pp.InvalidInputError, match="not both"):
+        robot.inverse_dynamics(qa, qd, qdd, X, q_guess=q, data=d_c)
+    with pytest.raises(pp.InvalidInputError):
+        robot.inverse_dynamics(qa, qd, qdd, [1.0] * (robot.task_dim + 1), data=d_c)
+    tau_l = robot.inverse_dynamics(list(qa), list(qd), list(qdd), list(X), data=d_c)
+    assert np.abs(tau_l - tau_c).max() <= 1e-12 * scale
+
+
+@needs_compiled
+def test_a_closed_form_the_compiled_core_does_not_know_runs_the_python_path():
+    """A kind's subclass with its own closed-form inverse kinematics but no program:
+    a task-pose guess gets no compiled start (status NO_POSE_START), the Python
+    path answers."""
+
+    class Mine(type(pp.load_robot("five-bar"))):
+        def _ik_closed_form(self, X, modes):
+            return super()._ik_closed_form(X, modes)
+
+        def _pose_program(self):
+            return pp.ParallelRobot._pose_program(self)
+
+    robot = Mine()
+    assert robot._pose_program() is None
+    X = np.array(robot.defaults.start)
+    q = robot.pose_configuration(X)
+    qa, z = q[robot.active_index], np.zeros(robot.n_active)
+    cc = robot._compiled_chain(robot._data)
+    out_t, out_q = np.empty(2), np.empty(robot.nq)
+    status = cc.inverse_dynamics(qa, z, z, X, 1e-14, 50, out_t, out_q, True)
+    assert status == compiled.Status.NO_POSE_START
+    ref = pp.load_robot("five-bar").inverse_dynamics(qa, z, z, X)
+    assert np.abs(robot.inverse_dynamics(qa, z, z, X) - ref).max() <= 1e-12
 
 
 @needs_compiled

@@ -52,6 +52,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from planar_pm.core.numerics import FK_TOL
+
 _module: Any = None
 #: ``"compiled"`` or ``"python"``.
 BACKEND = "python"
@@ -123,6 +125,16 @@ def closed_chain(robot: Any, planar: bool = True) -> Any:
         cc.set_planar(*spec)
     if robot.has_own_assembly:  # a kind's own forward kinematics: compiled Newton near the guess
         cc.set_far(FAR * _extent(robot))
+    program = robot._pose_program()
+    if program is not None:  # a task pose as the guess: its configuration in C++ too
+        cc.set_pose_start(
+            int(robot._task_id),
+            [int(r) for r in robot._task_rows],
+            np.asarray(program, dtype=float).reshape(-1, 12),
+            robot.home_configuration,
+            FK_TOL,
+            50,
+        )
     return cc
 
 
@@ -163,6 +175,10 @@ class Status(enum.IntEnum):
     #: The result is not finite for finite input (it overflowed); the Python
     #: path raises :class:`planar_pm.InputOverflowError`.
     OVERFLOW = 8
+    #: A task pose as the guess, but no compiled way to make it a
+    #: configuration (no task frame, or a kind's closed form without a
+    #: program: the robot's ``_pose_program`` hook).
+    NO_POSE_START = 9
 
 
 #: :attr:`Status.BUSY` as a plain int, for the hot paths' comparisons.

@@ -60,7 +60,7 @@ class ActiveDynamics:
     C: np.ndarray
     _M_o: np.ndarray = field(repr=False)
     _C_o: np.ndarray = field(repr=False)
-    _index: np.ndarray = field(repr=False)
+    _index: np.ndarray | None = field(repr=False)  # None: Pinocchio's order
     g: np.ndarray | None = None
 
     @classmethod
@@ -120,34 +120,43 @@ class ActiveDynamics:
         robot: Any,
         q_a: object,
         qd_a: object,
+        guess: object,
         q_guess: object,
         data: Any,
         index: np.ndarray | None,
         tol: float,
     ) -> ActiveDynamics | None:
-        """Assembly from ``q_guess`` and every matrix in one compiled call, or ``None``.
+        """Assembly from the guess and every matrix in one compiled call, or ``None``.
 
-        ``None`` when the compiled core is not in use for ``data``, or it
-        failed (bad input, no convergence, a singularity): the caller then
+        The guess as :meth:`planar_pm.ParallelRobot.full_configuration`'s: a
+        task pose ``guess``, a configuration ``q_guess``, or neither. ``None``
+        when the compiled core is not in use for ``data``, or it failed (bad
+        input, both guesses, no convergence, a singularity): the caller then
         takes the Python path, which raises the library's error.
         """
         cc = data.compiled
         if cc is None:
             cc = robot._compiled_chain(data)
-        if not cc:
+        if not cc or (guess is not None and q_guess is not None):
             return None
+        if guess is None:
+            g, pose = (robot._compiled_home if q_guess is None else q_guess), False
+        else:
+            g, pose = guess, True
         nq, nv, na = robot.nq, robot.nv, robot.n_active
-        q, v = np.empty(nq), np.empty(nv)
-        W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
-        M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
+        empty = np.empty
+        q, v = empty(nq), empty(nv)
+        W, Wd, M, C = empty((nv, na)), empty((nv, na)), empty((nv, nv)), empty((nv, nv))
+        M_a, C_a, g_a = empty((na, na)), empty((na, na)), empty(na)
         ordered = index is not None
-        co = data.compiled_order
-        if index is not None and (co is None or co[0] is not cc or co[1] is not index):
-            cc.set_order([int(i) for i in index])  # rows in ``index``'s order, from C++
-            data.compiled_order = (cc, index)
+        if index is not None:
+            co = data.compiled_order
+            if co is None or co[0] is not cc or co[1] is not index:
+                cc.set_order([int(i) for i in index])  # rows in ``index``'s order, from C++
+                data.compiled_order = (cc, index)
         try:
             status = cc.state_dynamics(
-                q_a, qd_a, q_guess, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g, ordered
+                q_a, qd_a, g, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g_a, ordered, pose
             )
         except TypeError:  # not float arrays: the Python path's checks say what is wrong
             return None
@@ -155,8 +164,14 @@ class ActiveDynamics:
             raise compiled.busy(data)
         if status != 0:
             return None
-        idx = np.arange(nv) if index is None else index
-        return cls(q, v, np.array(qd_a, dtype=float), W, Wd, M_a, C_a, M, C, idx, g)
+        # The frozen dataclass's __init__ sets its 11 fields one object.__setattr__
+        # at a time (1.2 us); filling __dict__ at once is the same record for 0.3 us.
+        out = object.__new__(cls)
+        out.__dict__.update(
+            q=q, qd=v, qd_a=np.array(qd_a, dtype=float), W=W, Wdot=Wd, M=M_a, C=C_a,
+            _M_o=M, _C_o=C, _index=index, g=g_a,
+        )  # fmt: skip
+        return out
 
     @property
     def bias(self) -> np.ndarray:
@@ -166,11 +181,15 @@ class ActiveDynamics:
     @property
     def M_o(self) -> np.ndarray:
         """Open-chain inertia matrix (nv, nv), in the order of ``q`` (eq. 15, CRBA)."""
+        if self._index is None:
+            return self._M_o.copy()
         return self._M_o[np.ix_(self._index, self._index)]
 
     @property
     def C_o(self) -> np.ndarray:
         """Open-chain Coriolis matrix (nv, nv), in the order of ``q`` (eq. 16, Christoffel)."""
+        if self._index is None:
+            return self._C_o.copy()
         return self._C_o[np.ix_(self._index, self._index)]
 
     @property

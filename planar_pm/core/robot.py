@@ -61,6 +61,7 @@ from planar_pm.core.closure import (
     independent_rows,
 )
 from planar_pm.core.defaults import KindDefaults
+from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.numerics import (
     FK_TOL,
@@ -615,7 +616,10 @@ class ParallelRobot:
         """
         qa = as_vector(q_a, self.n_active, "q_a")
         tol, max_iter = tolerance(tol, MAX_TOL), count("max_iter", max_iter)
-        return self._assemble(qa, guess, q_guess, self._d(data), tol, max_iter)
+        d = self._d(data)
+        if tol == FK_TOL and max_iter == 50:  # the compiled core's (the default)
+            return self._assembled(qa, guess, q_guess, d)
+        return self._assemble(qa, guess, q_guess, d, tol, max_iter)
 
     def _assemble(
         self,
@@ -1386,7 +1390,7 @@ class ParallelRobot:
         q_guess: object,
         data: RobotData,
     ) -> State:
-        q = self._assemble(qa, guess, q_guess, data)
+        q = self._assembled(qa, guess, q_guess, data)
         G = self.closure.jacobian(data.pin, q)
         return State(self, data, q, qda, self.closure.factor(G))
 
@@ -1666,34 +1670,40 @@ class ParallelRobot:
             SingularConfigurationError: At a parallel singularity.
         """
         d = self._data if data is None else self._d(data)
-        if q_guess is not None and guess is None:
-            cc = d.compiled
-            if cc is None:
-                cc = self._compiled_chain(d)
-            if cc:  # the compiled core: assembly from q_guess and the projection, one call
-                # Inlined, as in forward_dynamics: a shared helper costs one more
-                # Python frame, 0.09 us of a 3.7 us call (the controllers' call).
-                tau_c = np.empty(self.n_active)
-                q_c = np.empty(self.nq)
-                try:  # it checks sizes and finiteness itself (status 5)
-                    status = cc.inverse_dynamics(q_a, qd_a, qdd_a, q_guess, FK_TOL, 50, tau_c, q_c)
-                except TypeError:  # not float arrays (lists, ...): checked, converted, again
-                    n = self.n_active
-                    status = cc.inverse_dynamics(
-                        as_vector(q_a, n, "q_a"),
-                        as_vector(qd_a, n, "qd_a"),
-                        as_vector(qdd_a, n, "qdd_a"),
-                        as_vector(q_guess, self.nq, "q_guess"),
-                        FK_TOL,
-                        50,
-                        tau_c,
-                        q_c,
-                    )
-                if status == 0:
-                    return tau_c, q_c
-                if status == _BUSY:
-                    raise _busy(d)
-                # else the Python path below raises the library's error
+        cc = d.compiled
+        if cc is None:
+            cc = self._compiled_chain(d)
+        if cc and (guess is None or q_guess is None):
+            # The compiled core: assembly from the guess (a configuration, or a task
+            # pose made one in C++) and the projection, one call. Inlined, as in
+            # forward_dynamics: a shared helper costs one more Python frame, 0.09 us
+            # of a 3.7 us call (the controllers' call).
+            if guess is None:
+                g, pose = (self._compiled_home if q_guess is None else q_guess), False
+            else:
+                g, pose = guess, True
+            tau_c = np.empty(self.n_active)
+            q_c = np.empty(self.nq)
+            try:  # it checks sizes and finiteness itself (status 5)
+                status = cc.inverse_dynamics(q_a, qd_a, qdd_a, g, FK_TOL, 50, tau_c, q_c, pose)
+            except TypeError:  # not float arrays (lists, ...): checked, converted, again
+                n = self.n_active
+                status = cc.inverse_dynamics(
+                    as_vector(q_a, n, "q_a"),
+                    as_vector(qd_a, n, "qd_a"),
+                    as_vector(qdd_a, n, "qdd_a"),
+                    self._guess_vector(g, pose),
+                    FK_TOL,
+                    50,
+                    tau_c,
+                    q_c,
+                    pose,
+                )
+            if status == 0:
+                return tau_c, q_c
+            if status == _BUSY:
+                raise _busy(d)
+            # else the Python path below raises the library's error
         n = self.n_active
         qa = as_vector(q_a, n, "q_a")
         qda = as_vector(qd_a, n, "qd_a")
@@ -1714,7 +1724,57 @@ class ParallelRobot:
         cc = data.compiled
         if cc is None:
             cc = data.compiled = compiled.closed_chain(self) or False
+            if cc and not hasattr(self, "_compiled_home"):
+                #: the start of a compiled call without a guess (:meth:`_start`'s)
+                self._compiled_home = self.home_configuration
         return cc or None
+
+    def _guess_vector(self, g: object, pose: bool) -> np.ndarray:
+        """A compiled call's guess, checked: a task pose or a full configuration."""
+        if pose:
+            self._need_task()
+            return as_vector(g, self.task_dim, "guess")
+        return as_vector(g, self.nq, "q_guess")
+
+    def _pose_program(self) -> np.ndarray | None:
+        """How the compiled core makes a task pose ``guess`` a start configuration.
+
+        The Python path's :meth:`_start` takes :meth:`pose_configuration`
+        (unchecked): a kind's closed form in its default working mode, or
+        Levenberg-Marquardt from the home configuration (:meth:`_newton_ik`).
+        The compiled core does the same in C++: a kind returns its closed
+        form as a program of legs (rows of 12 numbers, the types of
+        ``csrc/closed_chain.cpp``'s ``set_pose_start``: the platform's own
+        coordinates, an RR dyad, an RP leg); the generic robot an empty
+        program (Levenberg-Marquardt). ``None``: no compiled pose start (no
+        task frame, ``nq != nv``, or a kind's closed form without a
+        program), so a ``guess`` runs the Python path.
+        """
+        if self._task_id is None or self.nq != self.nv:
+            return None
+        if type(self)._ik_closed_form is not ParallelRobot._ik_closed_form:
+            return None  # a closed form the compiled core does not know
+        return np.empty((0, 12))
+
+    def _assembled(
+        self, qa: np.ndarray, guess: object, q_guess: object, data: RobotData
+    ) -> np.ndarray:
+        """:meth:`_assemble` at the default tolerance, on the compiled core where it runs."""
+        cc = data.compiled
+        if cc is None:
+            cc = self._compiled_chain(data)
+        if cc and (guess is None or q_guess is None):
+            if guess is None:
+                g, pose = (self._compiled_home if q_guess is None else q_guess), False
+            else:
+                g, pose = guess, True
+            q_c = np.empty(self.nq)
+            status = cc.assemble(qa, self._guess_vector(g, pose), FK_TOL, 50, q_c, pose)
+            if status == 0:
+                return q_c
+            if status == _BUSY:
+                raise _busy(data)
+        return self._assemble(qa, guess, q_guess, data)
 
     @property
     def has_own_assembly(self) -> bool:
@@ -1773,34 +1833,75 @@ class ParallelRobot:
             SingularConfigurationError: At a parallel singularity, or where
                 ``M_a`` is singular.
         """
-        if q_guess is not None and guess is None:
-            d = self._data if data is None else self._d(data)
-            cc = d.compiled
-            if cc is None:
-                cc = self._compiled_chain(d)
-            if cc:  # the compiled core; on a failure the Python path raises
-                qdd = np.empty(self.n_active)
-                q_c = np.empty(self.nq)
-                try:
-                    status = cc.forward_dynamics(q_a, qd_a, tau_a, q_guess, FK_TOL, 50, qdd, q_c)
-                except TypeError:  # not float arrays (lists, ...): checked, converted, again
-                    n = self.n_active
-                    status = cc.forward_dynamics(
-                        as_vector(q_a, n, "q_a"),
-                        as_vector(qd_a, n, "qd_a"),
-                        as_vector(tau_a, n, "tau_a"),
-                        as_vector(q_guess, self.nq, "q_guess"),
-                        FK_TOL,
-                        50,
-                        qdd,
-                        q_c,
-                    )
-                if status == 0:
-                    return qdd
-                if status == _BUSY:
-                    raise _busy(d)
+        d = self._data if data is None else self._d(data)
+        cc = d.compiled
+        if cc is None:
+            cc = self._compiled_chain(d)
+        if cc and (guess is None or q_guess is None):  # compiled; on a failure Python raises
+            if guess is None:
+                g, pose = (self._compiled_home if q_guess is None else q_guess), False
+            else:
+                g, pose = guess, True
+            qdd = np.empty(self.n_active)
+            q_c = np.empty(self.nq)
+            try:
+                status = cc.forward_dynamics(q_a, qd_a, tau_a, g, FK_TOL, 50, qdd, q_c, pose)
+            except TypeError:  # not float arrays (lists, ...): checked, converted, again
+                n = self.n_active
+                status = cc.forward_dynamics(
+                    as_vector(q_a, n, "q_a"),
+                    as_vector(qd_a, n, "qd_a"),
+                    as_vector(tau_a, n, "tau_a"),
+                    self._guess_vector(g, pose),
+                    FK_TOL,
+                    50,
+                    qdd,
+                    q_c,
+                    pose,
+                )
+            if status == 0:
+                return qdd
+            if status == _BUSY:
+                raise _busy(d)
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
         return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
+
+    def active_dynamics(
+        self,
+        q_a: object,
+        qd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> ActiveDynamics:
+        """Every matrix of the closed chain's dynamics at ``(q_a, qd_a)`` (paper eq. 27), one call.
+
+        ``M_a = W^T M_o W``, ``C_a = W^T M_o Wdot + W^T C_o W``, ``g_a = W^T
+        g_o``, with ``W`` and ``Wdot`` and the open chain's ``M_o`` and
+        ``C_o`` (Christoffel), rows in Pinocchio's order
+        (:class:`planar_pm.ActiveDynamics`). On the compiled core, assembly
+        and matrices are one call whichever guess is given.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        d = self._data if data is None else self._d(data)
+        out = ActiveDynamics._compiled(self, q_a, qd_a, guess, q_guess, d, None, FK_TOL)
+        if out is not None:
+            return out
+        return ActiveDynamics.of(self.state(q_a, qd_a, guess, q_guess=q_guess, data=d))
 
     def project_state(
         self, q: np.ndarray, v: np.ndarray, *, data: RobotData | None = None

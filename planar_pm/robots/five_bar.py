@@ -800,6 +800,22 @@ class FiveBarRobot(KindRobot):
         q[i1], q[i2] = best[1], best[2]
         return q
 
+    def _pose_program(self) -> np.ndarray:
+        """The closed form for the compiled core: per leg an RR dyad, elbows out.
+
+        Leg 1's elbow turns counter-clockwise from ``A_1 -> E``, leg 2's
+        clockwise (:func:`inverse_kinematics_batch`); both angles wrapped
+        into ``(-pi, pi]``, the elbow's from ``atan2(E - B_i)``.
+        """
+        q, p = self._joint_q, self.params
+        rows = []
+        for i, ((ax, ay), side) in enumerate(zip(p.base, (1.0, -1.0))):
+            rows.append(
+                [1.0, ax, ay, 0.0, 0.0, p.l1, p.l2, ELBOWS_OUT[i] * side, 3.0]
+                + [q[ACTIVE_JOINTS[i]], q[PASSIVE_JOINTS[i]], 0.0]
+            )
+        return np.array(rows, dtype=float)
+
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         values = joint_configuration(self.params, X, modes)
         theta = np.array([values[n] for n in ACTIVE_JOINTS])

@@ -768,6 +768,17 @@ class RPR3Robot(KindRobot):
             demo_duration=8.0,
         )
 
+    def _pose_program(self) -> np.ndarray:
+        """The closed form for the compiled core: per leg an RP leg within its stroke."""
+        q, p = self._joint_q, self.params
+        rows = [[0.0] * 9 + [q[n] for n in PLATFORM_JOINTS]]
+        for i, ((ax, ay), psi) in enumerate(zip(p.base, p.psi)):
+            rows.append(
+                [2.0, ax, ay, p.l3, psi, p.stroke_min, p.stroke_max, 0.0, 0.0]
+                + [q[PASSIVE_JOINTS[i]], q[ACTIVE_JOINTS[i]], 0.0]
+            )
+        return np.array(rows, dtype=float)
+
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         values = joint_configuration(self.params, X, modes)
         rho = np.array([values[n] for n in ACTIVE_JOINTS])

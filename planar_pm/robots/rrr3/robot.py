@@ -387,6 +387,19 @@ class Robot(ParallelRobot):
         labels = tuple(0 if abs(v) <= LABEL_TOL else (1 if v < 0 else -1) for v in s.tolist())
         return labels, assembly
 
+    def _pose_program(self) -> np.ndarray:
+        """Eq. 5 (corrected) for the compiled core: per leg an RR dyad, paper mode.
+
+        Each leg's first link at ``atan2(C_i - A_i) + acos(...)`` (not
+        wrapped, as :func:`planar_pm.robots.rrr3.kinematics.inverse_kinematics`),
+        its elbow ``-(pi - acos(...))``; the platform coordinates the pose.
+        """
+        pin_of = self.pinocchio_index  # paper coordinate k at Pinocchio index pin_of[k]
+        rows = [[0.0] * 9 + [pin_of[6], pin_of[7], pin_of[8]]]
+        for i, (ax, ay, l1, l2, l3, psi) in enumerate(self.geometry.legs):
+            rows.append([1.0, ax, ay, l3, psi, l1, l2, 1.0, 0.0, pin_of[i], pin_of[3 + i], 0.0])
+        return np.array(rows, dtype=float)
+
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
         q_a, q_p = self._ik(X, as_modes(modes))
         return self.to_pinocchio(np.concatenate((q_a, q_p, X)))
@@ -996,7 +1009,13 @@ class Robot(ParallelRobot):
         return M[ix].copy(), C[ix].copy()
 
     def active_dynamics(
-        self, q_a: object, qd_a: object, guess: object = None, *, q_guess: object = None
+        self,
+        q_a: object,
+        qd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
     ) -> ActiveDynamics:
         """``M_a``, ``C_a``, ``W``, ``Wdot`` at the state ``(q_a, qd_a)`` (eq. 27), paper order.
 
@@ -1006,18 +1025,21 @@ class Robot(ParallelRobot):
             guess: Platform pose to start forward kinematics from (3,); pass
                 the previous pose to stay on one assembly mode.
             q_guess: Instead of ``guess``: a full configuration, Pinocchio's order.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`planar_pm.ParallelRobot.create_data`) to compute on;
+                default the robot's own.
 
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
         """
-        if guess is None and q_guess is not None:  # the compiled core: one call
-            out = ActiveDynamics._compiled(
-                self, q_a, qd_a, q_guess, self._data, self.pinocchio_index, kinematics.FK_TOL
-            )
-            if out is not None:
-                return out
-        st = self.state(q_a, qd_a, guess, q_guess=q_guess)
+        d = self._data if data is None else self._d(data)
+        out = ActiveDynamics._compiled(  # the compiled core: one call
+            self, q_a, qd_a, guess, q_guess, d, self.pinocchio_index, kinematics.FK_TOL
+        )
+        if out is not None:
+            return out
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         return ActiveDynamics.of(st, self.pinocchio_index)
 
     def projected_dynamics(self, q: object, qd_a: object) -> ActiveDynamics:

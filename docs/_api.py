@@ -17,6 +17,7 @@ EXTRA = [
     "planar_pm.core",
     "planar_pm.core.closure",
     "planar_pm.core.compiled",
+    "planar_pm.core.hooks",
     "planar_pm.core.numerics",
     "planar_pm.core.planar",
     "planar_pm.robots.five_bar",

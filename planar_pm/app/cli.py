@@ -67,9 +67,7 @@ from planar_pm.errors import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
-from planar_pm.robots import KINDS, load_robot
-from planar_pm.robots.rrr3.robot import Robot
-from planar_pm.sim.trajectory import Circle
+from planar_pm.robots import DEFAULT_KIND, KINDS, kind_class, load_robot
 
 
 def _robot(name: str | None, loops: str | None = None) -> ParallelRobot:
@@ -77,7 +75,7 @@ def _robot(name: str | None, loops: str | None = None) -> ParallelRobot:
     if name is None:
         if loops is not None:
             raise ConfigError("--loops", "command line", "give --robot PATH.urdf with --loops")
-        return Robot.paper()
+        return load_robot(DEFAULT_KIND)
     return load_robot(name, loops)
 
 
@@ -85,110 +83,12 @@ def cmd_info(args: argparse.Namespace) -> int:
     """Print the structure, an IK/FK round trip and closure residuals."""
     if args.urdf is not None and args.robot is not None:
         raise ConfigError("--urdf", "command line", "give --robot or --urdf, not both")
-    robot = Robot.from_urdf(args.urdf) if args.urdf else _robot(args.robot, args.loops)
-    if not isinstance(robot, Robot):
-        return _info_generic(robot, args.samples)
-    print(f"planar_pm: {robot!r}  (URDF: {robot.urdf_path})")
-    print(f"  hot path: {_backend(robot)}")
-    print("\nParameters")
-    rows = robot.params.table()
-    w = [max(len(r[k]) for r in rows) for k in range(4)]
-    for r in rows:
-        print(f"  {r[0]:<{w[0]}}  {r[2]:>{w[2]}} {r[3]:<{w[3]}}  {r[1]}")
-
-    print("\nKinematics round trip (IK eq. 5 -> FK Newton on eq. 1)")
-    X = np.array([0.528, 0.368, np.pi / 2])
-    q_a = robot.inverse_kinematics(X)
-    X2 = robot.forward_kinematics(q_a, guess=X + 0.01)
-    q = robot.configuration(q_a, guess=X)
-    print(f"  A0 pose X       = {np.array2string(X, precision=6)}  [m, m, rad]")
-    print(f"  IK  q_a         = {np.array2string(q_a, precision=6)}  [rad]")
-    print(f"  FK  X           = {np.array2string(X2, precision=6)}")
-    print(f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}")
-    print(f"  passive q_p     = {np.array2string(q[3:6], precision=6)}  [rad]")
-    authors = robot.forward_kinematics([2.1636, 4.02, 0.5])
-    print(
-        f"  FK of the authors' initial angles (2.1636, 4.02, 0.5) = "
-        f"{np.array2string(authors, precision=4)}  (paper: A0 = (0.528, 0.368))"
-    )
-
-    print(f"\nLoop closure along the paper's circle (eq. 62), {args.samples} samples over 6 s")
-    t = np.linspace(0.0, 6.0, args.samples)
-    start = time.perf_counter()
-    res, serial, parallel = [], [], []
-    guess = None
-    for Xt in Circle.paper().position(t):
-        q = robot.configuration(robot.inverse_kinematics(Xt), guess=Xt if guess is None else guess)
-        guess = q[6:9]
-        res.append(np.abs(robot.loop_closure_residual(q)).max())
-        m = robot.singularity_measures(q)
-        serial.append(m.serial.min())
-        parallel.append(m.parallel)
-    elapsed = time.perf_counter() - start
-    print(f"  max |tip_i - C_i| (Pinocchio frames)  = {max(res):.2e} m")
-    print(f"  min |sin q_p| (serial margin)         = {min(serial):.3f}")
-    print(f"  min 1/cond(J_z1) (parallel margin)    = {min(parallel):.3f}")
-    print(f"  {1e6 * elapsed / len(t):.0f} us per sample (IK + FK + residual + measures)")
-    return 0
-
-
-def _backend(robot: ParallelRobot) -> str:
-    """Which path runs this robot's inverse dynamics (:mod:`planar_pm.core.compiled`)."""
-    from planar_pm.core import compiled
-
-    if compiled.BACKEND == "compiled" and robot._compiled_chain(robot.create_data()) is None:
-        return "python (the compiled core does not take this robot)"
-    return compiled.describe()
-
-
-def _info_generic(robot: ParallelRobot, samples: int) -> int:
-    """``info`` for any robot of the core."""
-    m = robot.model
-    print(f"planar_pm: {robot!r}")
-    print(f"  hot path: {_backend(robot)}")
-    print(f"  kind {robot.kind}; nq = {robot.nq}; mobility {robot.mobility}")
-    units = ", ".join(robot.actuated_units)
-    print(f"  actuated joints: {', '.join(robot.active_joints)} ({units})")
-    print(
-        "  loops: "
-        + "; ".join(f"{lp.frame_a} = {lp.frame_b} ({lp.type})" for lp in robot.declaration.loops)
-        + f"; {robot.closure.rank} independent rows"
-    )
-    g = m.gravity.linear
-    print(f"  gravity: ({g[0]:g}, {g[1]:g}, {g[2]:g}) m/s^2")
-    if not robot.has_task:
-        return 0
-    print(f"  task: {robot.declaration.task_frame} ({', '.join(robot.task_coordinates)})")
-    X = np.array(robot.defaults.start if robot.defaults.start is not None else robot.home_pose)
-    q = robot.pose_configuration(X)
-    q_a = q[robot.active_index]
-    X2 = robot.forward_kinematics(q_a, q_guess=q + 0.01)
-    print("\nKinematics round trip (IK -> FK from a perturbed configuration)")
-    print(f"  start pose X    = {np.array2string(X, precision=6)}")
-    print(f"  IK  q_a         = {np.array2string(q_a, precision=6)}")
-    print(f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}")
-    st = robot.state_at(q, np.zeros(robot.n_active))
-    units = ", ".join(robot.effort_units)
-    print(f"  holding effort  = {np.array2string(st.g, precision=6)} ({units})")
-    demo = robot.defaults.demo
-    if demo is None:
-        return 0
-    T = robot.defaults.demo_duration
-    print(f"\nLoop closure along the demo path, {samples} samples over {T:g} s")
-    t = np.linspace(0.0, T, samples)
-    res, par, ser = [], [], []
-    prev = q
-    for Xt in np.atleast_2d(demo.position(t)):
-        qt = robot.pose_configuration(Xt, q_guess=prev, check=False)
-        prev = qt
-        qf = robot.full_configuration(qt[robot.active_index], q_guess=qt)
-        res.append(np.abs(robot.loop_residual(qf)).max())
-        mg = robot.singularity_margins(qf)
-        par.append(mg.parallel)
-        ser.append(mg.serial if mg.serial is not None else np.nan)
-    print(f"  max closure residual (Pinocchio frames) = {max(res):.2e} m")
-    print(f"  min serial margin 1/cond([G; J_X])      = {np.nanmin(ser):.3f}")
-    print(f"  min parallel margin 1/cond(G_u)         = {min(par):.3f}")
+    if args.urdf:  # the older form: a URDF of the default kind's structure
+        robot = kind_class(DEFAULT_KIND).from_urdf(args.urdf)
+    else:
+        robot = _robot(args.robot, args.loops)
+    for line in robot.report(args.samples):  # line by line: each as soon as it is computed
+        print(line)
     return 0
 
 
@@ -224,7 +124,7 @@ def _recorded_robot(results, fallback: ParallelRobot | None = None) -> ParallelR
     first = list(results)[0]
     if first.robot_spec is not None:
         return first.robot()
-    return fallback if fallback is not None else Robot.paper()
+    return fallback if fallback is not None else load_robot(DEFAULT_KIND)
 
 
 def _export_replay(results, path: Path) -> None:
@@ -320,7 +220,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     _check_out_dir(args.out)
     if args.robot == "all":
-        kinds = [(k, Path(args.out) / _slug(k)) for k in KINDS if k != "3-RRR"]
+        # every kind with a demo comparison (the paper's kind has its presets: 'paper')
+        kinds = [
+            (k, Path(args.out) / _slug(k)) for k in KINDS if kind_class(k).default_preset == "demo"
+        ]
     else:
         kinds = [(args.robot, Path(args.out))]
     for kind, out in kinds:
@@ -454,8 +357,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     ``--robot all --out DIR`` writes every kind's files into ``DIR`` under
     their own names.
     """
-    from planar_pm.robots import kind_class, kind_file_name, write_kind_files
-    from planar_pm.robots.rrr3.params import RobotParams
+    from planar_pm.robots import kind_file_name, write_kind_files
 
     if args.robot == "all":
         if args.out is None or args.payload:
@@ -465,21 +367,16 @@ def cmd_urdf(args: argparse.Namespace) -> int:
             written = write_kind_files(kind, out / kind_file_name(kind))
             print(f"{kind}: wrote " + ", ".join(str(w) for w in written))
         return 0
-    kind = args.robot or "3-RRR"
+    kind = args.robot or DEFAULT_KIND
     cls = kind_class(kind)
-    # the kind's own defaults (a 3-RRR read back from its file differs by rounding)
-    params = RobotParams.paper() if kind == "3-RRR" else cls.params_type.default()  # type: ignore[attr-defined]
+    # the kind's own defaults (a robot read back from its file differs by rounding)
+    params = cls.params_type.default()
     if args.payload:
         if not hasattr(params, "with_payload"):
             raise ConfigError("--payload", "command line", f"{kind} has no platform")
         params = params.with_payload(args.payload)
     if args.out is None:
-        if kind == "3-RRR":
-            from planar_pm.robots.rrr3.urdf import generate_urdf_text
-
-            sys.stdout.write(generate_urdf_text(params))
-        else:
-            sys.stdout.write(cls.module.generate_urdf_text(params))  # type: ignore[attr-defined]
+        sys.stdout.write(cls.module.generate_urdf_text(params))
         return 0
     out = Path(args.out)
     if out.is_dir():

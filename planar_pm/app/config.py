@@ -49,7 +49,7 @@ from typing import Any
 from planar_pm.app.experiments import CONTROLLERS, PRESETS, Preset, demo_preset, preset, presets
 from planar_pm.control import controller_parameters
 from planar_pm.errors import ConfigError
-from planar_pm.robots import KINDS
+from planar_pm.robots import DEFAULT_KIND, KINDS, is_paper_kind
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import StepDisturbance
 from planar_pm.sim.trajectory import Circle
@@ -174,7 +174,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
             another robot, a vector whose length does not fit the robot, or a
             setting the robot does not have (a payload on the five-bar).
     """
-    robot = settings.get("robot", "3-RRR")
+    robot = settings.get("robot", DEFAULT_KIND)
     loops = settings.get("loops")
     from_files = robot not in KINDS
     if from_files and not Path(robot).is_file():
@@ -185,12 +185,15 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
         )
     if loops is not None and not from_files:
         raise ConfigError("loops", "settings", f"the kind {robot!r} declares its own loops")
-    name = settings.get("preset", "paper" if robot == "3-RRR" else "demo")
+    paper = not from_files and is_paper_kind(robot)  # the paper's presets are its robot's
+    name = settings.get("preset", "paper" if paper else "demo")
     if name == "demo":
         base = demo_preset(robot, loops)
-    elif robot != "3-RRR":
+    elif not paper:
         raise ConfigError(
-            "preset", "settings", f"preset {name!r} is the paper's 3-RRR; for {robot} use 'demo'"
+            "preset",
+            "settings",
+            f"preset {name!r} is the paper's {DEFAULT_KIND}; for {robot} use 'demo'",
         )
     elif name in PRESETS:
         base = preset(name)

@@ -32,8 +32,7 @@ import numpy as np
 
 from planar_pm.control import CONTROLLERS, Controller
 from planar_pm.errors import InvalidInputError, SimulationError
-from planar_pm.robots import KINDS, load_robot
-from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots import DEFAULT_KIND, KINDS, is_paper_kind, kind_class, load_robot
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import Plant, StepDisturbance
 from planar_pm.sim.simulation import SimResult, simulate
@@ -41,6 +40,11 @@ from planar_pm.sim.trajectory import Circle
 
 #: The paper's starting point of the platform, A0 [m].
 A0 = (0.528, 0.368)
+
+
+def _paper_params() -> Any:
+    """The paper's robot parameters (Table 1): the default kind's defaults."""
+    return kind_class(DEFAULT_KIND).params_type.default()
 
 
 @dataclass(frozen=True)
@@ -72,14 +76,14 @@ class Preset:
     duration: float = 20.0
     friction: Friction = field(default_factory=Friction.paper)
     disturbance: Callable[[float], np.ndarray] | None = None
-    plant_params: Any = field(default_factory=RobotParams.paper)
-    model_params: Any = field(default_factory=RobotParams.paper)
+    plant_params: Any = field(default_factory=lambda: _paper_params())
+    model_params: Any = field(default_factory=lambda: _paper_params())
     controller_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     dt: float = 1e-3
     sim_dt: float = 1e-3
     torque_limit: float | None = None
     start: tuple[float, ...] | None = None
-    robot: str = "3-RRR"
+    robot: str = DEFAULT_KIND
     loops: str | None = None
 
     @property
@@ -91,7 +95,7 @@ class Preset:
         """
         if self.start is not None:
             return np.array(self.start, dtype=float)
-        if self.robot == "3-RRR" and self.loops is None:
+        if is_paper_kind(self.robot) and self.loops is None:
             return np.array([A0[0], A0[1], self.trajectory.phi])
         return np.atleast_1d(np.asarray(self.trajectory.position(0.0), dtype=float))
 
@@ -118,7 +122,7 @@ def presets() -> dict[str, Preset]:
         "model_error",
         "model error: +2 kg payload, links +20 %, friction eq. 63; ASCTC mu = eta = 2000",
         Circle.paper(),
-        plant_params=RobotParams.paper().with_scaled_masses(1.2).with_payload(2.0, 0.02),
+        plant_params=_paper_params().with_scaled_masses(1.2).with_payload(2.0, 0.02),
         controller_kwargs={"asctc": {"mu": 2000.0, "eta": 2000.0}},
     )
     return {p.name: p for p in (paper, authors, model_error)}
@@ -163,7 +167,7 @@ def demo_preset(robot: str, loops: str | None = None) -> Preset:
     Raises:
         InvalidInputError: Not a shipped kind nor a URDF file.
     """
-    if robot == "3-RRR" and loops is None:
+    if is_paper_kind(robot) and loops is None:
         return preset("paper")
     r = load_robot(robot, loops)
     if robot not in KINDS:

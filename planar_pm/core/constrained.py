@@ -83,9 +83,9 @@ class ConstrainedDynamics:
     def active(self, q: np.ndarray, qd: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
         """``qdd`` (nv,) for a state and actuated efforts ``tau_a`` (n_a,).
 
-        For the 3-RRR :class:`planar_pm.Robot` the state and the result are in
-        the paper's order ``[q_a, q_p, X]`` (as before the generic core); for
-        any other robot in Pinocchio's order.
+        The state and the result in the robot's own order
+        (:meth:`planar_pm.ParallelRobot.from_pinocchio`: the 3-RRR's paper
+        order ``[q_a, q_p, X]``, every other robot's Pinocchio order).
 
         Args:
             q: Full configuration (nq,) [rad or m], in that order.
@@ -97,7 +97,4 @@ class ConstrainedDynamics:
         robot = self.robot
         tau = robot.actuated_vector(tau_a)
         qv, qdv = as_vector(q, robot.nq, "q"), as_vector(qd, robot.nv, "qd")
-        to_pin = getattr(robot, "to_pinocchio", None)
-        if to_pin is None:
-            return self(qv, qdv, tau)
-        return robot.from_pinocchio(self(to_pin(qv), to_pin(qdv), tau))  # type: ignore[attr-defined]
+        return robot.from_pinocchio(self(robot.to_pinocchio(qv), robot.to_pinocchio(qdv), tau))

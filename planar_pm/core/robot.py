@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -368,6 +369,117 @@ class ParallelRobot:
     def home_configuration(self) -> np.ndarray:
         """Start of Newton's methods (nq,) [rad or m], the declaration's or zero."""
         return self._q_home.copy()
+
+    # -- the robot's own coordinate order, start and modes (hooks, core.hooks) ----
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """A configuration (or velocity) in the robot's own order to Pinocchio's.
+
+        The same order (a copy) for every robot but a kind with an order of
+        its own (the 3-RRR's paper order ``[q_a, q_p, X]``).
+
+        Args:
+            q: A configuration (nq,) or velocity (nv,), the robot's order.
+        """
+        return np.array(q, dtype=float)
+
+    def from_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """A configuration (or velocity) in Pinocchio's order to the robot's own.
+
+        Args:
+            q: A configuration (nq,) or velocity (nv,), Pinocchio's order.
+        """
+        return np.array(q, dtype=float)
+
+    def start_configuration(self, X: object, modes: object = None) -> np.ndarray:
+        """The configuration (nq,), Pinocchio order, a run starts in at task pose ``X``.
+
+        :meth:`pose_configuration` in working mode ``modes``, checked against
+        the singularity thresholds (a kind may check its own way: the
+        3-RRR's workspace check and the paper's thresholds).
+
+        Args:
+            X: Task pose (task_dim,) [m, rad].
+            modes: Working mode, as the kind defines it (``None``: its default).
+
+        Raises:
+            UnreachablePoseError: ``X`` is out of reach.
+            SingularConfigurationError: Too near a singularity.
+        """
+        return self.pose_configuration(X, modes)
+
+    def _modes(self, modes: object) -> object:
+        """A working mode in the kind's own form, checked (``None`` stays ``None``)."""
+        return modes
+
+    def _configuration_at(self, q_a: np.ndarray, X: np.ndarray) -> np.ndarray | None:
+        """A kind's configuration of an assembled ``(q_a, X)`` in closed form, or None."""
+        return None
+
+    @property
+    def hot_path(self) -> str:
+        """Which path runs this robot's dynamics, in words (:mod:`planar_pm.core.compiled`)."""
+        if compiled.BACKEND == "compiled" and self._compiled_chain(self.create_data()) is None:
+            return "python (the compiled core does not take this robot)"
+        return compiled.describe()
+
+    def report(self, samples: int = 61) -> Iterator[str]:
+        """A summary of the robot for ``planar-pm info``, line by line, with checks that run.
+
+        Structure, loops and task; an inverse-forward kinematics round trip
+        from the start pose; the holding effort; and along the demo path the
+        largest closure residual and the least singularity margins. A kind
+        may add its own (the 3-RRR: the paper's parameters and numbers).
+
+        Args:
+            samples: Points along the demo path.
+        """
+        m = self.model
+        yield f"planar_pm: {self!r}"
+        yield f"  hot path: {self.hot_path}"
+        yield f"  kind {self.kind}; nq = {self.nq}; mobility {self.mobility}"
+        units = ", ".join(self.actuated_units)
+        yield f"  actuated joints: {', '.join(self.active_joints)} ({units})"
+        yield (
+            "  loops: "
+            + "; ".join(f"{lp.frame_a} = {lp.frame_b} ({lp.type})" for lp in self.declaration.loops)
+            + f"; {self.closure.rank} independent rows"
+        )
+        g = m.gravity.linear
+        yield f"  gravity: ({g[0]:g}, {g[1]:g}, {g[2]:g}) m/s^2"
+        if not self.has_task:
+            return
+        yield f"  task: {self.declaration.task_frame} ({', '.join(self.task_coordinates)})"
+        start = self.defaults.start
+        X = np.array(start if start is not None else self.home_pose)
+        q = self.pose_configuration(X)
+        q_a = q[self.active_index]
+        X2 = self.forward_kinematics(q_a, q_guess=q + 0.01)
+        yield "\nKinematics round trip (IK -> FK from a perturbed configuration)"
+        yield f"  start pose X    = {np.array2string(X, precision=6)}"
+        yield f"  IK  q_a         = {np.array2string(q_a, precision=6)}"
+        yield f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}"
+        st = self.state_at(q, np.zeros(self.n_active))
+        units = ", ".join(self.effort_units)
+        yield f"  holding effort  = {np.array2string(st.g, precision=6)} ({units})"
+        demo = self.defaults.demo
+        if demo is None:
+            return
+        T = self.defaults.demo_duration
+        yield f"\nLoop closure along the demo path, {samples} samples over {T:g} s"
+        res, par, ser = [], [], []
+        prev = q
+        for Xt in np.atleast_2d(demo.position(np.linspace(0.0, T, samples))):
+            qt = self.pose_configuration(Xt, q_guess=prev, check=False)
+            prev = qt
+            qf = self.full_configuration(qt[self.active_index], q_guess=qt)
+            res.append(np.abs(self.loop_residual(qf)).max())
+            mg = self.singularity_margins(qf)
+            par.append(mg.parallel)
+            ser.append(mg.serial if mg.serial is not None else np.nan)
+        yield f"  max closure residual (Pinocchio frames) = {max(res):.2e} m"
+        yield f"  min serial margin 1/cond([G; J_X])      = {np.nanmin(ser):.3f}"
+        yield f"  min parallel margin 1/cond(G_u)         = {min(par):.3f}"
 
     def create_data(self) -> RobotData:
         """New scratch for one user (a controller, a plant, a thread)."""

@@ -7,13 +7,16 @@ Shipped kinds, by the names :func:`planar_pm.load_robot` takes:
 * ``"3-RPR"``: prismatic actuators (:mod:`planar_pm.robots.rpr3`);
 * ``"five-bar"``: RR-RR, 2 DOF, in a vertical plane (:mod:`planar_pm.robots.five_bar`).
 
-Adding a kind is one new module (see the README's "Adding a kind"): a
-frozen parameter dataclass with ``default()``, ``generate_urdf_text(params)``,
+Adding a kind is one new module (the guide's "Adding a kind"): a frozen
+parameter dataclass with ``default()``, ``generate_urdf_text(params)``,
 ``loops_yaml_text(params)``, ``write_files(params, path)``,
 ``joint_configuration(params, X)`` and ``URDF_PATH``, and a
 ``planar_pm.robots._kind.KindRobot`` subclass naming them (``kind``,
-``params_type``, ``module``; the hooks ``_ik_closed_form``,
-``_fk_closed_form`` and ``defaults``); then one line in :data:`KIND_CLASSES`.
+``params_type``, ``module``; the recipe is the protocol
+``planar_pm.robots._kind.Kind``) with the core's hooks it needs
+(:mod:`planar_pm.core.hooks`: ``_ik_closed_form``, ``_pose_program``,
+``_fk_closed_form``, ``defaults``, ...); then one line in
+:data:`KIND_CLASSES`. The 3-RRR is one entry there like the others.
 """
 
 from __future__ import annotations
@@ -46,31 +49,27 @@ def _from_dict(params_type: type, params: Any) -> Any:
     return params_type(**params)
 
 
-def _rrr3(params: Any = None) -> ParallelRobot:
-    from planar_pm.robots.rrr3.params import RobotParams
-    from planar_pm.robots.rrr3.robot import Robot
-
-    if params is None:
-        return Robot.paper()
-    p = _from_dict(RobotParams, params)
-    if not isinstance(p, RobotParams):
-        raise InvalidParametersError("params", params, "expected RobotParams (or a dict of them)")
-    return Robot.from_params(p)
-
-
-#: The kinds built on ``planar_pm.robots._kind.KindRobot``, by name, as
-#: ``"module:Class"`` (imported on first use). A new kind is one line here.
+#: Every shipped kind's robot class, by name, as ``"module:Class"`` (imported
+#: on first use). Each follows the kinds' recipe (the protocol
+#: ``planar_pm.robots._kind.Kind``): the 3-RPR and the five-bar on
+#: ``KindRobot``, the paper's 3-RRR on its own constructors. A new kind is
+#: one line here.
 KIND_CLASSES: dict[str, str] = {
+    "3-RRR": "planar_pm.robots.rrr3.robot:Robot",
     "3-RPR": "planar_pm.robots.rpr3:RPR3Robot",
     "five-bar": "planar_pm.robots.five_bar:FiveBarRobot",
 }
 
+#: The kind that the command line and the configuration files default to
+#: (the paper's robot).
+DEFAULT_KIND = "3-RRR"
 
-def kind_class(name: str) -> type:
-    """The robot class of a shipped kind (:class:`planar_pm.Robot` for the 3-RRR).
+
+def kind_class(name: str) -> Any:
+    """The robot class of a shipped kind (it follows the protocol ``planar_pm.robots._kind.Kind``).
 
     Args:
-        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+        name: A key of :data:`KIND_CLASSES`.
 
     Returns:
         :class:`type`: The class, a subclass of :class:`planar_pm.ParallelRobot`.
@@ -78,13 +77,9 @@ def kind_class(name: str) -> type:
     Raises:
         InvalidInputError: An unknown kind.
     """
-    if name == "3-RRR":
-        from planar_pm.robots.rrr3.robot import Robot
-
-        return Robot
     if name not in KIND_CLASSES:
         raise InvalidInputError(
-            "robot", name, f"unknown robot kind. Available: 3-RRR, {', '.join(KIND_CLASSES)}"
+            "robot", name, f"unknown robot kind. Available: {', '.join(KIND_CLASSES)}"
         )
     import importlib
 
@@ -95,7 +90,16 @@ def kind_class(name: str) -> type:
 def _kind_constructor(name: str) -> Callable[..., ParallelRobot]:
     def make(params: Any = None) -> ParallelRobot:
         cls = kind_class(name)
-        return cls(_from_dict(cls.params_type, params))  # type: ignore[attr-defined]
+        if params is None:
+            return cls.default()
+        p = _from_dict(cls.params_type, params)
+        if not isinstance(p, cls.params_type):
+            raise InvalidParametersError(
+                "params",
+                params,
+                f"expected {cls.params_type.__name__} (or a dict of its fields) for a {name} robot",
+            )
+        return cls.from_params(p)
 
     make.__name__ = f"load_{name}"
     return make
@@ -103,8 +107,7 @@ def _kind_constructor(name: str) -> Callable[..., ParallelRobot]:
 
 #: Constructors of the shipped kinds by name, ``KINDS[name](params=None)``.
 KINDS: dict[str, Callable[..., ParallelRobot]] = {
-    "3-RRR": _rrr3,
-    **{name: _kind_constructor(name) for name in KIND_CLASSES},
+    name: _kind_constructor(name) for name in KIND_CLASSES
 }
 
 
@@ -112,18 +115,16 @@ def kind_file_name(name: str) -> str:
     """The file name of a kind's checked-in URDF in ``urdf/`` (its loop file: ``.yaml``).
 
     Args:
-        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+        name: A key of :data:`KIND_CLASSES`.
     """
-    if name == "3-RRR":
-        return "planar_3rrr.urdf"
-    return str(kind_class(name).module.URDF_PATH.name)  # type: ignore[attr-defined]
+    return str(kind_class(name).module.URDF_PATH.name)
 
 
 def write_kind_files(name: str, urdf_path: str | Path, params: Any = None) -> list[Path]:
     """Write a kind's URDF and loop file (and meshes, if it has some) at ``urdf_path``.
 
     Args:
-        name: The kind: ``"3-RRR"`` or a key of :data:`KIND_CLASSES`.
+        name: A key of :data:`KIND_CLASSES`.
         urdf_path: The URDF file to write; the loop file is the same path
             with the suffix ``.yaml``, meshes go beside them.
         params: The kind's parameters (its dataclass); default: the kind's
@@ -132,16 +133,31 @@ def write_kind_files(name: str, urdf_path: str | Path, params: Any = None) -> li
     Returns:
         The files written.
     """
-    path = Path(urdf_path)
-    if name == "3-RRR":
-        from planar_pm.robots.rrr3.params import RobotParams
-        from planar_pm.robots.rrr3.urdf import PLATFORM_MESH, write_urdf
-
-        write_urdf(RobotParams.paper() if params is None else params, path)
-        return [path, path.with_suffix(".yaml"), path.parent / PLATFORM_MESH]
     cls = kind_class(name)
-    p = cls.params_type.default() if params is None else params  # type: ignore[attr-defined]
-    return list(cls.module.write_files(p, path))  # type: ignore[attr-defined]
+    p = cls.params_type.default() if params is None else params
+    return list(cls.module.write_files(p, Path(urdf_path)))
+
+
+def is_paper_kind(name: object) -> bool:
+    """Whether records of kind ``name`` follow the paper's presentation (its circle, ``A0``).
+
+    Records without a kind (``None``) are the paper's, as the first ones were.
+
+    Args:
+        name: A kind's name, or ``None``.
+    """
+    key = DEFAULT_KIND if name is None else str(name)
+    return key in KIND_CLASSES and kind_class(key).default_preset == "paper"
+
+
+def start_label(name: object) -> str:
+    """How figures name the start of a run of kind ``name`` (``A0`` for the paper's).
+
+    Args:
+        name: A kind's name, or ``None`` (a record without one: the paper's).
+    """
+    key = DEFAULT_KIND if name is None else str(name)
+    return str(kind_class(key).start_label) if key in KIND_CLASSES else "start"
 
 
 def load_robot(
@@ -195,14 +211,10 @@ def load_robot(
                 f"no loop file given for {path} and none beside it (pass loops=PATH.yaml)",
             )
         decl = LoopDeclaration.from_yaml(loop_path)
-    if decl.kind == "3-RRR":
-        import dataclasses
-
-        from planar_pm.robots.rrr3.robot import Robot
-        from planar_pm.robots.rrr3.urdf import LOOPS
-
-        if dataclasses.replace(decl, source=LOOPS.source) == LOOPS:
-            return Robot.from_urdf(path)  # the 3-RRR's own declaration: its fast paths
+    if decl.kind in KIND_CLASSES:  # a kind's own files may load as that kind
+        own = kind_class(decl.kind).from_own_files(path, decl)
+        if own is not None:
+            return own
     return ParallelRobot.from_urdf(path, decl)
 
 
@@ -241,11 +253,14 @@ def robot_from_spec(spec: dict[str, Any]) -> ParallelRobot:
 
 
 __all__ = [
+    "DEFAULT_KIND",
     "KINDS",
     "KIND_CLASSES",
     "kind_class",
+    "is_paper_kind",
     "kind_file_name",
     "load_robot",
     "robot_from_spec",
+    "start_label",
     "write_kind_files",
 ]

@@ -10,13 +10,15 @@ closed forms (joint values by name) onto full configurations.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
-from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.loops import Loop, LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
@@ -37,6 +39,112 @@ def replace_params(params: Any, **changes: Any) -> Any:
         ) from None
 
 
+@runtime_checkable
+class KindModule(Protocol):
+    """What a kind's module gives (the 3-RRR's is :mod:`planar_pm.robots.rrr3.urdf`).
+
+    Attributes:
+        URDF_PATH: The kind's checked-in URDF (``urdf/<name>.urdf``).
+    """
+
+    URDF_PATH: Path
+
+    def generate_urdf_text(self, params: Any) -> str:
+        """The URDF text of ``params``."""
+
+    def loops_yaml_text(self, params: Any) -> str:
+        """The loop file of ``params``."""
+
+    def write_files(self, params: Any, urdf_path: str | Path) -> tuple[Path, ...]:
+        """Write the URDF, its loop file (and any meshes); the paths written."""
+
+
+@runtime_checkable
+class Kind(Protocol):
+    """A shipped kind as :mod:`planar_pm.robots` sees it: a robot class with these.
+
+    :class:`KindRobot` gives every one of them from ``kind``,
+    ``params_type`` and ``module``; the paper's :class:`planar_pm.Robot`
+    implements them over its own constructors. Nothing outside
+    :mod:`planar_pm.robots` asks which kind a robot is: it reads these
+    attributes (and the core's hooks, :class:`planar_pm.core.hooks.Hooks`).
+
+    Attributes:
+        kind: The name :func:`planar_pm.load_robot` takes.
+        params_type: The frozen parameter dataclass, with ``default()``.
+        module: The kind's files (:class:`KindModule`).
+        default_preset: The experiment preset the CLI and the configuration
+            files start from: ``"paper"`` for the kind whose comparison is
+            the paper's (Figures 5-8 on its circle), ``"demo"`` for the
+            others (their demo path, :attr:`planar_pm.KindDefaults.demo`).
+        start_label: How figures name the start of a run (``"A0"`` for the
+            paper's).
+    """
+
+    kind: str
+    params_type: Any
+    module: Any
+    default_preset: str
+    start_label: str
+
+    @classmethod
+    def default(cls) -> ParallelRobot:
+        """The kind's robot with its default parameters."""
+
+    @classmethod
+    def from_params(cls, params: Any) -> ParallelRobot:
+        """The kind's robot with ``params`` (an instance of :attr:`params_type`)."""
+
+    @classmethod
+    def from_own_files(cls, path: Path, declaration: LoopDeclaration) -> ParallelRobot | None:
+        """The kind's robot for a URDF whose loop file is the kind's own, or ``None``."""
+
+
+def declaration(
+    params: Any,
+    *,
+    loops: tuple[tuple[str, str], ...],
+    loop_type: str,
+    actuated: tuple[str, ...],
+    task_frame: str,
+    task_coordinates: tuple[str, ...],
+    kind: str,
+    joint_configuration: Callable[[Any, Any], dict[str, float]],
+    **extra: Any,
+) -> LoopDeclaration:
+    """A kind's loop declaration, with the home pose and every joint there.
+
+    ``home_configuration`` holds every joint at ``params.home`` in the
+    kind's default working mode: the start of the generic Newton methods
+    when the files are loaded by path (without it they start from zero, and
+    reach negative leg lengths or another working mode).
+
+    Args:
+        params: The kind's parameters (with ``home``).
+        loops: The cut frames, ``(frame_a, frame_b)`` per loop.
+        loop_type: ``"3d"`` or ``"6d"``.
+        actuated: The actuated joints.
+        task_frame: The task frame.
+        task_coordinates: Its coordinates (``x``, ``y``, ``phi``).
+        kind: The kind's name.
+        joint_configuration: ``(params, X) -> {joint: value}``, the kind's
+            closed form.
+        **extra: More :class:`planar_pm.LoopDeclaration` fields (gravity).
+    """
+    return LoopDeclaration(
+        loops=tuple(Loop(a, b, loop_type) for a, b in loops),
+        actuated=actuated,
+        task_frame=task_frame,
+        task_coordinates=task_coordinates,
+        home=tuple(params.home),
+        home_configuration={
+            k: float(v) for k, v in joint_configuration(params, params.home).items()
+        },
+        kind=kind,
+        **extra,
+    )
+
+
 class KindRobot(ParallelRobot):
     """A shipped kind's robot, from its parameters (a frozen dataclass).
 
@@ -53,6 +161,34 @@ class KindRobot(ParallelRobot):
     module: ClassVar[ModuleType]
     params: Any
     robot_name: ClassVar[str] = "robot"
+    #: The preset of the CLI and the configuration files (:class:`Kind`).
+    default_preset: ClassVar[str] = "demo"
+    #: How figures name the start of a run.
+    start_label: ClassVar[str] = "start"
+
+    @classmethod
+    def default(cls) -> KindRobot:
+        """The kind's robot with its default parameters."""
+        return cls()
+
+    @classmethod
+    def from_params(cls, params: Any) -> KindRobot:
+        """The kind's robot with ``params`` (checked to be :attr:`params_type`).
+
+        Args:
+            params: The kind's parameters.
+        """
+        return cls(params)
+
+    @classmethod
+    def from_own_files(cls, path: Path, declaration: LoopDeclaration) -> KindRobot | None:
+        """``None``: a kind's files load as the generic robot (the same model and loops).
+
+        Args:
+            path: The URDF.
+            declaration: Its loop declaration.
+        """
+        return None
 
     def __init__(self, params: Any = None) -> None:
         p = self.params_type.default() if params is None else params

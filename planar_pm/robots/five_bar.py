@@ -50,13 +50,13 @@ import yourdfpy
 
 from planar_pm._checks import input_rows, param_array, param_number
 from planar_pm.core.defaults import KindDefaults
-from planar_pm.core.loops import Loop, LoopDeclaration
+from planar_pm.core.loops import LoopDeclaration
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,
     UnreachablePoseError,
 )
-from planar_pm.robots._kind import KindRobot, replace_params
+from planar_pm.robots._kind import KindRobot, declaration, replace_params
 from planar_pm.robots._urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
@@ -569,21 +569,16 @@ def loop_declaration(params: FiveBarParams) -> LoopDeclaration:
     Args:
         params: The linkage.
     """
-    return LoopDeclaration(
-        loops=tuple(Loop(a, b, LOOP_TYPE) for a, b in LOOPS),
+    return declaration(
+        params,
+        loops=LOOPS,
+        loop_type=LOOP_TYPE,
         actuated=ACTIVE_JOINTS,
         task_frame=TASK_FRAME,
         task_coordinates=TASK_COORDINATES,
-        gravity=tuple(params.gravity),  # type: ignore[arg-type]
-        home=tuple(params.home),
-        # Every joint at the home pose, in the kind's working mode: the start
-        # of the generic Newton methods when the files are loaded by path
-        # (without it they start from zero, and reach negative leg lengths
-        # or another working mode).
-        home_configuration={
-            k: float(v) for k, v in joint_configuration(params, params.home).items()
-        },
         kind=KIND,
+        joint_configuration=joint_configuration,
+        gravity=tuple(params.gravity),
     )
 
 

@@ -47,13 +47,13 @@ import yourdfpy
 
 from planar_pm._checks import input_rows, param_array, param_number
 from planar_pm.core.defaults import KindDefaults
-from planar_pm.core.loops import Loop, LoopDeclaration
+from planar_pm.core.loops import LoopDeclaration
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,
     UnreachablePoseError,
 )
-from planar_pm.robots._kind import KindRobot, replace_params
+from planar_pm.robots._kind import KindRobot, declaration, replace_params
 from planar_pm.robots._urdf import (
     _BASE_RADIUS,
     _JOINT_RADIUS,
@@ -582,20 +582,15 @@ def loop_declaration(params: RPR3Params) -> LoopDeclaration:
     Args:
         params: The robot.
     """
-    return LoopDeclaration(
-        loops=tuple(Loop(a, b, LOOP_TYPE) for a, b in LOOPS),
+    return declaration(
+        params,
+        loops=LOOPS,
+        loop_type=LOOP_TYPE,
         actuated=ACTIVE_JOINTS,
         task_frame=TASK_FRAME,
         task_coordinates=TASK_COORDINATES,
-        home=tuple(params.home),
-        # Every joint at the home pose, in the kind's working mode: the start
-        # of the generic Newton methods when the files are loaded by path
-        # (without it they start from zero, and reach negative leg lengths
-        # or another working mode).
-        home_configuration={
-            k: float(v) for k, v in joint_configuration(params, params.home).items()
-        },
         kind=KIND,
+        joint_configuration=joint_configuration,
     )
 
 
@@ -695,7 +690,7 @@ class RPR3Robot(KindRobot):
         p = self.params
         return np.array([[p.l3 * math.cos(a), p.l3 * math.sin(a)] for a in p.psi])
 
-    def _configuration_at(self, q_a: np.ndarray, X: tuple[float, float, float]) -> np.ndarray:
+    def _configuration_at(self, q_a: np.ndarray, X: Any) -> np.ndarray:
         """The full configuration of an assembled pose: leg directions from ``C_i - A_i``."""
         q = np.zeros(self.nq)
         q[self.active_index] = q_a

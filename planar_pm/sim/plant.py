@@ -267,9 +267,7 @@ class Plant:
         else:
             if X0 is None:
                 raise InvalidInputError("X0", X0, "give a start pose X0 or a configuration q0")
-            q = robot.pose_configuration(X0, modes) if robot.kind != "3-RRR" else None
-            if q is None:  # the 3-RRR: its own workspace check and thresholds
-                q = robot.to_pinocchio(robot.check_pose(X0, modes))  # type: ignore[attr-defined]
+            q = robot.start_configuration(X0, modes)  # checked the kind's way
             Xd = (
                 np.zeros(robot.task_dim)
                 if Xdot0 is None
@@ -293,14 +291,12 @@ class Plant:
 
         Other robots: Pinocchio's order (a copy of ``q``).
         """
-        f = getattr(self.robot, "from_pinocchio", None)
-        return f(self.q) if f is not None else self.q.copy()
+        return self.robot.from_pinocchio(self.q)
 
     @property
     def velocity(self) -> np.ndarray:
         """Open-chain velocity, ordered as :attr:`configuration`."""
-        f = getattr(self.robot, "from_pinocchio", None)
-        return f(self.v) if f is not None else self.v.copy()
+        return self.robot.from_pinocchio(self.v)
 
     def measure(self) -> tuple[np.ndarray, np.ndarray]:
         """What the controller sees: ``(q_a, qd_a)``."""

@@ -514,11 +514,7 @@ class JointReference:
             )
         self.robot = robot
         self.trajectory = as_trajectory(trajectory)
-        if modes is not None and robot.kind == "3-RRR":
-            from planar_pm._checks import as_modes
-
-            modes = as_modes(modes)
-        self.modes = modes
+        self.modes = robot._modes(modes)  # the kind's own form, checked
 
     def __call__(self, t: float) -> ReferenceSample:
         """The reference at time ``t`` [s]."""

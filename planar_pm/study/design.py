@@ -213,9 +213,9 @@ class Study:
             if missing:
                 raise ConfigError(f"design.random.{key}", source, f"missing {missing}")
         if INERTIA_KEY in random or INERTIA_KEY in grid:
-            from planar_pm.robots import KINDS
+            from planar_pm.robots import DEFAULT_KIND, KINDS
 
-            robot = base.get("robot", "3-RRR")
+            robot = base.get("robot", DEFAULT_KIND)
             if robot not in KINDS:  # a URDF and loop file carry no parameters to perturb
                 raise ConfigError(
                     INERTIA_KEY,

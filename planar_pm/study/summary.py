@@ -44,10 +44,10 @@ def metric_unit(metric: str, base: dict[str, Any] | None = None) -> str:
     if not name.startswith(("joint", "sync", "tau_")):
         return ""
     try:
-        from planar_pm.robots import load_robot
+        from planar_pm.robots import DEFAULT_KIND, load_robot
 
         spec = dict(base or {})
-        robot = load_robot(spec.get("robot", "3-RRR"), loops=spec.get("loops"))
+        robot = load_robot(spec.get("robot", DEFAULT_KIND), loops=spec.get("loops"))
         units = set(robot.effort_units if name.startswith("tau_") else robot.actuated_units)
     except PlanarPMError:
         units = set()

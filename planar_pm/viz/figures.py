@@ -75,8 +75,10 @@ def _first(results: Mapping[str, SimResult]) -> SimResult:
 
 
 def _is_paper_robot(result: SimResult) -> bool:
-    """Whether a record is of the paper's 3-RRR (records without a kind are)."""
-    return str(result.meta.get("robot_kind", "3-RRR")) == "3-RRR"
+    """Whether a record follows the paper's presentation (records without a kind do)."""
+    from planar_pm.robots import is_paper_kind
+
+    return is_paper_kind(result.meta.get("robot_kind"))
 
 
 def actuated_units(result: SimResult) -> tuple[str, ...]:
@@ -122,8 +124,9 @@ def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
         1, 2, figsize=(10.0, 5.4), gridspec_kw={"width_ratios": [1.6, 1.0]}
     )
     first = _first(results)
-    paper = _is_paper_robot(first)
-    start = "A0" if paper else "start"
+    from planar_pm.robots import start_label
+
+    start = start_label(first.meta.get("robot_kind"))
     a0, ref0 = first.X[0, :2], first.X_ref[0, :2]
     for a in (ax, zoom):
         a.plot(first.X_ref[:, 0], first.X_ref[:, 1], "k--", lw=1.0, label="reference")
@@ -137,7 +140,8 @@ def figure5(results: Mapping[str, SimResult], title: str = "") -> Figure:
     ax.set_ylabel("y [m]")
     ax.legend(loc="lower left")
     ax.set_title(
-        "path of the platform centre P" if paper else "path of the task point", fontsize=10
+        "path of the platform centre P" if _is_paper_robot(first) else "path of the task point",
+        fontsize=10,
     )
     if not np.isfinite(ref0).all():  # open loop: zoom on the start alone
         ref0 = a0

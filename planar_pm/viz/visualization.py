@@ -43,7 +43,6 @@ from planar_pm.errors import (
     SingularConfigurationError,
     UnreachablePoseError,
 )
-from planar_pm.robots.rrr3.robot import Robot
 from planar_pm.sim.simulation import SimResult
 
 #: Ghost colours per controller name, as in the figures (CTC green, SCTC blue, ASCTC red).
@@ -51,7 +50,7 @@ GHOST_COLORS = {"ctc": 0x2CA02C, "sctc": 0x1F77B4, "asctc": 0xD62728}
 _FALLBACK = (0x9467BD, 0x8C564B, 0xE377C2, 0x7F7F7F)
 #: Height of the drawn lines above the plane [m], so they show over the plates.
 LINE_Z = 0.012
-#: Scene node of the 3-RRR's visual geometry (for other robots, their ``name``).
+#: Scene node of the paper's 3-RRR's visual geometry (every robot's is its ``name``).
 ROOT = "planar_3rrr"
 #: Camera offset from the view centre in meshcat's y-up frame ``(x, up, -y)``
 #: [m], for a robot of size :data:`CAMERA_SIZE`; scaled with the robot's size.
@@ -149,7 +148,7 @@ class Visualizer:
             with contextlib.redirect_stdout(io.StringIO()) if quiet else contextlib.nullcontext():
                 viewer = meshcat.Visualizer(zmq_url=zmq_url)
         self.meshcat = viewer
-        self.root = ROOT if isinstance(robot, Robot) else str(robot.name).replace("/", "_")
+        self.root = str(robot.name).replace("/", "_")
         self.viz = MeshcatVisualizer(robot.model, robot.visual_model, robot.visual_model)
         self.viz.initViewer(viewer=self.meshcat)
         self.viz.loadViewerModel(rootNodeName=self.root)
@@ -410,10 +409,10 @@ class Visualizer:
         q_a, X = res.q_a[k], res.X[k]
         if not np.isfinite(q_a).all():
             return None
-        if isinstance(r, Robot):
-            if not np.isfinite(X).all():
-                return None
-            return r.to_pinocchio(np.r_[q_a, r.passive_angles(q_a, X), X])
+        if r.has_task and np.isfinite(X).all():  # a kind's closed form of the recorded pair
+            q = r._configuration_at(q_a, X)
+            if q is not None:
+                return q
         if prev is None:
             guess = self._q
             if r.has_task and np.isfinite(X).all():

@@ -152,6 +152,11 @@ class RobotParams:
                     )
 
     @classmethod
+    def default(cls) -> RobotParams:
+        """The kinds' default parameters: :meth:`paper`."""
+        return cls.paper()
+
+    @classmethod
     def paper(cls) -> RobotParams:
         """Table 1 of the paper plus the geometry of ``shared/paper-notes.md``.
 

@@ -25,9 +25,11 @@ Pinocchio's order, and take a full configuration only as ``q_guess=``/``q``.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from types import ModuleType
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +38,7 @@ from planar_pm._checks import as_modes, as_vector, count, finite_result, toleran
 from planar_pm._io import read_text
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
+from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.core.state import RobotData
 from planar_pm.errors import (
@@ -48,6 +51,7 @@ from planar_pm.errors import (
     UrdfError,
 )
 from planar_pm.robots.rrr3 import kinematics
+from planar_pm.robots.rrr3 import urdf as _urdf_module
 from planar_pm.robots.rrr3.analytic import AnalyticModel, KinematicJacobians
 from planar_pm.robots.rrr3.params import RobotParams
 from planar_pm.robots.rrr3.urdf import (
@@ -60,6 +64,12 @@ from planar_pm.robots.rrr3.urdf import (
     generate_urdf_text,
     read_params,
 )
+
+#: The generic methods the 3-RRR gives in the paper's form (its order ``[q_a,
+#: q_p, X]``, its workspace test, its Newton on the platform pose), beside the
+#: core's hooks (:mod:`planar_pm.core.hooks`): the paper's API, kept as the
+#: paper writes it. Every other generic method is the core's own.
+PAPER_FORM = ("forward_kinematics", "inverse_kinematics", "in_workspace", "active_dynamics")
 
 #: Default threshold on ``|sin q_p|`` below which a leg is serial-singular.
 SERIAL_THRESHOLD = 0.05
@@ -122,6 +132,13 @@ class Robot(ParallelRobot):
     """
 
     kind = "3-RRR"
+    #: The kind's parameters and files (:class:`planar_pm.robots._kind.Kind`).
+    params_type: ClassVar[Any] = RobotParams
+    module: ClassVar[ModuleType] = _urdf_module
+    #: Its comparison is the paper's (Figures 5-8 on the circle of eq. 62).
+    default_preset: ClassVar[str] = "paper"
+    #: The paper's name of the start pose.
+    start_label: ClassVar[str] = "A0"
 
     def __init__(
         self,
@@ -235,6 +252,26 @@ class Robot(ParallelRobot):
         return cls(model, params, urdf_path=path)
 
     @classmethod
+    def default(cls) -> Robot:
+        """The kind's default robot: :meth:`paper`."""
+        return cls.paper()
+
+    @classmethod
+    def from_own_files(cls, path: Path, declaration: LoopDeclaration) -> Robot | None:
+        """A URDF whose loop file is the 3-RRR's own: :meth:`from_urdf` (the paper's fast paths).
+
+        Any other declaration (a changed 3-RRR's too) loads as the generic
+        robot: ``None``.
+
+        Args:
+            path: The URDF.
+            declaration: Its loop declaration.
+        """
+        if dataclasses.replace(declaration, source=LOOPS.source) == LOOPS:
+            return cls.from_urdf(path)
+        return None
+
+    @classmethod
     def from_params(cls, params: RobotParams) -> Robot:
         """Build the robot of ``params`` without a file (URDF generated in memory).
 
@@ -306,6 +343,84 @@ class Robot(ParallelRobot):
             q_pin: A configuration (or velocity) (9,) in Pinocchio's order.
         """
         return np.asarray(q_pin)[self.pinocchio_index]
+
+    def start_configuration(self, X: object, modes: object = None) -> np.ndarray:
+        """The configuration a run starts in at ``X``: :meth:`check_pose` (the paper's thresholds).
+
+        Args:
+            X: Platform pose (3,) [m, m, rad].
+            modes: Elbow branch per leg, three of ``+1`` (the paper's working
+                mode, eq. 5, the default) or ``-1``.
+
+        Raises:
+            UnreachablePoseError: A leg cannot reach.
+            SingularConfigurationError: Too near a singularity.
+        """
+        return self.to_pinocchio(self.check_pose(X, modes))
+
+    def _modes(self, modes: object) -> object:
+        return None if modes is None else as_modes(modes)
+
+    def _configuration_at(self, q_a: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``[q_a, q_p, X]`` with the elbows of eq. 2 (:meth:`passive_angles`), Pinocchio order."""
+        return self.to_pinocchio(np.r_[q_a, self.passive_angles(q_a, X), X])
+
+    def report(self, samples: int = 61) -> Iterator[str]:
+        """The paper's robot for ``planar-pm info``: its parameters and its numbers.
+
+        Table 1's parameters; the round trip IK (eq. 5) -> FK (Newton on eq.
+        1) at ``A0``; the forward kinematics of the authors' initial angles;
+        along the paper's circle (eq. 62) the closure residual and the least
+        singularity measures.
+
+        Args:
+            samples: Points along the circle (6 s).
+        """
+        import time
+
+        from planar_pm.sim.trajectory import Circle
+
+        yield f"planar_pm: {self!r}  (URDF: {self.urdf_path})"
+        yield f"  hot path: {self.hot_path}"
+        yield "\nParameters"
+        rows = self.params.table()
+        w = [max(len(r[k]) for r in rows) for k in range(4)]
+        for r in rows:
+            yield f"  {r[0]:<{w[0]}}  {r[2]:>{w[2]}} {r[3]:<{w[3]}}  {r[1]}"
+        yield "\nKinematics round trip (IK eq. 5 -> FK Newton on eq. 1)"
+        X = np.array([0.528, 0.368, np.pi / 2])
+        q_a = self.inverse_kinematics(X)
+        X2 = self.forward_kinematics(q_a, guess=X + 0.01)
+        q = self.configuration(q_a, guess=X)
+        yield f"  A0 pose X       = {np.array2string(X, precision=6)}  [m, m, rad]"
+        yield f"  IK  q_a         = {np.array2string(q_a, precision=6)}  [rad]"
+        yield f"  FK  X           = {np.array2string(X2, precision=6)}"
+        yield f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}"
+        yield f"  passive q_p     = {np.array2string(q[3:6], precision=6)}  [rad]"
+        authors = self.forward_kinematics([2.1636, 4.02, 0.5])
+        yield (
+            f"  FK of the authors' initial angles (2.1636, 4.02, 0.5) = "
+            f"{np.array2string(authors, precision=4)}  (paper: A0 = (0.528, 0.368))"
+        )
+        yield (f"\nLoop closure along the paper's circle (eq. 62), {samples} samples over 6 s")
+        t = np.linspace(0.0, 6.0, samples)
+        start = time.perf_counter()
+        res, serial, parallel = [], [], []
+        guess = None
+        for Xt in Circle.paper().position(t):
+            q = self.configuration(
+                self.inverse_kinematics(Xt), guess=Xt if guess is None else guess
+            )
+            guess = q[6:9]
+            res.append(np.abs(self.loop_closure_residual(q)).max())
+            m = self.singularity_measures(q)
+            serial.append(m.serial.min())
+            parallel.append(m.parallel)
+        elapsed = time.perf_counter() - start
+        yield f"  max |tip_i - C_i| (Pinocchio frames)  = {max(res):.2e} m"
+        yield f"  min |sin q_p| (serial margin)         = {min(serial):.3f}"
+        yield f"  min 1/cond(J_z1) (parallel margin)    = {min(parallel):.3f}"
+        yield (f"  {1e6 * elapsed / len(t):.0f} us per sample (IK + FK + residual + measures)")
 
     # -- closed-form fast paths of the generic core ----------------------------
 

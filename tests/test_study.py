@@ -468,8 +468,11 @@ def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(t
     runs it again and replaces the row."""
     from distributed import Client
 
+    # runs long enough (2 s each) that some are still running when the first is
+    # done, also on a loaded machine (with 0.6 s runs the study could finish
+    # before a busy worker was found)
     longer = st.Study.from_dict(
-        {**_dict(tiny), "base": {**tiny.base, "duration": 0.6}, "design": _design(tiny)}
+        {**_dict(tiny), "base": {**tiny.base, "duration": 2.0}, "design": _design(tiny)}
     )
     out = tmp_path / "o"
     with (
@@ -483,7 +486,7 @@ def test_a_task_that_keeps_losing_its_worker_is_a_row_and_runs_again_on_resume(t
         )
         thread.start()
         deadline = time.monotonic() + 60
-        while len(st.done_hashes(out)) < 2 and time.monotonic() < deadline:
+        while len(st.done_hashes(out)) < 1 and time.monotonic() < deadline:
             time.sleep(0.02)
         _kill_a_busy_worker(client, workers)
         thread.join(timeout=120)

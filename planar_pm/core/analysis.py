@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any, Iterator
 import numpy as np
 import pinocchio as pin
 
+from planar_pm.core import solvers
 from planar_pm.core.numerics import TWO_PI, wrap_angle
 from planar_pm.core.planar import PlanarChain
 
@@ -310,7 +311,7 @@ def polish_assembly(
 ) -> tuple[np.ndarray, float]:
     """Newton on the kept closure rows over the dependent coordinates, ``q_a`` fixed.
 
-    Damped (Levenberg-Marquardt) steps by the private ``_damped_newton``, so
+    Damped (Levenberg-Marquardt) steps (:func:`planar_pm.core.solvers.levenberg_marquardt`), so
     that a double root at a parallel singularity still converges.
 
     Args:
@@ -327,15 +328,17 @@ def polish_assembly(
     """
     model, d, closure = robot.model, data.pin, robot.closure
 
-    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
         pin.framesForwardKinematics(model, d, qq)
         full = closure.residual_from_data(d)
         res = float(np.abs(full).max()) if full.size else 0.0
-        return res, closure.selected_residual(d), closure.jacobian(d, qq)
+        return res, closure.selected_residual(d)
 
     q = q.copy()
     q[robot.active_index] = qa
-    return _damped_newton(evaluate, q, robot.dependent_index, max_iter)
+    return _damped_newton(
+        evaluate, lambda x: closure.jacobian(d, x), q, robot.dependent_index, max_iter
+    )
 
 
 def polish_working(
@@ -343,7 +346,7 @@ def polish_working(
 ) -> tuple[np.ndarray, float]:
     """Newton on ``[closure; task(q) - X]`` over all coordinates.
 
-    Damped (Levenberg-Marquardt) steps by the private ``_damped_newton``, so
+    Damped (Levenberg-Marquardt) steps (:func:`planar_pm.core.solvers.levenberg_marquardt`), so
     that a double root at a serial singularity still converges; ``phi``
     errors are wrapped to ``[-pi, pi)``.
 
@@ -361,58 +364,39 @@ def polish_working(
     model, d, closure = robot.model, data.pin, robot.closure
     phi = [k for k, cn in enumerate(robot.task_coordinates) if cn == "phi"]
 
-    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
         pin.framesForwardKinematics(model, d, qq)
         e = robot._task_from_data(d) - X
         for k in phi:
             e[k] = wrap_angle(e[k])
         full = closure.residual_from_data(d)
         res = float(max(np.abs(full).max() if full.size else 0.0, np.abs(e).max()))
-        G = closure.jacobian(d, qq)
-        J = np.vstack((G, robot._task_jacobian_from_data(d)))
-        return res, np.concatenate((closure.selected_residual(d), e)), J
+        return res, np.concatenate((closure.selected_residual(d), e))
 
-    return _damped_newton(evaluate, q.copy(), np.arange(robot.nv), max_iter)
+    def jacobian(qq: np.ndarray) -> np.ndarray:
+        G = closure.jacobian(d, qq)
+        return np.vstack((G, robot._task_jacobian_from_data(d)))
+
+    return _damped_newton(evaluate, jacobian, q, np.arange(robot.nv), max_iter)
 
 
 def _damped_newton(
-    evaluate: Any, q: np.ndarray, cols: np.ndarray, max_iter: int
+    evaluate: solvers.Evaluate,
+    jacobian: solvers.Jacobian,
+    q: np.ndarray,
+    cols: np.ndarray,
+    max_iter: int,
 ) -> tuple[np.ndarray, float]:
-    """Levenberg-Marquardt on ``r(q) = 0`` over ``q[cols]``: Newton where ``J`` is regular.
+    """:func:`planar_pm.core.solvers.levenberg_marquardt` to the rounding floor.
 
-    ``evaluate(q)`` gives (max-norm of every row, the rows solved, their
-    Jacobian). The damping starts negligible (quadratic convergence at a
-    simple root) and grows tenfold when a step does not reduce ``|r|``, so at
-    a double root (two modes merging, ``J`` singular) it still converges,
-    linearly, to the rounding floor.
+    To 1e-15 (so that a double root, two modes merging, still converges,
+    linearly), 16 damped tries per step, a step accepted only where ``|r|``
+    falls.
     """
-    res, r, J = evaluate(q)
-    mu = 1e-12
-    eye = np.eye(len(cols))
-    for _ in range(max_iter):
-        if res <= 1e-15 or not np.isfinite(res):
-            break
-        A = J[:, cols]
-        H, g = A.T @ A, A.T @ r
-        scale = max(float(np.max(np.diag(H))), 1e-300) if H.size else 1.0
-        norm = float(r @ r)
-        for _ in range(16):
-            try:
-                step = np.linalg.solve(H + (mu * scale) * eye, g)
-            except np.linalg.LinAlgError:
-                mu *= 10.0
-                continue
-            qn = q.copy()
-            qn[cols] -= step
-            res_n, r_n, J_n = evaluate(qn)
-            if float(r_n @ r_n) < norm:
-                q, res, r, J = qn, res_n, r_n, J_n
-                mu = max(mu / 10.0, 1e-15)
-                break
-            mu *= 10.0
-        else:
-            break
-    return q, res
+    sol = solvers.levenberg_marquardt(
+        evaluate, jacobian, q, cols, 1e-15, max_iter, trials=16, accept_at_tol=False
+    )
+    return sol.x, sol.residual
 
 
 def parallel_determinant(robot: ParallelRobot, q: np.ndarray, data: RobotData) -> float:

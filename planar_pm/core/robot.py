@@ -42,7 +42,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from planar_pm._checks import (
     as_vector,
@@ -53,7 +52,7 @@ from planar_pm._checks import (
     tolerance,
 )
 from planar_pm._io import read_text
-from planar_pm.core import compiled
+from planar_pm.core import compiled, solvers
 from planar_pm.core.closure import (
     Closure,
     Factor,
@@ -91,9 +90,6 @@ if TYPE_CHECKING:
     from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_gesv = lapack.dgesv
-_potrf = lapack.dpotrf
-_potrs = lapack.dpotrs
 _TASK_ROW = {"x": 0, "y": 1, "phi": 5}
 
 
@@ -760,41 +756,25 @@ class ParallelRobot:
         holding would be an error, not a wrong answer.
         """
         model, d, closure = self.model, data.pin, self.closure
-        iu = self.dependent_index
-        start = q.copy()
         fk = pin.framesForwardKinematics
-        fk(model, d, q)
-        r = closure.selected_residual(d)
-        res = float(np.abs(r).max()) if r.size else 0.0
-        it, reason = 0, "iteration limit reached"
-        while True:
-            if res <= tol:
-                reason = "converged"
-                break
-            if it == max_iter:
-                break
-            G = closure.jacobian(d, q)
-            lu, piv, step, info = _gesv(G[:, iu], r)
-            if info != 0:
-                reason = "singular closure Jacobian G_u"
-                break
-            t = 1.0
-            for _ in range(30):
-                qn = q.copy()
-                qn[iu] -= t * step
-                fk(model, d, qn)
-                r_n = closure.selected_residual(d)
-                res_n = float(np.abs(r_n).max())
-                if res_n < res or res_n <= tol:
-                    break
-                t *= 0.5
-            else:
-                reason = "no descent along the Newton step"
-                break
-            q, res, r = qn, res_n, r_n
-            it += 1
-        if reason != "converged" and res <= FLOOR_TOL and reason != "singular closure Jacobian G_u":
-            reason = "converged"
+        start = q
+
+        def evaluate(x: np.ndarray) -> tuple[float, np.ndarray]:
+            fk(model, d, x)
+            r = closure.selected_residual(d)
+            return (float(np.abs(r).max()) if r.size else 0.0), r
+
+        sol = solvers.newton(
+            evaluate,
+            lambda x: closure.jacobian(d, x),
+            q,
+            self.dependent_index,
+            tol,
+            max_iter,
+            FLOOR_TOL,
+        )
+        q, res, it = sol.x, sol.residual, sol.iterations
+        reason = "singular closure Jacobian G_u" if sol.reason == solvers.SINGULAR else sol.reason
         if reason == "converged":
             fk(model, d, q)
             full = closure.residual_from_data(d)
@@ -932,32 +912,14 @@ class ParallelRobot:
             both = np.concatenate((full, e))
             return float(np.abs(both).max()), np.concatenate((closure.selected_residual(d), e))
 
-        res, r = evaluate(q)
-        it, reason, mu = 0, "iteration limit reached", 1e-12
-        eye = np.eye(self.nv)
-        while res > tol and it < max_iter:
-            G = closure.jacobian(d, q)
-            J = np.vstack((G, self._task_jacobian_from_data(d)))
-            A, g = J.T @ J, J.T @ r
-            scale = max(float(np.max(np.diag(A))), 1e-300)
-            norm = float(r @ r)
-            for _ in range(40):
-                try:
-                    step = np.linalg.solve(A + (mu * scale) * eye, g)
-                except np.linalg.LinAlgError:
-                    mu *= 10.0
-                    continue
-                qn = q - step
-                res_n, r_n = evaluate(qn)
-                if float(r_n @ r_n) < norm or res_n <= tol:
-                    mu = max(mu / 10.0, 1e-15)
-                    break
-                mu *= 10.0
-            else:
-                reason = "no descent (a singularity, or no solution near the guess)"
-                break
-            q, res, r = qn, res_n, r_n
-            it += 1
+        def jacobian(qq: np.ndarray) -> np.ndarray:
+            G = closure.jacobian(d, qq)
+            return np.vstack((G, self._task_jacobian_from_data(d)))
+
+        sol = solvers.levenberg_marquardt(
+            evaluate, jacobian, q, np.arange(self.nv), tol, max_iter, trials=40
+        )
+        q, res, it, reason = sol.x, sol.residual, sol.iterations, sol.reason
         if res > max(tol, FLOOR_TOL):
             raise UnreachablePoseError(
                 X,

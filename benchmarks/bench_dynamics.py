@@ -34,7 +34,7 @@ import planar_pm as pp  # noqa: E402
 HERE = Path(__file__).resolve().parent
 
 
-def workspace_states(robot: pp.Robot, n: int, seed: int = 2026):
+def workspace_states(robot: pp.RRR3Robot, n: int, seed: int = 2026):
     """``n`` states (q, qd_a, qdd_a, tau) in the workspace, seeded."""
     rng = np.random.default_rng(seed)
     out = []
@@ -58,7 +58,7 @@ def main() -> None:
     parser.add_argument("--no-readme", action="store_true", help="do not update README.md")
     args = parser.parse_args()
 
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     model = robot.analytic
     states = workspace_states(robot, args.states)
     cd = pp.ConstrainedDynamics(robot)
@@ -84,11 +84,11 @@ def main() -> None:
         corr = model.active_dynamics(q, qd_a)
         printed = model.active_dynamics(q, qd_a, printed=True)
         err["corr_M"] = max(err["corr_M"], rel(corr.M, ref.M))
-        err["corr_b"] = max(err["corr_b"], rel(corr.bias, ref.bias))
+        err["corr_b"] = max(err["corr_b"], rel(corr.coriolis_effort, ref.coriolis_effort))
         err["batch_M"] = max(err["batch_M"], rel(batch.M[k], ref.M))
-        err["batch_b"] = max(err["batch_b"], rel(batch.bias[k], ref.bias))
+        err["batch_b"] = max(err["batch_b"], rel(batch.coriolis_effort[k], ref.coriolis_effort))
         err["print_M"] = max(err["print_M"], rel(printed.M, ref.M))
-        err["print_b"] = max(err["print_b"], rel(printed.bias, ref.bias))
+        err["print_b"] = max(err["print_b"], rel(printed.coriolis_effort, ref.coriolis_effort))
 
     # speed -----------------------------------------------------------------------
     def timed(fn) -> float:
@@ -125,12 +125,12 @@ def main() -> None:
             "-",
             f"qdd_a {err['cd']:.1e}",
         ),
-        row("Robot.inverse_dynamics (FK from guess + projected RNEA)", "inv", "ref", "ref"),
-        row("Robot.projected_inverse_dynamics (assembled state)", "inv_asm", "ref", "ref"),
-        row("Robot.active_dynamics (FK + M_a, C_a, W, Wdot)", "act", "ref", "ref"),
-        row("Robot.projected_dynamics (assembled state)", "act_asm", "ref", "ref"),
-        row("Robot.forward_dynamics (FK + M_a^-1 (tau - C_a qd_a))", "fwd", "ref", "ref"),
-        row("Robot.forward_kinematics alone (guess 1e-4 away)", "fk", "-", "-"),
+        row("RRR3Robot.inverse_dynamics (FK from guess + projected RNEA)", "inv", "ref", "ref"),
+        row("RRR3Robot.projected_inverse_dynamics (assembled state)", "inv_asm", "ref", "ref"),
+        row("RRR3Robot.active_dynamics (FK + M_a, C_a, W, Wdot)", "act", "ref", "ref"),
+        row("RRR3Robot.projected_dynamics (assembled state)", "act_asm", "ref", "ref"),
+        row("RRR3Robot.forward_dynamics (FK + M_a^-1 (tau - C_a qd_a))", "fwd", "ref", "ref"),
+        row("RRR3Robot.forward_kinematics alone (guess 1e-4 away)", "fk", "-", "-"),
         row(
             "AnalyticModel.active_dynamics, corrected, single",
             "corr",

@@ -22,7 +22,7 @@ from planar_pm.robots.rrr3 import kinematics  # noqa: E402
 
 def main() -> None:
     print_hot_path()
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     X = np.array([0.528, 0.368, np.pi / 2])
     q = robot.configuration_from_pose(X)
     q_a = q[:3]

@@ -133,7 +133,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.quick:
         args.duration, args.repeat, args.states = 0.05, 1, 3
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     p = experiments.preset("paper")
     fr = p.friction
     T, reps = args.duration, args.repeat

@@ -30,7 +30,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args()
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     p = experiments.preset("paper")
     rows, record = [], {}
 

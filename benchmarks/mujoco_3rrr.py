@@ -2,7 +2,7 @@
 
 The MJCF is written from the library's own Pinocchio model of the robot
 (:attr:`planar_pm.ParallelRobot.model`, i.e. ``urdf/planar_3rrr.urdf`` /
-:class:`planar_pm.RobotParams`), joint by joint, so that it is the plant's
+:class:`planar_pm.RRR3Params`), joint by joint, so that it is the plant's
 open chain and nothing else:
 
 * one body per Pinocchio joint, at the joint's placement in its parent, with
@@ -90,7 +90,7 @@ def mjcf(
         solimp: ``(dmin, dmax, width)`` of the ``connect`` equalities.
         tolerance: The constraint solver's tolerance.
     """
-    robot = robot if robot is not None else pp.Robot.paper()
+    robot = robot if robot is not None else pp.RRR3Robot.paper()
     model = robot.model
     g = model.gravity.linear
     # which joints merge into their child (massless, child placed at the identity)
@@ -184,7 +184,7 @@ def build(robot: pp.ParallelRobot | None = None, **kwargs):
     """``(MjModel, robot)``: the compiled :func:`mjcf`, joints checked against Pinocchio's order."""
     import mujoco
 
-    robot = robot if robot is not None else pp.Robot.paper()
+    robot = robot if robot is not None else pp.RRR3Robot.paper()
     m = mujoco.MjModel.from_xml_string(mjcf(robot, **kwargs))
     pm = robot.model
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(m.njnt)]

@@ -20,6 +20,7 @@ EXTRA = [
     "planar_pm.core.hooks",
     "planar_pm.core.numerics",
     "planar_pm.core.planar",
+    "planar_pm.core.solvers",
     "planar_pm.robots.five_bar",
     "planar_pm.robots.rpr3",
     "planar_pm.robots.rrr3.kinematics",

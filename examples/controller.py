@@ -91,11 +91,11 @@ def rms(result):
     return joint, xy
 
 
-model = pp.Robot.paper()  # the controllers' nominal robot
+model = pp.RRR3Robot.paper()  # the controllers' nominal robot
 X0 = [0.528, 0.368, np.pi / 2]  # the paper's start A0, at the path's orientation
 results = {}
 for controller in (pp.CTC(model), PIDComputedTorque(model)):  # CTC: eq. 60
-    plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())  # the true robot, eq. 63
+    plant = pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper())  # the true robot, eq. 63
     result = pp.simulate(plant, controller, pp.Circle.paper(), DURATION, X0=X0)
     results[result.controller] = result
     joint, xy = rms(result)
@@ -106,7 +106,7 @@ print("settings:", results["pid_ctc"].meta["controller_settings"])
 
 # [zoh]
 slow = PIDComputedTorque(model, dt=2e-3)  # samples at 500 Hz, effort held 2 ms
-plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())
+plant = pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper())
 result = pp.simulate(plant, slow, pp.Circle.paper(), DURATION, X0=X0, sim_dt=5e-4)
 print(f"pid_ctc at 500 Hz: {len(result)} rows, joint RMS {rms(result)[0].round(3)} mrad")
 # [/zoh]

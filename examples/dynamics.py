@@ -20,7 +20,7 @@ np.set_printoptions(precision=4, suppress=True)
 # [/setup]
 
 # [state]
-robot = pp.Robot.paper()  # the paper's 3-RRR (Table 1), horizontal
+robot = pp.RRR3Robot.paper()  # the paper's 3-RRR (Table 1), horizontal
 X = np.array([0.528, 0.368, np.pi / 2])  # platform pose (x_P, y_P, phi) [m, m, rad]
 q_a = robot.inverse_kinematics(X)  # actuated angles [rad], eq. 5
 qd_a = np.array([0.1, 0.0, -0.1])  # actuated rates [rad/s]

@@ -101,9 +101,9 @@ print(f"  Python path:            {k / t_py:11,.0f} states/s ({t_py * N / k / ev
 CODE = """
 import numpy as np
 import planar_pm as pp
-plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())
+plant = pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper())
 X0 = [0.528, 0.368, np.pi / 2]
-run = pp.simulate(plant, pp.CTC(pp.Robot.paper()), pp.Circle.paper(), duration={T}, X0=X0)
+run = pp.simulate(plant, pp.CTC(pp.RRR3Robot.paper()), pp.Circle.paper(), duration={T}, X0=X0)
 print(run.meta["wall_time"])
 """
 T = 0.5 if QUICK else 5.0  # simulated seconds

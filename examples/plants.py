@@ -22,7 +22,7 @@ np.set_printoptions(precision=4, suppress=True)
 # [/setup]
 
 # [by-hand]
-plant = pp.Plant(pp.Robot.paper())  # no friction, no disturbance
+plant = pp.Plant(pp.RRR3Robot.paper())  # no friction, no disturbance
 plant.reset([0.49, 0.37, math.pi / 2], Xdot0=[0.05, 0.0, 0.2])  # pose [m, m, rad], velocity
 energy = plant.kinetic_energy()  # [J]
 for _ in range(500):  # 0.5 s of free motion, 1 ms RK4 steps, zero effort held
@@ -60,25 +60,25 @@ class Sinusoid:
 # [/own-disturbance]
 
 # [model-error]
-model = pp.Robot.paper()  # what the controller believes
-heavier = pp.RobotParams.paper().with_scaled_masses(1.2).with_payload(2.0, 0.02)
-true_robot = pp.Robot.from_params(heavier)  # links 20 % heavier, a 2 kg, 0.02 kg m^2 payload
+model = pp.RRR3Robot.paper()  # what the controller believes
+heavier = pp.RRR3Params.paper().with_scaled_masses(1.2).with_payload(2.0, 0.02)
+true_robot = pp.RRR3Robot.from_params(heavier)  # links 20 % heavier, a 2 kg, 0.02 kg m^2 payload
 print(f"platform mass: model {model.params.mp} kg, plant {true_robot.params.mp} kg")
 # [/model-error]
 
 # [compare]
 cases = {
-    "exact": pp.Plant(pp.Robot.paper()),
-    "friction eq. 63": pp.Plant(pp.Robot.paper(), friction=paper),
-    "per-joint friction": pp.Plant(pp.Robot.paper(), friction=per_joint),
+    "exact": pp.Plant(pp.RRR3Robot.paper()),
+    "friction eq. 63": pp.Plant(pp.RRR3Robot.paper(), friction=paper),
+    "per-joint friction": pp.Plant(pp.RRR3Robot.paper(), friction=per_joint),
     "constant 0.5 N m": pp.Plant(
-        pp.Robot.paper(), disturbance=pp.ConstantDisturbance((0.5, 0.5, 0.5))
+        pp.RRR3Robot.paper(), disturbance=pp.ConstantDisturbance((0.5, 0.5, 0.5))
     ),
     "step at 0.5 s": pp.Plant(
-        pp.Robot.paper(), disturbance=pp.StepDisturbance(0.5, (0.5, 0, -0.5))
+        pp.RRR3Robot.paper(), disturbance=pp.StepDisturbance(0.5, (0.5, 0, -0.5))
     ),
-    "own sinusoid": pp.Plant(pp.Robot.paper(), disturbance=Sinusoid()),
-    "limit 0.8 N m": pp.Plant(pp.Robot.paper(), friction=paper, torque_limit=0.8),
+    "own sinusoid": pp.Plant(pp.RRR3Robot.paper(), disturbance=Sinusoid()),
+    "limit 0.8 N m": pp.Plant(pp.RRR3Robot.paper(), friction=paper, torque_limit=0.8),
     "model error": pp.Plant(true_robot),  # frictionless: the model error alone
 }
 X0 = [0.528, 0.368, math.pi / 2]  # the paper's start A0

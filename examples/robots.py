@@ -64,7 +64,7 @@ from planar_pm.robots.rpr3 import RPR3Params  # noqa: E402
 
 longer = pp.load_robot("five-bar", params=FiveBarParams.default().replace(l2=0.35))
 loaded = pp.load_robot("3-RPR", params=RPR3Params.default().with_payload(1.0, 0.01))
-paper_1kg = pp.load_robot("3-RRR", params=pp.RobotParams.paper().with_payload(1.0))
+paper_1kg = pp.load_robot("3-RRR", params=pp.RRR3Params.paper().with_payload(1.0))
 for robot in (longer, loaded, paper_1kg):
     home = robot.home_pose
     M_a = robot.state(robot.inverse_kinematics(home), guess=home).M
@@ -72,7 +72,7 @@ for robot in (longer, loaded, paper_1kg):
 # [/params]
 
 # [rrr]
-paper = pp.Robot.paper()  # Table 1 and the geometry; urdf/planar_3rrr.urdf
+paper = pp.RRR3Robot.paper()  # Table 1 and the geometry; urdf/planar_3rrr.urdf
 X = np.array([0.528, 0.368, np.pi / 2])  # platform pose (x_P, y_P, phi) [m, m, rad]
 q_a = paper.inverse_kinematics(X)  # eq. 5, elbows (+1, +1, +1)
 q9 = paper.configuration(q_a, guess=X)  # paper order [q_a, q_p, X], Newton on eq. 1
@@ -84,7 +84,7 @@ print(paper.singularity_measures(q9))  # serial |sin q_p|, parallel 1/cond(J_z1)
 # [/rrr]
 
 # [orders]
-paper, five_bar = pp.Robot.paper(), pp.load_robot("five-bar")  # afresh: this part stands alone
+paper, five_bar = pp.RRR3Robot.paper(), pp.load_robot("five-bar")  # afresh: this part stands alone
 X = np.array([0.528, 0.368, np.pi / 2])  # platform pose (x_P, y_P, phi) [m, m, rad]
 q9 = paper.configuration(paper.inverse_kinematics(X), guess=X)  # paper order [q_a, q_p, X]
 q_pin = paper.to_pinocchio(q9)  # paper order -> Pinocchio's, by joint names
@@ -106,7 +106,7 @@ except pp.UnreachablePoseError as exc:  # every error of the library is a pp.Pla
 # [thresholds]
 line = pp.Line(start=(0.49, 0.37, np.pi / 2), end=(0.8801, 0.37, np.pi / 2), duration=2.0)
 pp.JointReference(paper, line).check(duration=2.0)  # the 3-RRR's own measures: it passes
-run = pp.simulate(pp.Plant(pp.Robot.paper()), pp.CTC(paper), line, 2.0, progress=False)
+run = pp.simulate(pp.Plant(pp.RRR3Robot.paper()), pp.CTC(paper), line, 2.0, progress=False)
 chk = run.meta["path_check"]  # check_path: the generic margins
 print(f"run {run.status}; path_check ok {chk['ok']}, serial margin {chk['serial_min']:.4f}")
 end = line.position(2.0)

@@ -24,11 +24,11 @@ np.set_printoptions(precision=4, suppress=True)
 # [/setup]
 
 # [run]
-robot = pp.Robot.paper()  # the controllers' nominal model
+robot = pp.RRR3Robot.paper()  # the controllers' nominal model
 X0 = [0.528, 0.368, math.pi / 2]  # start pose A0 [m, m, rad]; default: the path's at t = 0
 results = {}
 for controller in (pp.CTC(robot), pp.SCTC(robot), pp.ASCTC(robot)):
-    plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())  # a fresh true robot
+    plant = pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper())  # a fresh true robot
     result = pp.simulate(
         plant,
         controller,
@@ -118,7 +118,9 @@ print("wrote", html, f"({html.stat().st_size / 1e6:.1f} MB, opens offline in any
 
 # [open-loop]
 push = pp.OpenLoop((0.5, 0.0, 0.0))  # a constant effort [N m] on joint 1; or a function tau(t)
-free = pp.simulate(pp.Plant(pp.Robot.paper()), push, None, 0.2, X0=X0)  # reference None: give X0
+free = pp.simulate(
+    pp.Plant(pp.RRR3Robot.paper()), push, None, 0.2, X0=X0
+)  # reference None: give X0
 print(f"open loop: q_a moved by {free.q_a[-1] - free.q_a[0]} rad in 0.2 s; q_ref is NaN:", end=" ")
 print(np.isnan(free.q_ref).all())
 # [/open-loop]

@@ -18,7 +18,7 @@ import planar_pm as pp
 QUICK = os.environ.get("PLANAR_PM_EXAMPLES_QUICK") == "1"
 DURATION = 1.0 if QUICK else 4.0  # [s] of the tracking run
 np.set_printoptions(precision=4, suppress=True)
-robot = pp.Robot.paper()  # task (x_P, y_P, phi) [m, m, rad]
+robot = pp.RRR3Robot.paper()  # task (x_P, y_P, phi) [m, m, rad]
 # [/setup]
 
 # [shipped]
@@ -104,7 +104,7 @@ except pp.ReferencePathError as exc:  # simulate runs the same check before a ru
 # [/check]
 
 # [track]
-plant = pp.Plant(pp.Robot.paper(), friction=pp.Friction.paper())
+plant = pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper())
 result = pp.simulate(plant, pp.CTC(robot), figure_eight, DURATION)  # a plain function works
 print(f"tracked the figure eight for {result.t[-1]:g} s: final joint errors {result.e[-1]} rad")
 # [/track]

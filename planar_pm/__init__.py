@@ -4,7 +4,7 @@ Every public name is importable from here (``import planar_pm as pp``):
 
 * robots: :func:`planar_pm.load_robot` (a kind's name, or a URDF and its
   loop file), :class:`planar_pm.ParallelRobot` (the generic closed chain),
-  :class:`planar_pm.Robot` (the paper's 3-RRR), their :class:`planar_pm.State`
+  :class:`planar_pm.RRR3Robot` (the paper's 3-RRR), their :class:`planar_pm.State`
   and :class:`planar_pm.ActiveDynamics` (``M_a``, ``C_a``, ``g_a``, ``W``;
   paper eqs. 14-27);
 * controllers: :class:`planar_pm.CTC` (eq. 60), :class:`planar_pm.SCTC`
@@ -52,8 +52,8 @@ from planar_pm.errors import (
 )
 from planar_pm.robots import load_robot, robot_from_spec
 from planar_pm.robots.rrr3.analytic import AnalyticDynamics, AnalyticModel, KinematicJacobians
-from planar_pm.robots.rrr3.params import RobotParams
-from planar_pm.robots.rrr3.robot import Robot, SingularityMeasures
+from planar_pm.robots.rrr3.params import RRR3Params
+from planar_pm.robots.rrr3.robot import RRR3Robot, SingularityMeasures
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import ConstantDisturbance, Plant, StepDisturbance
 from planar_pm.sim.simulation import SimResult, simulate
@@ -120,13 +120,13 @@ __all__ = [
     "PlanarPMError",
     "Plant",
     "Quintic",
+    "RRR3Params",
+    "RRR3Robot",
     "ReferencePathError",
     "ReferenceSample",
     "ReferenceTable",
     "ResultFileError",
-    "Robot",
     "RobotData",
-    "RobotParams",
     "SCTC",
     "SimResult",
     "SimulationError",

@@ -9,11 +9,11 @@ import planar_pm as pp
 
 
 @pytest.fixture(scope="session")
-def robot() -> pp.Robot:
-    return pp.Robot.paper()
+def robot() -> pp.RRR3Robot:
+    return pp.RRR3Robot.paper()
 
 
-def sample_poses(robot: pp.Robot, n: int, seed: int, modes=None) -> np.ndarray:
+def sample_poses(robot: pp.RRR3Robot, n: int, seed: int, modes=None) -> np.ndarray:
     """``n`` platform poses in the workspace (reachable, non-singular), seeded."""
     rng = np.random.default_rng(seed)
     out = []
@@ -25,7 +25,7 @@ def sample_poses(robot: pp.Robot, n: int, seed: int, modes=None) -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
-def poses(robot: pp.Robot) -> np.ndarray:
+def poses(robot: pp.RRR3Robot) -> np.ndarray:
     return sample_poses(robot, 250, seed=20261214)
 
 

@@ -349,7 +349,7 @@ def test_maps_agree_with_pointwise_methods_at_random_grid_points(kind):
             analysis.serial_determinant(robot, q, d), abs=1e-12
         )
         st = robot.state_at(q, data=d)
-        K = np.linalg.inv(robot.task_velocity_map(q, data=d)) / scale  # dq_a / d(x, y, L phi)
+        K = np.linalg.inv(robot.actuated_task_jacobian(q, data=d)) / scale  # dq_a / d(x, y, L phi)
         s = np.linalg.svd(K, compute_uv=False)
         assert wmap.condition[i, j] == pytest.approx(s[-1] / s[0], rel=1e-9)
         effort = np.linalg.svd(st.M @ K, compute_uv=False)[0]  # tau = M_a qdd_a at rest

@@ -55,7 +55,7 @@ def test_cli_info(capsys):
 def test_cli_urdf_and_error_exit(tmp_path, capsys):
     out = tmp_path / "r.urdf"
     assert cli.main(["urdf", "--out", str(out), "--payload", "1.0"]) == 0
-    assert pp.Robot.from_urdf(out).params.mp == pytest.approx(4.84)
+    assert pp.RRR3Robot.from_urdf(out).params.mp == pytest.approx(4.84)
     assert cli.main(["info", "--urdf", str(tmp_path / "none.urdf")]) == 2
     assert "planar-pm: error: argument --urdf: no such file" in capsys.readouterr().err
 
@@ -74,7 +74,7 @@ def test_not_a_3rrr_urdf_from_example_robot_data():
     files = [f for f in md.files("example-robot-data") if str(f).endswith("/double_pendulum.urdf")]
     assert files, "example-robot-data ships double_pendulum.urdf"
     with pytest.raises(pp.UrdfError, match=r"missing: leg1_active.*found: joint1, joint2"):
-        pp.Robot.from_urdf(files[0].locate())
+        pp.RRR3Robot.from_urdf(files[0].locate())
 
 
 def test_cli_paper_writes_everything(tmp_path, capsys):

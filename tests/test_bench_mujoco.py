@@ -39,8 +39,8 @@ HARD_REL = 1e-5  # the same extrapolated to d -> 1 (measured 3e-7)
 
 
 @pytest.fixture(scope="module")
-def paper() -> pp.Robot:
-    return pp.Robot.paper()
+def paper() -> pp.RRR3Robot:
+    return pp.RRR3Robot.paper()
 
 
 @pytest.fixture(scope="module")
@@ -84,9 +84,9 @@ def test_accelerations_match_the_library(paper, states):
 
 
 def test_a_wrong_model_is_caught(states):
-    heavier = pp.Robot.from_params(pp.RobotParams.paper().with_payload(0.1))
+    heavier = pp.RRR3Robot.from_params(pp.RRR3Params.paper().with_payload(0.1))
     m, _ = mj3.build(heavier)
-    assert mj3.acceleration_errors(m, pp.Robot.paper(), states)["vs_forward_dynamics"] > ACC_REL
+    assert mj3.acceleration_errors(m, pp.RRR3Robot.paper(), states)["vs_forward_dynamics"] > ACC_REL
 
 
 def test_benchmark_script_runs(tmp_path):

@@ -107,7 +107,7 @@ def test_urdf_goes_to_stdout_and_never_into_the_package(tmp_path, capsys):
 
 def test_working_mode_of_the_reference_reaches_the_plant():
     """JointReference(modes=...) assembles the plant in that mode (was: the default)."""
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     ref = pp.JointReference(robot, pp.Circle.paper(), modes=[-1, 1, 1])
     X0 = pp.Circle.paper().position(0.0)
     assert robot.in_workspace(X0, [-1, 1, 1])

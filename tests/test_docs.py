@@ -138,9 +138,9 @@ def test_published_tables_are_the_pinned_numbers(page: str, presets: list[str]) 
 
 
 def test_parameter_table_matches_the_code() -> None:
-    """The conventions page's Table 1 is ``RobotParams.paper()``."""
+    """The conventions page's Table 1 is ``RRR3Params.paper()``."""
     text = (DOCS / "guide" / "conventions.md").read_text()
-    for symbol, _, value, unit in pp.RobotParams.paper().table():
+    for symbol, _, value, unit in pp.RRR3Params.paper().table():
         if symbol in ("A_i", "psi"):
             continue
         assert f"| {symbol} |" in text and f"| {value} | {unit} |" in text, symbol

@@ -97,7 +97,7 @@ def test_inverse_dynamics_fast_path(robot, states):
         assert rel(robot.inverse_dynamics(q[:3], qd_a, qdd, guess=q[6:9]), tau) <= 1e-10
         ad = robot.projected_dynamics(q, qd_a)
         assert rel(robot.projected_inverse_dynamics(q, qd_a, qdd), ad.torque(qdd)) <= 1e-10
-        np.testing.assert_allclose(ad.bias, ad.C @ qd_a)
+        np.testing.assert_allclose(ad.coriolis_effort, ad.C @ qd_a)
 
 
 def test_inverse_dynamics_and_pose(robot, states):
@@ -150,11 +150,11 @@ def test_batch_equals_single(robot, poses):
     qd_a = rng.normal(size=(50, 3))
     q = robot.analytic.configurations(X)
     batch = robot.analytic.active_dynamics(q, qd_a)
-    assert batch.M.shape == (50, 3, 3) and batch.bias.shape == (50, 3)
+    assert batch.M.shape == (50, 3, 3) and batch.coriolis_effort.shape == (50, 3)
     for k in range(50):
         single = robot.projected_dynamics(q[k], qd_a[k])
         assert rel(batch.M[k], single.M) <= FORMULA_TOL
-        assert rel(batch.bias[k], single.bias) <= FORMULA_TOL
+        assert rel(batch.coriolis_effort[k], single.coriolis_effort) <= FORMULA_TOL
     assert np.isnan(robot.analytic.configurations([[3.0, 3.0, 0.0]])[0, :6]).all()
 
 
@@ -173,7 +173,7 @@ def test_erratum_E8_printed_coriolis_breaks_property_2(robot, states):
         printed = robot.analytic.active_dynamics(q, qd_a, printed={"E8"})
         corrected = robot.analytic.active_dynamics(q, qd_a)
         # the product C_a qd_a is right ...
-        assert rel(printed.bias, corrected.bias) <= 1e-12
+        assert rel(printed.coriolis_effort, corrected.coriolis_effort) <= 1e-12
         M_o, C_o = robot.analytic.open_chain_dynamics(q, corrected.W @ qd_a, printed={"E8"})
         _, C_pin = robot.open_chain_dynamics(q, corrected.W @ qd_a)
         assert rel(C_o @ (corrected.W @ qd_a), C_pin @ (corrected.W @ qd_a)) <= 1e-12

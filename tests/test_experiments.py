@@ -38,7 +38,7 @@ def test_presets():
     with pytest.raises(pp.InvalidInputError, match="unknown preset. Available: paper, authors"):
         experiments.preset("nope")
     with pytest.raises(pp.InvalidInputError, match="unknown controller. Available: ctc, sctc"):
-        experiments.make_controller("pid", pp.Robot.paper(), 1e-3)
+        experiments.make_controller("pid", pp.RRR3Robot.paper(), 1e-3)
 
 
 def test_run_and_metrics(short_runs):

@@ -17,7 +17,7 @@ import planar_pm as pp
 from planar_pm.app import cli
 
 ROOT = Path(__file__).resolve().parent.parent
-R3 = pp.Robot.paper()
+R3 = pp.RRR3Robot.paper()
 FB = pp.load_robot("five-bar")
 X0 = np.array([0.528, 0.368, math.pi / 2])
 QA = R3.inverse_kinematics(X0)
@@ -346,32 +346,32 @@ LIBRARY = [
     ("Friction < 0", lambda: pp.Friction(coulomb=-1.0), pp.InvalidParametersError, "coulomb"),
     ("Friction str", lambda: pp.Friction(viscous="a"), pp.InvalidParametersError, "viscous"),
     (
-        "RobotParams l1 < 0",
-        lambda: pp.RobotParams.paper().replace(l1=-0.4),
+        "RRR3Params l1 < 0",
+        lambda: pp.RRR3Params.paper().replace(l1=-0.4),
         pp.InvalidParametersError,
         "l1",
     ),
     (
-        "RobotParams unknown",
-        lambda: pp.RobotParams.paper().replace(nope=1),
+        "RRR3Params unknown",
+        lambda: pp.RRR3Params.paper().replace(nope=1),
         pp.InvalidParametersError,
         "Available",
     ),
     (
         "payload < 0",
-        lambda: pp.RobotParams.paper().with_payload(-1.0),
+        lambda: pp.RRR3Params.paper().with_payload(-1.0),
         pp.InvalidParametersError,
         "mass",
     ),
     (
-        "RobotParams coincident bases",
-        lambda: pp.RobotParams.paper().replace(base=((0, 0), (0, 0), (0.5, 0.8))),
+        "RRR3Params coincident bases",
+        lambda: pp.RRR3Params.paper().replace(base=((0, 0), (0, 0), (0.5, 0.8))),
         pp.InvalidParametersError,
         "coincide",
     ),
     (
-        "RobotParams legs too short",
-        lambda: pp.RobotParams.paper().replace(l1=0.05, l2=0.05, lc1=0.01, lc2=0.01),
+        "RRR3Params legs too short",
+        lambda: pp.RRR3Params.paper().replace(l1=0.05, l2=0.05, lc1=0.01, lc2=0.01),
         pp.InvalidParametersError,
         "can never hold one platform",
     ),
@@ -379,7 +379,7 @@ LIBRARY = [
         "analytic q_a for q",
         lambda: R3.analytic.active_dynamics(QA, np.zeros(3)),
         pp.InvalidInputError,
-        "use Robot.active_dynamics",
+        "use RRR3Robot.active_dynamics",
     ),
     (
         "analytic qd_a shape",
@@ -388,14 +388,14 @@ LIBRARY = [
         "qd_a",
     ),
     (
-        "Robot.from_urdf not XML",
-        lambda: pp.Robot.from_urdf(_write("bad.urdf", "hello")),
+        "RRR3Robot.from_urdf not XML",
+        lambda: pp.RRR3Robot.from_urdf(_write("bad.urdf", "hello")),
         pp.UrdfError,
         "not XML",
     ),
     (
-        "Robot.from_urdf truncated",
-        lambda: pp.Robot.from_urdf(
+        "RRR3Robot.from_urdf truncated",
+        lambda: pp.RRR3Robot.from_urdf(
             _write("t.urdf", (ROOT / "urdf" / "planar_3rrr.urdf").read_text()[:5000])
         ),
         pp.UrdfError,
@@ -797,7 +797,7 @@ SWEEP = {
     "FB.state": lambda v: FB.state(v),
     "FB.state_at": lambda v: FB.state_at(v),
     "FB.singularity_margins": lambda v: FB.singularity_margins(v),
-    "FB.task_velocity_map": lambda v: FB.task_velocity_map(v),
+    "FB.actuated_task_jacobian": lambda v: FB.actuated_task_jacobian(v),
     "FB.in_workspace": lambda v: FB.in_workspace(v),
     "FB.home guess": lambda v: FB.full_configuration(FB.inverse_kinematics(FB.home_pose), guess=v),
     "RP.inverse_kinematics": lambda v: RP.inverse_kinematics(v),
@@ -815,9 +815,9 @@ SWEEP = {
     "Plant.reset": lambda v: pp.Plant(R3).reset(v),
     "Plant.step dt": lambda v: (lambda p: (p.reset(X0), p.step([0, 0, 0], v)))(pp.Plant(R3)),
     "SimResult.load": lambda v: pp.SimResult.load(v),
-    "RobotParams.with_payload": lambda v: pp.RobotParams.paper().with_payload(v),
-    "RobotParams.with_scaled_masses": lambda v: pp.RobotParams.paper().with_scaled_masses(v),
-    "Robot.from_params": lambda v: pp.Robot.from_params(v),
+    "RRR3Params.with_payload": lambda v: pp.RRR3Params.paper().with_payload(v),
+    "RRR3Params.with_scaled_masses": lambda v: pp.RRR3Params.paper().with_scaled_masses(v),
+    "RRR3Robot.from_params": lambda v: pp.RRR3Robot.from_params(v),
     "ConstrainedDynamics": lambda v: pp.ConstrainedDynamics(v),
     "simulate Xdot0": lambda v: pp.simulate(
         pp.Plant(R3), pp.OpenLoop(), None, 0.005, X0=X0, Xdot0=v
@@ -1058,7 +1058,7 @@ def test_robot_files_that_are_not_text_are_refused(tmp_path):
     with pytest.raises(pp.MechanismError, match="no such loop file"):
         pp.load_robot(good_urdf, loops=tmp_path)
     with pytest.raises(pp.UrdfError, match="is a binary file"):
-        pp.Robot.from_urdf(binary)
+        pp.RRR3Robot.from_urdf(binary)
 
 
 def test_a_duration_whose_period_count_overflows_is_refused():

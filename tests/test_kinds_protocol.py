@@ -100,7 +100,7 @@ def test_no_module_outside_the_robots_names_a_kind():
             continue
         found += [(str(rel), line, value) for line, value in _kind_constants(path)]
         text = path.read_text(encoding="utf-8")
-        for cls in ("Robot", "RPR3Robot", "FiveBarRobot"):
+        for cls in ("RRR3Robot", "RPR3Robot", "FiveBarRobot"):
             assert f"isinstance(robot, {cls})" not in text and f", {cls})" not in text, rel
     assert found == []
 

@@ -59,7 +59,7 @@ def test_configuration_from_pose_closes_the_loop(robot, poses):
 
 def test_authors_initial_angles():
     """paper-notes.md: FK of (2.1636, 4.02, 0.5) rad is about (0.530, 0.369) m."""
-    X = pp.Robot.paper().forward_kinematics([2.1636, 4.02, 0.5])
+    X = pp.RRR3Robot.paper().forward_kinematics([2.1636, 4.02, 0.5])
     np.testing.assert_allclose(X[:2], [0.530, 0.369], atol=5e-4)
     # next to the paper's starting point A0 = (0.528, 0.368)
     assert np.hypot(X[0] - 0.528, X[1] - 0.368) < 3e-3

@@ -1,4 +1,4 @@
-"""RobotParams: Table 1, validation, copies."""
+"""RRR3Params: Table 1, validation, copies."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import planar_pm as pp
 
 
 def test_paper_values_are_table_1():
-    p = pp.RobotParams.paper()
+    p = pp.RRR3Params.paper()
     assert p.l1 == (0.4,) * 3 and p.l2 == (0.6,) * 3 and p.l3 == (0.2,) * 3
     assert p.lc1 == (0.2,) * 3 and p.lc2 == (0.3,) * 3
     assert p.m1 == (5.12,) * 3 and p.m2 == (7.39,) * 3 and p.mp == 3.84
@@ -21,7 +21,7 @@ def test_paper_values_are_table_1():
 
 
 def test_scalars_broadcast_to_three_legs():
-    p = pp.RobotParams.paper().replace(l1=0.45)
+    p = pp.RRR3Params.paper().replace(l1=0.45)
     assert p.l1 == (0.45, 0.45, 0.45)
     q = p.replace(m1=(5.0, 5.1, 5.2))
     assert q.m1 == (5.0, 5.1, 5.2)
@@ -50,42 +50,42 @@ def test_scalars_broadcast_to_three_legs():
 )
 def test_validation(change, pattern):
     with pytest.raises(pp.InvalidParametersError, match=pattern) as info:
-        pp.RobotParams.paper().replace(**change)
+        pp.RRR3Params.paper().replace(**change)
     assert info.value.field == next(iter(change))
 
 
 def test_replace_unknown_field_lists_the_choices():
     with pytest.raises(pp.InvalidParametersError, match=r"unexpected keyword.*Available: base, l1"):
-        pp.RobotParams.paper().replace(length=1.0)
+        pp.RRR3Params.paper().replace(length=1.0)
 
 
 def test_with_payload():
-    p = pp.RobotParams.paper().with_payload(1.5, 0.01)
+    p = pp.RRR3Params.paper().with_payload(1.5, 0.01)
     assert p.mp == pytest.approx(5.34) and p.Ip == pytest.approx(0.075)
     with pytest.raises(pp.InvalidParametersError, match="'mass' = -1.0: payload must be >= 0"):
-        pp.RobotParams.paper().with_payload(-1.0)
+        pp.RRR3Params.paper().with_payload(-1.0)
 
 
 def test_frozen():
-    p = pp.RobotParams.paper()
+    p = pp.RRR3Params.paper()
     with pytest.raises(AttributeError):
         p.l1 = (1.0, 1.0, 1.0)  # type: ignore[misc]
 
 
 def test_table_rows():
-    rows = pp.RobotParams.paper().table()
+    rows = pp.RRR3Params.paper().table()
     assert ("m1", "mass of link 1", "5.12", "kg") in rows
     assert len(rows) == 13
 
 
 def test_array_rejects_unknown_name():
     with pytest.raises(pp.InvalidParametersError, match="not a per-leg parameter. Available: l1"):
-        pp.RobotParams.paper().array("mass")
+        pp.RRR3Params.paper().array("mass")
 
 
 def test_with_scaled_masses():
-    p = pp.RobotParams.paper().with_scaled_masses(1.5)
+    p = pp.RRR3Params.paper().with_scaled_masses(1.5)
     assert p.m1[0] == pytest.approx(7.68) and p.I2[2] == pytest.approx(0.4005)
     assert p.mp == 3.84
     with pytest.raises(pp.InvalidParametersError, match="'factor' = 0.0: must be > 0"):
-        pp.RobotParams.paper().with_scaled_masses(0.0)
+        pp.RRR3Params.paper().with_scaled_masses(0.0)

@@ -113,7 +113,7 @@ def test_W_task_map_and_Wdot_against_central_differences(robot):
                 for e in np.eye(robot.n_active)
             ]
         )
-        assert rel(robot.task_velocity_map(q), fd_task) <= FD_TOL
+        assert rel(robot.actuated_task_jacobian(q), fd_task) <= FD_TOL
         fd_Wdot = (W_at(q_a + h * qd_a) - W_at(q_a - h * qd_a)) / (2 * h)
         assert rel(st.Wdot, fd_Wdot) <= FD_TOL
 
@@ -345,8 +345,8 @@ def test_checked_in_3rrr_loop_file_and_loading_it_by_path():
     text = (root / "urdf" / "planar_3rrr.yaml").read_text()
     assert not generated_text_differences(text, urdf.loops_yaml_text())
     r = pp.load_robot(root / "urdf" / "planar_3rrr.urdf")  # the .yaml beside it
-    assert isinstance(r, pp.Robot)
-    for k, v in pp.RobotParams.paper().__dict__.items():
+    assert isinstance(r, pp.RRR3Robot)
+    for k, v in pp.RRR3Params.paper().__dict__.items():
         np.testing.assert_allclose(getattr(r.params, k), v, rtol=1e-12, atol=1e-15, err_msg=k)
     decl = LoopDeclaration.from_yaml(root / "urdf" / "planar_3rrr.yaml")
     assert decl == urdf.LOOPS.__class__(**{**urdf.LOOPS.__dict__, "source": decl.source})
@@ -400,7 +400,7 @@ def test_open_loop_defaults_to_zero_effort_for_any_robot():
 
 
 def test_the_3rrr_helpers_take_q_guess_too():
-    r = pp.Robot.paper()
+    r = pp.RRR3Robot.paper()
     X = np.array([0.528, 0.368, np.pi / 2])
     q_a = r.inverse_kinematics(X)
     q_pin = r.pose_configuration(X)

@@ -134,7 +134,7 @@ def test_bad_arguments(robot, plant):
 
 def test_a_tracking_controller_without_a_reference_is_refused_before_the_run():
     """CTC with ``reference=None``: an InvalidInputError at once, not a failed run at t = 0."""
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     plant = pp.Plant(robot)
     X0 = pp.Circle.paper().position(0.0)
     with pytest.raises(pp.InvalidInputError, match="ctc tracks a reference: give a trajectory"):

@@ -132,7 +132,7 @@ def test_a_failing_run_is_a_row_not_the_end(tmp_path):
 
 
 def test_inertia_perturbation_is_seeded_and_bounded():
-    p = pp.RobotParams.paper()
+    p = pp.RRR3Params.paper()
     a = _perturb_inertia(p, 0.2, 5)
     assert a == _perturb_inertia(p, 0.2, 5) and a != _perturb_inertia(p, 0.2, 6)
     for name in ("m1", "m2", "I1", "I2"):

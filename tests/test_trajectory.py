@@ -50,7 +50,7 @@ def test_trajectory_validation():
     with pytest.raises(pp.InvalidParametersError, match="'duration'"):
         pp.Quintic((0, 0, 0), (1, 1, 1), 0.0)
     with pytest.raises(pp.InvalidInputError, match="position\\(t\\), velocity\\(t\\)"):
-        pp.JointReference(pp.Robot.paper(), object())
+        pp.JointReference(pp.RRR3Robot.paper(), object())
 
 
 @pytest.mark.parametrize(

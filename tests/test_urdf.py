@@ -17,7 +17,7 @@ from planar_pm.robots.rrr3 import urdf
 @pytest.mark.generated_numbers
 def test_checked_in_urdf_equals_generated():
     """Number by number to one last digit (the file is the same on every CPU)."""
-    params = pp.RobotParams.paper()
+    params = pp.RRR3Params.paper()
     diffs = generated_text_differences(urdf.PAPER_URDF.read_text(), urdf.generate_urdf_text(params))
     assert not diffs, f"urdf/planar_3rrr.urdf is stale: regenerate with `make urdf`: {diffs}"
     mesh = urdf.URDF_DIR / urdf.PLATFORM_MESH
@@ -27,7 +27,7 @@ def test_checked_in_urdf_equals_generated():
 
 def test_read_back_paper_params():
     got = urdf.read_params(urdf.PAPER_URDF)
-    want = pp.RobotParams.paper()
+    want = pp.RRR3Params.paper()
     for name in ("l1", "l2", "lc1", "lc2", "m1", "m2", "I1", "I2", "l3", "psi"):
         np.testing.assert_allclose(
             getattr(got, name), getattr(want, name), rtol=1e-14, err_msg=name
@@ -60,7 +60,7 @@ def test_a_users_urdf_drives_everything(tmp_path):
     )
     path = tmp_path / "mine.urdf"
     path.write_text(text)
-    robot = pp.Robot.from_urdf(path)
+    robot = pp.RRR3Robot.from_urdf(path)
     assert robot.params.mp == 4.84
     assert robot.params.l1 == (0.4, 0.45, 0.4)
     Y = robot.model.inertias[robot.model.getJointId("platform_phi")]
@@ -70,10 +70,10 @@ def test_a_users_urdf_drives_everything(tmp_path):
 
 
 def test_write_and_from_params_agree(tmp_path):
-    params = pp.RobotParams.paper().with_payload(2.0, 0.02).replace(l3=(0.2, 0.21, 0.19))
+    params = pp.RRR3Params.paper().with_payload(2.0, 0.02).replace(l3=(0.2, 0.21, 0.19))
     path = urdf.write_urdf(params, tmp_path / "robot.urdf")
     assert (tmp_path / "meshes" / "platform.stl").is_file()
-    a, b = pp.Robot.from_urdf(path), pp.Robot.from_params(params)
+    a, b = pp.RRR3Robot.from_urdf(path), pp.RRR3Robot.from_params(params)
     np.testing.assert_allclose(a.params.l3, params.l3, rtol=1e-14)
     q = a.configuration_from_pose([0.5, 0.3, 0.1])
     np.testing.assert_allclose(a.loop_closure_residual(q), b.loop_closure_residual(q), atol=1e-15)
@@ -90,7 +90,7 @@ def test_visual_geometry(robot):
     assert sum(n.startswith("leg") for n in names) == 12  # rod + joint disc per link
     plate = vm.geometryObjects[vm.getGeometryId("platform_0")]
     assert plate.meshPath.endswith("meshes/platform.stl")
-    gen = pp.Robot.from_params(pp.RobotParams.paper()).visual_model
+    gen = pp.RRR3Robot.from_params(pp.RRR3Params.paper()).visual_model
     assert gen.ngeoms == vm.ngeoms
 
 
@@ -113,7 +113,7 @@ def test_missing_joint_is_listed(tmp_path):
     with pytest.raises(
         pp.UrdfError, match=r"missing expected joints; missing: leg2_passive; found: leg1_active"
     ) as info:
-        pp.Robot.from_urdf(_edit(tmp_path, drop))
+        pp.RRR3Robot.from_urdf(_edit(tmp_path, drop))
     assert info.value.missing == ("leg2_passive",)
     assert "platform_phi" in info.value.found
 
@@ -128,7 +128,7 @@ def test_missing_frame_is_listed(tmp_path):
                 root.remove(link)
 
     with pytest.raises(pp.UrdfError, match="missing expected frames .links.; missing: platform_c3"):
-        pp.Robot.from_urdf(_edit(tmp_path, drop))
+        pp.RRR3Robot.from_urdf(_edit(tmp_path, drop))
 
 
 def _set(name, attr_path, key, value):
@@ -174,16 +174,16 @@ def _set(name, attr_path, key, value):
 )
 def test_structure_errors(tmp_path, edit, pattern):
     with pytest.raises(pp.PlanarPMError, match=pattern):
-        pp.Robot.from_urdf(_edit(tmp_path, edit))
+        pp.RRR3Robot.from_urdf(_edit(tmp_path, edit))
 
 
 def test_unreadable_files(tmp_path):
     with pytest.raises(pp.UrdfError, match="no such file"):
-        pp.Robot.from_urdf(tmp_path / "absent.urdf")
+        pp.RRR3Robot.from_urdf(tmp_path / "absent.urdf")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot>")
     with pytest.raises(pp.UrdfError, match="bad.urdf: "):
-        pp.Robot.from_urdf(bad)
+        pp.RRR3Robot.from_urdf(bad)
 
 
 def test_pinocchio_model_check(robot):
@@ -193,16 +193,16 @@ def test_pinocchio_model_check(robot):
     with pytest.raises(
         pp.UrdfError, match=r"exactly the 9 one-coordinate joints .* nq = 10.*found: .*extra"
     ):
-        pp.Robot(model, robot.params)
+        pp.RRR3Robot(model, robot.params)
 
 
 def test_paper_robot_without_the_checked_in_file(monkeypatch, tmp_path):
-    """A wheel has no urdf/ folder: Robot.paper() generates the same model."""
+    """A wheel has no urdf/ folder: RRR3Robot.paper() generates the same model."""
     monkeypatch.setattr(pp.robots.rrr3.robot, "PAPER_URDF", tmp_path / "absent.urdf")
-    robot = pp.Robot.paper()
+    robot = pp.RRR3Robot.paper()
     assert robot.urdf_path is None
     q = robot.configuration_from_pose([0.5, 0.3, 0.1])
-    ref = pp.Robot.from_urdf(urdf.PAPER_URDF)
+    ref = pp.RRR3Robot.from_urdf(urdf.PAPER_URDF)
     np.testing.assert_allclose(
         robot.loop_closure_residual(q), ref.loop_closure_residual(q), atol=1e-15
     )

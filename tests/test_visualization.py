@@ -17,7 +17,7 @@ import umsgpack
 
 import planar_pm as pp
 from planar_pm.app import cli
-from planar_pm.viz.visualization import Visualizer, base_points
+from planar_pm.viz.visualization import Visualizer
 
 KINDS = ("3-RRR", "3-RPR", "five-bar")
 #: Links of each kind's URDF that the scene must name.
@@ -129,9 +129,9 @@ def test_base_and_camera_of_each_kind(viz, robot):
     np.testing.assert_allclose(viz.base, robot.geometry.A, atol=1e-15)
     np.testing.assert_allclose(viz.center, robot.geometry.A.mean(axis=0), atol=1e-15)
     rpr = pp.load_robot("3-RPR")
-    np.testing.assert_allclose(base_points(rpr), np.array(rpr.params.base), atol=1e-15)
+    np.testing.assert_allclose(rpr.base_points(), np.array(rpr.params.base), atol=1e-15)
     fb = pp.load_robot("five-bar")
-    np.testing.assert_allclose(base_points(fb), np.array(fb.params.base), atol=1e-15)
+    np.testing.assert_allclose(fb.base_points(), np.array(fb.params.base), atol=1e-15)
     with Visualizer(fb, quiet=True) as v:
         # midway between the base and the home point: the linkage is centred
         np.testing.assert_allclose(v.center, [0.125, 0.15], atol=1e-12)

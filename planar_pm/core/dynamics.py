@@ -2,7 +2,7 @@ r"""Active-joint dynamics of the closed chain: the result object.
 
 The computation lives in the generic core (:class:`planar_pm.State`:
 ``W``, ``Wdot``, ``M_a``, ``C_a``, ``g_a``, inverse and forward dynamics);
-this module holds what :meth:`planar_pm.Robot.active_dynamics` and
+this module holds what :meth:`planar_pm.RRR3Robot.active_dynamics` and
 :meth:`planar_pm.State.dynamics` return. The model is the paper's eq.
 27, with gravity,
 
@@ -40,7 +40,7 @@ class ActiveDynamics:
 
     Attributes:
         q: Open-chain configuration (nq,), loop closed: the 3-RRR's
-            :meth:`planar_pm.Robot.active_dynamics` gives the paper order
+            :meth:`planar_pm.RRR3Robot.active_dynamics` gives the paper order
             ``[q_a, q_p, X]``, :meth:`planar_pm.State.dynamics` Pinocchio's.
         qd: Open-chain velocity ``W qd_a`` (nv,), same order.
         qd_a: Active joint rates (n_a,) [rad/s or m/s].
@@ -68,7 +68,7 @@ class ActiveDynamics:
         """The dynamics at a :class:`planar_pm.State`; ``index`` reorders rows.
 
         ``index[k]`` is the Pinocchio index of output coordinate ``k`` (the
-        3-RRR's :attr:`planar_pm.Robot.pinocchio_index` for the paper order).
+        3-RRR's :attr:`planar_pm.RRR3Robot.pinocchio_index` for the paper order).
 
         Args:
             state: The state, with its velocity (built with ``qd_a``).
@@ -174,8 +174,12 @@ class ActiveDynamics:
         return out
 
     @property
-    def bias(self) -> np.ndarray:
-        """Coriolis and centrifugal efforts ``C_a qd_a`` (n_a,) [N m or N]."""
+    def coriolis_effort(self) -> np.ndarray:
+        """Coriolis and centrifugal efforts ``C_a qd_a`` (n_a,) [N m or N].
+
+        Without gravity: :meth:`planar_pm.State.bias` is ``C_a qd_a + g_a``
+        (Pinocchio's nonlinear effects), this is the velocity part alone.
+        """
         return finite_result(self.C @ self.qd_a, "C_a qd_a", qd_a=self.qd_a)
 
     @property
@@ -205,6 +209,6 @@ class ActiveDynamics:
             qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
         """
         qdd = np.asarray(qdd_a, dtype=float)
-        tau = self.M @ qdd + self.bias
+        tau = self.M @ qdd + self.coriolis_effort
         tau = tau if self.g is None else tau + self.g
         return finite_result(tau, "torque", qd_a=self.qd_a, qdd_a=qdd)

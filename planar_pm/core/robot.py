@@ -477,6 +477,23 @@ class ParallelRobot:
         yield f"  min serial margin 1/cond([G; J_X])      = {np.nanmin(ser):.3f}"
         yield f"  min parallel margin 1/cond(G_u)         = {min(par):.3f}"
 
+    def base_points(self) -> np.ndarray:
+        """World ``(x, y)`` [m] of the mechanism's joints on the ground, (k, 2), in joint order.
+
+        Every joint whose parent is the ground, except massless prismatic
+        ones (a platform's virtual ``x``/``y`` sliders are no base joints of
+        the mechanism). Ground joints do not move: their placements say
+        where they are.
+        """
+        m = self.model
+        pts = [
+            m.jointPlacements[j].translation[:2]
+            for j in range(1, m.njoints)
+            if m.parents[j] == 0
+            and not (m.inertias[j].mass == 0.0 and "P" in m.joints[j].shortname()[10:12])
+        ]
+        return np.array(pts, dtype=float).reshape(-1, 2)
+
     def create_data(self) -> RobotData:
         """New scratch for one user (a controller, a plant, a thread)."""
         return RobotData(self.model)
@@ -1191,8 +1208,12 @@ class ParallelRobot:
 
     # -- velocities and motion ----------------------------------------------------------
 
-    def task_velocity_map(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
+    def actuated_task_jacobian(self, q: np.ndarray, *, data: RobotData | None = None) -> np.ndarray:
         """``dX/dq_a`` (task_dim, n_a) of the closed chain at an assembled ``q``: ``J_X W``.
+
+        The task Jacobian in the actuated coordinates; :meth:`task_jacobian`
+        is the open chain's ``J_X = dX/dq``, and ``W = dq/dq_a``
+        (:attr:`planar_pm.State.W`) the velocity map between them.
 
         Args:
             q: Full configuration (nq,), Pinocchio order, loops closed

@@ -2,7 +2,7 @@
 
 Shipped kinds, by the names :func:`planar_pm.load_robot` takes:
 
-* ``"3-RRR"``: the paper's robot (:class:`planar_pm.Robot`, modules
+* ``"3-RRR"``: the paper's robot (:class:`planar_pm.RRR3Robot`, modules
   ``params``, ``urdf``, ``kinematics``, ``analytic`` and ``robot``);
 * ``"3-RPR"``: prismatic actuators (:mod:`planar_pm.robots.rpr3`);
 * ``"five-bar"``: RR-RR, 2 DOF, in a vertical plane (:mod:`planar_pm.robots.five_bar`).
@@ -55,7 +55,7 @@ def _from_dict(params_type: type, params: Any) -> Any:
 #: ``KindRobot``, the paper's 3-RRR on its own constructors. A new kind is
 #: one line here.
 KIND_CLASSES: dict[str, str] = {
-    "3-RRR": "planar_pm.robots.rrr3.robot:Robot",
+    "3-RRR": "planar_pm.robots.rrr3.robot:RRR3Robot",
     "3-RPR": "planar_pm.robots.rpr3:RPR3Robot",
     "five-bar": "planar_pm.robots.five_bar:FiveBarRobot",
 }
@@ -174,7 +174,7 @@ def load_robot(
             default: the kind's ``default()`` (the paper's for the 3-RRR).
 
     A URDF whose loop file is the 3-RRR's own (``urdf/planar_3rrr.yaml``) is
-    loaded as :class:`planar_pm.Robot` (its parameters read from the file, the
+    loaded as :class:`planar_pm.RRR3Robot` (its parameters read from the file, the
     paper's fast paths on); any other, a changed 3-RRR declaration included,
     as the generic :class:`planar_pm.ParallelRobot`.
 

@@ -64,7 +64,7 @@ class Kind(Protocol):
     """A shipped kind as :mod:`planar_pm.robots` sees it: a robot class with these.
 
     :class:`KindRobot` gives every one of them from ``kind``,
-    ``params_type`` and ``module``; the paper's :class:`planar_pm.Robot`
+    ``params_type`` and ``module``; the paper's :class:`planar_pm.RRR3Robot`
     implements them over its own constructors. Nothing outside
     :mod:`planar_pm.robots` asks which kind a robot is: it reads these
     attributes (and the core's hooks, :class:`planar_pm.core.hooks.Hooks`).

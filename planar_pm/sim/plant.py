@@ -275,7 +275,7 @@ class Plant:
             )
             st = robot.state_at(q, np.zeros(self.n_active), data=self._rdata)
             if np.any(Xd != 0.0):
-                J = robot.task_velocity_map(q, data=self._rdata)
+                J = robot.actuated_task_jacobian(q, data=self._rdata)
                 qd_a = np.linalg.solve(J, Xd)
                 st = robot.state_at(q, qd_a, data=self._rdata)
         assert st.v is not None

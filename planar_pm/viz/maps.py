@@ -27,25 +27,6 @@ if TYPE_CHECKING:
     from planar_pm.core.robot import ParallelRobot
 
 
-def base_points(robot: ParallelRobot) -> np.ndarray:
-    """World positions (k, 2) [m] of the joints on the ground, except massless virtual sliders.
-
-    (A platform's ``x``/``y`` coordinates are prismatic joints on the
-    ground with no mass: not base joints of the mechanism.)
-
-    Args:
-        robot: The robot.
-    """
-    m = robot.model
-    pts = [
-        m.jointPlacements[j].translation[:2]
-        for j in range(1, m.njoints)
-        if m.parents[j] == 0
-        and not (m.inertias[j].mass == 0.0 and "P" in m.joints[j].shortname()[10:12])
-    ]
-    return np.array(pts).reshape(-1, 2)
-
-
 def _extent(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:
     dx, dy = (x[1] - x[0]) / 2.0, (y[1] - y[0]) / 2.0
     return (x[0] - dx, x[-1] + dx, y[0] - dy, y[-1] + dy)
@@ -54,7 +35,7 @@ def _extent(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float, float]:
 def _decorate(
     ax: Any, wmap: Any, robot: ParallelRobot | None, path: np.ndarray | None, label: str = "path"
 ) -> None:
-    b = base_points(robot) if robot is not None else np.zeros((0, 2))
+    b = robot.base_points() if robot is not None else np.zeros((0, 2))
     if len(b):
         ax.plot(b[:, 0], b[:, 1], "ks", ms=7, label="base joints")
     ax.plot(wmap.home[0], wmap.home[1], "*", color="gold", mec="k", ms=13, label="home")
@@ -280,7 +261,7 @@ def plot_orientation(
             )
             ax.plot([], [], style, label=f"{label} workspace")
     if robot is not None:
-        b = base_points(robot)
+        b = robot.base_points()
         ax.plot(b[:, 0], b[:, 1], "ks", ms=7, label="base joints")
         if len(b):
             pad = 0.04 * max(ows.x[-1] - ows.x[0], ows.y[-1] - ows.y[0])

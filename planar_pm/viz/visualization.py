@@ -76,36 +76,16 @@ def _results(results: SimResult | Sequence[SimResult]) -> list[SimResult]:
     return [results] if isinstance(results, SimResult) else list(results)
 
 
-def _is_revolute(joint: Any) -> bool:
-    short = str(joint.shortname())
-    return short.startswith("JointModelR") and not short.startswith("JointModelRUB")
-
-
-def base_points(robot: ParallelRobot, q: np.ndarray | None = None) -> np.ndarray:
-    """World ``(x, y)`` of the revolute joints on the ground (parent: the universe), (m, 2).
-
-    In the model's joint order; with four or more points, sorted by angle
-    about their centroid (a polygon that does not cross itself).
+def polygon(points: np.ndarray) -> np.ndarray:
+    """``points`` (k, 2); four or more sorted by angle about their centroid (no crossing).
 
     Args:
-        robot: The robot.
-        q: A full configuration (nq,), Pinocchio order, for the forward
-            kinematics; default the home configuration. Joints on the ground
-            do not move with it.
+        points: The points, e.g. :meth:`planar_pm.ParallelRobot.base_points`.
     """
-    model = robot.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, robot.home_configuration if q is None else q)
-    ids = [
-        j
-        for j in range(1, model.njoints)
-        if model.parents[j] == 0 and _is_revolute(model.joints[j])
-    ]
-    pts = np.array([data.oMi[j].translation[:2] for j in ids], dtype=float).reshape(-1, 2)
-    if len(pts) >= 4:
-        d = pts - pts.mean(axis=0)
-        pts = pts[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
-    return pts
+    if len(points) < 4:
+        return points
+    d = points - points.mean(axis=0)
+    return points[np.argsort(np.arctan2(d[:, 1], d[:, 0]), kind="stable")]
 
 
 class Visualizer:
@@ -122,7 +102,8 @@ class Visualizer:
     Attributes:
         robot: The robot shown.
         root: Scene node of its visual geometry.
-        base: The base points drawn (:func:`base_points`), (m, 2) [m].
+        base: The base points drawn (:meth:`planar_pm.ParallelRobot.base_points`
+            as a :func:`polygon`), (m, 2) [m].
         center: The scene point moved to the origin (the camera's target),
             midway between the base points' centroid and the home task
             point (the 3-RRR's base centroid), (2,) [m].
@@ -154,7 +135,7 @@ class Visualizer:
         self.viz.loadViewerModel(rootNodeName=self.root)
         self._q = self._home()
         self._frame_q: dict[int, np.ndarray] = {}
-        self.base = base_points(robot, self._q)
+        self.base = polygon(robot.base_points())
         self.center = self._center()
         self._draw_base()
         self._camera()

@@ -37,7 +37,7 @@ import numpy as np
 
 from planar_pm.errors import InvalidInputError, SingularConfigurationError
 from planar_pm.robots.rrr3.kinematics import Geometry, inverse_kinematics_batch
-from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots.rrr3.params import RRR3Params
 
 #: Errata of the printed model that ``printed`` can switch on, with their equations.
 ERRATA = {
@@ -119,14 +119,14 @@ class AnalyticDynamics:
         C: ``C_a`` (..., 3, 3) [kg m^2/s].
         W: ``W`` (..., 9, 3).
         Wdot: ``Wdot`` (..., 9, 3).
-        bias: ``C_a qd_a`` (..., 3) [N m].
+        coriolis_effort: ``C_a qd_a`` (..., 3) [N m].
     """
 
     M: np.ndarray
     C: np.ndarray
     W: np.ndarray
     Wdot: np.ndarray
-    bias: np.ndarray
+    coriolis_effort: np.ndarray
 
 
 def _array(value: object, name: str) -> np.ndarray:
@@ -149,10 +149,10 @@ class AnalyticModel:
     """The paper's closed-form kinematics and dynamics for one parameter set.
 
     Args:
-        params: Robot parameters (per-leg values may differ).
+        params: RRR3Robot parameters (per-leg values may differ).
     """
 
-    def __init__(self, params: RobotParams) -> None:
+    def __init__(self, params: RRR3Params) -> None:
         self.params = params
         self.geometry = Geometry.of(params)
         g = self.geometry
@@ -195,7 +195,7 @@ class AnalyticModel:
 
         ``printed`` applies errata E1 and E5 (eqs. 11, 23). ``J_oz`` and
         ``J_pz`` hold inf/nan at a serial singularity (``sin q_p = 0``);
-        :class:`planar_pm.Robot` checks first.
+        :class:`planar_pm.RRR3Robot` checks first.
 
         Args:
             q: Assembled configuration ``[q_a, q_p, X]`` (9,), paper order [rad x 6, m, m, rad].
@@ -385,7 +385,7 @@ class AnalyticModel:
                 "q",
                 q,
                 f"expected the full configuration [q_a, q_p, X] (9,) or (N, 9), paper order, got "
-                f"shape {q.shape}; for (q_a, qd_a) use Robot.active_dynamics",
+                f"shape {q.shape}; for (q_a, qd_a) use RRR3Robot.active_dynamics",
             )
         if qd_a.shape != q.shape[:-1] + (3,):
             raise InvalidInputError(
@@ -430,7 +430,7 @@ class AnalyticModel:
             if s[k, leg] < 1e-6:
                 raise SingularConfigurationError("serial", s[k, leg], 1e-6, leg=int(leg))
             raise SingularConfigurationError("parallel", 0.0, 0.0)
-        return AnalyticDynamics(M=M_a, C=C_a, W=W, Wdot=Wdot, bias=bias)
+        return AnalyticDynamics(M=M_a, C=C_a, W=W, Wdot=Wdot, coriolis_effort=bias)
 
     def joint_motion(
         self, q: np.ndarray, Xd: np.ndarray, Xdd: np.ndarray

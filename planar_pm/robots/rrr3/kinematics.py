@@ -2,8 +2,8 @@
 
 Scalar ``math`` for the three legs (numpy's per-call overhead dominates on
 3-vectors; these run inside every controller step) and numpy for batches, on
-the geometry of :class:`planar_pm.RobotParams`; the
-:class:`planar_pm.Robot` methods wrap these with input checks and add the
+the geometry of :class:`planar_pm.RRR3Params`; the
+:class:`planar_pm.RRR3Robot` methods wrap these with input checks and add the
 Pinocchio side. Conventions (``shared/design.md``):
 
 * ``q_a``: absolute angles of the first links from the x axis [rad];
@@ -28,14 +28,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots.rrr3.params import RRR3Params
 
 TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
 class Geometry:
-    """The kinematic parameters of :class:`planar_pm.RobotParams` as numpy arrays.
+    """The kinematic parameters of :class:`planar_pm.RRR3Params` as numpy arrays.
 
     Attributes:
         A: Base points, (3, 2) [m].
@@ -77,7 +77,7 @@ class Geometry:
         object.__setattr__(self, "legs", legs)
 
     @classmethod
-    def of(cls, params: RobotParams) -> Geometry:
+    def of(cls, params: RRR3Params) -> Geometry:
         """The geometry of ``params``.
 
         Args:
@@ -103,7 +103,7 @@ def attachment_points(geom: Geometry, X: np.ndarray) -> np.ndarray:
     """Platform attachment points ``C_i = P + l3 e(phi + psi_i)``, (3, 2) [m].
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         X: Platform pose (3,) [m, m, rad].
     """
     a = X[2] + geom.psi
@@ -114,7 +114,7 @@ def elbow_points(geom: Geometry, q_a: np.ndarray) -> np.ndarray:
     """Elbows ``B_i = A_i + l1 e(q_ai)``, (3, 2) [m].
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         q_a: Active joint angles (3,) [rad].
     """
     return geom.A + geom.l1[:, None] * np.column_stack((np.cos(q_a), np.sin(q_a)))
@@ -124,7 +124,7 @@ def leg_distances(geom: Geometry, X: np.ndarray) -> np.ndarray:
     """Distances ``r_i = |C_i - A_i|`` (eqs. 3-4, with eq. 4 corrected), (3,) [m].
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         X: Platform pose (3,) [m, m, rad].
     """
     d = attachment_points(geom, X) - geom.A
@@ -137,7 +137,7 @@ def reach_margin(geom: Geometry, X: np.ndarray) -> np.ndarray:
     ``min(r_i - |l1 - l2|, l1 + l2 - r_i)`` with ``r_i`` of :func:`leg_distances`.
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         X: Platform pose (3,) [m, m, rad].
     """
     r = leg_distances(geom, X)
@@ -161,7 +161,7 @@ def inverse_kinematics(
     mode (eq. 5), ``-1`` the other elbow branch.
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         X: Platform pose (3,) [m, m, rad].
         modes: (3,) of +1 / -1.
 
@@ -199,7 +199,7 @@ def passive_angles(geom: Geometry, q_a: np.ndarray, X: np.ndarray) -> np.ndarray
     either branch and needs no ``acos``).
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         q_a: Active joint angles (3,) [rad].
         X: Platform pose (3,) [m, m, rad], assembled with ``q_a``.
     """
@@ -217,7 +217,7 @@ def closure_residual(geom: Geometry, q_a: np.ndarray, X: np.ndarray) -> np.ndarr
     """Loop-closure residual of eq. 1 as distances: ``|C_i - B_i| - l2_i``, (3,) [m].
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         q_a: Active joint angles (3,) [rad].
         X: Platform pose (3,) [m, m, rad].
     """
@@ -365,7 +365,7 @@ def solve_forward_kinematics(
     evaluation.
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         q_a: Active joint angles (3,) [rad].
         guess: Platform pose to start from (3,) [m, m, rad].
         tol: Loop-closure tolerance on ``max_i | |C_i - B_i| - l2_i |`` [m].
@@ -389,7 +389,7 @@ def inverse_kinematics_batch(
     """:func:`inverse_kinematics` vectorised over poses ``X`` (N, 3).
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         X: Platform poses (N, 3) [m, m, rad].
         modes: Elbow branch per leg, (3,) of +1 / -1 (as
             :func:`inverse_kinematics`).
@@ -418,10 +418,10 @@ def loop_residual(geom: Geometry, q: np.ndarray) -> float:
 
     Closed form, scalar: ``tip_i = A_i + l1 e(q_ai) + l2 e(q_ai + q_pi)``,
     ``C_i = P + l3 e(phi + psi_i)``. The same quantity as
-    :meth:`planar_pm.Robot.loop_closure_residual` computes from Pinocchio frames.
+    :meth:`planar_pm.RRR3Robot.loop_closure_residual` computes from Pinocchio frames.
 
     Args:
-        geom: Robot geometry.
+        geom: RRR3Robot geometry.
         q: Configuration ``[q_a, q_p, X]`` (9,), paper order
             [rad x 6, m, m, rad].
     """

@@ -1,6 +1,6 @@
 """Parameters of a 3-RRR planar parallel manipulator.
 
-One frozen dataclass, :class:`RobotParams`, holds everything the URDF, the
+One frozen dataclass, :class:`RRR3Params`, holds everything the URDF, the
 Pinocchio model and the paper's closed-form formulas need: the geometry of
 the base and platform (not given in the paper's text; see
 ``shared/paper-notes.md``) and the inertial parameters of Table 1.
@@ -53,7 +53,7 @@ def _triple(name: str, value: Any) -> Triple:
 
 
 @dataclass(frozen=True)
-class RobotParams:
+class RRR3Params:
     """Geometry and inertia of a 3-RRR planar parallel manipulator.
 
     Per-leg parameters are triples (leg 1, 2, 3); a single number given to
@@ -152,12 +152,12 @@ class RobotParams:
                     )
 
     @classmethod
-    def default(cls) -> RobotParams:
+    def default(cls) -> RRR3Params:
         """The kinds' default parameters: :meth:`paper`."""
         return cls.paper()
 
     @classmethod
-    def paper(cls) -> RobotParams:
+    def paper(cls) -> RRR3Params:
         """Table 1 of the paper plus the geometry of ``shared/paper-notes.md``.
 
         Base joints A1 = (0, 0), A2 = (1, 0), A3 = (0.5, sqrt(3)/2) m;
@@ -179,7 +179,7 @@ class RobotParams:
             Ip=65e-3,
         )
 
-    def replace(self, **changes: Any) -> RobotParams:
+    def replace(self, **changes: Any) -> RRR3Params:
         """Return a copy with some fields changed (validated again).
 
         Args:
@@ -193,7 +193,7 @@ class RobotParams:
                 "changes", sorted(changes), f"{exc}. Available: {names}"
             ) from None
 
-    def with_payload(self, mass: float, inertia: float = 0.0) -> RobotParams:
+    def with_payload(self, mass: float, inertia: float = 0.0) -> RRR3Params:
         """Return a copy with a payload fixed at the platform centre ``P``.
 
         Args:
@@ -208,7 +208,7 @@ class RobotParams:
                 raise InvalidParametersError(name, v, "payload must be >= 0 and finite")
         return self.replace(mp=self.mp + mass, Ip=self.Ip + inertia)
 
-    def with_scaled_masses(self, factor: float) -> RobotParams:
+    def with_scaled_masses(self, factor: float) -> RRR3Params:
         """Return a copy with every link's mass and inertia times ``factor`` (> 0).
 
         Lengths and centres of mass are unchanged (the platform too).

@@ -1,6 +1,6 @@
 """The paper's 3-RRR: a robot kind over the generic core, with the paper-order API.
 
-:class:`planar_pm.Robot` is :class:`planar_pm.ParallelRobot` for the URDF of
+:class:`planar_pm.RRR3Robot` is :class:`planar_pm.ParallelRobot` for the URDF of
 :mod:`planar_pm.robots.rrr3.urdf` with its three loops (``leg{i}_tip`` = ``platform_c{i}``,
 3d) and task frame ``platform`` (``X = (x_P, y_P, phi)``). The generic core
 does the closure, the W-projection and the dynamics; this kind adds
@@ -9,7 +9,7 @@ does the closure, the W-projection and the dynamics; this kind adds
   the scalar Newton forward kinematics on eq. 1, and the reference motion
   from the corrected formulas (:class:`planar_pm.AnalyticModel`);
 * the paper's order ``q = [q_a, q_p, X]`` for its helpers (one explicit map,
-  :attr:`planar_pm.Robot.pinocchio_index`, built from joint names), the paper's
+  :attr:`planar_pm.RRR3Robot.pinocchio_index`, built from joint names), the paper's
   Jacobians (from Pinocchio frames and from the formulas), its singularity
   measures and workspace check.
 
@@ -53,7 +53,7 @@ from planar_pm.errors import (
 from planar_pm.robots.rrr3 import kinematics
 from planar_pm.robots.rrr3 import urdf as _urdf_module
 from planar_pm.robots.rrr3.analytic import AnalyticModel, KinematicJacobians
-from planar_pm.robots.rrr3.params import RobotParams
+from planar_pm.robots.rrr3.params import RRR3Params
 from planar_pm.robots.rrr3.urdf import (
     LOOPS,
     PAPER_JOINT_ORDER,
@@ -105,7 +105,7 @@ class SingularityMeasures:
     det_J_z1: float
 
 
-class Robot(ParallelRobot):
+class RRR3Robot(ParallelRobot):
     """The paper's 3-RRR planar parallel manipulator (robot kind ``"3-RRR"``).
 
     Build one with :meth:`paper`, :meth:`from_urdf`, :meth:`from_params` or
@@ -133,7 +133,7 @@ class Robot(ParallelRobot):
 
     kind = "3-RRR"
     #: The kind's parameters and files (:class:`planar_pm.robots._kind.Kind`).
-    params_type: ClassVar[Any] = RobotParams
+    params_type: ClassVar[Any] = RRR3Params
     module: ClassVar[ModuleType] = _urdf_module
     #: Its comparison is the paper's (Figures 5-8 on the circle of eq. 62).
     default_preset: ClassVar[str] = "paper"
@@ -143,7 +143,7 @@ class Robot(ParallelRobot):
     def __init__(
         self,
         model: pin.Model,
-        params: RobotParams,
+        params: RRR3Params,
         *,
         urdf_path: Path | None = None,
         urdf_text: str | None = None,
@@ -214,18 +214,18 @@ class Robot(ParallelRobot):
     # -- construction ------------------------------------------------------
 
     @classmethod
-    def paper(cls) -> Robot:
+    def paper(cls) -> RRR3Robot:
         """The paper's robot, from the checked-in ``urdf/planar_3rrr.urdf``.
 
         Outside a source checkout (a wheel does not carry ``urdf/``) the same
-        URDF is generated in memory from :meth:`RobotParams.paper`.
+        URDF is generated in memory from :meth:`RRR3Params.paper`.
         """
         if not PAPER_URDF.is_file():
-            return cls.from_params(RobotParams.paper())
+            return cls.from_params(RRR3Params.paper())
         return cls.from_urdf(PAPER_URDF)
 
     @classmethod
-    def from_urdf(cls, path: str | Path, loops: object = None) -> Robot:
+    def from_urdf(cls, path: str | Path, loops: object = None) -> RRR3Robot:
         """Load a URDF of the equivalent open chain (see :mod:`planar_pm.robots.rrr3.urdf`).
 
         Args:
@@ -252,12 +252,12 @@ class Robot(ParallelRobot):
         return cls(model, params, urdf_path=path)
 
     @classmethod
-    def default(cls) -> Robot:
+    def default(cls) -> RRR3Robot:
         """The kind's default robot: :meth:`paper`."""
         return cls.paper()
 
     @classmethod
-    def from_own_files(cls, path: Path, declaration: LoopDeclaration) -> Robot | None:
+    def from_own_files(cls, path: Path, declaration: LoopDeclaration) -> RRR3Robot | None:
         """A URDF whose loop file is the 3-RRR's own: :meth:`from_urdf` (the paper's fast paths).
 
         Any other declaration (a changed 3-RRR's too) loads as the generic
@@ -272,7 +272,7 @@ class Robot(ParallelRobot):
         return None
 
     @classmethod
-    def from_params(cls, params: RobotParams) -> Robot:
+    def from_params(cls, params: RRR3Params) -> RRR3Robot:
         """Build the robot of ``params`` without a file (URDF generated in memory).
 
         Use it for model error: the plant's true robot and the controller's
@@ -281,15 +281,15 @@ class Robot(ParallelRobot):
         Args:
             params: The robot's parameters.
         """
-        if not isinstance(params, RobotParams):
-            raise InvalidInputError("params", params, "expected planar_pm.RobotParams")
+        if not isinstance(params, RRR3Params):
+            raise InvalidInputError("params", params, "expected planar_pm.RRR3Params")
         text = generate_urdf_text(params)
         model = pin.buildModelFromXML(text)
         return cls(model, params, urdf_text=text)
 
     def __repr__(self) -> str:
         src = self.urdf_path.name if self.urdf_path is not None else "generated"
-        return f"Robot({src}, mp={self.params.mp:g} kg, nq={self.model.nq})"
+        return f"RRR3Robot({src}, mp={self.params.mp:g} kg, nq={self.model.nq})"
 
     def spec(self) -> dict[str, Any]:
         """The record of :func:`planar_pm.robot_from_spec`: kind and parameters."""

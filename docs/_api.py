@@ -18,6 +18,7 @@ EXTRA = [
     "planar_pm.core.closure",
     "planar_pm.core.compiled",
     "planar_pm.core.hooks",
+    "planar_pm.core.mechanism",
     "planar_pm.core.numerics",
     "planar_pm.core.planar",
     "planar_pm.core.solvers",

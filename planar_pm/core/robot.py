@@ -25,16 +25,28 @@ the declared motors, task poses in the declared task coordinates. Every
 function that takes a guess accepts ``guess=`` a task pose or ``q_guess=`` a
 full configuration (the only way for robots with no task frame).
 
-A robot kind (:mod:`planar_pm.robots`) subclasses this class and may supply
-closed-form fast paths (the private hooks ``_fk_closed_form`` and
-``_ik_closed_form``, and :meth:`planar_pm.ParallelRobot.joint_motion`) and
-defaults (:attr:`planar_pm.ParallelRobot.defaults`).
+A robot kind (:mod:`planar_pm.robots`) subclasses this class and may
+override its hooks (:mod:`planar_pm.core.hooks`: closed-form fast paths
+such as ``_fk_closed_form``, ``_ik_closed_form`` and ``_pose_program``, its
+own coordinate order, :attr:`planar_pm.ParallelRobot.defaults`).
+
+This module is the facade: the public methods with their documentation,
+the generic versions of the hooks, and the compiled dispatch of the hot
+calls (inverse and forward dynamics, assembly), inlined because a helper
+call costs a tenth of a 4 us call. The work lives below it: the checked
+structure in :mod:`planar_pm.core.mechanism`, the Newton solves in
+``planar_pm.core.kinematics`` (on :mod:`planar_pm.core.solvers`), the
+motion of a task path in ``planar_pm.core.motion``, batches in
+``planar_pm.core.batch``, ``planar-pm info`` in ``planar_pm.core.reports``,
+modes in :mod:`planar_pm.core.analysis`, maps in :mod:`planar_pm.core.maps`,
+one instant in :mod:`planar_pm.core.state`. It stays over 800 lines for
+its public API's documentation: over 700 of its lines are the docstrings of
+the 60 methods users call.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -52,34 +64,25 @@ from planar_pm._checks import (
     tolerance,
 )
 from planar_pm._io import read_text
-from planar_pm.core import compiled, solvers
+from planar_pm.core import batch, compiled, kinematics, motion, reports
 from planar_pm.core.closure import (
-    Closure,
     Factor,
-    LoopFrames,
-    dependent_rank,
-    independent_rows,
 )
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.mechanism import Mechanism
 from planar_pm.core.numerics import (
     FK_TOL,
-    FLOOR_TOL,
     MAX_TOL,
     SINGULAR_THRESHOLD,
-    TWO_PI,
     inverse_condition,
-    inverse_condition_batch,
     within_limits,
-    wrap_angle,
 )
 from planar_pm.core.state import RobotData, SingularityMargins, State
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
-    MechanismError,
-    ReferencePathError,
     SingularConfigurationError,
     UnreachablePoseError,
     UrdfError,
@@ -90,7 +93,6 @@ if TYPE_CHECKING:
     from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_TASK_ROW = {"x": 0, "y": 1, "phi": 5}
 
 
 class ParallelRobot:
@@ -135,109 +137,32 @@ class ParallelRobot:
         urdf_text: str | None = None,
         urdf_path: Path | None = None,
     ) -> None:
-        src = loops.source
         self.model = model
         self.declaration = loops
         self.name = name or model.name or "robot"
         self.urdf_text = urdf_text
         self.urdf_path = urdf_path
-        if loops.gravity is not None:
-            model.gravity = pin.Motion(np.array(loops.gravity), np.zeros(3))
-        joints = list(model.names)[1:]
-        for jid in range(1, model.njoints):
-            j = model.joints[jid]
-            if j.nq != 1 or j.nv != 1:
-                raise MechanismError(
-                    src,
-                    f"joint {model.names[jid]!r} has nq = {j.nq}, nv = {j.nv} ({j.shortname()}); "
-                    "every joint must have one coordinate ('revolute' or 'prismatic', not "
-                    "'continuous', 'planar' or 'floating')",
-                )
-        missing = [n for n in loops.actuated if not model.existJointName(n)]
-        if missing:
-            raise MechanismError(src, "name_mot: joints not in the model", missing, joints)
-        frames = [f.name for f in model.frames]
-        needed = [f for loop in loops.loops for f in (loop.frame_a, loop.frame_b)]
-        if loops.task_frame is not None:
-            needed.append(loops.task_frame)
-        missing = [f for f in dict.fromkeys(needed) if not model.existFrame(f)]
-        if missing:
-            raise MechanismError(src, "frames not in the model", missing, frames)
-        self.n_active = len(loops.actuated)
-        self.active_joints = tuple(loops.actuated)
-        ia = [model.joints[model.getJointId(n)].idx_v for n in loops.actuated]
-        self.active_index = np.array(ia, dtype=int)
-        self.dependent_index = np.array([k for k in range(model.nv) if k not in set(ia)], dtype=int)
-        for arr in (self.active_index, self.dependent_index):
-            arr.setflags(write=False)
-        loop_frames = [
-            LoopFrames(model.getFrameId(lp.frame_a), model.getFrameId(lp.frame_b), lp.type, ())
-            for lp in loops.loops
-        ]
-        rows, rank = independent_rows(model, loop_frames)
-        self.mobility = model.nv - rank
-        if self.mobility != self.n_active:
-            raise MechanismError(
-                src,
-                f"the closed chain has {self.mobility} degrees of freedom (nv = {model.nv} "
-                f"minus {rank} independent closure rows of {len(loops.loops)} loops) but "
-                f"{self.n_active} actuated joints ({', '.join(loops.actuated)}); rank at random "
-                "configurations, right for planar mechanisms: "
-                + (
-                    "declare more actuated joints or close more loops"
-                    if self.mobility > self.n_active
-                    else "declare fewer actuated joints, or check the loops (one too many?)"
-                ),
-                mobility=self.mobility,
-                n_actuated=self.n_active,
-            )
-        rank_u, loose = dependent_rank(model, loop_frames, rows, self.dependent_index)
-        if rank_u < len(self.dependent_index):
-            vidx = {model.joints[j].idx_v: model.names[j] for j in range(1, model.njoints)}
-            if loose:
-                why = "joints in no loop and not actuated: " + ", ".join(vidx[k] for k in loose)
-            else:
-                why = "the actuated joints do not determine the others (G_u is singular everywhere)"
-            raise MechanismError(
-                src,
-                f"the actuated joints ({', '.join(loops.actuated)}) cannot drive this chain: {why}",
-            )
-        self.loop_frames = [LoopFrames(lf.a, lf.b, lf.type, r) for lf, r in zip(loop_frames, rows)]
-        self.closure = Closure(model, self.loop_frames, self.active_index, self.dependent_index)
-        self.task_coordinates = tuple(loops.task_coordinates)
-        self.task_dim = len(self.task_coordinates)
-        if self.task_dim not in (0, self.n_active):
-            raise MechanismError(
-                src,
-                f"planar_pm.task_coordinates {list(self.task_coordinates)}: {self.task_dim} "
-                f"task coordinates for {self.n_active} degrees of freedom (they must be equal)",
-            )
-        self._task_id = model.getFrameId(loops.task_frame) if loops.task_frame else None
-        self._task_rows = [_TASK_ROW[c] for c in self.task_coordinates]
+        mech = Mechanism.of(model, loops)
+        #: The checked structure (:class:`planar_pm.core.mechanism.Mechanism`).
+        self.mechanism = mech
+        self.n_active = mech.n_active
+        self.active_joints = mech.active_joints
+        self.active_index = mech.active_index
+        self.dependent_index = mech.dependent_index
+        self.mobility = mech.mobility
+        self.loop_frames = mech.loop_frames
+        self.closure = mech.closure
+        self.task_coordinates = mech.task_coordinates
+        self.task_dim = mech.task_dim
+        #: Per actuated joint, whether it is prismatic (units m and N) or revolute.
+        self.prismatic = mech.prismatic
+        self._task_id = mech.task_id
+        self._task_rows = mech.task_rows
+        self._q_home = mech.home_q
+        self._revolute_indices = mech.revolute_indices
         self._data = RobotData(model)
         self._visual_model: pin.GeometryModel | None = None
         self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
-        q0 = np.zeros(model.nq)
-        for jname, value in loops.home_configuration.items():
-            if not model.existJointName(jname):
-                raise MechanismError(
-                    src, "planar_pm.home_configuration: joint not in the model", [jname], joints
-                )
-            q0[model.joints[model.getJointId(jname)].idx_q] = value
-        self._q_home = q0
-        prismatic = []
-        for n in self.active_joints:
-            short = model.joints[model.getJointId(n)].shortname()
-            prismatic.append(
-                "Prismatic" in short or "PX" in short or "PY" in short or "PZ" in short
-            )
-        #: Per actuated joint, whether it is prismatic (units m and N) or revolute.
-        self.prismatic = tuple(prismatic)
-        self._revolute_indices = [
-            model.joints[j].idx_q
-            for j in range(1, model.njoints)
-            if "R" in model.joints[j].shortname().replace("JointModel", "")[:2]
-        ]
 
     # -- construction ------------------------------------------------------------
 
@@ -430,52 +355,7 @@ class ParallelRobot:
         Args:
             samples: Points along the demo path.
         """
-        m = self.model
-        yield f"planar_pm: {self!r}"
-        yield f"  hot path: {self.hot_path}"
-        yield f"  kind {self.kind}; nq = {self.nq}; mobility {self.mobility}"
-        units = ", ".join(self.actuated_units)
-        yield f"  actuated joints: {', '.join(self.active_joints)} ({units})"
-        yield (
-            "  loops: "
-            + "; ".join(f"{lp.frame_a} = {lp.frame_b} ({lp.type})" for lp in self.declaration.loops)
-            + f"; {self.closure.rank} independent rows"
-        )
-        g = m.gravity.linear
-        yield f"  gravity: ({g[0]:g}, {g[1]:g}, {g[2]:g}) m/s^2"
-        if not self.has_task:
-            return
-        yield f"  task: {self.declaration.task_frame} ({', '.join(self.task_coordinates)})"
-        start = self.defaults.start
-        X = np.array(start if start is not None else self.home_pose)
-        q = self.pose_configuration(X)
-        q_a = q[self.active_index]
-        X2 = self.forward_kinematics(q_a, q_guess=q + 0.01)
-        yield "\nKinematics round trip (IK -> FK from a perturbed configuration)"
-        yield f"  start pose X    = {np.array2string(X, precision=6)}"
-        yield f"  IK  q_a         = {np.array2string(q_a, precision=6)}"
-        yield f"  |X_FK - X|      = {np.abs(X2 - X).max():.2e}"
-        st = self.state_at(q, np.zeros(self.n_active))
-        units = ", ".join(self.effort_units)
-        yield f"  holding effort  = {np.array2string(st.g, precision=6)} ({units})"
-        demo = self.defaults.demo
-        if demo is None:
-            return
-        T = self.defaults.demo_duration
-        yield f"\nLoop closure along the demo path, {samples} samples over {T:g} s"
-        res, par, ser = [], [], []
-        prev = q
-        for Xt in np.atleast_2d(demo.position(np.linspace(0.0, T, samples))):
-            qt = self.pose_configuration(Xt, q_guess=prev, check=False)
-            prev = qt
-            qf = self.full_configuration(qt[self.active_index], q_guess=qt)
-            res.append(np.abs(self.loop_residual(qf)).max())
-            mg = self.singularity_margins(qf)
-            par.append(mg.parallel)
-            ser.append(mg.serial if mg.serial is not None else np.nan)
-        yield f"  max closure residual (Pinocchio frames) = {max(res):.2e} m"
-        yield f"  min serial margin 1/cond([G; J_X])      = {np.nanmin(ser):.3f}"
-        yield f"  min parallel margin 1/cond(G_u)         = {min(par):.3f}"
+        return reports.report(self, samples)
 
     def base_points(self) -> np.ndarray:
         """World ``(x, y)`` [m] of the mechanism's joints on the ground, (k, 2), in joint order.
@@ -761,49 +641,7 @@ class ParallelRobot:
         q = self._fk_closed_form(qa, q0)
         if q is not None:
             return q
-        return self._newton_fk(qa, q0, tol, max_iter, data)
-
-    def _newton_fk(
-        self, qa: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
-    ) -> np.ndarray:
-        """Newton on the independent closure rows over the dependent coordinates.
-
-        The merit is the max-norm of those rows; every row (the removed ones
-        too) is checked once at the end, so a row selection that stopped
-        holding would be an error, not a wrong answer.
-        """
-        model, d, closure = self.model, data.pin, self.closure
-        fk = pin.framesForwardKinematics
-        start = q
-
-        def evaluate(x: np.ndarray) -> tuple[float, np.ndarray]:
-            fk(model, d, x)
-            r = closure.selected_residual(d)
-            return (float(np.abs(r).max()) if r.size else 0.0), r
-
-        sol = solvers.newton(
-            evaluate,
-            lambda x: closure.jacobian(d, x),
-            q,
-            self.dependent_index,
-            tol,
-            max_iter,
-            FLOOR_TOL,
-        )
-        q, res, it = sol.x, sol.residual, sol.iterations
-        reason = "singular closure Jacobian G_u" if sol.reason == solvers.SINGULAR else sol.reason
-        if reason == "converged":
-            fk(model, d, q)
-            full = closure.residual_from_data(d)
-            worst = float(np.abs(full).max()) if full.size else 0.0
-            if worst > max(FLOOR_TOL, tol):
-                reason = f"a removed closure row is not closed (residual {worst:.3g})"
-                res = worst
-        if reason != "converged":
-            fk(model, d, q)
-            X = self._task_from_data(d) if self.has_task else q
-            raise AssemblyError(qa, start, X, res, it, reason)
-        return q
+        return kinematics.newton_fk(self, qa, q0, tol, max_iter, data)
 
     def forward_kinematics(
         self,
@@ -901,49 +739,9 @@ class ParallelRobot:
                 if q_guess is None
                 else as_vector(q_guess, self.nq, "q_guess")
             )
-            q = self._newton_ik(Xv, q0, tol, max_iter, self._d(data))
+            q = kinematics.newton_ik(self, Xv, q0, tol, max_iter, self._d(data))
         if check:
             self.check_singularity_margins(q, data=data)
-        return q
-
-    def _newton_ik(
-        self, X: np.ndarray, q: np.ndarray, tol: float, max_iter: int, data: RobotData
-    ) -> np.ndarray:
-        """Newton on ``[closure rows; task(q) - X] = 0`` over all coordinates.
-
-        Each step solves ``(J^T J + lambda I) dq = J^T r`` with ``lambda``
-        (Levenberg-Marquardt) starting negligible, so that near a solution it
-        is Newton's step and converges quadratically, and growing tenfold
-        whenever a step does not reduce ``|r|``: from a poor start (a
-        singular configuration such as all joints at zero) it still descends.
-        """
-        model, d, closure = self.model, data.pin, self.closure
-        phi = [k for k, c in enumerate(self.task_coordinates) if c == "phi"]
-
-        def evaluate(qq: np.ndarray) -> tuple[float, np.ndarray]:
-            pin.framesForwardKinematics(model, d, qq)
-            full = closure.residual_from_data(d)
-            e = self._task_from_data(d) - X
-            for k in phi:
-                e[k] = wrap_angle(e[k])
-            both = np.concatenate((full, e))
-            return float(np.abs(both).max()), np.concatenate((closure.selected_residual(d), e))
-
-        def jacobian(qq: np.ndarray) -> np.ndarray:
-            G = closure.jacobian(d, qq)
-            return np.vstack((G, self._task_jacobian_from_data(d)))
-
-        sol = solvers.levenberg_marquardt(
-            evaluate, jacobian, q, np.arange(self.nv), tol, max_iter, trials=40
-        )
-        q, res, it, reason = sol.x, sol.residual, sol.iterations, sol.reason
-        if res > max(tol, FLOOR_TOL):
-            raise UnreachablePoseError(
-                X,
-                None,
-                reason=f"inverse kinematics (Newton) failed: {reason} after {it} iterations, "
-                f"residual {res:.3g}",
-            )
         return q
 
     def inverse_kinematics(
@@ -1258,94 +1056,7 @@ class ParallelRobot:
             check: Raise :class:`planar_pm.ReferencePathError` at the first time
                 the path is out of reach or too near a singularity.
         """
-        self._need_task()
-        times = np.asarray(times, dtype=float).reshape(-1)
-        n = len(times)
-        m = self.task_dim
-        arrays = []
-        for name, arr in (("X", X), ("Xd", Xd), ("Xdd", Xdd)):
-            try:
-                a_ = np.asarray(arr, dtype=float)
-            except (TypeError, ValueError):
-                raise InvalidInputError(name, arr, "not numeric") from None
-            if a_.shape != (n, m) or not np.isfinite(a_).all():
-                raise InvalidInputError(name, arr, f"expected finite ({n}, {m}), got {a_.shape}")
-            arrays.append(a_)
-        X, Xd, Xdd = arrays
-        out = [np.full((n, self.n_active), np.nan) for _ in range(3)]
-        data = self._data
-        d = data.pin
-        model = self.model
-        q_prev: np.ndarray | None = None
-        ia, iu = self.active_index, self.dependent_index
-        G_u = np.empty((n, len(iu), len(iu)))
-        GJ = np.empty((n, self.nv, self.nv))
-        zero_rows = np.zeros(self.closure.rank)
-        zero_v = np.zeros(model.nv)
-        failed = n  # the first sample out of reach
-        unreachable: UnreachablePoseError | None = None
-        for k in range(n):
-            try:
-                q = self._ik_closed_form(X[k], modes)  # None: no closed form
-                if q is None and q_prev is None:
-                    q = self.pose_configuration(X[k], modes, check=False)
-                elif q is None:
-                    q = self.pose_configuration(X[k], q_guess=q_prev, check=False)
-                elif q_prev is not None:
-                    q = self._unwrap(q, q_prev)
-            except UnreachablePoseError as exc:
-                if check:  # a singularity before it is the first failure, if any
-                    unreachable = exc
-                    failed = k
-                    break
-                failed = min(failed, k)
-                continue
-            q_prev = q
-            G = self.closure.jacobian(d, q)
-            J = np.vstack((G, self._task_jacobian_from_data(d)))
-            G_u[k], GJ[k] = G[:, iu], J
-            try:
-                v = np.linalg.solve(J, np.concatenate((zero_rows, Xd[k])))
-            except np.linalg.LinAlgError:
-                GJ[k] = 0.0
-                continue
-            drift = self.closure.drift(d, q, v)
-            pin.forwardKinematics(model, d, q, v, zero_v)
-            acc = pin.getFrameClassicalAcceleration(model, d, self._task_id, _LWA)
-            jd = np.concatenate((acc.linear, acc.angular))[self._task_rows]
-            a = np.linalg.solve(J, np.concatenate((-drift, Xdd[k] - jd)))
-            finite_result(a, "joint_motion", X=X[k], Xd=Xd[k], Xdd=Xdd[k])  # NaN: unreachable only
-            out[0][k], out[1][k], out[2][k] = q.take(ia), v.take(ia), a.take(ia)
-        if check:
-            self._check_margins(times, X, G_u[:failed], GJ[:failed])
-            if unreachable is not None:
-                raise ReferencePathError(float(times[failed]), X[failed], unreachable) from None
-        return out[0], out[1], out[2]
-
-    def _check_margins(
-        self, times: np.ndarray, X: np.ndarray, G_u: np.ndarray, GJ: np.ndarray
-    ) -> None:
-        """Raise :class:`planar_pm.ReferencePathError` at the first sample too near a singularity.
-
-        The measures of :meth:`check_singularity_margins`, batched.
-        """
-        if not len(G_u):
-            return
-        par = inverse_condition_batch(G_u)
-        ser = inverse_condition_batch(GJ)
-        bad = np.flatnonzero((par < SINGULAR_THRESHOLD) | (ser < SINGULAR_THRESHOLD))
-        if bad.size:
-            k = int(bad[0])
-            kind, m = ("parallel", par[k]) if par[k] < SINGULAR_THRESHOLD else ("serial", ser[k])
-            exc = SingularConfigurationError(kind, float(m), SINGULAR_THRESHOLD)
-            raise ReferencePathError(float(times[k]), X[k], exc)
-
-    def _unwrap(self, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """``q`` with each revolute coordinate shifted by ``2 pi k`` nearest to ``ref``."""
-        out = q.copy()
-        for i in self._revolute_indices:
-            out[i] += TWO_PI * round((ref[i] - q[i]) / TWO_PI)
-        return out
+        return motion.joint_motion(self, times, X, Xd, Xdd, modes, check=check)
 
     # -- singularities ----------------------------------------------------------------------
 
@@ -1590,7 +1301,9 @@ class ParallelRobot:
             AssemblyError: A row does not close the loops to ``tol``.
             SingularConfigurationError: A row is at a parallel singularity.
         """
-        return self._run_batch("inverse_dynamics", Q, qd_a, qdd_a, "qdd_a", tol, data, threads)
+        return batch.run_batch(
+            self, "inverse_dynamics", Q, qd_a, qdd_a, "qdd_a", tol, data, threads
+        )
 
     def forward_dynamics_batch(
         self,
@@ -1625,110 +1338,9 @@ class ParallelRobot:
             SingularConfigurationError: A row is at a parallel singularity,
                 or its ``M_a`` is singular.
         """
-        return self._run_batch("forward_dynamics", Q, qd_a, tau_a, "tau_a", tol, data, threads)
-
-    def _run_batch(
-        self,
-        method: str,
-        Q: object,
-        qd_a: object,
-        third: object,
-        name: str,
-        tol: float | None,
-        data: RobotData | None,
-        threads: int | None,
-    ) -> np.ndarray:
-        """A batched ``method`` (``"inverse_dynamics"`` or ``"forward_dynamics"``).
-
-        The compiled core's ``<method>_batch`` over every row (it checks the
-        closure of each row itself, status 3); where it refuses a row, that
-        row through the Python path raises the library's error. Without the
-        compiled core, a :meth:`state_at` per row.
-        """
-        Qa, QD, B, d, tol = self._batch(Q, qd_a, third, name, tol, data, threads)
-        cc = self._compiled_chain(d)
-        if cc is not None:
-            out, status = getattr(cc, f"{method}_batch")(
-                Qa, QD, B, _tol_or_none(tol), _threads(threads)
-            )
-            if not status.any():
-                return out
-            self._batch_failed(status, Qa, QD, tol, d, lambda st, k: getattr(st, method)(B[k]))
-        self._check_closed(Qa, tol, d)
-        out = np.empty((len(Qa), self.n_active))
-        for k in range(len(Qa)):  # the Python path, and the compiled one's errors
-            st = self.state_at(Qa[k], QD[k], data=d, tol=None)
-            out[k] = getattr(st, method)(B[k])
-        return out
-
-    def _batch(
-        self,
-        Q: object,
-        qd_a: object,
-        third: object,
-        name: str,
-        tol: float | None,
-        data: object,
-        threads: object,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, RobotData, float | None]:
-        """The checked arguments of a batched call (the closure is checked later)."""
-        arrays = []
-        for nm, value, width in (
-            ("Q", Q, self.nq),
-            ("qd_a", qd_a, self.n_active),
-            (name, third, self.n_active),
-        ):
-            try:
-                a_ = np.array(value, dtype=float, order="C")
-            except (TypeError, ValueError):
-                raise InvalidInputError(nm, value, "not numeric") from None
-            if a_.ndim != 2 or a_.shape[1] != width or not np.isfinite(a_).all():
-                raise InvalidInputError(nm, value, f"expected finite (N, {width}), got {a_.shape}")
-            arrays.append(a_)
-        Qa, A, B = arrays
-        if not len(Qa) == len(A) == len(B):
-            raise InvalidInputError("qd_a", qd_a, f"Q, qd_a and {name} need as many rows")
-        _threads(threads)
-        return Qa, A, B, self._d(data), None if tol is None else positive_number("tol", tol)
-
-    def _batch_failed(
-        self,
-        status: np.ndarray,
-        Qa: np.ndarray,
-        QD: np.ndarray,
-        tol: float | None,
-        d: RobotData,
-        call: Any,
-    ) -> None:
-        """The library's error for the first row the compiled batch refused.
-
-        That row alone through the Python path, which raises; if it does not
-        (the compiled core was stricter), the caller runs every row there.
-        """
-        if (status == _BUSY).any():
-            raise _busy(d)
-        k = int(np.flatnonzero(status)[0])
-        self._check_closed(Qa[k : k + 1], tol, d, first=k)
-        call(self.state_at(Qa[k], QD[k], data=d, tol=None), k)
-
-    def _check_closed(
-        self, Qa: np.ndarray, tol: float | None, d: RobotData, first: int = 0
-    ) -> None:
-        """:class:`AssemblyError` for the first row of ``Qa`` open by more than ``tol``."""
-        if tol is None:
-            return
-        for k, q in enumerate(Qa):
-            res = self.closure.residual(d.pin, q)
-            worst = float(np.abs(res).max()) if res.size else 0.0
-            if worst > tol:
-                raise AssemblyError(
-                    q.take(self.active_index),
-                    q,
-                    q,
-                    worst,
-                    0,
-                    f"row {first + k} of Q is not assembled",
-                )
+        return batch.run_batch(
+            self, "forward_dynamics", Q, qd_a, tau_a, "tau_a", tol, data, threads
+        )
 
     def inverse_dynamics_and_configuration(
         self,
@@ -1836,7 +1448,8 @@ class ParallelRobot:
 
         The Python path's :meth:`_start` takes :meth:`pose_configuration`
         (unchecked): a kind's closed form in its default working mode, or
-        Levenberg-Marquardt from the home configuration (:meth:`_newton_ik`).
+        Levenberg-Marquardt from the home configuration
+        (:func:`planar_pm.core.kinematics.newton_ik`).
         The compiled core does the same in C++: a kind returns its closed
         form as a program of legs (rows of 12 numbers, the types of
         ``csrc/closed_chain.cpp``'s ``set_pose_start``: the platform's own
@@ -2052,20 +1665,3 @@ _BUSY = compiled.BUSY
 
 def _busy(data: RobotData) -> Exception:
     return compiled.busy(data)
-
-
-def _threads(value: object) -> int:
-    """Threads of a compiled batch: ``None`` (one per core this process may use) or an int >= 1."""
-    if value is None:
-        try:
-            return len(os.sched_getaffinity(0))
-        except (AttributeError, OSError):  # not on Linux
-            return 0  # the compiled core's hardware_concurrency
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidInputError("threads", value, "expected None or an integer >= 1")
-    return int(value)
-
-
-def _tol_or_none(tol: float | None) -> float:
-    """A batch's closure tolerance for the compiled core (-1: no check)."""
-    return -1.0 if tol is None else tol

@@ -192,8 +192,8 @@ def starts_and_seed(starts: object, seed: object) -> tuple[int, int]:
 
 
 def param_number(name: str, value: Any) -> float:
-    """A parameter as a float, or :class:`InvalidParametersError` naming it."""
-    if isinstance(value, bool):
+    """A parameter as a float, or :class:`InvalidParametersError` naming it (no bool, no text)."""
+    if isinstance(value, (bool, str, bytes)):
         raise InvalidParametersError(name, value, "expected a number")
     try:
         return float(value)
@@ -247,14 +247,34 @@ def gain(name: str, value: object, n: int = 3) -> np.ndarray:
     return arr
 
 
-def positive_parameter(name: str, value: float, allow_zero: bool = False) -> float:
-    """A positive (or non-negative) finite scalar."""
-    if isinstance(value, bool):
-        raise InvalidParametersError(name, value, "expected a number")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParametersError(name, value, "expected a number") from None
+def positive_parameter(name: str, value: float, allow_zero: bool = False, what: str = "") -> float:
+    """A positive (or, with ``allow_zero``, non-negative) finite parameter as a float.
+
+    Args:
+        name: The parameter's name.
+        value: Its value.
+        allow_zero: Accept zero.
+        what: What it is, to begin the message with (``"sampling period"``).
+    """
+    v = param_number(name, value)
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InvalidParametersError(name, value, "must be > 0 and finite")
+        bound = ">= 0" if allow_zero else "positive"
+        lead = f"{what} " if what else ""
+        raise InvalidParametersError(name, value, f"{lead}must be {bound} and finite, got {v}")
+    return v
+
+
+def parameter_between(name: str, value: float, lo: float, hi: float, bounds: str) -> float:
+    """A finite parameter in ``[lo, hi]`` as a float; ``bounds`` says them in the message.
+
+    Args:
+        name: The parameter's name.
+        value: Its value.
+        lo: The least value allowed.
+        hi: The largest value allowed.
+        bounds: The bounds in words, e.g. ``"0 <= lc1 <= l1 = 0.4"``.
+    """
+    v = param_number(name, value)
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise InvalidParametersError(name, value, f"must satisfy {bounds}, got {v}")
     return v

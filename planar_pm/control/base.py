@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
 import numpy as np
 
-from planar_pm.errors import InvalidParametersError
+from planar_pm._checks import positive_parameter
 from planar_pm.sim.trajectory import ReferenceSample
 
 
@@ -32,9 +31,7 @@ class Controller(ABC):
     needs_reference = False
 
     def __init__(self, dt: float = 1e-3) -> None:
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise InvalidParametersError("dt", dt, "sampling period must be > 0 and finite")
-        self.dt = float(dt)
+        self.dt = positive_parameter("dt", dt, what="sampling period")
 
     def reset(self) -> None:
         """Forget internal states before a new run."""

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
-from planar_pm._checks import input_rows, param_array, param_number
+from planar_pm._checks import input_rows, param_array, parameter_between, positive_parameter
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.errors import (
@@ -155,18 +155,14 @@ class FiveBarParams:
             value = param_array(name, getattr(self, name), (size,))
             object.__setattr__(self, name, tuple(float(v) for v in value))
         positive = ("l1", "l2", "m1", "m2", "I1", "I2")
-        for name in positive + ("lc1", "lc2"):
-            object.__setattr__(self, name, param_number(name, getattr(self, name)))
         for name in positive:
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise InvalidParametersError(name, v, f"must be positive and finite, got {v}")
+            object.__setattr__(self, name, positive_parameter(name, getattr(self, name)))
         for lc, link in (("lc1", "l1"), ("lc2", "l2")):
-            c, length = getattr(self, lc), getattr(self, link)
-            if not (math.isfinite(c) and 0.0 <= c <= length):
-                raise InvalidParametersError(
-                    lc, c, f"must satisfy 0 <= {lc} <= {link} = {length}, got {c}"
-                )
+            length = getattr(self, link)
+            com = parameter_between(
+                lc, getattr(self, lc), 0.0, length, f"0 <= {lc} <= {link} = {length}"
+            )
+            object.__setattr__(self, lc, com)
         if self.base[0] == self.base[1]:
             raise InvalidParametersError("base", self.base, "the two base points coincide")
 

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
-from planar_pm._checks import input_rows, param_array, param_number
+from planar_pm._checks import input_rows, param_array, positive_parameter
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.errors import (
@@ -185,16 +185,11 @@ class RPR3Params:
             "stroke_min",
             "stroke_max",
         )
-        for name in positive + ("cylinder_com", "piston_com"):
-            object.__setattr__(self, name, param_number(name, getattr(self, name)))
         for name in positive:
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise InvalidParametersError(name, v, f"must be positive and finite, got {v}")
+            object.__setattr__(self, name, positive_parameter(name, getattr(self, name)))
         for name in ("cylinder_com", "piston_com"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise InvalidParametersError(name, v, f"must be >= 0 and finite, got {v}")
+            com = positive_parameter(name, getattr(self, name), allow_zero=True)
+            object.__setattr__(self, name, com)
         if self.stroke_max <= self.stroke_min:
             raise InvalidParametersError(
                 "stroke_max",

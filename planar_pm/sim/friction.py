@@ -9,13 +9,12 @@ this separate, named model that the caller or the plant adds.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from planar_pm._checks import finite_result
-from planar_pm.errors import InvalidInputError, InvalidParametersError
+from planar_pm._checks import finite_result, positive_parameter
+from planar_pm.errors import InvalidInputError
 
 
 @dataclass(frozen=True)
@@ -43,10 +42,8 @@ class Friction:
     def __post_init__(self) -> None:
         """Validate the coefficients."""
         for name in ("coulomb", "viscous", "smoothing"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise InvalidParametersError(name, v, "must be a finite number >= 0")
-            object.__setattr__(self, name, float(v))
+            v = positive_parameter(name, getattr(self, name), allow_zero=True)
+            object.__setattr__(self, name, v)
 
     @classmethod
     def paper(cls) -> Friction:

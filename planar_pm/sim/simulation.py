@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from planar_pm._checks import as_vector
+from planar_pm._checks import as_vector, positive_parameter
 from planar_pm._io import atomic_path
 from planar_pm.control.base import Controller
 from planar_pm.errors import (
@@ -342,10 +342,7 @@ def simulate(
         raise InvalidInputError("controller", controller, "expected a planar_pm.Controller")
     dt = controller.dt
     robot = plant.robot
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)):
-        raise InvalidParametersError("duration", duration, "expected a number of seconds")
-    if not (math.isfinite(duration) and duration > 0):
-        raise InvalidParametersError("duration", duration, "must be > 0 and finite")
+    duration = positive_parameter("duration", duration, what="the run's duration [s]")
     h = dt if sim_dt is None else float(sim_dt)
     sub = int(round(dt / h)) if h > 0 else 0
     if sub < 1 or abs(sub * h - dt) > 1e-9 * dt:

@@ -24,7 +24,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from planar_pm._checks import as_number, as_vector, finite_result
+from planar_pm._checks import as_number, as_vector, finite_result, positive_parameter
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError, InvalidParametersError
 
@@ -369,10 +369,8 @@ class FunctionTrajectory:
     def __init__(self, f: object, h: float = 2e-3) -> None:
         if not callable(f):
             raise InvalidInputError("trajectory", f, "expected a callable t -> X")
-        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
-            raise InvalidParametersError("h", h, "difference step must be > 0 and finite")
         self.f = f
-        self.h = float(h)
+        self.h = positive_parameter("h", h, what="difference step")
 
     def __repr__(self) -> str:
         """``FunctionTrajectory(module.name, h=...)``: what a result's ``meta`` records."""

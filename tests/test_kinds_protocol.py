@@ -113,3 +113,16 @@ def test_the_check_would_see_a_kind_named():
         assert _kind_constants(src) == [(2, "3-RRR")]
     finally:
         src.unlink()
+
+
+def test_one_singularity_record_with_the_papers_measures_in_it():
+    """The 3-RRR's margins are the generic record; its paper measures ride in ``kind``."""
+    r = pp.load_robot("3-RRR")
+    q = r.start_configuration(r.defaults.start)
+    m = r.singularity_margins(q)
+    generic = ParallelRobot.singularity_margins(r, q)
+    assert (m.parallel, m.serial) == (generic.parallel, generic.serial)
+    paper = r.singularity_measures(r.from_pinocchio(q))
+    assert np.array_equal(m.kind.serial, paper.serial) and m.kind.parallel == paper.parallel
+    other = pp.load_robot("five-bar")
+    assert other.singularity_margins(other.home_configuration).kind is None

@@ -20,7 +20,8 @@ Who calls what:
 * every solution, modes and maps (:mod:`planar_pm.core.analysis`,
   :mod:`planar_pm.core.maps`): ``_assembly_candidates``,
   ``_working_candidates``, ``_exact_method``, ``_mode_labels``,
-  ``_assembly_labels``, ``_ik_batch``, ``characteristic_length``;
+  ``_assembly_labels``, ``_ik_batch``, ``characteristic_length``,
+  ``singularity_margins`` (a kind adds its own measures to the record);
 * the reference motion (:mod:`planar_pm.sim.trajectory`): ``joint_motion``,
   ``_modes``;
 * the plant and the views (:mod:`planar_pm.sim.plant`,
@@ -88,6 +89,14 @@ class Hooks(Protocol):
 
     def _assembly_labels(self, Q: np.ndarray, parallel_det: np.ndarray) -> np.ndarray:
         """The assembly-mode labels of configurations ``Q`` (the maps' colours)."""
+
+    def singularity_margins(self, q: np.ndarray, *, data: Any = None) -> Any:
+        """The generic margins at ``q``, a kind's own measures with them.
+
+        Args:
+            q: Full configuration (nq,), Pinocchio order.
+            data: Per-user scratch.
+        """
 
     def _ik_batch(self, X: np.ndarray, modes: object) -> np.ndarray | None:
         """Closed-form configurations of poses ``X`` (N, task_dim), NaN rows out of reach."""

@@ -45,10 +45,17 @@ class SingularityMargins:
             ``[G; J_X]`` (columns scaled to unit norm), 0 where the chain can
             move with the task pose fixed (Type 1: a leg's Jacobian drops rank
             and inverse kinematics degenerates); ``None`` without a task frame.
+        kind: A kind's own measures at the same configuration, where it
+            defines some (the 3-RRR's :class:`planar_pm.SingularityMeasures`,
+            the paper's ``|sin q_p|`` per leg and ``1/cond(J_z1)``, with its
+            own thresholds in :meth:`planar_pm.RRR3Robot.check_singularity`);
+            ``None`` for the others. One record for every robot: the paper's
+            measures are one more measure, not a second concept.
     """
 
     parallel: float
     serial: float | None
+    kind: Any = None
 
 
 class RobotData:

@@ -40,7 +40,7 @@ from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.robot import ParallelRobot
-from planar_pm.core.state import RobotData
+from planar_pm.core.state import RobotData, SingularityMargins
 from planar_pm.errors import (
     AssemblyError,
     InvalidInputError,
@@ -909,6 +909,24 @@ class RRR3Robot(ParallelRobot):
             det_J_o=float(np.prod(np.diag(jac.J_o))),
             det_J_z1=float(np.linalg.det(jac.J_z1)),
         )
+
+    def singularity_margins(
+        self, q: np.ndarray, *, data: RobotData | None = None
+    ) -> SingularityMargins:
+        """The generic margins at ``q`` (Pinocchio order) and the paper's measures with them.
+
+        :attr:`planar_pm.SingularityMargins.kind` holds
+        :meth:`singularity_measures` of the same configuration.
+
+        Args:
+            q: Full configuration (9,), Pinocchio order [rad, m].
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`planar_pm.ParallelRobot.create_data`) to compute on;
+                default the robot's own.
+        """
+        m = super().singularity_margins(q, data=data)
+        paper = self.singularity_measures(self.from_pinocchio(as_vector(q, 9, "q")))
+        return dataclasses.replace(m, kind=paper)
 
     def check_singularity(
         self,

@@ -380,18 +380,31 @@ class ClosedChain {
     return kOk;
   }
 
-  // Assembly from q_guess and the matrices in one call: q, v = W qd_a and
-  // (W, Wdot, M_o, C_o, M_a, C_a, g_a), into the given arrays.
+  // Assembly from the guess and the matrices in one call, into one flat array
+  // `out` (one allocation and one argument for Python: planar_pm.ActiveDynamics
+  // views it): q (nq), v = W qd_a (nv), then row-major W, Wdot (nv x n_a), M_o,
+  // C_o (nv x nv), M_a, C_a (n_a x n_a) and g_a (n_a).
   // With `ordered`, the rows of q, v, W and Wdot come in the order set_order gave
   // (the 3-RRR's paper order), M_o and C_o stay in Pinocchio's.
-  int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec q_out, OutVec v_out,
-                     OutMat W, OutMat Wd, OutMat M, OutMat C, OutMat Ma, OutMat Ca, OutVec ga, bool ordered,
+  int state_dynamics(RefVec q_a, RefVec qd_a, RefVec q_guess, double tol, int max_iter, OutVec out, bool ordered,
                      bool pose) {
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return kBusy;
     Work& w = *work_;
-    if (!ok(qd_a, na_) || q_out.size() != model_.nq || v_out.size() != model_.nv || !shapes_ok(W, Wd, M, C, Ma, Ca, ga))
-      return kBadInput;
+    const int nq = model_.nq, nv = model_.nv, na = na_;
+    if (!ok(qd_a, na_) || out.size() != nq + nv + 2 * nv * na + 2 * nv * nv + 2 * na * na + na) return kBadInput;
+    double* p = out.data();
+    Eigen::Map<Vec> q_out(p, nq);
+    Eigen::Map<Vec> v_out(p + nq, nv);
+    p += nq + nv;
+    using Rows = Eigen::Map<RowMat>;
+    Rows W(p, nv, na), Wd(p + nv * na, nv, na);
+    p += 2 * nv * na;
+    Rows M(p, nv, nv), C(p + nv * nv, nv, nv);
+    p += 2 * nv * nv;
+    Rows Ma(p, na, na), Ca(p + na * na, na, na);
+    p += 2 * na * na;
+    Eigen::Map<Vec> ga(p, na);
     if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
     const int status = assembled(w, tol, max_iter);
     if (status != kOk) return status;
@@ -875,9 +888,9 @@ class ClosedChain {
   // Wdot from G_u Wdot_u = -Gdot W (the frames' Jacobian time variations), M_o by
   // CRBA, C_o = computeCoriolisMatrix, M_a = W^T M_o W, C_a = W^T M_o Wdot + W^T C_o W,
   // g_a = W^T g_o (eq. 27). Leaves w.v = W qd_a.
-  template <class A>
-  void matrices(Work& w, const Vec& q, const A& qd_a, OutMat& W, OutMat& Wd, OutMat& M, OutMat& C, OutMat& Ma,
-                OutMat& Ca, OutVec& ga) const {
+  template <class A, class MO, class VO>
+  void matrices(Work& w, const Vec& q, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca,
+                VO& ga) const {
     if (planar_) return p_matrices(w, qd_a, W, Wd, M, C, Ma, Ca, ga);
     build_W(w);
     W = w.W;
@@ -1042,9 +1055,8 @@ class ClosedChain {
   // I_zz J_w^T J_w; C_o = sum_b m J_c^T Jdot_c (the Christoffel form: for a
   // point mass m J^T Jdot is it, and J_w is constant in the plane); g_o =
   // -sum_b m J_c^T g.
-  template <class A>
-  void p_matrices(Work& w, const A& qd_a, OutMat& W, OutMat& Wd, OutMat& M, OutMat& C, OutMat& Ma, OutMat& Ca,
-                  OutVec& ga) const {
+  template <class A, class MO, class VO>
+  void p_matrices(Work& w, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca, VO& ga) const {
     build_W(w);
     W = w.W;
     w.v.noalias() = w.W * qd_a;
@@ -1568,9 +1580,7 @@ NB_MODULE(_compiled, m) {
       .def("dynamics", &ClosedChain::dynamics, nb::arg("q"), nb::arg("qd_a"), nb::arg("W"), nb::arg("Wdot"),
            nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"))
       .def("state_dynamics", &ClosedChain::state_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("q_guess"),
-           nb::arg("tol"), nb::arg("max_iter"), nb::arg("q_out"), nb::arg("v_out"), nb::arg("W"), nb::arg("Wdot"),
-           nb::arg("M_o"), nb::arg("C_o"), nb::arg("M_a"), nb::arg("C_a"), nb::arg("g_a"), nb::arg("ordered"),
-           nb::arg("pose") = false)
+           nb::arg("tol"), nb::arg("max_iter"), nb::arg("out"), nb::arg("ordered"), nb::arg("pose") = false)
       .def("set_order", &ClosedChain::set_order, nb::arg("order"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"),

@@ -163,7 +163,7 @@ def test_compiled_matrices_equal_the_python_path(label, robot):
         qd = rng.normal(0, 1, robot.n_active)
         a = robot.state_at(q, qd, data=d_c).dynamics()
         b = robot.state_at(q, qd, data=d_p).dynamics()
-        for name in ("W", "Wdot", "M", "C", "g", "_M_o", "_C_o", "qd"):
+        for name in ("W", "Wdot", "M", "C", "g", "M_o", "C_o", "qd"):
             x, y = getattr(a, name), getattr(b, name)
             assert np.abs(x - y).max() <= 1e-12 * max(np.abs(y).max(), 1.0), name
     assert d_c.compiled is not None and d_c.compiled is not False
@@ -359,7 +359,7 @@ def test_a_6d_loop_runs_the_compiled_controllers_path_equal_to_python(tmp_path):
         M = np.empty((r.nv, r.nv))
         outs = (np.empty((r.nv, 2)), np.empty((r.nv, 2)), M, M.copy(), np.empty((2, 2)))
         assert d_c.compiled.dynamics(q_c, qd, *outs, np.empty((2, 2)), np.empty(2)) == 0
-        for name in ("W", "Wdot", "M", "C", "g", "_M_o", "_C_o"):
+        for name in ("W", "Wdot", "M", "C", "g", "M_o", "C_o"):
             x, y = getattr(a, name), getattr(b, name)
             assert np.abs(x - y).max() <= 1e-10 * max(np.abs(y).max(), 1.0), name
     Q = np.array([q_c, q_p])

@@ -21,7 +21,6 @@ model, :class:`planar_pm.Friction`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,9 +33,35 @@ if TYPE_CHECKING:
     from planar_pm.core.state import State
 
 
-@dataclass(frozen=True)
+#: The fields of :class:`ActiveDynamics` in its flat buffer, in order.
+_FIELDS = ("q", "qd", "W", "Wdot", "M_o", "C_o", "M", "C", "g")
+
+
+def flat_layout(nq: int, nv: int, na: int) -> tuple[tuple[int, int, tuple[int, ...]], ...]:
+    """(start, stop, shape) of each array of :class:`ActiveDynamics` in its flat buffer.
+
+    In order ``q``, ``qd``, ``W``, ``Wdot``, ``M_o``, ``C_o``, ``M``, ``C``,
+    ``g`` (the compiled core's ``state_dynamics`` writes them so).
+
+    Args:
+        nq: Configuration size.
+        nv: Velocity size.
+        na: Number of actuated joints.
+    """
+    shapes = ((nq,), (nv,), (nv, na), (nv, na), (nv, nv), (nv, nv), (na, na), (na, na), (na,))
+    out, start = [], 0
+    for shape in shapes:
+        size = int(np.prod(shape))
+        out.append((start, start + size, shape))
+        start += size
+    return tuple(out)
+
+
 class ActiveDynamics:
     """The closed chain's dynamics projected onto the active joints, at one state.
+
+    Every array lives in one flat buffer (the compiled core fills it in one
+    call); each attribute is a view of it, made on first access.
 
     Attributes:
         q: Open-chain configuration (nq,), loop closed: the 3-RRR's
@@ -51,17 +76,65 @@ class ActiveDynamics:
         g: ``g_a = W^T g_o`` (n_a,) [N m or N]; zero for a horizontal robot.
     """
 
-    q: np.ndarray
-    qd: np.ndarray
-    qd_a: np.ndarray
-    W: np.ndarray
-    Wdot: np.ndarray
-    M: np.ndarray
-    C: np.ndarray
-    _M_o: np.ndarray = field(repr=False)
-    _C_o: np.ndarray = field(repr=False)
-    _index: np.ndarray | None = field(repr=False)  # None: Pinocchio's order
-    g: np.ndarray | None = None
+    __slots__ = ("_buf", "_layout", "qd_a", "_index", "_views")
+
+    def __init__(
+        self,
+        buf: np.ndarray,
+        layout: tuple[tuple[int, int, tuple[int, ...]], ...],
+        qd_a: np.ndarray,
+        index: np.ndarray | None,
+    ) -> None:
+        self._buf = buf
+        self._layout = layout
+        self.qd_a = qd_a
+        self._index = index  # None: Pinocchio's order
+        self._views: list[np.ndarray | None] = [None] * len(_FIELDS)
+
+    def _view(self, k: int) -> np.ndarray:
+        v = self._views[k]
+        if v is None:
+            a, b, shape = self._layout[k]
+            v = self._views[k] = self._buf[a:b].reshape(shape)
+        return v
+
+    @property
+    def q(self) -> np.ndarray:
+        """Open-chain configuration (nq,), loop closed (see the class)."""
+        return self._view(0)
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Open-chain velocity ``W qd_a`` (nv,), in the order of ``q``."""
+        return self._view(1)
+
+    @property
+    def W(self) -> np.ndarray:
+        """``dq/dq_a`` (nv, n_a), rows in the order of ``q``."""
+        return self._view(2)
+
+    @property
+    def Wdot(self) -> np.ndarray:
+        """The time derivative of ``W`` (nv, n_a) along ``qd``."""
+        return self._view(3)
+
+    @property
+    def M(self) -> np.ndarray:
+        """``M_a = W^T M_o W`` (n_a, n_a) [kg m^2 or kg], eq. 27."""
+        return self._view(6)
+
+    @property
+    def C(self) -> np.ndarray:
+        """``C_a = W^T M_o Wdot + W^T C_o W`` (n_a, n_a), eq. 27."""
+        return self._view(7)
+
+    @property
+    def g(self) -> np.ndarray:
+        """``g_a = W^T g_o`` (n_a,) [N m or N]; zero for a horizontal robot."""
+        return self._view(8)
+
+    def __repr__(self) -> str:
+        return f"ActiveDynamics(q={self.q!r}, qd_a={self.qd_a!r}, M={self.M!r}, C={self.C!r})"
 
     @classmethod
     def of(cls, state: State, index: np.ndarray | None = None) -> ActiveDynamics:
@@ -100,19 +173,9 @@ class ActiveDynamics:
             C_a = MW.T @ Wd + W.T @ (C @ W)
             g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
             finite_result(C_a, "C_a", qd_a=state.qd_a)
-        return cls(
-            q=state.q[idx],
-            qd=v[idx],
-            qd_a=state.qd_a,
-            W=W[idx],
-            Wdot=Wd[idx],
-            M=M_a,
-            C=C_a,
-            _M_o=M,
-            _C_o=C,
-            _index=idx,
-            g=g,
-        )
+        parts = (state.q[idx], v[idx], W[idx], Wd[idx], M, C, M_a, C_a, g)
+        buf = np.concatenate([np.ravel(a) for a in parts])
+        return cls(buf, flat_layout(r.nq, nv, na), np.array(state.qd_a, dtype=float), idx)
 
     @classmethod
     def _compiled(
@@ -143,11 +206,8 @@ class ActiveDynamics:
             g, pose = (robot._compiled_home if q_guess is None else q_guess), False
         else:
             g, pose = guess, True
-        nq, nv, na = robot.nq, robot.nv, robot.n_active
-        empty = np.empty
-        q, v = empty(nq), empty(nv)
-        W, Wd, M, C = empty((nv, na)), empty((nv, na)), empty((nv, nv)), empty((nv, nv))
-        M_a, C_a, g_a = empty((na, na)), empty((na, na)), empty(na)
+        layout = robot._compiled_layout
+        buf = np.empty(layout[-1][1])  # every output in one array, one argument
         ordered = index is not None
         if index is not None:
             co = data.compiled_order
@@ -155,23 +215,14 @@ class ActiveDynamics:
                 cc.set_order([int(i) for i in index])  # rows in ``index``'s order, from C++
                 data.compiled_order = (cc, index)
         try:
-            status = cc.state_dynamics(
-                q_a, qd_a, g, tol, 50, q, v, W, Wd, M, C, M_a, C_a, g_a, ordered, pose
-            )
+            status = cc.state_dynamics(q_a, qd_a, g, tol, 50, buf, ordered, pose)
         except TypeError:  # not float arrays: the Python path's checks say what is wrong
             return None
         if status == compiled.BUSY:
             raise compiled.busy(data)
         if status != 0:
             return None
-        # The frozen dataclass's __init__ sets its 11 fields one object.__setattr__
-        # at a time (1.2 us); filling __dict__ at once is the same record for 0.3 us.
-        out = object.__new__(cls)
-        out.__dict__.update(
-            q=q, qd=v, qd_a=np.array(qd_a, dtype=float), W=W, Wdot=Wd, M=M_a, C=C_a,
-            _M_o=M, _C_o=C, _index=index, g=g_a,
-        )  # fmt: skip
-        return out
+        return cls(buf, layout, np.array(qd_a, dtype=float), index)
 
     @property
     def coriolis_effort(self) -> np.ndarray:
@@ -185,16 +236,14 @@ class ActiveDynamics:
     @property
     def M_o(self) -> np.ndarray:
         """Open-chain inertia matrix (nv, nv), in the order of ``q`` (eq. 15, CRBA)."""
-        if self._index is None:
-            return self._M_o.copy()
-        return self._M_o[np.ix_(self._index, self._index)]
+        M = self._view(4)
+        return M.copy() if self._index is None else M[np.ix_(self._index, self._index)]
 
     @property
     def C_o(self) -> np.ndarray:
         """Open-chain Coriolis matrix (nv, nv), in the order of ``q`` (eq. 16, Christoffel)."""
-        if self._index is None:
-            return self._C_o.copy()
-        return self._C_o[np.ix_(self._index, self._index)]
+        C = self._view(5)
+        return C.copy() if self._index is None else C[np.ix_(self._index, self._index)]
 
     @property
     def kinetic_energy(self) -> float:
@@ -209,6 +258,5 @@ class ActiveDynamics:
             qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
         """
         qdd = np.asarray(qdd_a, dtype=float)
-        tau = self.M @ qdd + self.coriolis_effort
-        tau = tau if self.g is None else tau + self.g
+        tau = self.M @ qdd + self.coriolis_effort + self.g
         return finite_result(tau, "torque", qd_a=self.qd_a, qdd_a=qdd)

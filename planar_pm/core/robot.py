@@ -69,7 +69,7 @@ from planar_pm.core.closure import (
     Factor,
 )
 from planar_pm.core.defaults import KindDefaults
-from planar_pm.core.dynamics import ActiveDynamics
+from planar_pm.core.dynamics import ActiveDynamics, flat_layout
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.mechanism import Mechanism
 from planar_pm.core.numerics import (
@@ -1434,6 +1434,8 @@ class ParallelRobot:
             if cc and not hasattr(self, "_compiled_home"):
                 #: the start of a compiled call without a guess (:meth:`_start`'s)
                 self._compiled_home = self.home_configuration
+                #: where active_dynamics' compiled call puts each array
+                self._compiled_layout = flat_layout(self.nq, self.nv, self.n_active)
         return cc or None
 
     def _guess_vector(self, g: object, pose: bool) -> np.ndarray:

@@ -21,6 +21,8 @@ model, :class:`planar_pm.Friction`.
 
 from __future__ import annotations
 
+import functools
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,6 +39,7 @@ if TYPE_CHECKING:
 _FIELDS = ("q", "qd", "W", "Wdot", "M_o", "C_o", "M", "C", "g")
 
 
+@functools.lru_cache(maxsize=64)
 def flat_layout(nq: int, nv: int, na: int) -> tuple[tuple[int, int, tuple[int, ...]], ...]:
     """(start, stop, shape) of each array of :class:`ActiveDynamics` in its flat buffer.
 
@@ -51,7 +54,7 @@ def flat_layout(nq: int, nv: int, na: int) -> tuple[tuple[int, int, tuple[int, .
     shapes = ((nq,), (nv,), (nv, na), (nv, na), (nv, nv), (nv, nv), (na, na), (na, na), (na,))
     out, start = [], 0
     for shape in shapes:
-        size = int(np.prod(shape))
+        size = math.prod(shape)
         out.append((start, start + size, shape))
         start += size
     return tuple(out)
@@ -154,28 +157,32 @@ class ActiveDynamics:
                 use by another thread.
         """
         r = state.robot
-        idx = np.arange(r.nv) if index is None else np.asarray(index)
         v = state._need_v()
         assert state.qd_a is not None
         cc = r._compiled_chain(state.data)
         nv, na = r.nv, r.n_active
-        W, Wd, M, C = np.empty((nv, na)), np.empty((nv, na)), np.empty((nv, nv)), np.empty((nv, nv))
-        M_a, C_a, g = np.empty((na, na)), np.empty((na, na)), np.empty(na)
+        layout = flat_layout(r.nq, nv, na)
+        buf = np.empty(layout[-1][1])  # the record's one array, written in place
+        q, qd, W, Wd, M, C, M_a, C_a, g = (buf[a:b].reshape(shape) for a, b, shape in layout)
         status = -1 if cc is None else cc.dynamics(state.q, state.qd_a, W, Wd, M, C, M_a, C_a, g)
         if status == compiled.BUSY:
             raise compiled.busy(state.data)
         if status != 0:
-            W, Wd = state.W, state.Wdot
-            M = state.M_o.copy()
-            C = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v).copy()
+            W[...], Wd[...] = state.W, state.Wdot
+            M[...] = state.M_o
+            C[...] = pin.computeCoriolisMatrix(r.model, state.data.pin, state.q, v)
             MW = M @ W
-            M_a = W.T @ MW
-            C_a = MW.T @ Wd + W.T @ (C @ W)
-            g = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
+            M_a[...] = W.T @ MW
+            C_a[...] = MW.T @ Wd + W.T @ (C @ W)
+            g[...] = W.T @ pin.computeGeneralizedGravity(r.model, state.data.pin, state.q)
             finite_result(C_a, "C_a", qd_a=state.qd_a)
-        parts = (state.q[idx], v[idx], W[idx], Wd[idx], M, C, M_a, C_a, g)
-        buf = np.concatenate([np.ravel(a) for a in parts])
-        return cls(buf, flat_layout(r.nq, nv, na), np.array(state.qd_a, dtype=float), idx)
+        if index is None:
+            q[...], qd[...] = state.q, v
+        else:
+            index = np.asarray(index)
+            q[...], qd[...] = state.q[index], v[index]
+            W[...], Wd[...] = W[index], Wd[index]
+        return cls(buf, layout, np.array(state.qd_a, dtype=float), index)
 
     @classmethod
     def _compiled(

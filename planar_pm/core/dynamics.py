@@ -63,20 +63,23 @@ def flat_layout(nq: int, nv: int, na: int) -> tuple[tuple[int, int, tuple[int, .
 class ActiveDynamics:
     """The closed chain's dynamics projected onto the active joints, at one state.
 
-    Every array lives in one flat buffer (the compiled core fills it in one
-    call); each attribute is a view of it, made on first access.
+    Made by :meth:`planar_pm.ParallelRobot.active_dynamics` and
+    :meth:`planar_pm.State.dynamics`. Every array lives in one flat buffer
+    (the compiled core fills it in one call); each property (``q``, ``qd``,
+    ``W``, ``Wdot``, ``M``, ``C``, ``g``, ``M_o``, ``C_o``) is a view of it,
+    made on first access. The order of ``q``: the 3-RRR's
+    :meth:`planar_pm.RRR3Robot.active_dynamics` gives the paper order
+    ``[q_a, q_p, X]``, every other call Pinocchio's.
+
+    Args:
+        buf: The flat buffer (:func:`planar_pm.core.dynamics.flat_layout` says where each array is).
+        layout: :func:`planar_pm.core.dynamics.flat_layout` of the robot's sizes.
+        qd_a: Actuated rates (n_a,) [rad/s or m/s].
+        index: The output order of ``q``'s coordinates (Pinocchio indices),
+            or ``None`` for Pinocchio's.
 
     Attributes:
-        q: Open-chain configuration (nq,), loop closed: the 3-RRR's
-            :meth:`planar_pm.RRR3Robot.active_dynamics` gives the paper order
-            ``[q_a, q_p, X]``, :meth:`planar_pm.State.dynamics` Pinocchio's.
-        qd: Open-chain velocity ``W qd_a`` (nv,), same order.
-        qd_a: Active joint rates (n_a,) [rad/s or m/s].
-        W: ``dq/dq_a`` (nv, n_a), eq. 19 (corrected) for the 3-RRR.
-        Wdot: Its time derivative (nv, n_a) along ``qd``.
-        M: ``M_a = W^T M_o W`` (n_a, n_a) [kg m^2 or kg], eq. 27.
-        C: ``C_a = W^T M_o Wdot + W^T C_o W`` (n_a, n_a), eq. 27.
-        g: ``g_a = W^T g_o`` (n_a,) [N m or N]; zero for a horizontal robot.
+        qd_a: Actuated rates (n_a,) [rad/s or m/s].
     """
 
     __slots__ = ("_buf", "_layout", "qd_a", "_index", "_views")
@@ -103,7 +106,7 @@ class ActiveDynamics:
 
     @property
     def q(self) -> np.ndarray:
-        """Open-chain configuration (nq,), loop closed (see the class)."""
+        """Open-chain configuration (nq,), loop closed, in the record's order (see the class)."""
         return self._view(0)
 
     @property

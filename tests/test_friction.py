@@ -31,5 +31,6 @@ def test_open_chain_vector_and_power():
 
 @pytest.mark.parametrize("kw", [{"coulomb": -0.1}, {"viscous": float("nan")}, {"smoothing": "x"}])
 def test_validation(kw):
-    with pytest.raises(pp.InvalidParametersError, match="must be >= 0 and finite|expected a number"):
+    match = "must be >= 0 and finite|expected a number"
+    with pytest.raises(pp.InvalidParametersError, match=match):
         pp.Friction(**kw)

@@ -32,6 +32,7 @@ from planar_pm.core import (
 )
 from planar_pm.core.analysis import KinematicSolution, Solutions
 from planar_pm.core.constrained import ConstrainedDynamics
+from planar_pm.core.derivatives import ForwardDynamicsDerivatives, InverseDynamicsDerivatives
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 from planar_pm.errors import (
@@ -100,11 +101,13 @@ __all__ = [
     "ConstantDisturbance",
     "ConstrainedDynamics",
     "Controller",
+    "ForwardDynamicsDerivatives",
     "Friction",
     "FunctionTrajectory",
     "InputOverflowError",
     "InvalidInputError",
     "InvalidParametersError",
+    "InverseDynamicsDerivatives",
     "JointReference",
     "KindDefaults",
     "KinematicJacobians",

@@ -64,11 +64,12 @@ from planar_pm._checks import (
     tolerance,
 )
 from planar_pm._io import read_text
-from planar_pm.core import batch, compiled, kinematics, motion, reports
+from planar_pm.core import batch, compiled, derivatives, kinematics, motion, reports
 from planar_pm.core.closure import (
     Factor,
 )
 from planar_pm.core.defaults import KindDefaults
+from planar_pm.core.derivatives import ForwardDynamicsDerivatives, InverseDynamicsDerivatives
 from planar_pm.core.dynamics import ActiveDynamics, flat_layout
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.mechanism import Mechanism
@@ -1575,6 +1576,93 @@ class ParallelRobot:
                 raise _busy(d)
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
         return st.forward_dynamics(as_vector(tau_a, self.n_active, "tau_a"))
+
+    def inverse_dynamics_derivatives(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> InverseDynamicsDerivatives:
+        """``tau_a`` and its exact Jacobians in the actuated coordinates, along the loops.
+
+        Moving ``q_a`` moves the dependent coordinates with it (assembly),
+        ``qd_a`` moves every joint rate through ``W``, and the acceleration
+        keeps the loops closed (:mod:`planar_pm.core.derivatives`: from
+        Pinocchio's RNEA and frame-acceleration derivatives, no finite
+        differences).
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            :class:`planar_pm.InverseDynamicsDerivatives`: ``tau_a``, the
+            assembled ``q``, ``dtau_dq``, ``dtau_dqd`` and ``dtau_dqdd``
+            (``M_a``).
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+            MechanismError: A ``6d`` loop (not implemented yet).
+        """
+        d = self._d(data)
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
+        qdda = as_vector(qdd_a, self.n_active, "qdd_a")
+        return derivatives.inverse_dynamics_derivatives(self, st, qdda)
+
+    def forward_dynamics_derivatives(
+        self,
+        q_a: object,
+        qd_a: object,
+        tau_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> ForwardDynamicsDerivatives:
+        """``qdd_a`` and its exact Jacobians in the actuated coordinates, along the loops.
+
+        ``dqdd_dtau = M_a^-1``, ``dqdd_dq = -M_a^-1 dtau_dq`` and ``dqdd_dqd =
+        -M_a^-1 dtau_dqd`` at the accelerations ``tau_a`` gives
+        (:meth:`inverse_dynamics_derivatives`), frictionless.
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            tau_a: Actuated efforts (n_a,) [N m or N].
+            guess: A task pose (task_dim,) to assemble from, as
+                :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, a full configuration (nq,) to
+                assemble from, as :meth:`full_configuration`.
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+
+        Returns:
+            :class:`planar_pm.ForwardDynamicsDerivatives`: ``qdd_a``, the
+            assembled ``q`` (the next ``q_guess`` along a trajectory),
+            ``dqdd_dq``, ``dqdd_dqd`` and ``dqdd_dtau``.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity, or where
+                ``M_a`` is singular.
+            MechanismError: A ``6d`` loop (not implemented yet).
+        """
+        d = self._d(data)
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
+        taua = as_vector(tau_a, self.n_active, "tau_a")
+        return derivatives.forward_dynamics_derivatives(self, st, taua)
 
     def active_dynamics(
         self,

@@ -1,0 +1,197 @@
+"""Exact derivatives of the closed chain in its actuated coordinates (issue 22, first step).
+
+Against central finite differences of the library's own inverse and forward
+dynamics with re-assembly, against Pinocchio's
+``computeConstraintDynamicsDerivatives`` where the comparison is clean, and
+against the identities ``dtau_dqdd = M_a`` and ``dqdd_dtau = M_a^-1``; on
+every kind and on robots loaded from their files.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import planar_pm as pp
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Central differences with h = 1e-6 are accurate to about 1e-9 relative here;
+#: the analytic Jacobians must agree to 1e-6 of the matrix's norm.
+FD_RTOL = 1e-6
+H = 1e-6
+
+
+def _robots():
+    out = [(k, pp.load_robot(k)) for k in ("3-RRR", "3-RPR", "five-bar")]
+    for kind, stem in (("3-RRR", "planar_3rrr"), ("five-bar", "five_bar")):
+        path = ROOT / "urdf" / stem
+        robot = pp.ParallelRobot.from_urdf(f"{path}.urdf", f"{path}.yaml")
+        out.append((f"{kind} files", robot))
+    return out
+
+
+ROBOTS = _robots()
+IDS = [label for label, _ in ROBOTS]
+
+
+def _states(label, robot, n, seed):
+    """``n`` assembled states near the kind's demo start: (q, qd_a, qdd_a, tau_a)."""
+    kind = label.split()[0]
+    X0 = np.array(pp.load_robot(kind).defaults.start)
+    q0 = robot.pose_configuration(X0, check=False)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        qa = q0[robot.active_index] + rng.normal(0.0, 0.03, robot.n_active)
+        q = robot.full_configuration(qa, q_guess=q0)
+        out.append((q, rng.normal(0, 1, robot.n_active), rng.normal(0, 2, robot.n_active)))
+    return out
+
+
+def _rel(A, B):
+    return float(np.abs(A - B).max() / max(np.abs(B).max(), 1e-300))
+
+
+def _central(f, x, h=H):
+    cols = []
+    for e in np.eye(len(x)):
+        cols.append((f(x + h * e) - f(x - h * e)) / (2.0 * h))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_inverse_dynamics_derivatives_against_central_differences(label, robot):
+    for q, qd, qdd in _states(label, robot, 4, 71):
+        qa = q[robot.active_index]
+        D = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q)
+
+        def tau(x, y, z):  # re-assembled at every evaluation
+            return robot.inverse_dynamics(x, y, z, q_guess=q)
+
+        assert _rel(D.tau_a, tau(qa, qd, qdd)) <= 1e-12
+        assert np.abs(D.q - robot.full_configuration(qa, q_guess=q)).max() <= 1e-12
+        assert _rel(D.dtau_dq, _central(lambda x: tau(x, qd, qdd), qa)) <= FD_RTOL, label
+        assert _rel(D.dtau_dqd, _central(lambda y: tau(qa, y, qdd), qd)) <= FD_RTOL, label
+        assert _rel(D.dtau_dqdd, _central(lambda z: tau(qa, qd, z), qdd)) <= FD_RTOL, label
+        M_a = robot.active_dynamics(qa, qd, q_guess=q).M  # in q_a's order on every robot
+        assert _rel(D.dtau_dqdd, M_a) <= 1e-12
+
+
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_forward_dynamics_derivatives_against_central_differences(label, robot):
+    for q, qd, qdd in _states(label, robot, 4, 72):
+        qa = q[robot.active_index]
+        tau = robot.inverse_dynamics(qa, qd, qdd, q_guess=q)
+        D = robot.forward_dynamics_derivatives(qa, qd, tau, q_guess=q)
+
+        def acc(x, y, t):
+            return robot.forward_dynamics(x, y, t, q_guess=q)
+
+        assert _rel(D.qdd_a, qdd) <= 1e-9
+        assert _rel(D.dqdd_dq, _central(lambda x: acc(x, qd, tau), qa)) <= FD_RTOL, label
+        assert _rel(D.dqdd_dqd, _central(lambda y: acc(qa, y, tau), qd)) <= FD_RTOL, label
+        assert _rel(D.dqdd_dtau, _central(lambda t: acc(qa, qd, t), tau)) <= FD_RTOL, label
+        M_a = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q).dtau_dqdd
+        assert np.abs(D.dqdd_dtau @ M_a - np.eye(robot.n_active)).max() <= 1e-12
+
+
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_against_pinocchios_constraint_dynamics_derivatives(label, robot):
+    """``dqdd_dqd`` = the actuated rows of Pinocchio's ``ddq_dv`` times W and
+    ``dqdd_dtau`` = its ``ddq_dtau`` on the actuated rows and columns, to
+    round-off (its proximal KKT solve with mu = 1e-10 converges). ``dqdd_dq``
+    is compared with central differences of Pinocchio's own ``constraintDynamics``
+    along the manifold instead of with its ``ddq_dq``, which is wrong for loop
+    constraints (the next test shows it)."""
+    cd = pp.ConstrainedDynamics(robot)
+    ia = robot.active_index
+    for q, qd, qdd in _states(label, robot, 3, 73):
+        qa = q[ia]
+        tau = robot.inverse_dynamics(qa, qd, qdd, q_guess=q)
+        st = robot.state_at(q, qd)
+        cd(q, st.v, robot.actuated_vector(tau))
+        ddq_dq, ddq_dv, ddq_dtau = pin.computeConstraintDynamicsDerivatives(
+            cd.model, cd.data, cd.models, cd.datas, cd.prox
+        )[:3]
+        D = robot.forward_dynamics_derivatives(qa, qd, tau, q_guess=q)
+        assert _rel(D.dqdd_dqd, ddq_dv[ia] @ st.W) <= 1e-10, label
+        assert _rel(D.dqdd_dtau, ddq_dtau[np.ix_(ia, ia)]) <= 1e-10, label
+
+        def pinocchio_qdd(x):  # Pinocchio's forward dynamics at the re-assembled state
+            qq = robot.full_configuration(x, q_guess=q)
+            s = robot.state_at(qq, qd)
+            return cd(qq, s.v, robot.actuated_vector(tau))[ia]
+
+        assert _rel(D.dqdd_dq, _central(pinocchio_qdd, qa)) <= FD_RTOL, label
+
+
+def test_pinocchios_derivative_in_q_is_wrong_for_loop_constraints_only():
+    """Which side is right where the two disagree: Pinocchio 4.1.0's
+    ``computeConstraintDynamicsDerivatives`` gives a ``ddq_dq`` that agrees with
+    central differences of its own ``constraintDynamics`` for a 3D contact with
+    the world (``joint2 = 0``, 1e-10) and disagrees by O(1) for the same
+    contact as a loop between two moving bodies (in LOCAL and in
+    LOCAL_WORLD_ALIGNED), at zero velocity; the library's ``dqdd_dq`` agrees
+    with those differences (the test above). Should this test fail, Pinocchio
+    got it right: compare ``dqdd_dq`` with its ``ddq_dq W`` directly."""
+    r = pp.load_robot("five-bar")
+    m = r.model
+    q = r.pose_configuration(np.array(r.defaults.start), check=False)
+    d0 = m.createData()
+    pin.framesForwardKinematics(m, d0, q)
+    loop = r.declaration.loops[0]
+    fa, fb = m.frames[m.getFrameId(loop.frame_a)], m.frames[m.getFrameId(loop.frame_b)]
+    world = d0.oMf[m.getFrameId(loop.frame_b)]
+    errors = {}
+    for label, j2, pl2 in (("loop", fb.parentJoint, fb.placement), ("world", 0, world)):
+        for ref in (pin.ReferenceFrame.LOCAL, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED):
+            models = pin.StdVec_RigidConstraintModel()
+            models.append(
+                pin.RigidConstraintModel(
+                    pin.ContactType.CONTACT_3D, m, fa.parentJoint, fa.placement, j2, pl2, ref
+                )
+            )
+            datas = pin.StdVec_RigidConstraintData()
+            datas.append(models[0].createData())
+            d = m.createData()
+            pin.initConstraintDynamics(m, d, models, datas)
+            prox = pin.ProximalSettings(1e-15, 1e-10, 100)
+            v, tau = np.zeros(m.nv), np.array([0.3, 0.0, -0.2, 0.0])
+
+            def f(qq, d=d, models=models, datas=datas, prox=prox, v=v, tau=tau):
+                return pin.constraintDynamics(m, d, qq, v, tau, models, datas, prox).copy()
+
+            f(q)
+            ddq_dq = pin.computeConstraintDynamicsDerivatives(m, d, models, datas, prox)[0].copy()
+            errors[label, str(ref)] = _rel(ddq_dq, _central(f, q))
+    assert all(e <= 1e-8 for (kind, _), e in errors.items() if kind == "world"), errors
+    assert all(e >= 1e-2 for (kind, _), e in errors.items() if kind == "loop"), errors
+
+
+def test_derivatives_take_every_guess_and_refuse_bad_input():
+    robot = pp.load_robot("five-bar")
+    X = np.array(robot.defaults.start)
+    q = robot.pose_configuration(X)
+    qa, z = q[robot.active_index], np.zeros(2)
+    a = robot.inverse_dynamics_derivatives(qa, z, z, X)
+    b = robot.inverse_dynamics_derivatives(qa, z, z, q_guess=q, data=robot.create_data())
+    assert _rel(a.dtau_dq, b.dtau_dq) <= 1e-12 and np.abs(a.q - b.q).max() <= 1e-12
+    with pytest.raises(pp.InvalidInputError):
+        robot.inverse_dynamics_derivatives(qa, z, [1.0], X)
+    with pytest.raises(pp.NonFiniteInputError):
+        robot.forward_dynamics_derivatives(qa, z, [np.nan, 0.0], X)
+    with pytest.raises(pp.AssemblyError):
+        robot.forward_dynamics_derivatives([np.pi, 0.0], z, z, X)  # the legs point apart
+
+
+def test_a_6d_loop_is_refused_clearly(tmp_path):
+    """Derivatives of 6d loops are the next step: a MechanismError, not a wrong number."""
+    from tests.test_compiled import _six_d_robot
+
+    robot, q = _six_d_robot(tmp_path)
+    z = np.zeros(robot.n_active)
+    with pytest.raises(pp.MechanismError, match="6d loops"):
+        robot.inverse_dynamics_derivatives(q[robot.active_index], z, z, q_guess=q)

@@ -74,6 +74,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_dynamics.py
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_kinds.py
+	$(PY) benchmarks/bench_derivatives.py
 	$(PY) benchmarks/bench_analysis.py
 	$(PY) benchmarks/bench_mujoco.py
 	$(PY) benchmarks/bench_study.py

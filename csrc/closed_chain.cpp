@@ -47,7 +47,11 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/frames-derivatives.hpp>
+#include <pinocchio/algorithm/kinematics-derivatives.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/spatial/skew.hpp>
 #include <pinocchio/spatial/explog.hpp>
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
@@ -93,7 +97,7 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 // Status codes, shared with planar_pm.core.compiled.
 constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5,
-              kFar = 6, kBusy = 7, kOverflow = 8, kNoPoseStart = 9;
+              kFar = 6, kBusy = 7, kOverflow = 8, kNoPoseStart = 9, kNotImplemented = 10;
 // The predictor (ClosedChain::start) only for actuated steps up to this [rad or m].
 constexpr double kPredictMax = 1e-2;
 
@@ -296,6 +300,69 @@ class ClosedChain {
     if (!ok(X, static_cast<int>(task_rows_.size())) || q_out.size() != model_.nq) return kBadInput;
     pose_configuration(*work_, X);
     q_out = work_->q;
+    return kOk;
+  }
+
+  // ---- derivatives in the actuated coordinates (planar_pm.core.derivatives) ----
+  // The Python reference step for step: dq/dq_a = W, dv/dq_a = Wdot, dv/dqd_a = W,
+  // the dependent accelerations keep G a + Gdot v = 0 (their derivatives from the cut
+  // frames' classical accelerations), tau_a = W^T tau_o with dW/dq_a,j = Wdot along
+  // W e_j; from Pinocchio's RNEA and forward-kinematics derivatives (3d loops; a 6d
+  // loop gives kNotImplemented). Into `out`: tau_a (n_a), q (nq), then row-major
+  // dtau_dq, dtau_dqd, dtau_dqdd (= M_a), n_a x n_a each.
+  int inverse_dynamics_derivatives(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol, int max_iter,
+                                   OutVec out, bool pose) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
+    if (any_six_) return kNotImplemented;
+    Work& w = *work_;
+    const int na = na_, nq = model_.nq;
+    if (!ok(qd_a, na) || !ok(qdd_a, na) || out.size() != na + nq + 3 * na * na) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    Deriv& D = deriv();
+    id_derivatives(w, D, qd_a, qdd_a);
+    if (!D.Dq.allFinite() || !D.Dv.allFinite()) return kOverflow;
+    double* p = out.data();
+    Eigen::Map<Vec>(p, na) = D.tau_a;
+    Eigen::Map<Vec>(p + na, nq) = w.q;
+    p += na + nq;
+    Eigen::Map<RowMat>(p, na, na) = D.Dq;
+    Eigen::Map<RowMat>(p + na * na, na, na) = D.Dv;
+    Eigen::Map<RowMat>(p + 2 * na * na, na, na) = D.Ma;
+    return kOk;
+  }
+
+  // The same for the forward dynamics at tau_a: qdd_a (n_a), q (nq), dqdd_dq = -M_a^-1
+  // dtau_dq, dqdd_dqd = -M_a^-1 dtau_dqd, dqdd_dtau = M_a^-1 (at qdd_a).
+  int forward_dynamics_derivatives(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol, int max_iter,
+                                   OutVec out, bool pose) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
+    if (any_six_) return kNotImplemented;
+    Work& w = *work_;
+    const int na = na_, nq = model_.nq;
+    if (!ok(qd_a, na) || !ok(tau_a, na) || out.size() != na + nq + 3 * na * na) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
+    int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    Deriv& D = deriv();
+    status = forward(w, w.q, qd_a, tau_a, D.qdd);
+    if (status != kOk) return status;
+    if (!D.qdd.allFinite()) return kOverflow;
+    id_derivatives(w, D, qd_a, D.qdd);
+    D.llt.compute(D.Ma);
+    if (D.llt.info() != Eigen::Success) return kSingularMass;
+    D.Minv = D.llt.solve(Mat::Identity(na, na));
+    double* p = out.data();
+    Eigen::Map<Vec>(p, na) = D.qdd;
+    Eigen::Map<Vec>(p + na, nq) = w.q;
+    p += na + nq;
+    Eigen::Map<RowMat>(p, na, na) = -D.Minv * D.Dq;
+    Eigen::Map<RowMat>(p + na * na, na, na) = -D.Minv * D.Dv;
+    Eigen::Map<RowMat>(p + 2 * na * na, na, na) = D.Minv;
+    if (!Eigen::Map<Vec>(out.data(), out.size()).allFinite()) return kOverflow;
     return kOk;
   }
 
@@ -1333,6 +1400,154 @@ class ClosedChain {
     return status;
   }
 
+  // Scratch of the derivatives, sized on first use.
+  struct Deriv {
+    Vec v, a, tau_o, tau_a, qdd, c0, au;
+    Mat Wd, GdW, dtq, dtv, M, dcq, dcv, rhs, dA, Dq, Dv, Ma, Minv, T;
+    std::vector<Mat> dWu;
+    pin::Data::Matrix6x vq, aq, av, aa, dJa, dJb;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> cq, cv, cq_b, cv_b, Jp, dvp;
+    Eigen::LLT<Mat> llt;
+  };
+
+  Deriv& deriv() {
+    if (!deriv_) {
+      const int nv = model_.nv, na = na_, nu = nu_;
+      auto D = std::make_unique<Deriv>();
+      D->v = Vec::Zero(nv);
+      D->a = Vec::Zero(nv);
+      D->tau_o = Vec::Zero(nv);
+      D->tau_a = Vec::Zero(na);
+      D->qdd = Vec::Zero(na);
+      D->c0 = Vec::Zero(nu);
+      D->Wd = Mat::Zero(nv, na);
+      D->GdW = Mat::Zero(nu, na);
+      D->dtq = Mat::Zero(nv, nv);
+      D->dtv = Mat::Zero(nv, nv);
+      D->M = Mat::Zero(nv, nv);
+      D->dcq = Mat::Zero(nu, nv);
+      D->dcv = Mat::Zero(nu, nv);
+      D->dA = Mat::Zero(nv, na);
+      D->dWu.assign(na, Mat::Zero(nu, na));
+      for (auto* m : {&D->vq, &D->aq, &D->av, &D->aa, &D->dJa, &D->dJb}) *m = pin::Data::Matrix6x::Zero(6, nv);
+      for (auto* m : {&D->cq, &D->cv, &D->cq_b, &D->cv_b, &D->Jp, &D->dvp})
+        *m = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, nv);
+      deriv_ = std::move(D);
+    }
+    return *deriv_;
+  }
+
+  // Gdot(vel) W (rank x n_a), 3d loops, from the frames' Jacobian time variations at w.q.
+  template <class V>
+  void gdot_times_W(Work& w, Deriv& D, const V& vel, Mat& out) const {
+    pin::computeJointJacobiansTimeVariation(model_, w.data, w.q, vel);
+    for (const Loop& lp : loops_) {
+      D.dJa.setZero();
+      D.dJb.setZero();
+      pin::getFrameJacobianTimeVariation(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED, D.dJa);
+      pin::getFrameJacobianTimeVariation(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED, D.dJb);
+      for (size_t k = 0; k < lp.rows.size(); ++k)
+        out.row(lp.first + static_cast<int>(k)).noalias() = (D.dJa.row(lp.rows[k]) - D.dJb.row(lp.rows[k])) * w.W;
+    }
+  }
+
+  // d/dq and d/dv (3 x nv) of a frame origin's classical acceleration (world axes),
+  // from the WORLD spatial velocity and acceleration: v_p = v_o + w x p, a_p = a_o +
+  // alpha x p + w x v_p (Pinocchio's LOCAL_WORLD_ALIGNED dq partials hold the point
+  // fixed). After computeForwardKinematicsDerivatives.
+  void classical_partials(Work& w, Deriv& D, pin::FrameIndex f, Eigen::Matrix<double, 3, Eigen::Dynamic>& dq,
+                          Eigen::Matrix<double, 3, Eigen::Dynamic>& dv) const {
+    D.vq.setZero();
+    D.aq.setZero();
+    D.av.setZero();
+    D.aa.setZero();
+    pin::getFrameAccelerationDerivatives(model_, w.data, f, pin::WORLD, D.vq, D.aq, D.av, D.aa);
+    const Eigen::Vector3d p = w.data.oMf[f].translation();
+    const pin::Motion vel = pin::getFrameVelocity(model_, w.data, f, pin::WORLD);
+    const pin::Motion acc = pin::getFrameAcceleration(model_, w.data, f, pin::WORLD);
+    const Eigen::Vector3d om = vel.angular(), vp = vel.linear() + om.cross(p);
+    const Eigen::Matrix3d P = pin::skew(p), Wx = pin::skew(om), V = pin::skew(vp), A = pin::skew(Eigen::Vector3d(acc.angular()));
+    D.Jp.noalias() = D.aa.topRows<3>() - P * D.aa.bottomRows<3>();
+    D.dvp.noalias() = D.vq.topRows<3>() - P * D.vq.bottomRows<3>() + Wx * D.Jp;
+    dq.noalias() = D.aq.topRows<3>() - P * D.aq.bottomRows<3>() + A * D.Jp - V * D.vq.bottomRows<3>() + Wx * D.dvp;
+    dv.noalias() = D.av.topRows<3>() - P * D.av.bottomRows<3>() - V * D.aa.bottomRows<3>() + Wx * D.Jp;
+  }
+
+  // The derivatives of tau_a at the assembled w.q (G and LU in w) into D.tau_a, D.Dq,
+  // D.Dv, D.Ma (planar_pm.core.derivatives.inverse_dynamics_derivatives).
+  template <class A, class B>
+  void id_derivatives(Work& w, Deriv& D, const A& qd_a, const B& qdd_a) {
+    const int nv = model_.nv, na = na_;
+    build_W(w);
+    D.v.noalias() = w.W * qd_a;
+    gdot_times_W(w, D, D.v, D.GdW);
+    D.Wd.setZero();
+    {
+      const Mat Wdu = w.lu.solve(D.GdW);
+      for (int j = 0; j < nu_; ++j) D.Wd.row(dependent_[j]) = -Wdu.row(j);
+    }
+    for (int j = 0; j < na; ++j) {  // dW/dq_a,j: Wdot along W e_j
+      gdot_times_W(w, D, w.W.col(j), D.GdW);
+      D.dWu[j] = -w.lu.solve(D.GdW);
+    }
+    // the acceleration on the manifold: a_a = qdd_a, G_u a_u = -(G_a qdd_a + Gdot v)
+    D.a.setZero();
+    for (int i = 0; i < na; ++i) D.a[active_[i]] = qdd_a[i];
+    pin::forwardKinematics(model_, w.data, w.q, D.v, D.a);
+    for (const Loop& lp : loops_) {
+      const Eigen::Vector3d d = pin::getFrameClassicalAcceleration(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED).linear() -
+                                pin::getFrameClassicalAcceleration(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED).linear();
+      for (size_t k = 0; k < lp.rows.size(); ++k) D.c0[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
+    }
+    D.au = -w.lu.solve(D.c0);
+    for (int j = 0; j < nu_; ++j) D.a[dependent_[j]] = D.au[j];
+    D.tau_o = pin::rnea(model_, w.data, w.q, D.v, D.a);
+    D.dtq.setZero();
+    D.dtv.setZero();
+    D.M.setZero();
+    pin::computeRNEADerivatives(model_, w.data, w.q, D.v, D.a, D.dtq, D.dtv, D.M);
+    D.M.triangularView<Eigen::StrictlyLower>() = D.M.transpose().triangularView<Eigen::StrictlyLower>();
+    pin::computeForwardKinematicsDerivatives(model_, w.data, w.q, D.v, D.a);
+    for (const Loop& lp : loops_) {
+      classical_partials(w, D, lp.a, D.cq, D.cv);
+      classical_partials(w, D, lp.b, D.cq_b, D.cv_b);
+      for (size_t k = 0; k < lp.rows.size(); ++k) {
+        const int r = lp.first + static_cast<int>(k), c = lp.rows[k];
+        D.dcq.row(r) = D.cq.row(c) - D.cq_b.row(c);
+        D.dcv.row(r) = D.cv.row(c) - D.cv_b.row(c);
+      }
+    }
+    // q_a: dq = W, dv = Wdot, da_u = -G_u^-1 (dc/dq W + dc/dv Wdot)
+    D.rhs.noalias() = D.dcq * w.W;
+    D.rhs.noalias() += D.dcv * D.Wd;
+    D.dA.setZero();
+    {
+      const Mat au = w.lu.solve(D.rhs);
+      for (int j = 0; j < nu_; ++j) D.dA.row(dependent_[j]) = -au.row(j);
+    }
+    D.T.noalias() = D.dtq * w.W;
+    D.T.noalias() += D.dtv * D.Wd;
+    D.T.noalias() += D.M * D.dA;
+    D.Dq.noalias() = w.W.transpose() * D.T;
+    Vec tau_u(nu_);
+    for (int j = 0; j < nu_; ++j) tau_u[j] = D.tau_o[dependent_[j]];
+    for (int j = 0; j < na; ++j) D.Dq.col(j).noalias() += D.dWu[j].transpose() * tau_u;
+    // qd_a: dv = W, da_u = -G_u^-1 dc/dv W
+    D.rhs.noalias() = D.dcv * w.W;
+    D.dA.setZero();
+    {
+      const Mat au = w.lu.solve(D.rhs);
+      for (int j = 0; j < nu_; ++j) D.dA.row(dependent_[j]) = -au.row(j);
+    }
+    D.T.noalias() = D.dtv * w.W;
+    D.T.noalias() += D.M * D.dA;
+    D.Dv.noalias() = w.W.transpose() * D.T;
+    D.T.noalias() = D.M * w.W;
+    D.Ma.noalias() = w.W.transpose() * D.T;
+    D.tau_a.noalias() = w.W.transpose() * D.tau_o;
+    (void)nv;
+  }
+
   pin::Model model_;
   std::vector<Loop> loops_;
   std::vector<int> active_, dependent_;
@@ -1361,6 +1576,7 @@ class ClosedChain {
   double pose_tol_ = 1e-14;
   int pose_iter_ = 50;
   Vec lm_r_, lm_rn_, lm_rk_, lm_qn_;
+  std::unique_ptr<Deriv> deriv_;
   Mat lm_J_;
   pin::Data::Matrix6x lm_J6_;
 };
@@ -1564,6 +1780,12 @@ NB_MODULE(_compiled, m) {
       .def("set_far", &ClosedChain::set_far, nb::arg("far"))
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)
+      .def("inverse_dynamics_derivatives", &ClosedChain::inverse_dynamics_derivatives, nb::arg("q_a"),
+           nb::arg("qd_a"), nb::arg("qdd_a"), nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("out"),
+           nb::arg("pose") = false)
+      .def("forward_dynamics_derivatives", &ClosedChain::forward_dynamics_derivatives, nb::arg("q_a"),
+           nb::arg("qd_a"), nb::arg("tau_a"), nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("out"),
+           nb::arg("pose") = false)
       .def("set_pose_start", &ClosedChain::set_pose_start, nb::arg("task_frame"), nb::arg("task_rows"),
            nb::arg("program"), nb::arg("home"), nb::arg("tol"), nb::arg("max_iter"))
       .def("pose_start", &ClosedChain::pose_start, nb::arg("X"), nb::arg("q_out"))

@@ -25,6 +25,7 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
         ("bench_kinds.py", ["--states", "3", "--run-seconds", "0.05", "--no-readme"], "kinds.json"),
         ("bench_study.py", ["--runs", "4", "--seconds", "0.05", "--paper-runs", "1"], "study.json"),
         ("bench_analysis.py", ["--resolution", "24", "--calls", "4"], "analysis.json"),
+        ("bench_derivatives.py", ["--states", "2"], "derivatives.json"),
     ],
 )
 def test_benchmark_runs(tmp_path, script, args, result):

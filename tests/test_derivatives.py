@@ -195,3 +195,34 @@ def test_a_6d_loop_is_refused_clearly(tmp_path):
     z = np.zeros(robot.n_active)
     with pytest.raises(pp.MechanismError, match="6d loops"):
         robot.inverse_dynamics_derivatives(q[robot.active_index], z, z, q_guess=q)
+
+
+@pytest.mark.skipif(
+    pp.core.compiled.BACKEND != "compiled", reason="the compiled core is not in use"
+)
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_the_compiled_derivatives_equal_the_python_path(label, robot):
+    """Both calls on the compiled core (no silent fallback: its raw status is 0) equal
+    the Python reference to 1e-12 of each matrix's norm, with every kind of guess."""
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    na, nq = robot.n_active, robot.nq
+    for q, qd, qdd in _states(label, robot, 4, 74):
+        qa = q[robot.active_index]
+        tau = robot.inverse_dynamics(qa, qd, qdd, q_guess=q)
+        cc = robot._compiled_chain(d_c)
+        raw = np.empty(na + nq + 3 * na * na)
+        assert cc.inverse_dynamics_derivatives(qa, qd, qdd, q, 1e-14, 50, raw, False) == 0
+        assert cc.forward_dynamics_derivatives(qa, qd, tau, q, 1e-14, 50, raw, False) == 0
+        guesses = [{"q_guess": q}]
+        if robot.declaration.home_configuration:  # a task pose starts in the home's mode
+            guesses.append({"guess": robot.task_pose(q)})
+        for guess in guesses:
+            a = robot.inverse_dynamics_derivatives(qa, qd, qdd, data=d_c, **guess)
+            b = robot.inverse_dynamics_derivatives(qa, qd, qdd, data=d_p, **guess)
+            for name in ("tau_a", "q", "dtau_dq", "dtau_dqd", "dtau_dqdd"):
+                assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, (label, name)
+            a = robot.forward_dynamics_derivatives(qa, qd, tau, data=d_c, **guess)
+            b = robot.forward_dynamics_derivatives(qa, qd, tau, data=d_p, **guess)
+            for name in ("qdd_a", "q", "dqdd_dq", "dqdd_dqd", "dqdd_dtau"):
+                assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, (label, name)

@@ -1616,7 +1616,10 @@ class ParallelRobot:
             SingularConfigurationError: At a parallel singularity.
             MechanismError: A ``6d`` loop (not implemented yet).
         """
-        d = self._d(data)
+        d = self._data if data is None else self._d(data)
+        out = self._compiled_derivatives("inverse", q_a, qd_a, qdd_a, guess, q_guess, d)
+        if out is not None:
+            return derivatives.InverseDynamicsDerivatives(*out)
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         qdda = as_vector(qdd_a, self.n_active, "qdd_a")
         return derivatives.inverse_dynamics_derivatives(self, st, qdda)
@@ -1659,10 +1662,51 @@ class ParallelRobot:
                 ``M_a`` is singular.
             MechanismError: A ``6d`` loop (not implemented yet).
         """
-        d = self._d(data)
+        d = self._data if data is None else self._d(data)
+        out = self._compiled_derivatives("forward", q_a, qd_a, tau_a, guess, q_guess, d)
+        if out is not None:
+            return derivatives.ForwardDynamicsDerivatives(*out)
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         taua = as_vector(tau_a, self.n_active, "tau_a")
         return derivatives.forward_dynamics_derivatives(self, st, taua)
+
+    def _compiled_derivatives(
+        self,
+        which: str,
+        q_a: object,
+        qd_a: object,
+        third: object,
+        guess: object,
+        q_guess: object,
+        data: RobotData,
+    ) -> tuple[np.ndarray, ...] | None:
+        """The compiled core's ``<which>_dynamics_derivatives``, unpacked, or ``None``.
+
+        ``None``: the Python path (not compiled, both guesses, a 6d loop, or a
+        failure, whose error the Python path raises).
+        """
+        cc = data.compiled
+        if cc is None:
+            cc = self._compiled_chain(data)
+        if not cc or (guess is not None and q_guess is not None):
+            return None
+        if guess is None:
+            g, pose = (self._compiled_home if q_guess is None else q_guess), False
+        else:
+            g, pose = guess, True
+        na, nq = self.n_active, self.nq
+        out = np.empty(na + nq + 3 * na * na)
+        call = getattr(cc, f"{which}_dynamics_derivatives")
+        try:
+            status = call(q_a, qd_a, third, g, FK_TOL, 50, out, pose)
+        except TypeError:  # not float arrays: the Python path checks and converts
+            return None
+        if status == _BUSY:
+            raise _busy(data)
+        if status != 0:
+            return None
+        m = out[na + nq :].reshape(3, na, na)
+        return out[:na], out[na : na + nq], m[0], m[1], m[2]
 
     def active_dynamics(
         self,

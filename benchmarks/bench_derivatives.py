@@ -1,4 +1,4 @@
-"""Derivatives of the closed chain in actuated coordinates, against Pinocchio's full-coordinate ones.
+"""The closed chain's derivatives in actuated coordinates, beside Pinocchio's full-coordinate ones.
 
 Run: ``python benchmarks/bench_derivatives.py [--states N]``. Per kind, on
 seeded assembled states near its demo start (the configuration of 1 ms
@@ -88,7 +88,7 @@ def bench_kind(name: str, n: int) -> dict:
 
 LABELS = [
     ("constraintDynamics", "pin.constraintDynamics (the unit)"),
-    ("constraintDynamics_and_derivatives", "the same + computeConstraintDynamicsDerivatives (goal)"),
+    ("constraintDynamics_and_derivatives", "+ computeConstraintDynamicsDerivatives (the goal)"),
     ("forward_derivatives", "forward_dynamics_derivatives (FK from 1 ms before), compiled"),
     ("forward_derivatives_python", "same, Python path (the reference)"),
     ("inverse_derivatives", "inverse_dynamics_derivatives, compiled"),

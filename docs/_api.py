@@ -27,6 +27,7 @@ EXTRA = [
     "planar_pm.robots.rrr3.kinematics",
     "planar_pm.robots.rrr3.urdf",
     "planar_pm.app.experiments",
+    "planar_pm.control.iosys",
     "planar_pm.control.rbf",
     "planar_pm.study",
     "planar_pm.study.backends",

@@ -10,9 +10,11 @@ they give at rest: with the holding torques frozen the pose is unstable
 """
 
 # [setup]
+import control  # python-control (the lin extra): the design tools
 import numpy as np
 
 import planar_pm as pp
+from planar_pm.control import iosys
 
 np.set_printoptions(precision=4, suppress=True)
 robot = pp.load_robot("five-bar")  # RR-RR, in a vertical plane (gravity -y)
@@ -63,3 +65,12 @@ print("A =\n", A)
 print("B =\n", B)
 print("eigenvalues of A at rest, holding torques frozen [1/s]:", np.linalg.eigvals(A))
 # [/linear]
+
+# [control]
+tau0 = robot.inverse_dynamics(q_a, np.zeros(2), np.zeros(2), q_guess=q)  # holding torques
+lin = robot.linearize(q_a, np.zeros(2), tau0, q_guess=q, friction=pp.Friction(0.0, 0.4, 0.0))
+ss = iosys.state_space(robot, lin)  # named states q[...], qd[...], inputs tau[...]
+K, _, poles = control.lqr(ss, np.diag([100.0, 100.0, 1.0, 1.0]), np.eye(2))
+print("LQR gain K =\n", K)
+print("closed-loop poles [1/s]:", np.sort_complex(poles))
+# [/control]

@@ -32,7 +32,11 @@ from planar_pm.core import (
 )
 from planar_pm.core.analysis import KinematicSolution, Solutions
 from planar_pm.core.constrained import ConstrainedDynamics
-from planar_pm.core.derivatives import ForwardDynamicsDerivatives, InverseDynamicsDerivatives
+from planar_pm.core.derivatives import (
+    ForwardDynamicsDerivatives,
+    InverseDynamicsDerivatives,
+    LinearModel,
+)
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.maps import OrientationWorkspace, PathCheck, WorkspaceMap
 from planar_pm.errors import (
@@ -113,6 +117,7 @@ __all__ = [
     "KinematicJacobians",
     "KinematicSolution",
     "Line",
+    "LinearModel",
     "LoopDeclaration",
     "MechanismError",
     "NonFiniteInputError",

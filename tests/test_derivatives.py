@@ -226,3 +226,70 @@ def test_the_compiled_derivatives_equal_the_python_path(label, robot):
             b = robot.forward_dynamics_derivatives(qa, qd, tau, data=d_p, **guess)
             for name in ("qdd_a", "q", "dqdd_dq", "dqdd_dqd", "dqdd_dtau"):
                 assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, (label, name)
+
+
+# -- linear models ---------------------------------------------------------------------
+
+
+def _equilibrium(name):
+    robot = pp.load_robot(name)
+    q = robot.pose_configuration(np.array(robot.defaults.start))
+    qa, z = q[robot.active_index], np.zeros(robot.n_active)
+    return robot, q, qa, robot.inverse_dynamics(qa, z, z, q_guess=q)
+
+
+@pytest.mark.parametrize("name", ["3-RRR", "3-RPR", "five-bar"])
+def test_linearize_is_the_jacobian_of_the_state_derivative(name):
+    """A, B against central differences of f(x, u) = (qd_a, qdd_a(tau_a - F(qd_a)))
+    with the viscous friction, at a moving state; the discrete model is the exact
+    zero-order hold (its expm against a fine Euler product)."""
+    robot, q, qa, tau0 = _equilibrium(name)
+    n = robot.n_active
+    qd = np.linspace(0.2, -0.1, n)
+    fr = pp.Friction(0.0, 0.4, 0.0)  # viscous only: smooth
+    lin = robot.linearize(qa, qd, tau0, q_guess=q, friction=fr)
+
+    def f(x, u):
+        return np.concatenate(
+            (x[n:], robot.forward_dynamics(x[:n], x[n:], u - fr.torque(x[n:]), q_guess=q))
+        )
+
+    x0 = np.concatenate((qa, qd))
+    assert _rel(lin.xdot0, f(x0, tau0)) <= 1e-12
+    assert _rel(lin.A, _central(lambda x: f(x, tau0), x0)) <= FD_RTOL
+    assert _rel(lin.B, _central(lambda u: f(x0, u), tau0)) <= FD_RTOL
+    dt = 1e-3
+    disc = robot.linearize(qa, qd, tau0, q_guess=q, friction=fr, dt=dt)
+    k = 2000
+    Ak = np.linalg.matrix_power(np.eye(2 * n) + lin.A * dt / k, k)
+    assert _rel(disc.A, Ak) <= 1e-6 and disc.dt == dt
+    Bk = sum(np.linalg.matrix_power(np.eye(2 * n) + lin.A * dt / k, i) for i in range(k))
+    assert _rel(disc.B, Bk @ lin.B * (dt / k)) <= 1e-3  # a Riemann sum: first order in dt/k
+    with pytest.raises(pp.InvalidInputError):
+        robot.linearize(qa, qd, tau0, q_guess=q, dt=-1.0)
+
+
+def test_python_control_state_space_and_its_own_linearisation_agree():
+    """The StateSpace has the named signals; python-control's finite-difference
+    linearize of the NonlinearIOSystem agrees with the analytic A, B to its step."""
+    ct = pytest.importorskip("control")
+    from planar_pm.control import iosys
+
+    robot, q, qa, tau0 = _equilibrium("five-bar")
+    fr = pp.Friction(0.0, 0.4, 0.0)
+    lin = robot.linearize(qa, np.zeros(2), tau0, q_guess=q, friction=fr)
+    ss = iosys.state_space(robot, lin)
+    assert isinstance(ss, ct.StateSpace) and ss.dt == 0
+    assert list(ss.state_labels) == ["q[leg1_active]", "q[leg2_active]", "qd[leg1_active]",
+                                     "qd[leg2_active]"]  # fmt: skip
+    assert list(ss.input_labels) == ["tau[leg1_active]", "tau[leg2_active]"]
+    np.testing.assert_array_equal(ss.A, lin.A)
+    sysnl = iosys.nonlinear_system(robot, friction=fr)
+    x0 = np.concatenate((qa, np.zeros(2)))
+    fd = ct.linearize(sysnl, x0, tau0)
+    assert _rel(fd.A, lin.A) <= 1e-4 and _rel(fd.B, lin.B) <= 1e-4
+    disc = iosys.state_space(robot, robot.linearize(qa, np.zeros(2), tau0, q_guess=q, dt=1e-3))
+    assert disc.dt == 1e-3
+    K, _, _ = ct.lqr(ss, np.eye(4), np.eye(2))  # the model is what control's design tools take
+    closed = np.linalg.eigvals(lin.A - lin.B @ K)
+    assert (closed.real < 0).all()  # the hanging-torque pose, stabilised

@@ -199,3 +199,82 @@ def forward_dynamics_derivatives(
     idd = inverse_dynamics_derivatives(robot, st, qdd)
     Minv = np.linalg.inv(idd.dtau_dqdd)
     return ForwardDynamicsDerivatives(qdd, idd.q, -Minv @ idd.dtau_dq, -Minv @ idd.dtau_dqd, Minv)
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The dynamics linearised about an operating point: ``x = (q_a, qd_a)``, ``u = tau_a``.
+
+    Continuous (``dt is None``): ``dx/dt ~ xdot0 + A (x - x0) + B (u - u0)``;
+    discrete (zero-order hold over ``dt``): ``x[k+1] ~ x_next0 + A (x[k] -
+    x0) + B (u[k] - u0)`` with ``A = e^(A_c dt)`` and ``B = int_0^dt e^(A_c
+    s) ds B_c``.
+
+    Attributes:
+        A: State matrix (2 n_a, 2 n_a).
+        B: Input matrix (2 n_a, n_a).
+        x0: The operating state ``(q_a, qd_a)`` (2 n_a,).
+        u0: The operating efforts (n_a,) [N m or N].
+        xdot0: ``(qd_a, qdd_a)`` at the operating point (2 n_a,), with the
+            friction when one is given (zero at an equilibrium).
+        q: The assembled configuration (nq,), Pinocchio order.
+        dt: The sampling period [s], or ``None`` for the continuous model.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    x0: np.ndarray
+    u0: np.ndarray
+    xdot0: np.ndarray
+    q: np.ndarray
+    dt: float | None
+
+
+def linear_model(
+    fdd: ForwardDynamicsDerivatives,
+    q_a: np.ndarray,
+    qd_a: np.ndarray,
+    tau_a: np.ndarray,
+    friction: Any = None,
+    dt: float | None = None,
+) -> LinearModel:
+    """``A``, ``B`` from the forward dynamics' derivatives (at ``tau_a - F(qd_a)``).
+
+    With ``friction`` (a :class:`planar_pm.Friction`), its viscous part enters
+    ``A`` (``dqdd/dqd_a -= M_a^-1 viscous``); its Coulomb part is in the
+    operating point only (its derivative is zero away from ``qd = 0``, and
+    with smoothing the linear model holds only inside the smoothing band).
+
+    Args:
+        fdd: :meth:`planar_pm.ParallelRobot.forward_dynamics_derivatives` at
+            the net efforts (``tau_a`` minus the friction).
+        q_a: The operating coordinates (n_a,).
+        qd_a: The operating rates (n_a,).
+        tau_a: The operating efforts (n_a,), before friction.
+        friction: A friction law, or ``None``.
+        dt: Sampling period of a zero-order-hold discretisation [s], or
+            ``None``.
+    """
+    from scipy.linalg import expm
+
+    n = len(qd_a)
+    dqd = fdd.dqdd_dqd.copy()
+    if friction is not None:
+        dqd -= fdd.dqdd_dtau * float(friction.viscous)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [fdd.dqdd_dq, dqd]])
+    B = np.vstack([np.zeros((n, n)), fdd.dqdd_dtau])
+    if dt is not None:  # zero-order hold: the exponential of [[A, B], [0, 0]] dt
+        big = np.zeros((3 * n, 3 * n))
+        big[: 2 * n, : 2 * n] = A * dt
+        big[: 2 * n, 2 * n :] = B * dt
+        E = expm(big)
+        A, B = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n :]
+    return LinearModel(
+        A,
+        B,
+        np.concatenate((q_a, qd_a)),
+        np.array(tau_a, dtype=float),
+        np.concatenate((qd_a, fdd.qdd_a)),
+        fdd.q,
+        dt,
+    )

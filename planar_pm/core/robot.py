@@ -69,7 +69,11 @@ from planar_pm.core.closure import (
     Factor,
 )
 from planar_pm.core.defaults import KindDefaults
-from planar_pm.core.derivatives import ForwardDynamicsDerivatives, InverseDynamicsDerivatives
+from planar_pm.core.derivatives import (
+    ForwardDynamicsDerivatives,
+    InverseDynamicsDerivatives,
+    LinearModel,
+)
 from planar_pm.core.dynamics import ActiveDynamics, flat_layout
 from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.mechanism import Mechanism
@@ -1669,6 +1673,54 @@ class ParallelRobot:
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         taua = as_vector(tau_a, self.n_active, "tau_a")
         return derivatives.forward_dynamics_derivatives(self, st, taua)
+
+    def linearize(
+        self,
+        q_a: object,
+        qd_a: object,
+        tau_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        friction: Any = None,
+        dt: float | None = None,
+        data: RobotData | None = None,
+    ) -> LinearModel:
+        """The linear model of ``x = (q_a, qd_a)``, ``u = tau_a`` about an operating point.
+
+        ``A = [[0, I], [dqdd_dq, dqdd_dqd]]``, ``B = [[0], [M_a^-1]]`` from
+        :meth:`forward_dynamics_derivatives` (exact, along the loops), at the
+        net efforts ``tau_a - F(qd_a)`` when a friction law is given (its
+        viscous part in ``A``); with ``dt`` the zero-order-hold
+        discretisation (:class:`planar_pm.LinearModel`).
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            tau_a: Actuated efforts (n_a,) [N m or N] (at an equilibrium, the
+                holding efforts: :meth:`inverse_dynamics` at zero rate and
+                acceleration).
+            guess: A task pose (task_dim,) to assemble from.
+            q_guess: Instead of ``guess``, a full configuration (nq,).
+            friction: A :class:`planar_pm.Friction`, or ``None``.
+            dt: Sampling period [s] of a discrete model, or ``None``.
+            data: Per-user scratch (:class:`planar_pm.RobotData`); default the
+                robot's own.
+
+        Raises:
+            InvalidInputError: A bad argument.
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        n = self.n_active
+        qa = as_vector(q_a, n, "q_a")
+        qda = as_vector(qd_a, n, "qd_a")
+        taua = as_vector(tau_a, n, "tau_a")
+        if dt is not None:
+            dt = positive_number("dt", dt)
+        net = taua if friction is None else taua - friction.torque(qda)
+        fdd = self.forward_dynamics_derivatives(qa, qda, net, guess, q_guess=q_guess, data=data)
+        return derivatives.linear_model(fdd, qa, qda, taua, friction, dt)
 
     def _compiled_derivatives(
         self,

@@ -205,10 +205,10 @@ def forward_dynamics_derivatives(
 class LinearModel:
     """The dynamics linearised about an operating point: ``x = (q_a, qd_a)``, ``u = tau_a``.
 
-    Continuous (``dt is None``): ``dx/dt ~ xdot0 + A (x - x0) + B (u - u0)``;
-    discrete (zero-order hold over ``dt``): ``x[k+1] ~ x_next0 + A (x[k] -
-    x0) + B (u[k] - u0)`` with ``A = e^(A_c dt)`` and ``B = int_0^dt e^(A_c
-    s) ds B_c``.
+    Continuous (``dt is None``): ``dx/dt ~ xdot0 + A (x - x0) + B (u - u0)``.
+    Discrete (zero-order hold over ``dt``), about an equilibrium (``xdot0 =
+    0``): ``x[k+1] - x0 ~ A (x[k] - x0) + B (u[k] - u0)``, with ``A =
+    e^(A_c dt)`` and ``B = int_0^dt e^(A_c s) ds B_c``.
 
     Attributes:
         A: State matrix (2 n_a, 2 n_a).

@@ -8,7 +8,8 @@ Every public name is importable from here (``import planar_pm as pp``):
   and :class:`planar_pm.ActiveDynamics` (``M_a``, ``C_a``, ``g_a``, ``W``;
   paper eqs. 14-27);
 * controllers: :class:`planar_pm.CTC` (eq. 60), :class:`planar_pm.SCTC`
-  (eqs. 31-36, 61), :class:`planar_pm.ASCTC` (eqs. 37-55), the base
+  (eqs. 31-36, 61), :class:`planar_pm.ASCTC` (eqs. 37-55),
+  :class:`planar_pm.LQR` (on the exact linear model), the base
   :class:`planar_pm.Controller`;
 * simulation: :class:`planar_pm.Plant`, :class:`planar_pm.Friction` (eq. 63),
   the trajectories (:class:`planar_pm.Circle`, ...), :func:`planar_pm.simulate`
@@ -21,7 +22,7 @@ The subpackages (``pp.core``, ``pp.robots``, ``pp.control``, ``pp.sim``,
 ``pp.viz``, ``pp.study``, ``pp.app``) import on first use.
 """
 
-from planar_pm.control import ASCTC, CTC, SCTC, Controller, OpenLoop
+from planar_pm.control import ASCTC, CTC, LQR, SCTC, Controller, OpenLoop
 from planar_pm.core import (
     KindDefaults,
     LoopDeclaration,
@@ -65,6 +66,7 @@ from planar_pm.sim.simulation import SimResult, simulate
 from planar_pm.sim.trajectory import (
     Circle,
     FunctionTrajectory,
+    Hold,
     JointReference,
     Line,
     Quintic,
@@ -108,6 +110,7 @@ __all__ = [
     "ForwardDynamicsDerivatives",
     "Friction",
     "FunctionTrajectory",
+    "Hold",
     "InputOverflowError",
     "InvalidInputError",
     "InvalidParametersError",
@@ -116,6 +119,7 @@ __all__ = [
     "KindDefaults",
     "KinematicJacobians",
     "KinematicSolution",
+    "LQR",
     "Line",
     "LinearModel",
     "LoopDeclaration",

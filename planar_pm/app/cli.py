@@ -604,15 +604,14 @@ def _robot_options(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def _comparison_options(p: argparse.ArgumentParser) -> None:
-    from planar_pm.control import CONTROLLERS
+    from planar_pm.control import CONTROLLERS, PAPER_CONTROLLERS
 
-    names = list(CONTROLLERS)
     p.add_argument(
         "--controllers",
         nargs="+",
-        default=names,
-        choices=names,
-        help="controllers (default: all three)",
+        default=list(PAPER_CONTROLLERS),
+        choices=list(CONTROLLERS),
+        help="controllers (default: the paper's three)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--no-replay", action="store_true", help="skip the HTML replay")

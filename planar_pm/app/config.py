@@ -5,7 +5,7 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
     robot = "3-RRR"           # 3-RRR, 3-RPR, five-bar
     preset = "paper"          # the base: paper, authors, model_error (3-RRR);
                               # demo (any robot: its kind's demo path)
-    controller = "asctc"      # ctc, sctc, asctc (planar-pm simulate)
+    controller = "asctc"      # ctc, sctc, asctc, lqr (planar-pm simulate)
     duration = 20.0           # [s]
     dt = 0.001                # controller period [s]
     sim_dt = 0.001            # plant step [s]
@@ -30,7 +30,10 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
                               # effort per actuated joint [N m or N]
 
     [controller_params]       # any of Kp, Kv, sigma, mu, eta, w0, width
-    Kp = 50.0
+    Kp = 50.0                 # (CTC, SCTC, ASCTC); for controller = "lqr":
+                              # Q, R (a number or a diagonal), pose (regulate
+                              # about it), schedule [s], discrete,
+                              # friction = {coulomb = 0.5, viscous = 0.4}
 
 Unknown keys and wrong types raise :class:`planar_pm.ConfigError` naming the
 key; so do vectors whose length does not fit the robot (``start.X0`` has one
@@ -61,6 +64,9 @@ else:  # pragma: no cover
 
 FLOAT, VEC2, VEC3, STR = "number", "two numbers", "three numbers", "string"
 VEC = "a list of numbers"
+NUMS = "a number or a list of numbers"
+BOOL = "true or false"
+FRICTION = "a table of coulomb, viscous, smoothing"
 
 #: Every key a configuration may hold, with its type.
 SCHEMA: dict[str, str] = {
@@ -86,6 +92,13 @@ SCHEMA: dict[str, str] = {
     "plant.disturbance.t0": FLOAT,
     "plant.disturbance.torque": VEC,
     **{f"controller_params.{k}": FLOAT for k in ("Kp", "Kv", "sigma", "mu", "eta", "w0", "width")},
+    # LQR (planar_pm.LQR): weights as numbers or diagonals
+    "controller_params.Q": NUMS,
+    "controller_params.R": NUMS,
+    "controller_params.pose": VEC,
+    "controller_params.schedule": FLOAT,
+    "controller_params.discrete": BOOL,
+    "controller_params.friction": FRICTION,
 }
 
 
@@ -117,7 +130,18 @@ def check_value(key: str, value: Any, source: str) -> Any:
         return value
     if kind == FLOAT:
         return number(value)
-    if kind == VEC:
+    if kind == BOOL:
+        if not isinstance(value, bool):
+            raise ConfigError(key, source, f"expected {kind}, got {value!r}")
+        return value
+    if kind == NUMS and not isinstance(value, list):
+        return number(value)
+    if kind == FRICTION:
+        fields = ("coulomb", "viscous", "smoothing")
+        if not isinstance(value, dict) or not set(value) <= set(fields):
+            raise ConfigError(key, source, f"expected {kind}, got {value!r}")
+        return {k: number(v) for k, v in value.items()}
+    if kind in (VEC, NUMS):
         if not isinstance(value, list) or not value:
             raise ConfigError(key, source, f"expected {kind}, got {value!r}")
         return [number(v) for v in value]

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from planar_pm.control import CONTROLLERS, Controller
+from planar_pm.control import CONTROLLERS, PAPER_CONTROLLERS, Controller
 from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import DEFAULT_KIND, KINDS, is_paper_kind, kind_class, load_robot
 from planar_pm.sim.friction import Friction
@@ -199,7 +199,7 @@ def demo_preset(robot: str, loops: str | None = None) -> Preset:
 
 
 def make_controller(name: str, robot: Any, dt: float, **kwargs: Any) -> Controller:
-    """A controller by name (``ctc``, ``sctc``, ``asctc``) on the nominal ``robot``.
+    """A controller by name (``ctc``, ``sctc``, ``asctc``, ``lqr``) on the nominal ``robot``.
 
     Args:
         name: A key of ``planar_pm.control.CONTROLLERS``.
@@ -219,7 +219,7 @@ def make_controller(name: str, robot: Any, dt: float, **kwargs: Any) -> Controll
 
 def run(
     p: Preset,
-    controllers: Sequence[str] = tuple(CONTROLLERS),
+    controllers: Sequence[str] = PAPER_CONTROLLERS,
     *,
     progress: bool | None = None,
 ) -> dict[str, SimResult]:
@@ -232,7 +232,7 @@ def run(
 
     Args:
         p: The preset.
-        controllers: Controller names, run in this order (default all three).
+        controllers: Controller names, run in this order (default the paper's three).
         progress: Show a progress bar per run (see :func:`planar_pm.simulate`).
     """
     if p.robot in KINDS and p.loops is None:
@@ -272,9 +272,23 @@ def run(
     return out
 
 
+def _plain(value: Any) -> Any:
+    """A controller parameter as JSON: numbers as floats, lists and tables kept."""
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return repr(value)
+
+
 def _kwargs_meta(p: Preset, name: str) -> dict[str, Any]:
     kw = p.controller_kwargs.get(name, {})
-    return {"controller_kwargs": {k: float(v) for k, v in kw.items()}}
+    return {"controller_kwargs": {k: _plain(v) for k, v in kw.items()}}
 
 
 @dataclass(frozen=True)

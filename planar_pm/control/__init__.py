@@ -1,8 +1,10 @@
 """Controllers of the actuated joints (one class per file).
 
-:data:`CONTROLLERS` is the one list of the paper's controllers by name (the
-CLI, the configuration, the experiments and the figures read it), and
-:func:`controller_parameters` the keyword parameters each takes.
+:data:`CONTROLLERS` is the one list of the built-in controllers by name (the
+CLI, the configuration, the experiments, the studies and the figures read
+it): the paper's three (:data:`PAPER_CONTROLLERS`, what the paper's
+comparison runs) and LQR on the exact linear model.
+:func:`controller_parameters` gives the keyword parameters each takes.
 """
 
 import inspect
@@ -10,11 +12,15 @@ import inspect
 from planar_pm.control.asctc import ASCTC, lyapunov_P
 from planar_pm.control.base import Controller, OpenLoop
 from planar_pm.control.ctc import CTC
+from planar_pm.control.lqr import LQR
 from planar_pm.control.rbf import RBFBank, grid_centers
 from planar_pm.control.sctc import SCTC, coupling, sync_errors
 
-#: The paper's controllers by name, in the paper's order.
-CONTROLLERS: dict[str, type[Controller]] = {"ctc": CTC, "sctc": SCTC, "asctc": ASCTC}
+#: The built-in controllers by name: the paper's, in its order, then LQR.
+CONTROLLERS: dict[str, type[Controller]] = {"ctc": CTC, "sctc": SCTC, "asctc": ASCTC, "lqr": LQR}
+
+#: The paper's controllers (eqs. 60, 61, 37): what its comparison runs.
+PAPER_CONTROLLERS: tuple[str, ...] = ("ctc", "sctc", "asctc")
 
 
 def controller_parameters(name: str) -> tuple[str, ...]:
@@ -28,7 +34,9 @@ __all__ = [
     "CONTROLLERS",
     "CTC",
     "Controller",
+    "LQR",
     "OpenLoop",
+    "PAPER_CONTROLLERS",
     "RBFBank",
     "SCTC",
     "controller_parameters",

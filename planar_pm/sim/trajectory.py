@@ -287,6 +287,51 @@ class Quintic(_Move):
         return out[0] if scalar else out
 
 
+@dataclass(frozen=True)
+class Hold:
+    """A task pose held still: the reference of a regulation task.
+
+    Attributes:
+        pose: The pose, at every time (2 or 3 numbers: ``(x, y)`` or ``(x,
+            y, phi)``).
+    """
+
+    pose: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        _pose_pair(self.pose, self.pose, 1.0)
+
+    def _rows(self, t: float | np.ndarray, value: np.ndarray) -> np.ndarray:
+        ts, scalar = _times(t)
+        out = np.broadcast_to(value, (ts.size, value.size)).copy()
+        return out[0] if scalar else out
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """``X(t) = pose``.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
+        return self._rows(t, np.asarray(self.pose, dtype=float))
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """Zero.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
+        return self._rows(t, np.zeros(len(self.pose)))
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """Zero.
+
+        Args:
+            t: Time [s], a number or an array (N,) (then one row per time).
+        """
+        return self._rows(t, np.zeros(len(self.pose)))
+
+
 class ReferenceSample(NamedTuple):
     """The reference at one time: active joints and platform (a named tuple: cheap).
 

@@ -49,6 +49,7 @@ from planar_pm.errors import (
     MechanismError,
     NonFiniteInputError,
     PlanarPMError,
+    PlanningError,
     ReferencePathError,
     ResultFileError,
     SimulationError,
@@ -79,7 +80,7 @@ __version__ = "0.2.0.dev0"
 
 #: Subpackages and modules that ``planar_pm.<name>`` imports on first use
 #: (``pp.study.load_rows(...)`` without ``import planar_pm.study``).
-_LAZY = ("app", "control", "core", "robots", "sim", "study", "viz")
+_LAZY = ("app", "control", "core", "ocp", "robots", "sim", "study", "viz")
 
 
 def __getattr__(name: str) -> object:
@@ -130,6 +131,7 @@ __all__ = [
     "ParallelRobot",
     "PathCheck",
     "PlanarPMError",
+    "PlanningError",
     "Plant",
     "Quintic",
     "RRR3Params",

@@ -384,3 +384,20 @@ class ConfigError(PlanarPMError, ValueError):
         where = f"{source}: " if source else ""
         what = f"key {key!r}: " if key else ""
         super().__init__(f"{where}{what}{reason}")
+
+
+class PlanningError(PlanarPMError):
+    """An optimal-control solve (:func:`planar_pm.ocp.plan_motion`) that did not converge.
+
+    Attributes:
+        plan: The solver's last iterate (a :class:`planar_pm.ocp.MotionPlan`),
+            to look at why.
+
+    Args:
+        message: The error message.
+            ``plan`` is the attribute above.
+    """
+
+    def __init__(self, message: str, plan: object = None) -> None:
+        self.plan = plan
+        super().__init__(message)

@@ -173,3 +173,39 @@ def test_hold_is_a_still_reference():
     assert not h.acceleration(2.0).any()
     with pytest.raises(pp.InvalidParametersError):
         pp.Hold((0.1,))
+
+
+def test_a_plant_as_a_nonlinear_io_system_linearises_to_the_robots_model(five_bar):
+    """The plant's friction law per joint and its disturbance enter; python-control's own
+    finite-difference linearisation agrees with the exact model to its step."""
+    from planar_pm.control import iosys
+
+    X = five_bar.home_pose
+    q = five_bar.pose_configuration(X)
+    qa = q[five_bar.active_index]
+    tau0 = five_bar.inverse_dynamics(qa, np.zeros(2), np.zeros(2), q_guess=q)
+    fr = pp.Friction(0.0, 0.3, 0.0)
+    plant = pp.Plant(five_bar, friction=fr, disturbance=pp.ConstantDisturbance((0.01, 0.02)))
+    sysnl = iosys.nonlinear_system(plant)
+    x0 = np.concatenate((qa, np.zeros(2)))
+    # at rest the disturbance is a load: tau0 + d holds the pose
+    hold = tau0 + np.array([0.01, 0.02])
+    np.testing.assert_allclose(sysnl._rhs(0.0, x0, hold), 0.0, atol=1e-9)
+    fd = control.linearize(sysnl, x0, hold)
+    lin = five_bar.linearize(qa, np.zeros(2), tau0, q_guess=q, friction=fr)
+    assert np.abs(fd.A - lin.A).max() <= 1e-4 * np.abs(lin.A).max()
+    assert np.abs(fd.B - lin.B).max() <= 1e-4 * np.abs(lin.B).max()
+    with pytest.raises(pp.InvalidInputError, match="its own friction"):
+        iosys.nonlinear_system(plant, friction=fr)
+    with pytest.raises(pp.InvalidInputError, match="robot or plant"):
+        iosys.nonlinear_system("five-bar")
+
+
+def test_lqr_regulates_a_prismatic_robot():
+    r = pp.load_robot("3-RPR")
+    X = np.array(r.defaults.start)
+    c = pp.LQR(r, pose=X, Q=[1e6] * 3 + [1e2] * 3, R=1.0)
+    res = pp.simulate(pp.Plant(r), c, None, 0.5, X0=X + np.r_[0.002, -0.001, 0.01])
+    assert res.status == "completed"
+    err = np.abs(res.X - X).max(axis=1)
+    assert err[0] > 1e-3 and err[-1] < 1e-3 * err[0]

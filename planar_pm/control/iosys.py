@@ -67,19 +67,44 @@ def state_space(robot: ParallelRobot, model: LinearModel) -> Any:
     )
 
 
-def nonlinear_system(robot: ParallelRobot, friction: Any = None) -> Any:
-    """The robot as a ``control.NonlinearIOSystem``: ``d/dt (q_a, qd_a) = (qd_a, qdd_a)``.
+def nonlinear_system(robot: Any, friction: Any = None) -> Any:
+    """A robot or a plant as a ``control.NonlinearIOSystem``: ``d/dt (q_a, qd_a) = (qd_a, qdd_a)``.
 
     ``qdd_a`` is :meth:`planar_pm.ParallelRobot.forward_dynamics` at ``tau_a
     - F(qd_a)`` (``F`` the friction law, if any), assembled from the last
     configuration it assembled (so that it stays in one assembly mode; it
-    starts from the home configuration). Outputs: the state.
+    starts from the home configuration). Given a :class:`planar_pm.Plant`,
+    its true robot, its friction law per joint and its disturbance
+    (``tau_a - F(qd_a) - d_a(t)``, the plant's equation), in the actuated
+    coordinates. Outputs: the state.
 
     Args:
-        robot: The robot.
-        friction: A :class:`planar_pm.Friction`, or ``None``.
+        robot: The robot, or a :class:`planar_pm.Plant`.
+        friction: A :class:`planar_pm.Friction` at every joint, or ``None``
+            (with a plant: its own; this argument must then be ``None``).
     """
+    from planar_pm.sim.plant import Plant
+
     ct = _control()
+    disturbance = None
+    if isinstance(robot, Plant):
+        if friction is not None:
+            raise InvalidInputError("friction", friction, "a plant brings its own friction")
+        plant, robot = robot, robot.robot
+        laws = list(plant.frictions)
+        disturbance = plant.disturbance
+
+        def loss(qd: np.ndarray, t: float) -> np.ndarray:
+            f = np.array([law.scalar(w) for law, w in zip(laws, qd.tolist())])
+            return f if disturbance is None else f + np.asarray(disturbance(t), dtype=float)
+
+    elif isinstance(robot, ParallelRobot):
+
+        def loss(qd: np.ndarray, t: float) -> np.ndarray:
+            return np.zeros(qd.size) if friction is None else friction.torque(qd)
+
+    else:
+        raise InvalidInputError("robot", robot, "expected a planar_pm robot or plant")
     states, inputs = signal_names(robot)
     n = robot.n_active
     data = robot.create_data()
@@ -87,7 +112,7 @@ def nonlinear_system(robot: ParallelRobot, friction: Any = None) -> Any:
 
     def update(t: float, x: np.ndarray, u: np.ndarray, params: object = None) -> np.ndarray:
         qa, qda = x[:n], x[n:]
-        tau = u if friction is None else u - friction.torque(qda)
+        tau = np.asarray(u, dtype=float) - loss(qda, t)
         fdd = robot.forward_dynamics(qa, qda, tau, q_guess=last["q"], data=data)
         last["q"] = robot.full_configuration(qa, q_guess=last["q"], data=data)
         return np.concatenate((qda, fdd))

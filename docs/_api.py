@@ -21,6 +21,7 @@ EXTRA = [
     "planar_pm.core.mechanism",
     "planar_pm.core.numerics",
     "planar_pm.core.planar",
+    "planar_pm.core.regressor",
     "planar_pm.core.solvers",
     "planar_pm.ocp",
     "planar_pm.robots.five_bar",

@@ -59,12 +59,14 @@ from planar_pm._checks import (
     as_vector,
     count,
     finite_result,
+    input_rows,
     positive_number,
     starts_and_seed,
     tolerance,
 )
 from planar_pm._io import read_text
 from planar_pm.core import batch, compiled, derivatives, kinematics, motion, reports
+from planar_pm.core import regressor as regression
 from planar_pm.core.closure import (
     Factor,
 )
@@ -84,6 +86,7 @@ from planar_pm.core.numerics import (
     inverse_condition,
     within_limits,
 )
+from planar_pm.core.regressor import BaseParameters
 from planar_pm.core.state import RobotData, SingularityMargins, State
 from planar_pm.errors import (
     AssemblyError,
@@ -1827,6 +1830,216 @@ class ParallelRobot:
         )
         assert st.v is not None
         return st.q, st.v
+
+    # -- linear in the inertial parameters (planar_pm.core.regressor) ---------------------
+
+    def inertial_parameters(self) -> np.ndarray:
+        """The open chain's standard parameters (10 nb,), Pinocchio's order.
+
+        Per body (named by its joint, :meth:`parameter_names`): ``m, m c_x,
+        m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz`` [kg, kg m, kg m^2],
+        the inertia about the joint frame's origin, in its axes; so that
+        ``regressor(...) @ inertial_parameters()`` is :meth:`inverse_dynamics`.
+        """
+        return regression.inertial_parameters(self.model)
+
+    def parameter_names(
+        self, *, friction: bool = False, armature: bool = False, offset: bool = False
+    ) -> tuple[str, ...]:
+        """Names of :meth:`regressor`'s columns (``<joint>.m``, ..., ``<joint>.fv``, ...).
+
+        Args:
+            friction: With the viscous (``.fv``) and Coulomb (``.fc``) columns.
+            armature: With the armature columns (``.Ia``).
+            offset: With the effort offset columns (``.tau0``).
+        """
+        return regression.parameter_names(self, friction=friction, armature=armature, offset=offset)
+
+    def regressor(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        friction: bool = False,
+        armature: bool = False,
+        offset: bool = False,
+        smoothing: float = 0.0,
+        data: RobotData | None = None,
+    ) -> np.ndarray:
+        """``Y_a`` (n_a, p): the efforts linear in the parameters, ``Y_a theta = tau_a``.
+
+        ``W^T`` times Pinocchio's ``computeJointTorqueRegressor`` at the
+        closed chain's velocity and acceleration
+        (:mod:`planar_pm.core.regressor`); optional actuator columns after
+        the ``10 nb`` inertial ones (viscous ``qd_j``, Coulomb ``s(qd_j)``,
+        armature ``qdd_j``, offset ``1``, per actuated joint, in the order of
+        :meth:`parameter_names`).
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            qdd_a: Actuated accelerations (n_a,) [rad/s^2 or m/s^2].
+            guess: A task pose (task_dim,) to assemble from.
+            q_guess: Instead of ``guess``, a full configuration (nq,).
+            friction: Add the viscous and Coulomb columns.
+            armature: Add the armature columns.
+            offset: Add the offset columns.
+            smoothing: The Coulomb column's band [rad/s or m/s] (0: the sign;
+                as :class:`planar_pm.Friction`).
+            data: Per-user scratch (:class:`planar_pm.RobotData`); default the
+                robot's own.
+
+        Raises:
+            AssemblyError: The chain does not close at ``q_a``.
+            SingularConfigurationError: At a parallel singularity.
+        """
+        n = self.n_active
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
+        qdd = as_vector(qdd_a, n, "qdd_a")
+        Y = regression.regressor(self, st, qdd)
+        if friction or armature or offset:
+            assert st.qd_a is not None
+            extra = regression.actuator_columns(
+                st.qd_a,
+                qdd,
+                friction=friction,
+                armature=armature,
+                offset=offset,
+                smoothing=positive_number("smoothing", smoothing, allow_zero=True),
+            )
+            Y = np.hstack((Y, extra))
+        return Y
+
+    def slotine_li_regressor(
+        self,
+        q_a: object,
+        qd_a: object,
+        v_r: object,
+        a_r: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+    ) -> np.ndarray:
+        """``Y_a(q, qd_a, v_r, a_r)`` (n_a, 10 nb): ``Y_a theta = M_a a_r + C_a v_r + g_a``.
+
+        The Slotine-Li form of adaptive control: ``C_a`` the core's at
+        ``qd_a`` (Christoffel ``C_o``, ``Wdot`` at ``qd_a``), applied to a
+        reference rate ``v_r`` (:mod:`planar_pm.core.regressor`).
+
+        Args:
+            q_a: Actuated coordinates (n_a,) [rad or m].
+            qd_a: Actuated rates (n_a,) [rad/s or m/s].
+            v_r: Reference rates (n_a,) [rad/s or m/s].
+            a_r: Reference accelerations (n_a,) [rad/s^2 or m/s^2].
+            guess: A task pose (task_dim,) to assemble from.
+            q_guess: Instead of ``guess``, a full configuration (nq,).
+            data: Per-user scratch (:class:`planar_pm.RobotData`); default the
+                robot's own.
+        """
+        n = self.n_active
+        st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=data)
+        return regression.slotine_li_regressor(
+            self, st, as_vector(v_r, n, "v_r"), as_vector(a_r, n, "a_r")
+        )
+
+    def regressor_batch(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        friction: bool = False,
+        armature: bool = False,
+        offset: bool = False,
+        smoothing: float = 0.0,
+        data: RobotData | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`regressor` at N samples of a trajectory: ``Y`` (N, n_a, p) and ``q`` (N, nq).
+
+        Each sample assembles from the one before (the first from ``guess``
+        or ``q_guess``), so a log stays in its assembly mode.
+
+        Args:
+            q_a: Actuated coordinates (N, n_a).
+            qd_a: Actuated rates (N, n_a).
+            qdd_a: Actuated accelerations (N, n_a).
+            guess: A task pose to assemble the first sample from.
+            q_guess: Instead of ``guess``, a full configuration (nq,).
+            friction: Add the viscous and Coulomb columns.
+            armature: Add the armature columns.
+            offset: Add the offset columns.
+            smoothing: The Coulomb column's band [rad/s or m/s].
+            data: Per-user scratch; default the robot's own.
+        """
+        n = self.n_active
+        Q = input_rows(q_a, n, "q_a")
+        QD = input_rows(qd_a, n, "qd_a")
+        QDD = input_rows(qdd_a, n, "qdd_a")
+        if not len(Q) == len(QD) == len(QDD):
+            raise InvalidInputError(
+                "qd_a", QD, f"expected as many rows as q_a ({len(Q)}), qd_a and qdd_a"
+            )
+        sm = positive_number("smoothing", smoothing, allow_zero=True)
+        p = len(self.parameter_names(friction=friction, armature=armature, offset=offset))
+        Y = np.empty((len(Q), n, p))
+        q = np.empty((len(Q), self.nq))
+        d = self._d(data)
+        nb = 10 * (self.model.njoints - 1)
+        for k in range(len(Q)):
+            first = k == 0
+            st = self.state(
+                Q[k],
+                QD[k],
+                guess if first else None,
+                q_guess=q_guess if first else q[k - 1],
+                data=d,
+            )
+            q[k] = st.q
+            Y[k, :, :nb] = regression.regressor(self, st, QDD[k])
+            Y[k, :, nb:] = regression.actuator_columns(
+                QD[k], QDD[k], friction=friction, armature=armature, offset=offset, smoothing=sm
+            )
+        return Y, q
+
+    def base_parameters(
+        self,
+        *,
+        friction: bool = False,
+        armature: bool = False,
+        offset: bool = False,
+        samples: int = 60,
+        seed: int = 0,
+        spread: float = 0.25,
+    ) -> BaseParameters:
+        """The identifiable combinations of the parameters (a ``BaseParameters``).
+
+        :class:`planar_pm.core.regressor.BaseParameters`, found numerically
+        (:func:`planar_pm.core.regressor.base_parameters`) from regressors stacked
+        at ``samples`` random assembled states: actuated coordinates within
+        ``spread`` of the home pose's (rad, or ``spread / 5`` m for a
+        prismatic joint), rates and accelerations standard normal; states
+        that do not assemble or come within 0.05 of a singularity are
+        drawn again.
+
+        Args:
+            friction: With the viscous and Coulomb columns.
+            armature: With the armature columns.
+            offset: With the offset columns.
+            samples: The number of states.
+            seed: The random generator's seed.
+            spread: Half-width of the actuated coordinates' box [rad].
+        """
+        Y, got = regression.random_stack(
+            self, samples, seed, spread, friction=friction, armature=armature, offset=offset
+        )
+        names = self.parameter_names(friction=friction, armature=armature, offset=offset)
+        return regression.base_parameters(Y, names, got)
 
 
 def _check_urdf_xml(text: str, source: str) -> None:

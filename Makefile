@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml CMakeLists.txt csrc/closed_chain.cpp
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(BUILD_REQS)
-	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench,docs,lin,ocp]"
+	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench,docs,lin,ocp,ident]"
 	touch $(STAMP)
 
 install: $(STAMP)

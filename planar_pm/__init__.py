@@ -80,7 +80,7 @@ __version__ = "0.2.0.dev0"
 
 #: Subpackages and modules that ``planar_pm.<name>`` imports on first use
 #: (``pp.study.load_rows(...)`` without ``import planar_pm.study``).
-_LAZY = ("app", "control", "core", "ocp", "robots", "sim", "study", "viz")
+_LAZY = ("app", "control", "core", "ident", "ocp", "robots", "sim", "study", "viz")
 
 
 def __getattr__(name: str) -> object:

@@ -129,6 +129,20 @@ struct PFrame {
 inline double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-r.y(), r.x()); }  // e_z x r
 
+// Scratch of the derivatives (ClosedChain::deriv), one per Work, sized on first use:
+// the Pinocchio path's partials and the planar kernel's tangents (per joint: placement
+// angle, origin and prismatic axis; angular velocity and acceleration, origin velocity
+// and acceleration, subtree force and moment).
+struct Deriv {
+  Vec v, a, tau_o, tau_a, qdd, c0, au, tau_u, lam, dtau, dc, glam;
+  Mat Wd, GdW, dtq, dtv, M, dcq, dcv, rhs, dA, Dq, Dv, Ma, Minv, T, Tq, Tv, Cq, GL, auq;
+  std::vector<Mat> dWu;
+  pin::Data::Matrix6x vq, aq, av, aa, dJa, dJb, sq, sv;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> cq, cv, cq_b, cv_b, Jp, dvp;
+  std::vector<double> pth, dom, dal, dnz;
+  std::vector<Eigen::Vector2d> pt, pu, dtd, dtdd, df;
+};
+
 // One thread's scratch: Pinocchio's Data and every work vector and matrix,
 // sized once, so that a call allocates nothing but what it returns.
 struct Work {
@@ -146,6 +160,7 @@ struct Work {
   std::vector<Eigen::Matrix2d> R;
   std::vector<Eigen::Vector2d> t, u, td, tdd, f;
   std::vector<double> wz, om, al, nz;
+  std::unique_ptr<Deriv> deriv;  // the derivatives' scratch, on first use
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
         vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
@@ -304,66 +319,58 @@ class ClosedChain {
   }
 
   // ---- derivatives in the actuated coordinates (planar_pm.core.derivatives) ----
-  // The Python reference step for step: dq/dq_a = W, dv/dq_a = Wdot, dv/dqd_a = W,
-  // the dependent accelerations keep G a + Gdot v = 0 (their derivatives from the cut
-  // frames' classical accelerations), tau_a = W^T tau_o with dW/dq_a,j = Wdot along
-  // W e_j; from Pinocchio's RNEA and forward-kinematics derivatives (3d loops; a 6d
-  // loop gives kNotImplemented). Into `out`: tau_a (n_a), q (nq), then row-major
-  // dtau_dq, dtau_dqd, dtau_dqdd (= M_a), n_a x n_a each.
+  // The Python reference's quantities: dq/dq_a = W, dv/dq_a = Wdot, dv/dqd_a = W, the
+  // dependent accelerations keep the loops closed (G a + Gdot v = 0), tau_a = W^T tau_o
+  // (eq. 27). On the planar kernel by forward-mode tangents of its recursions; otherwise
+  // from Pinocchio's RNEA and forward-kinematics derivatives (3d and 6d loops). Into
+  // `out`: tau_a (n_a), q (nq), then row-major dtau_dq, dtau_dqd, dtau_dqdd (= M_a),
+  // n_a x n_a each.
   int inverse_dynamics_derivatives(RefVec q_a, RefVec qd_a, RefVec qdd_a, RefVec q_guess, double tol, int max_iter,
                                    OutVec out, bool pose) {
-    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
-    if (!lock.owns_lock()) return kBusy;
-    if (any_six_) return kNotImplemented;
-    Work& w = *work_;
-    const int na = na_, nq = model_.nq;
-    if (!ok(qd_a, na) || !ok(qdd_a, na) || out.size() != na + nq + 3 * na * na) return kBadInput;
-    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
-    const int status = assembled(w, tol, max_iter);
-    if (status != kOk) return status;
-    Deriv& D = deriv();
-    id_derivatives(w, D, qd_a, qdd_a);
-    if (!D.Dq.allFinite() || !D.Dv.allFinite()) return kOverflow;
-    double* p = out.data();
-    Eigen::Map<Vec>(p, na) = D.tau_a;
-    Eigen::Map<Vec>(p + na, nq) = w.q;
-    p += na + nq;
-    Eigen::Map<RowMat>(p, na, na) = D.Dq;
-    Eigen::Map<RowMat>(p + na * na, na, na) = D.Dv;
-    Eigen::Map<RowMat>(p + 2 * na * na, na, na) = D.Ma;
-    return kOk;
+    return single_derivatives(false, q_a, qd_a, qdd_a, q_guess, tol, max_iter, out, pose);
   }
 
   // The same for the forward dynamics at tau_a: qdd_a (n_a), q (nq), dqdd_dq = -M_a^-1
   // dtau_dq, dqdd_dqd = -M_a^-1 dtau_dqd, dqdd_dtau = M_a^-1 (at qdd_a).
   int forward_dynamics_derivatives(RefVec q_a, RefVec qd_a, RefVec tau_a, RefVec q_guess, double tol, int max_iter,
                                    OutVec out, bool pose) {
+    return single_derivatives(true, q_a, qd_a, tau_a, q_guess, tol, max_iter, out, pose);
+  }
+
+  // Derivatives of N states at once (forward: of the forward dynamics, third = the
+  // efforts; else of the inverse, third = the accelerations): rows of Q_a, QD_a, THIRD
+  // (N, n_a), each assembled by Newton from row k of Q_guess (N, nq; one row: the same
+  // start for every row; no predictor), the rows shared among `threads` threads (0:
+  // every core), one scratch each, the GIL released. Returns (N, n_a + nq + 3 n_a^2),
+  // each row as `out` of the single call, and a status per row (a failed row zero).
+  std::tuple<RowMat, Eigen::VectorXi> derivatives_batch(bool forward_dyn, nb::DRef<const Mat> QA,
+                                                        nb::DRef<const Mat> QD, nb::DRef<const Mat> X,
+                                                        nb::DRef<const Mat> QG, double tol, int max_iter,
+                                                        int threads) {
+    check_batch_rows(QA, QD, X, QG);
+    const int n = static_cast<int>(QA.rows()), na = na_, nq = model_.nq;
+    RowMat out = RowMat::Zero(n, na + nq + 3 * na * na);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
-    if (!lock.owns_lock()) return kBusy;
-    if (any_six_) return kNotImplemented;
-    Work& w = *work_;
-    const int na = na_, nq = model_.nq;
-    if (!ok(qd_a, na) || !ok(tau_a, na) || out.size() != na + nq + 3 * na * na) return kBadInput;
-    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
-    int status = assembled(w, tol, max_iter);
-    if (status != kOk) return status;
-    Deriv& D = deriv();
-    status = forward(w, w.q, qd_a, tau_a, D.qdd);
-    if (status != kOk) return status;
-    if (!D.qdd.allFinite()) return kOverflow;
-    id_derivatives(w, D, qd_a, D.qdd);
-    D.llt.compute(D.Ma);
-    if (D.llt.info() != Eigen::Success) return kSingularMass;
-    D.Minv = D.llt.solve(Mat::Identity(na, na));
-    double* p = out.data();
-    Eigen::Map<Vec>(p, na) = D.qdd;
-    Eigen::Map<Vec>(p + na, nq) = w.q;
-    p += na + nq;
-    Eigen::Map<RowMat>(p, na, na) = -D.Minv * D.Dq;
-    Eigen::Map<RowMat>(p + na * na, na, na) = -D.Minv * D.Dv;
-    Eigen::Map<RowMat>(p + 2 * na * na, na, na) = D.Minv;
-    if (!Eigen::Map<Vec>(out.data(), out.size()).allFinite()) return kOverflow;
-    return kOk;
+    if (!lock.owns_lock()) return {out, Eigen::VectorXi::Constant(n, kBusy)};
+    run_rows(n, threads, [&](Work& w, int k) {
+      const int g = QG.rows() == 1 ? 0 : k;
+      if (!QA.row(k).allFinite() || !QD.row(k).allFinite() || !X.row(k).allFinite() || !QG.row(g).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      w.q = QG.row(g).transpose();
+      for (int i = 0; i < na; ++i) w.q[active_[i]] = QA(k, i);
+      int s = newton(w, w.q, tol, max_iter);
+      if (s == kOk) {
+        build_G(w);
+        if (!factor(w)) s = kSingular;
+      }
+      if (s == kOk) s = derivatives_into(w, forward_dyn, QD.row(k).transpose(), X.row(k).transpose(), out.row(k).data());
+      if (s != kOk) out.row(k).setZero();
+      status[k] = s;
+    });
+    return {out, status};
   }
 
   int nq() const { return model_.nq; }
@@ -1400,46 +1407,120 @@ class ClosedChain {
     return status;
   }
 
-  // Scratch of the derivatives, sized on first use.
-  struct Deriv {
-    Vec v, a, tau_o, tau_a, qdd, c0, au;
-    Mat Wd, GdW, dtq, dtv, M, dcq, dcv, rhs, dA, Dq, Dv, Ma, Minv, T;
-    std::vector<Mat> dWu;
-    pin::Data::Matrix6x vq, aq, av, aa, dJa, dJb;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> cq, cv, cq_b, cv_b, Jp, dvp;
-    Eigen::LLT<Mat> llt;
-  };
-
-  Deriv& deriv() {
-    if (!deriv_) {
-      const int nv = model_.nv, na = na_, nu = nu_;
-      auto D = std::make_unique<Deriv>();
-      D->v = Vec::Zero(nv);
-      D->a = Vec::Zero(nv);
-      D->tau_o = Vec::Zero(nv);
-      D->tau_a = Vec::Zero(na);
-      D->qdd = Vec::Zero(na);
-      D->c0 = Vec::Zero(nu);
-      D->Wd = Mat::Zero(nv, na);
-      D->GdW = Mat::Zero(nu, na);
-      D->dtq = Mat::Zero(nv, nv);
-      D->dtv = Mat::Zero(nv, nv);
-      D->M = Mat::Zero(nv, nv);
-      D->dcq = Mat::Zero(nu, nv);
-      D->dcv = Mat::Zero(nu, nv);
-      D->dA = Mat::Zero(nv, na);
-      D->dWu.assign(na, Mat::Zero(nu, na));
-      for (auto* m : {&D->vq, &D->aq, &D->av, &D->aa, &D->dJa, &D->dJb}) *m = pin::Data::Matrix6x::Zero(6, nv);
-      for (auto* m : {&D->cq, &D->cv, &D->cq_b, &D->cv_b, &D->Jp, &D->dvp})
-        *m = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, nv);
-      deriv_ = std::move(D);
-    }
-    return *deriv_;
+  int single_derivatives(bool fwd, const RefVec& q_a, const RefVec& qd_a, const RefVec& third, const RefVec& q_guess,
+                         double tol, int max_iter, OutVec& out, bool pose) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
+    Work& w = *work_;
+    const int na = na_, nq = model_.nq;
+    if (!ok(qd_a, na) || !ok(third, na) || out.size() != na + nq + 3 * na * na) return kBadInput;
+    if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    return derivatives_into(w, fwd, qd_a, third, out.data());
   }
 
-  // Gdot(vel) W (rank x n_a), 3d loops, from the frames' Jacobian time variations at w.q.
+  void check_batch_rows(const nb::DRef<const Mat>& QA, const nb::DRef<const Mat>& QD, const nb::DRef<const Mat>& X,
+                        const nb::DRef<const Mat>& QG) const {
+    const auto n = QA.rows();
+    if (QA.cols() != na_ || QD.cols() != na_ || X.cols() != na_ || QG.cols() != model_.nq || QD.rows() != n ||
+        X.rows() != n || (QG.rows() != n && QG.rows() != 1))
+      throw std::invalid_argument("derivatives batch shapes: (N, n_a) three times and (N or 1, nq)");
+  }
+
+  // Scratch of the derivatives (a Work's), sized on first use.
+  Deriv& deriv(Work& w) const {
+    if (!w.deriv) {
+      const int nv = model_.nv, na = na_, nu = nu_, nj = static_cast<int>(pj_.size());
+      auto D = std::make_unique<Deriv>();
+      for (Vec* x : {&D->v, &D->a, &D->tau_o, &D->dtau, &D->glam}) *x = Vec::Zero(nv);
+      for (Vec* x : {&D->tau_a, &D->qdd}) *x = Vec::Zero(na);
+      for (Vec* x : {&D->c0, &D->au, &D->tau_u, &D->lam, &D->dc}) *x = Vec::Zero(nu);
+      for (Mat* x : {&D->Wd, &D->dA, &D->T, &D->Tq, &D->Tv, &D->GL}) *x = Mat::Zero(nv, na);
+      for (Mat* x : {&D->GdW, &D->rhs, &D->Cq, &D->auq}) *x = Mat::Zero(nu, na);
+      for (Mat* x : {&D->Dq, &D->Dv, &D->Ma, &D->Minv}) *x = Mat::Zero(na, na);
+      for (Mat* x : {&D->dtq, &D->dtv, &D->M}) *x = Mat::Zero(nv, nv);
+      for (Mat* x : {&D->dcq, &D->dcv}) *x = Mat::Zero(nu, nv);
+      D->dWu.assign(na, Mat::Zero(nu, na));
+      for (auto* m : {&D->vq, &D->aq, &D->av, &D->aa, &D->dJa, &D->dJb, &D->sq, &D->sv})
+        *m = pin::Data::Matrix6x::Zero(6, nv);
+      for (auto* m : {&D->cq, &D->cv, &D->cq_b, &D->cv_b, &D->Jp, &D->dvp})
+        *m = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, nv);
+      D->pth.assign(nj, 0.0);
+      D->dom.assign(nj, 0.0);
+      D->dal.assign(nj, 0.0);
+      D->dnz.assign(nj, 0.0);
+      for (auto* x : {&D->pt, &D->pu, &D->dtd, &D->dtdd, &D->df}) x->assign(nj, Eigen::Vector2d::Zero());
+      w.deriv = std::move(D);
+    }
+    return *w.deriv;
+  }
+
+  // The derivatives at the assembled w.q (its G and LU in w) into p: tau_a (inverse) or
+  // qdd_a (forward, for the efforts `third`), q, then row-major dtau_dq, dtau_dqd,
+  // dtau_dqdd = M_a, or dqdd_dq = -M_a^-1 dtau_dq, dqdd_dqd = -M_a^-1 dtau_dqd and
+  // dqdd_dtau = M_a^-1 (at the accelerations the efforts give). A status.
+  template <class A, class B>
+  int derivatives_into(Work& w, bool fwd, const A& qd_a, const B& third, double* p) const {
+    Deriv& D = deriv(w);
+    const int na = na_, nq = model_.nq;
+    if (fwd) {
+      const int status = forward(w, w.q, qd_a, third, D.qdd);  // leaves W, M_o W, M_a, its Cholesky
+      if (status != kOk) return status;
+      if (!D.qdd.allFinite()) return kOverflow;
+      id_derivatives(w, D, qd_a, D.qdd, true);
+    } else {
+      id_derivatives(w, D, qd_a, third, false);
+    }
+    if (!D.Dq.allFinite() || !D.Dv.allFinite() || !D.tau_a.allFinite()) return kOverflow;
+    Eigen::Map<Vec>(p + na, nq) = w.q;
+    double* m = p + na + nq;
+    Eigen::Map<RowMat> X(m, na, na), Y(m + na * na, na, na), Z(m + 2 * na * na, na, na);
+    if (!fwd) {
+      Eigen::Map<Vec>(p, na) = D.tau_a;
+      X = D.Dq;
+      Y = D.Dv;
+      Z = D.Ma;
+      return kOk;
+    }
+    D.Minv.setIdentity();
+    w.llt.solveInPlace(D.Minv);
+    Eigen::Map<Vec>(p, na) = D.qdd;
+    X.noalias() = -D.Minv * D.Dq;
+    Y.noalias() = -D.Minv * D.Dv;
+    Z = D.Minv;
+    if (!X.allFinite() || !Y.allFinite() || !Z.allFinite()) return kOverflow;
+    return kOk;
+  }
+
+  // The derivatives of tau_a at (w.q, qd_a, qdd_a), w.q assembled with its G and LU in w,
+  // into D.tau_a, D.Dq, D.Dv, D.Ma (planar_pm.core.derivatives.inverse_dynamics_derivatives).
+  // `mw`: W, M_o W and M_a are in w already (forward()).
+  template <class A, class B>
+  void id_derivatives(Work& w, Deriv& D, const A& qd_a, const B& qdd_a, bool mw) const {
+    if (planar_) return p_id_derivatives(w, D, qd_a, qdd_a, mw);
+    pin_id_derivatives(w, D, qd_a, qdd_a, mw);
+  }
+
+  // Gdot(vel) W (rank x n_a) at w.q, vel tangent to the manifold: 3d loops from the
+  // frames' Jacobian time variations; with a 6d loop by polarisation of the drift, a
+  // quadratic form on the manifold (Gdot(v) w = (drift(v + w) - drift(v - w)) / 4, as
+  // closure.jacobian_rate_times). Needs the loops' frame placements at w.q in w.data.
   template <class V>
   void gdot_times_W(Work& w, Deriv& D, const V& vel, Mat& out) const {
+    if (any_six_) {
+      for (int j = 0; j < na_; ++j) {
+        for (int sgn = 0; sgn < 2; ++sgn) {
+          w.vp = vel;
+          if (sgn == 0) w.vp += w.W.col(j);
+          else w.vp -= w.W.col(j);
+          pin::forwardKinematics(model_, w.data, w.q, w.vp, w.zero_v);
+          loop_drift(w, false, sgn == 0 ? w.dplus : w.dminus);
+        }
+        out.col(j) = 0.25 * (w.dplus - w.dminus);
+      }
+      return;
+    }
     pin::computeJointJacobiansTimeVariation(model_, w.data, w.q, vel);
     for (const Loop& lp : loops_) {
       D.dJa.setZero();
@@ -1473,34 +1554,53 @@ class ClosedChain {
     dv.noalias() = D.av.topRows<3>() - P * D.av.bottomRows<3>() - V * D.aa.bottomRows<3>() + Wx * D.Jp;
   }
 
-  // The derivatives of tau_a at the assembled w.q (G and LU in w) into D.tau_a, D.Dq,
-  // D.Dv, D.Ma (planar_pm.core.derivatives.inverse_dynamics_derivatives).
+  // A 6d loop's rows of d/dq and d/dv of psi = a_b - Ad(M_ba) a_a (spatial accelerations,
+  // LOCAL: the drift's expression) into D.dcq, D.dcv. The variation of Ad(M_ba) itself,
+  // (J_a - J_b) dq x Ad(M_ba) a_a on the manifold, vanishes along its tangent (G W = 0),
+  // the only directions the q partials are taken in. After computeForwardKinematicsDerivatives.
+  void spatial_partials(Work& w, Deriv& D, const Loop& lp) const {
+    for (auto* m : {&D.vq, &D.aq, &D.av, &D.aa}) m->setZero();
+    pin::getFrameAccelerationDerivatives(model_, w.data, lp.b, pin::LOCAL, D.vq, D.sq, D.sv, D.aa);
+    for (auto* m : {&D.vq, &D.aq, &D.av, &D.aa}) m->setZero();
+    pin::getFrameAccelerationDerivatives(model_, w.data, lp.a, pin::LOCAL, D.vq, D.aq, D.av, D.aa);
+    const pin::SE3 Mab = w.data.oMf[lp.a].actInv(w.data.oMf[lp.b]);
+    const Eigen::Matrix<double, 6, 6> Ad = Mab.inverse().toActionMatrix();
+    D.sq.noalias() -= Ad * D.aq;
+    D.sv.noalias() -= Ad * D.av;
+    for (size_t k = 0; k < lp.rows.size(); ++k) {
+      const int r = lp.first + static_cast<int>(k);
+      D.dcq.row(r) = D.sq.row(lp.rows[k]);
+      D.dcv.row(r) = D.sv.row(lp.rows[k]);
+    }
+  }
+
+  // id_derivatives on Pinocchio's algorithms (any chain, 3d and 6d loops): RNEA
+  // derivatives, the frames' acceleration derivatives, Gdot along v and each W e_j.
+  // tau_a = W^T tau_o and G^T lambda = the constraint part of tau_o give
+  // (dW/dq_a,j)^T tau_o = -(Gdot(W e_j) W)^T lambda; along qd_a the dependent
+  // accelerations move by 2 Wdot (the closure's quadratic form is symmetric on the
+  // tangent).
   template <class A, class B>
-  void id_derivatives(Work& w, Deriv& D, const A& qd_a, const B& qdd_a) {
-    const int nv = model_.nv, na = na_;
-    build_W(w);
+  void pin_id_derivatives(Work& w, Deriv& D, const A& qd_a, const B& qdd_a, bool mw) const {
+    const int na = na_;
+    if (!mw) build_W(w);
+    for (const Loop& lp : loops_) {
+      pin::updateFramePlacement(model_, w.data, lp.a);
+      pin::updateFramePlacement(model_, w.data, lp.b);
+    }
     D.v.noalias() = w.W * qd_a;
     gdot_times_W(w, D, D.v, D.GdW);
+    w.Wdu = w.lu.solve(D.GdW);
     D.Wd.setZero();
-    {
-      const Mat Wdu = w.lu.solve(D.GdW);
-      for (int j = 0; j < nu_; ++j) D.Wd.row(dependent_[j]) = -Wdu.row(j);
-    }
-    for (int j = 0; j < na; ++j) {  // dW/dq_a,j: Wdot along W e_j
-      gdot_times_W(w, D, w.W.col(j), D.GdW);
-      D.dWu[j] = -w.lu.solve(D.GdW);
-    }
+    for (int j = 0; j < nu_; ++j) D.Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    for (int j = 0; j < na; ++j) gdot_times_W(w, D, w.W.col(j), D.dWu[j]);  // Gdot(W e_j) W
     // the acceleration on the manifold: a_a = qdd_a, G_u a_u = -(G_a qdd_a + Gdot v)
     D.a.setZero();
     for (int i = 0; i < na; ++i) D.a[active_[i]] = qdd_a[i];
     pin::forwardKinematics(model_, w.data, w.q, D.v, D.a);
-    for (const Loop& lp : loops_) {
-      const Eigen::Vector3d d = pin::getFrameClassicalAcceleration(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED).linear() -
-                                pin::getFrameClassicalAcceleration(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED).linear();
-      for (size_t k = 0; k < lp.rows.size(); ++k) D.c0[lp.first + static_cast<int>(k)] = d[lp.rows[k]];
-    }
-    D.au = -w.lu.solve(D.c0);
-    for (int j = 0; j < nu_; ++j) D.a[dependent_[j]] = D.au[j];
+    loop_drift(w, false, D.c0);
+    D.au = w.lu.solve(D.c0);
+    for (int j = 0; j < nu_; ++j) D.a[dependent_[j]] = -D.au[j];
     D.tau_o = pin::rnea(model_, w.data, w.q, D.v, D.a);
     D.dtq.setZero();
     D.dtv.setZero();
@@ -1509,6 +1609,10 @@ class ClosedChain {
     D.M.triangularView<Eigen::StrictlyLower>() = D.M.transpose().triangularView<Eigen::StrictlyLower>();
     pin::computeForwardKinematicsDerivatives(model_, w.data, w.q, D.v, D.a);
     for (const Loop& lp : loops_) {
+      if (lp.six) {
+        spatial_partials(w, D, lp);
+        continue;
+      }
       classical_partials(w, D, lp.a, D.cq, D.cv);
       classical_partials(w, D, lp.b, D.cq_b, D.cv_b);
       for (size_t k = 0; k < lp.rows.size(); ++k) {
@@ -1517,35 +1621,217 @@ class ClosedChain {
         D.dcv.row(r) = D.cv.row(c) - D.cv_b.row(c);
       }
     }
+    for (int j = 0; j < nu_; ++j) D.tau_u[j] = D.tau_o[dependent_[j]];
+    D.lam = w.lu.transpose().solve(D.tau_u);
     // q_a: dq = W, dv = Wdot, da_u = -G_u^-1 (dc/dq W + dc/dv Wdot)
     D.rhs.noalias() = D.dcq * w.W;
     D.rhs.noalias() += D.dcv * D.Wd;
+    D.auq = w.lu.solve(D.rhs);
     D.dA.setZero();
-    {
-      const Mat au = w.lu.solve(D.rhs);
-      for (int j = 0; j < nu_; ++j) D.dA.row(dependent_[j]) = -au.row(j);
-    }
+    for (int j = 0; j < nu_; ++j) D.dA.row(dependent_[j]) = -D.auq.row(j);
     D.T.noalias() = D.dtq * w.W;
     D.T.noalias() += D.dtv * D.Wd;
     D.T.noalias() += D.M * D.dA;
     D.Dq.noalias() = w.W.transpose() * D.T;
-    Vec tau_u(nu_);
-    for (int j = 0; j < nu_; ++j) tau_u[j] = D.tau_o[dependent_[j]];
-    for (int j = 0; j < na; ++j) D.Dq.col(j).noalias() += D.dWu[j].transpose() * tau_u;
-    // qd_a: dv = W, da_u = -G_u^-1 dc/dv W
-    D.rhs.noalias() = D.dcv * w.W;
-    D.dA.setZero();
-    {
-      const Mat au = w.lu.solve(D.rhs);
-      for (int j = 0; j < nu_; ++j) D.dA.row(dependent_[j]) = -au.row(j);
-    }
+    for (int j = 0; j < na; ++j) D.Dq.col(j).noalias() -= D.dWu[j].transpose() * D.lam;
+    // qd_a: dv = W, da = 2 Wdot
     D.T.noalias() = D.dtv * w.W;
-    D.T.noalias() += D.M * D.dA;
+    D.T.noalias() += 2.0 * (D.M * D.Wd);
     D.Dv.noalias() = w.W.transpose() * D.T;
-    D.T.noalias() = D.M * w.W;
-    D.Ma.noalias() = w.W.transpose() * D.T;
+    if (mw) {
+      D.Ma = w.Ma;
+    } else {
+      w.MW.noalias() = D.M * w.W;
+      D.Ma.noalias() = w.W.transpose() * w.MW;
+    }
     D.tau_a.noalias() = w.W.transpose() * D.tau_o;
-    (void)nv;
+  }
+
+  // ---- the planar kernel's derivatives: forward-mode tangents of its recursions ----
+  // With the values of one p_rnea pass at (q, v, a) in w and a direction (dq, dv, da = 0)
+  // at constant q_a rows of a: p_tangent_place gives the joints' placement tangents
+  // (angle, origin, prismatic axis: the velocity recursion along dq), p_tangent_rnea the
+  // tangents of tau_o and of the loops' point accelerations (the drift), p_tangent_G
+  // Gdot along dq, p_tangent_G_lambda Gdot(dq)^T lambda.
+
+  template <class V>
+  void p_tangent_place(const Work& w, Deriv& D, const V& dq) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double thp = P < 0 ? 0.0 : D.pth[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      D.pt[j] = (P < 0 ? zero : D.pt[P]) + thp * perp(r);
+      if (J.revolute) {
+        D.pth[j] = thp + w.wz[j] * dq[J.idx];
+      } else {
+        D.pth[j] = thp;
+        D.pu[j] = thp * perp(w.u[j]);
+        D.pt[j] += w.u[j] * dq[J.idx];
+      }
+    }
+  }
+
+  void p_zero_place(Deriv& D) const {
+    std::fill(D.pth.begin(), D.pth.end(), 0.0);
+    for (auto* x : {&D.pt, &D.pu}) std::fill(x->begin(), x->end(), Eigen::Vector2d::Zero());
+  }
+
+  // The tangent of a loop point and of column k of its velocity Jacobian.
+  Eigen::Vector2d p_point_tangent(const Work& w, const Deriv& D, const PFrame& fr, const Eigen::Vector2d& p) const {
+    return D.pt[fr.joint] + D.pth[fr.joint] * perp(p - w.t[fr.joint]);
+  }
+  Eigen::Vector2d p_col_tangent(const Work& w, const Deriv& D, int k, const Eigen::Vector2d& dp) const {
+    return pj_[k].revolute ? Eigen::Vector2d(w.wz[k] * perp(dp - D.pt[k])) : D.pu[k];
+  }
+
+  void p_tangent_G(const Work& w, const Deriv& D, Mat& Gd) const {
+    Gd.setZero();
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      for (int side = 0; side < 2; ++side) {
+        const PFrame& fr = pf_[2 * l + side];
+        if (fr.joint < 0) continue;
+        const Eigen::Vector2d dp = p_point_tangent(w, D, fr, p_point(w, fr));
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        for (int k = fr.joint; k >= 0; k = pj_[k].parent) {
+          const Eigen::Vector2d col = p_col_tangent(w, D, k, dp);
+          for (size_t r = 0; r < lp.rows.size(); ++r) Gd(lp.first + static_cast<int>(r), pj_[k].idx) += sgn * col[lp.rows[r]];
+        }
+      }
+    }
+  }
+
+  void p_tangent_G_lambda(const Work& w, const Deriv& D, const Vec& lam, Vec& out) const {
+    out.setZero();
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      for (int side = 0; side < 2; ++side) {
+        const PFrame& fr = pf_[2 * l + side];
+        if (fr.joint < 0) continue;
+        const Eigen::Vector2d dp = p_point_tangent(w, D, fr, p_point(w, fr));
+        const double sgn = side == 0 ? 1.0 : -1.0;
+        for (int k = fr.joint; k >= 0; k = pj_[k].parent) {
+          const Eigen::Vector2d col = p_col_tangent(w, D, k, dp);
+          double s = 0.0;
+          for (size_t r = 0; r < lp.rows.size(); ++r) s += lam[lp.first + static_cast<int>(r)] * col[lp.rows[r]];
+          out[pj_[k].idx] += sgn * s;
+        }
+      }
+    }
+  }
+
+  // Tangents of p_rnea (with gravity) at the values in w (the last p_rnea: w.v, w.a) along
+  // the placement tangent in D (zero: p_zero_place) and dv, da = 0: into dtau (nv) and
+  // dc (rank, the loops' point accelerations a - b, the drift's tangent).
+  template <class V>
+  void p_tangent_rnea(const Work& w, Deriv& D, const V& dv, Vec& dtau, Vec& dc) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double omp = P < 0 ? 0.0 : w.om[P], alp = P < 0 ? 0.0 : w.al[P];
+      const double domp = P < 0 ? 0.0 : D.dom[P], dalp = P < 0 ? 0.0 : D.dal[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      const Eigen::Vector2d dr = D.pt[j] - (P < 0 ? zero : D.pt[P]);
+      D.dtd[j] = (P < 0 ? zero : D.dtd[P]) + domp * perp(r) + omp * perp(dr);
+      D.dtdd[j] = (P < 0 ? zero : D.dtdd[P]) + dalp * perp(r) + alp * perp(dr) - (2.0 * omp * domp) * r - (omp * omp) * dr;
+      const double vj = w.v[J.idx], aj = w.a[J.idx], dvj = dv[J.idx];
+      D.dal[j] = dalp;
+      if (J.revolute) {
+        D.dom[j] = domp + w.wz[j] * dvj;
+      } else {
+        D.dom[j] = domp;
+        const Eigen::Vector2d& u = w.u[j];
+        const Eigen::Vector2d& du = D.pu[j];
+        D.dtd[j] += du * vj + u * dvj;
+        D.dtdd[j] += du * aj + (2.0 * (domp * vj + omp * dvj)) * perp(u) + (2.0 * omp * vj) * perp(du);
+      }
+      D.df[j].setZero();
+      D.dnz[j] = 0.0;
+    }
+    for (int j = static_cast<int>(pj_.size()) - 1; j >= 0; --j) {
+      const PJoint& J = pj_[j];
+      if (J.mass != 0.0 || J.izz != 0.0) {
+        const Eigen::Vector2d rho = w.R[j] * J.lever;
+        const Eigen::Vector2d drho = D.pth[j] * perp(rho);
+        const Eigen::Vector2d F =
+            J.mass * (w.tdd[j] + w.al[j] * perp(rho) - (w.om[j] * w.om[j]) * rho - g2_);
+        const Eigen::Vector2d dF = J.mass * (D.dtdd[j] + D.dal[j] * perp(rho) + w.al[j] * perp(drho) -
+                                             (2.0 * w.om[j] * D.dom[j]) * rho - (w.om[j] * w.om[j]) * drho);
+        D.df[j] += dF;
+        D.dnz[j] += J.izz * D.dal[j] + cross2(drho, F) + cross2(rho, dF);
+      }
+      dtau[J.idx] = J.revolute ? w.wz[j] * D.dnz[j] : D.pu[j].dot(w.f[j]) + w.u[j].dot(D.df[j]);
+      if (J.parent >= 0) {
+        const int P = J.parent;
+        D.df[P] += D.df[j];
+        D.dnz[P] += D.dnz[j] + cross2(D.pt[j] - D.pt[P], w.f[j]) + cross2(w.t[j] - w.t[P], D.df[j]);
+      }
+    }
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point_acc_tangent(w, D, pf_[2 * l]) - p_point_acc_tangent(w, D, pf_[2 * l + 1]);
+      for (size_t r = 0; r < lp.rows.size(); ++r) dc[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+    }
+  }
+
+  Eigen::Vector2d p_point_acc_tangent(const Work& w, const Deriv& D, const PFrame& f) const {
+    if (f.joint < 0) return Eigen::Vector2d::Zero();
+    const int j = f.joint;
+    const Eigen::Vector2d rho = w.R[j] * f.t, drho = D.pth[j] * perp(rho);
+    return D.dtdd[j] + D.dal[j] * perp(rho) + w.al[j] * perp(drho) - (2.0 * w.om[j] * D.dom[j]) * rho -
+           (w.om[j] * w.om[j]) * drho;
+  }
+
+  // id_derivatives on the planar kernel: M_o W by RNEA at rest (unless `mw`), one value
+  // pass (p_projected_id at qdd_a: tau_o, lambda), Gdot along v (Wdot), and per
+  // actuated coordinate one tangent pass along dq = W e_j, dv = Wdot e_j and one along
+  // dv = W e_j; the dependent accelerations' tangents from the drift's,
+  // da_u = -G_u^-1 dc (2 Wdot along qd_a), then dtau_a = W^T dtau_o + (M_o W)^T da -
+  // W^T Gdot(W e_j)^T lambda.
+  template <class A, class B>
+  void p_id_derivatives(Work& w, Deriv& D, const A& qd_a, const B& qdd_a, bool mw) const {
+    const int na = na_;
+    if (!mw) {
+      build_W(w);
+      for (int j = 0; j < na; ++j) {
+        p_rnea(w, w.zero_v, w.W.col(j), false, w.tau);
+        w.MW.col(j) = w.tau;
+      }
+      w.Ma.noalias() = w.W.transpose() * w.MW;
+    }
+    D.Ma = w.Ma;
+    p_projected_id(w, qd_a, qdd_a, D.tau_a);  // the values: w.v, w.a, w.f, ..., w.tau = tau_o, w.lam
+    p_tangent_place(w, D, w.v);
+    p_tangent_G(w, D, w.Gd);
+    w.GdW.noalias() = w.Gd * w.W;
+    w.Wdu = w.lu.solve(w.GdW);  // = -Wdot_u
+    D.Wd.setZero();
+    for (int j = 0; j < nu_; ++j) D.Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    for (int j = 0; j < na; ++j) {
+      p_tangent_place(w, D, w.W.col(j));
+      p_tangent_G_lambda(w, D, w.lam, D.glam);
+      D.GL.col(j) = D.glam;
+      p_tangent_rnea(w, D, D.Wd.col(j), D.dtau, D.dc);
+      D.Tq.col(j) = D.dtau;
+      D.Cq.col(j) = D.dc;
+    }
+    p_zero_place(D);
+    for (int j = 0; j < na; ++j) {
+      p_tangent_rnea(w, D, w.W.col(j), D.dtau, D.dc);
+      D.Tv.col(j) = D.dtau;
+    }
+    D.auq = w.lu.solve(D.Cq);  // = -da_u along q_a
+    D.Dq.noalias() = w.W.transpose() * D.Tq;
+    D.Dq.noalias() -= w.W.transpose() * D.GL;
+    D.Dv.noalias() = w.W.transpose() * D.Tv;
+    for (int j = 0; j < nu_; ++j) {
+      const auto mwj = w.MW.row(dependent_[j]);
+      D.Dq.noalias() -= mwj.transpose() * D.auq.row(j);
+      D.Dv.noalias() += (2.0 * mwj.transpose()) * D.Wd.row(dependent_[j]);
+    }
   }
 
   pin::Model model_;
@@ -1576,7 +1862,6 @@ class ClosedChain {
   double pose_tol_ = 1e-14;
   int pose_iter_ = 50;
   Vec lm_r_, lm_rn_, lm_rk_, lm_qn_;
-  std::unique_ptr<Deriv> deriv_;
   Mat lm_J_;
   pin::Data::Matrix6x lm_J6_;
 };
@@ -1786,6 +2071,8 @@ NB_MODULE(_compiled, m) {
       .def("forward_dynamics_derivatives", &ClosedChain::forward_dynamics_derivatives, nb::arg("q_a"),
            nb::arg("qd_a"), nb::arg("tau_a"), nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("out"),
            nb::arg("pose") = false)
+      .def("derivatives_batch", &ClosedChain::derivatives_batch, nb::arg("forward"), nb::arg("Q_a"), nb::arg("QD_a"),
+           nb::arg("THIRD"), nb::arg("Q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("threads"))
       .def("set_pose_start", &ClosedChain::set_pose_start, nb::arg("task_frame"), nb::arg("task_rows"),
            nb::arg("program"), nb::arg("home"), nb::arg("tol"), nb::arg("max_iter"))
       .def("pose_start", &ClosedChain::pose_start, nb::arg("X"), nb::arg("q_out"))

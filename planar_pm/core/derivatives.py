@@ -84,6 +84,41 @@ class ForwardDynamicsDerivatives:
     dqdd_dtau: np.ndarray
 
 
+def from_buffer(forward: bool, out: np.ndarray, na: int, nq: int) -> Any:
+    """The record of a compiled call's flat result ``out`` (views of it, no copies).
+
+    ``out`` is ``(first (n_a), q (nq), three (n_a, n_a) row-major)``: a
+    :class:`ForwardDynamicsDerivatives` or an :class:`InverseDynamicsDerivatives`.
+    The hot path's constructor: the generated ``__init__`` of a frozen
+    dataclass sets each field through ``object.__setattr__``; here the
+    instance's ``__dict__`` is filled directly (the same instance).
+
+    Args:
+        forward: The forward dynamics' record, else the inverse's.
+        out: The flat result (n_a + nq + 3 n_a^2,).
+        na: Number of actuated coordinates.
+        nq: Size of the configuration.
+    """
+    m = out[na + nq :].reshape(3, na, na)
+    if forward:
+        obj = object.__new__(ForwardDynamicsDerivatives)
+        d = obj.__dict__
+        d["qdd_a"] = out[:na]
+        d["q"] = out[na : na + nq]
+        d["dqdd_dq"] = m[0]
+        d["dqdd_dqd"] = m[1]
+        d["dqdd_dtau"] = m[2]
+        return obj
+    inv = object.__new__(InverseDynamicsDerivatives)
+    d = inv.__dict__
+    d["tau_a"] = out[:na]
+    d["q"] = out[na : na + nq]
+    d["dtau_dq"] = m[0]
+    d["dtau_dqd"] = m[1]
+    d["dtau_dqdd"] = m[2]
+    return inv
+
+
 def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 

@@ -1621,9 +1621,9 @@ class ParallelRobot:
             MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
-        out = self._compiled_derivatives("inverse", q_a, qd_a, qdd_a, guess, q_guess, d)
+        out = self._compiled_derivatives(False, q_a, qd_a, qdd_a, guess, q_guess, d)
         if out is not None:
-            return derivatives.InverseDynamicsDerivatives(*out)
+            return out
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         qdda = as_vector(qdd_a, self.n_active, "qdd_a")
         return derivatives.inverse_dynamics_derivatives(self, st, qdda)
@@ -1667,9 +1667,9 @@ class ParallelRobot:
             MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
-        out = self._compiled_derivatives("forward", q_a, qd_a, tau_a, guess, q_guess, d)
+        out = self._compiled_derivatives(True, q_a, qd_a, tau_a, guess, q_guess, d)
         if out is not None:
-            return derivatives.ForwardDynamicsDerivatives(*out)
+            return out
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         taua = as_vector(tau_a, self.n_active, "tau_a")
         return derivatives.forward_dynamics_derivatives(self, st, taua)
@@ -1724,18 +1724,18 @@ class ParallelRobot:
 
     def _compiled_derivatives(
         self,
-        which: str,
+        forward: bool,
         q_a: object,
         qd_a: object,
         third: object,
         guess: object,
         q_guess: object,
         data: RobotData,
-    ) -> tuple[np.ndarray, ...] | None:
-        """The compiled core's ``<which>_dynamics_derivatives``, unpacked, or ``None``.
+    ) -> Any:
+        """The compiled core's forward or inverse dynamics derivatives (their record), or ``None``.
 
-        ``None``: the Python path (not compiled, both guesses, a 6d loop, or a
-        failure, whose error the Python path raises).
+        ``None``: the Python path (not compiled, both guesses, or a failure,
+        whose error the Python path raises).
         """
         cc = data.compiled
         if cc is None:
@@ -1746,19 +1746,22 @@ class ParallelRobot:
             g, pose = (self._compiled_home if q_guess is None else q_guess), False
         else:
             g, pose = guess, True
-        na, nq = self.n_active, self.nq
-        out = np.empty(na + nq + 3 * na * na)
-        call = getattr(cc, f"{which}_dynamics_derivatives")
+        sizes: tuple[int, int, int] | None = self.__dict__.get("_derivative_sizes")
+        if sizes is None:  # the sizes of a compiled derivative call's result (n_a, nq, all)
+            na, nq = self.n_active, self.nq
+            sizes = self.__dict__["_derivative_sizes"] = (na, nq, na + nq + 3 * na * na)
+        na, nq, size = sizes
+        out = np.empty(size)
+        call = cc.forward_dynamics_derivatives if forward else cc.inverse_dynamics_derivatives
         try:
             status = call(q_a, qd_a, third, g, FK_TOL, 50, out, pose)
         except TypeError:  # not float arrays: the Python path checks and converts
             return None
-        if status == _BUSY:
-            raise _busy(data)
-        if status != 0:
+        if status:
+            if status == _BUSY:
+                raise _busy(data)
             return None
-        m = out[na + nq :].reshape(3, na, na)
-        return out[:na], out[na : na + nq], m[0], m[1], m[2]
+        return derivatives.from_buffer(forward, out, na, nq)
 
     def active_dynamics(
         self,

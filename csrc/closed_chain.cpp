@@ -1559,7 +1559,7 @@ class ClosedChain {
   // (J_a - J_b) dq x Ad(M_ba) a_a on the manifold, vanishes along its tangent (G W = 0),
   // the only directions the q partials are taken in. After computeForwardKinematicsDerivatives.
   void spatial_partials(Work& w, Deriv& D, const Loop& lp) const {
-    for (auto* m : {&D.vq, &D.aq, &D.av, &D.aa}) m->setZero();
+    for (auto* m : {&D.vq, &D.sq, &D.sv, &D.aa}) m->setZero();  // it writes the supporting columns only
     pin::getFrameAccelerationDerivatives(model_, w.data, lp.b, pin::LOCAL, D.vq, D.sq, D.sv, D.aa);
     for (auto* m : {&D.vq, &D.aq, &D.av, &D.aa}) m->setZero();
     pin::getFrameAccelerationDerivatives(model_, w.data, lp.a, pin::LOCAL, D.vq, D.aq, D.av, D.aa);

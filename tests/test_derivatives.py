@@ -187,14 +187,132 @@ def test_derivatives_take_every_guess_and_refuse_bad_input():
         robot.forward_dynamics_derivatives([np.pi, 0.0], z, z, X)  # the legs point apart
 
 
-def test_a_6d_loop_is_refused_clearly(tmp_path):
-    """Derivatives of 6d loops are the next step: a MechanismError, not a wrong number."""
+def _six_d(tmp_path):
+    """The five-bar with a welded split link (a 6d loop), on both paths, and four states."""
     from tests.test_compiled import _six_d_robot
 
     robot, q = _six_d_robot(tmp_path)
-    z = np.zeros(robot.n_active)
-    with pytest.raises(pp.MechanismError, match="6d loops"):
-        robot.inverse_dynamics_derivatives(q[robot.active_index], z, z, q_guess=q)
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_p.compiled = False
+    rng = np.random.default_rng(75)
+    states = []
+    for k in range(4):
+        qa = q[robot.active_index] + rng.normal(0.0, 0.03, 2)
+        qd = np.zeros(2) if k == 0 else rng.normal(0, 1, 2)
+        states.append((robot.full_configuration(qa, q_guess=q), qd, rng.normal(0, 2, 2)))
+    return robot, d_c, d_p, states
+
+
+def test_6d_loop_derivatives_against_central_differences(tmp_path):
+    """A 6d loop (log6 closure): inverse and forward derivatives, both paths, 1e-6."""
+    robot, d_c, d_p, states = _six_d(tmp_path)
+    for q, qd, qdd in states:
+        qa = q[robot.active_index]
+        for d in (d_c, d_p):
+
+            def tau(x, y, z, d=d):
+                return robot.inverse_dynamics(x, y, z, q_guess=q, data=d)
+
+            def acc(x, y, t, d=d):
+                return robot.forward_dynamics(x, y, t, q_guess=q, data=d)
+
+            D = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q, data=d)
+            assert _rel(D.tau_a, tau(qa, qd, qdd)) <= 1e-12
+            assert _rel(D.dtau_dq, _central(lambda x: tau(x, qd, qdd), qa)) <= FD_RTOL
+            if qd.any():
+                assert _rel(D.dtau_dqd, _central(lambda y: tau(qa, y, qdd), qd)) <= FD_RTOL
+            assert _rel(D.dtau_dqdd, _central(lambda z: tau(qa, qd, z), qdd)) <= FD_RTOL
+            t0 = D.tau_a
+            F = robot.forward_dynamics_derivatives(qa, qd, t0, q_guess=q, data=d)
+            assert _rel(F.qdd_a, qdd) <= 1e-9
+            assert _rel(F.dqdd_dq, _central(lambda x: acc(x, qd, t0), qa)) <= FD_RTOL
+            if qd.any():
+                assert _rel(F.dqdd_dqd, _central(lambda y: acc(qa, y, t0), qd)) <= FD_RTOL
+            assert _rel(F.dqdd_dtau, _central(lambda t: acc(qa, qd, t), t0)) <= FD_RTOL
+            assert np.abs(F.dqdd_dtau @ D.dtau_dqdd - np.eye(2)).max() <= 1e-12
+
+
+@pytest.mark.skipif(
+    pp.core.compiled.BACKEND != "compiled", reason="the compiled core is not in use"
+)
+def test_6d_loop_compiled_derivatives_equal_the_python_path(tmp_path):
+    """The compiled call itself (raw status 0, Pinocchio's algorithms: no planar kernel
+    for a 6d loop) equals the Python reference to 1e-12 of each matrix's norm."""
+    robot, d_c, d_p, states = _six_d(tmp_path)
+    cc = robot._compiled_chain(d_c)
+    assert not cc.planar
+    raw = np.empty(2 + robot.nq + 12)
+    for q, qd, qdd in states:
+        qa = q[robot.active_index]
+        assert cc.inverse_dynamics_derivatives(qa, qd, qdd, q, 1e-14, 50, raw, False) == 0
+        a = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q, data=d_c)
+        b = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q, data=d_p)
+        for name in ("tau_a", "q", "dtau_dq", "dtau_dqd", "dtau_dqdd"):
+            assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, name
+        assert cc.forward_dynamics_derivatives(qa, qd, b.tau_a, q, 1e-14, 50, raw, False) == 0
+        a = robot.forward_dynamics_derivatives(qa, qd, b.tau_a, q_guess=q, data=d_c)
+        b = robot.forward_dynamics_derivatives(qa, qd, b.tau_a, q_guess=q, data=d_p)
+        for name in ("qdd_a", "q", "dqdd_dq", "dqdd_dqd", "dqdd_dtau"):
+            assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, name
+
+
+def test_6d_loop_against_pinocchios_constraint_dynamics_derivatives(tmp_path):
+    """Pinocchio's computeConstraintDynamicsDerivatives with a CONTACT_6D loop (LOCAL):
+    ``dqdd_dqd`` = actuated rows of ``ddq_dv`` times W and ``dqdd_dtau`` = ``ddq_dtau``
+    on the actuated rows and columns, to round-off (measured 4e-16, 2e-16); unlike the 3d
+    loop's, its ``ddq_dq`` is right here: at zero velocity ``dqdd_dq`` = its actuated
+    rows times W to round-off (1e-15); at a moving state both against central
+    differences of Pinocchio's own constraintDynamics along the manifold."""
+    robot, d_c, d_p, states = _six_d(tmp_path)
+    cd = pp.ConstrainedDynamics(robot)
+    assert cd.models[0].type == pin.ContactType.CONTACT_6D
+    ia = robot.active_index
+    for q, qd, qdd in states:
+        qa = q[ia]
+        tau = robot.inverse_dynamics(qa, qd, qdd, q_guess=q)
+        st = robot.state_at(q, qd)
+        cd(q, st.v, robot.actuated_vector(tau))
+        ddq_dq, ddq_dv, ddq_dtau = pin.computeConstraintDynamicsDerivatives(
+            cd.model, cd.data, cd.models, cd.datas, cd.prox
+        )[:3]
+        D = robot.forward_dynamics_derivatives(qa, qd, tau, q_guess=q)
+        if qd.any():
+            assert _rel(D.dqdd_dqd, ddq_dv[ia] @ st.W) <= 1e-10
+        assert _rel(D.dqdd_dtau, ddq_dtau[np.ix_(ia, ia)]) <= 1e-10
+        if not qd.any():
+            assert _rel(D.dqdd_dq, ddq_dq[ia] @ st.W) <= 1e-10
+
+        def pinocchio_qdd(x, qd=qd, tau=tau, q=q):
+            qq = robot.full_configuration(x, q_guess=q)
+            s = robot.state_at(qq, qd)
+            return cd(qq, s.v, robot.actuated_vector(tau))[ia]
+
+        assert _rel(D.dqdd_dq, _central(pinocchio_qdd, qa)) <= FD_RTOL
+
+
+@pytest.mark.skipif(
+    pp.core.compiled.BACKEND != "compiled", reason="the compiled core is not in use"
+)
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_the_compiled_derivatives_on_pinocchios_algorithms_equal_the_python_path(label, robot):
+    """The compiled chain without the planar kernel (Pinocchio's RNEA and kinematics
+    derivatives, as for a spatial chain) equals the Python reference to 1e-12 too."""
+    from planar_pm.core import compiled
+
+    d_c, d_p = robot.create_data(), robot.create_data()
+    d_c.compiled = compiled.closed_chain(robot, planar=False)
+    d_p.compiled = False
+    assert not d_c.compiled.planar
+    for q, qd, qdd in _states(label, robot, 3, 76):
+        qa = q[robot.active_index]
+        a = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q, data=d_c)
+        b = robot.inverse_dynamics_derivatives(qa, qd, qdd, q_guess=q, data=d_p)
+        for name in ("tau_a", "q", "dtau_dq", "dtau_dqd", "dtau_dqdd"):
+            assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, (label, name)
+        a = robot.forward_dynamics_derivatives(qa, qd, b.tau_a, q_guess=q, data=d_c)
+        b = robot.forward_dynamics_derivatives(qa, qd, b.tau_a, q_guess=q, data=d_p)
+        for name in ("qdd_a", "q", "dqdd_dq", "dqdd_dqd", "dqdd_dtau"):
+            assert _rel(getattr(a, name), getattr(b, name)) <= 1e-12, (label, name)
 
 
 @pytest.mark.skipif(

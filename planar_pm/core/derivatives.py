@@ -42,7 +42,8 @@ import pinocchio as pin
 
 from planar_pm._checks import finite_result
 from planar_pm.core.state import State
-from planar_pm.errors import MechanismError
+
+_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,74 @@ class ForwardDynamicsDerivatives:
     dqdd_dq: np.ndarray
     dqdd_dqd: np.ndarray
     dqdd_dtau: np.ndarray
+
+
+@dataclass(frozen=True)
+class InverseDynamicsDerivativesBatch:
+    """:class:`InverseDynamicsDerivatives` of N states, stacked.
+
+    Made by :meth:`planar_pm.ParallelRobot.inverse_dynamics_derivatives_batch`.
+    A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
+
+    Attributes:
+        tau_a: Actuated efforts (N, n_a) [N m or N].
+        q: The assembled configurations (N, nq), Pinocchio order.
+        dtau_dq: ``dtau_a/dq_a`` (N, n_a, n_a).
+        dtau_dqd: ``dtau_a/dqd_a`` (N, n_a, n_a).
+        dtau_dqdd: ``dtau_a/dqdd_a`` (N, n_a, n_a), ``M_a`` per row.
+        ok: Which rows were computed (N,) bool.
+    """
+
+    tau_a: np.ndarray
+    q: np.ndarray
+    dtau_dq: np.ndarray
+    dtau_dqd: np.ndarray
+    dtau_dqdd: np.ndarray
+    ok: np.ndarray
+
+    def row(self, k: int) -> InverseDynamicsDerivatives:
+        """Row ``k`` as the single call's record (views, no copies).
+
+        Args:
+            k: Row index.
+        """
+        return InverseDynamicsDerivatives(
+            self.tau_a[k], self.q[k], self.dtau_dq[k], self.dtau_dqd[k], self.dtau_dqdd[k]
+        )
+
+
+@dataclass(frozen=True)
+class ForwardDynamicsDerivativesBatch:
+    """:class:`ForwardDynamicsDerivatives` of N states, stacked.
+
+    Made by :meth:`planar_pm.ParallelRobot.forward_dynamics_derivatives_batch`.
+    A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
+
+    Attributes:
+        qdd_a: Actuated accelerations (N, n_a) [rad/s^2 or m/s^2], frictionless.
+        q: The assembled configurations (N, nq), Pinocchio order.
+        dqdd_dq: ``dqdd_a/dq_a`` (N, n_a, n_a).
+        dqdd_dqd: ``dqdd_a/dqd_a`` (N, n_a, n_a).
+        dqdd_dtau: ``dqdd_a/dtau_a`` (N, n_a, n_a), ``M_a^-1`` per row.
+        ok: Which rows were computed (N,) bool.
+    """
+
+    qdd_a: np.ndarray
+    q: np.ndarray
+    dqdd_dq: np.ndarray
+    dqdd_dqd: np.ndarray
+    dqdd_dtau: np.ndarray
+    ok: np.ndarray
+
+    def row(self, k: int) -> ForwardDynamicsDerivatives:
+        """Row ``k`` as the single call's record (views, no copies).
+
+        Args:
+            k: Row index.
+        """
+        return ForwardDynamicsDerivatives(
+            self.qdd_a[k], self.q[k], self.dqdd_dq[k], self.dqdd_dqd[k], self.dqdd_dtau[k]
+        )
 
 
 def from_buffer(forward: bool, out: np.ndarray, na: int, nq: int) -> Any:
@@ -152,15 +221,31 @@ def _classical_partials(
     return dq, dv
 
 
+def _spatial_partials(
+    model: pin.Model, data: pin.Data, lf: Any, sel: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """A 6d loop's kept rows of ``d/dq`` and ``d/dv`` of ``psi = a_B - Ad(M_BA) a_A``.
+
+    ``psi`` is the drift's expression (spatial accelerations, ``LOCAL``;
+    :meth:`planar_pm.core.closure.Closure.drift`). The variation of
+    ``Ad(M_BA)`` itself, ``((J_A - J_B) dq) x Ad(M_BA) a_A`` on the manifold,
+    vanishes along its tangent (``G W = 0``), the only directions the ``q``
+    partials are taken in. Needs ``computeForwardKinematicsDerivatives`` and
+    the frame placements on ``data``.
+    """
+    _, aq_a, av_a, _ = pin.getFrameAccelerationDerivatives(model, data, lf.a, _LOCAL)
+    _, aq_b, av_b, _ = pin.getFrameAccelerationDerivatives(model, data, lf.b, _LOCAL)
+    Ad = data.oMf[lf.a].actInv(data.oMf[lf.b]).inverse().toActionMatrix()
+    return (aq_b - Ad @ aq_a)[sel], (av_b - Ad @ av_a)[sel]
+
+
 def _constraint_partials(robot: Any, data: pin.Data, q, v, a) -> tuple[np.ndarray, np.ndarray]:
-    """``dc/dq`` and ``dc/dv`` (rank, nv) of the kept closure accelerations ``c = G a + Gdot v``."""
+    """``dc/dq`` and ``dc/dv`` (rank, nv) of the kept closure accelerations ``c = G a + Gdot v``.
+
+    3d loops: the cut frames' classical accelerations (world axes); 6d loops:
+    ``a_B - Ad(M_BA) a_A`` (:func:`_spatial_partials`).
+    """
     closure, model = robot.closure, robot.model
-    if any(lf.type != "3d" for lf in robot.loop_frames):
-        raise MechanismError(
-            robot.declaration.source,
-            "derivatives of 6d loops are not implemented yet: this robot's loops are "
-            + ", ".join(lf.type for lf in robot.loop_frames),
-        )
     pin.computeForwardKinematicsDerivatives(model, data, q, v, a)
     dc_dq = np.empty((closure.rank, model.nv))
     dc_dv = np.empty((closure.rank, model.nv))
@@ -169,6 +254,10 @@ def _constraint_partials(robot: Any, data: pin.Data, q, v, a) -> tuple[np.ndarra
         qb_, vb_ = _classical_partials(model, data, fb)
         dc_dq[i0:i1] = (qa_ - qb_)[sel]
         dc_dv[i0:i1] = (va_ - vb_)[sel]
+    if closure._plan6:
+        pin.updateFramePlacements(model, data)
+        for lf, i0, i1, sel in closure._plan6:
+            dc_dq[i0:i1], dc_dv[i0:i1] = _spatial_partials(model, data, lf, sel)
     return dc_dq, dc_dv
 
 

@@ -1618,7 +1618,6 @@ class ParallelRobot:
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
-            MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
         out = self._compiled_derivatives(False, q_a, qd_a, qdd_a, guess, q_guess, d)
@@ -1664,7 +1663,6 @@ class ParallelRobot:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity, or where
                 ``M_a`` is singular.
-            MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
         out = self._compiled_derivatives(True, q_a, qd_a, tau_a, guess, q_guess, d)

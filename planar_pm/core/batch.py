@@ -17,8 +17,9 @@ import numpy as np
 
 from planar_pm._checks import positive_number
 from planar_pm.core import compiled
+from planar_pm.core.numerics import FK_TOL
 from planar_pm.core.state import RobotData
-from planar_pm.errors import AssemblyError, InvalidInputError
+from planar_pm.errors import AssemblyError, InvalidInputError, NonFiniteInputError, PlanarPMError
 
 
 def run_batch(
@@ -143,3 +144,120 @@ def _threads(value: object) -> int:
 def _tol_or_none(tol: float | None) -> float:
     """A batch's closure tolerance for the compiled core (-1: no check)."""
     return -1.0 if tol is None else tol
+
+
+def run_derivatives_batch(
+    robot: Any,
+    forward: bool,
+    q_a: object,
+    qd_a: object,
+    third: object,
+    guess: object,
+    q_guess: object,
+    data: RobotData | None,
+    threads: int | None,
+) -> Any:
+    """The derivatives of N states at once (forward or inverse dynamics).
+
+    Each row assembled from its start (``q_guess``, or the configuration of
+    the task pose ``guess``, one for every row or one per row; neither: the
+    home configuration), as the single call does. The compiled core's
+    ``derivatives_batch`` over every row on ``threads`` threads; a row it
+    refuses goes through the single call (which may still succeed on the
+    Python path); a row that fails there is NaN with ``ok`` false.
+    """
+    from planar_pm.core import derivatives
+
+    name = "tau_a" if forward else "qdd_a"
+    na, nq = robot.n_active, robot.nq
+    QA, QD, B = (
+        _rows(nm, value, na) for nm, value in (("q_a", q_a), ("qd_a", qd_a), (name, third))
+    )
+    n = len(QA)
+    if not len(QD) == len(B) == n:
+        raise InvalidInputError("qd_a", qd_a, f"q_a, qd_a and {name} need as many rows")
+    nt = _threads(threads)
+    d = robot._d(data)
+    QG = _starts(robot, guess, q_guess, n, d)
+    cc = robot._compiled_chain(d)
+    size = na + nq + 3 * na * na
+    if cc is not None:
+        out, status = cc.derivatives_batch(forward, QA, QD, B, QG, FK_TOL, 50, nt)
+        if (status == compiled.BUSY).any():
+            raise compiled.busy(d)
+    else:
+        out, status = np.zeros((n, size)), np.full(n, -1)
+    ok = np.ones(n, dtype=bool)
+    single = robot.forward_dynamics_derivatives if forward else robot.inverse_dynamics_derivatives
+    for k in np.flatnonzero(status):  # the single call: the Python path and its errors
+        g = QG[0 if len(QG) == 1 else k]
+        try:
+            rec = single(QA[k], QD[k], B[k], q_guess=g, data=d)
+        except PlanarPMError:
+            ok[k] = False
+            out[k] = np.nan
+            continue
+        first, q, m1, m2, m3 = (getattr(rec, f) for f in dataclass_fields(rec))
+        out[k] = np.concatenate((first, q, m1.ravel(), m2.ravel(), m3.ravel()))
+    m = out[:, na + nq :].reshape(n, 3, na, na)
+    cls = (
+        derivatives.ForwardDynamicsDerivativesBatch
+        if forward
+        else derivatives.InverseDynamicsDerivativesBatch
+    )
+    return cls(out[:, :na], out[:, na : na + nq], m[:, 0], m[:, 1], m[:, 2], ok)
+
+
+def dataclass_fields(record: Any) -> list[str]:
+    """The field names of a dataclass instance, in order."""
+    from dataclasses import fields
+
+    return [f.name for f in fields(record)]
+
+
+def _rows(name: str, value: object, width: int) -> np.ndarray:
+    """``value`` as a finite float array (N, width), or :class:`InvalidInputError`."""
+    try:
+        a_ = np.array(value, dtype=float, order="C")
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "not numeric") from None
+    if a_.ndim != 2 or a_.shape[1] != width:
+        raise InvalidInputError(name, value, f"expected (N, {width}), got {a_.shape}")
+    if not np.isfinite(a_).all():
+        raise NonFiniteInputError(name, a_)
+    return a_
+
+
+def _starts(robot: Any, guess: object, q_guess: object, n: int, d: RobotData) -> np.ndarray:
+    """The start configurations (1 or n, nq) of a derivatives batch."""
+    if guess is not None and q_guess is not None:
+        raise InvalidInputError("guess", guess, "give guess= or q_guess=, not both")
+    if q_guess is not None:
+        QG = np.array(q_guess, dtype=float, order="C") if _numeric(q_guess) else None
+        if QG is None or QG.ndim not in (1, 2) or QG.shape[-1] != robot.nq:
+            raise InvalidInputError(
+                "q_guess", q_guess, f"expected (nq,) or (N, nq), nq = {robot.nq}"
+            )
+        QG = QG.reshape(-1, robot.nq)
+        if len(QG) not in (1, n) or not np.isfinite(QG).all():
+            raise InvalidInputError("q_guess", q_guess, f"expected finite (nq,) or ({n}, nq) rows")
+        return QG
+    if guess is None:
+        return np.array(robot.home_configuration, dtype=float, order="C").reshape(1, -1)
+    X = np.array(guess, dtype=float) if _numeric(guess) else None
+    if X is None or X.ndim not in (1, 2) or X.shape[-1] != robot.task_dim:
+        raise InvalidInputError("guess", guess, "expected (task_dim,) or (N, task_dim) poses")
+    X = X.reshape(-1, robot.task_dim)
+    if len(X) not in (1, n) or not np.isfinite(X).all():
+        raise InvalidInputError(
+            "guess", guess, f"expected finite (task_dim,) or ({n}, task_dim) rows"
+        )
+    return np.array([robot._start(x, None, d) for x in X], dtype=float, order="C")
+
+
+def _numeric(value: object) -> bool:
+    try:
+        np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True

@@ -71,7 +71,9 @@ from planar_pm.core.closure import (
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.derivatives import (
     ForwardDynamicsDerivatives,
+    ForwardDynamicsDerivativesBatch,
     InverseDynamicsDerivatives,
+    InverseDynamicsDerivativesBatch,
     LinearModel,
 )
 from planar_pm.core.dynamics import ActiveDynamics, flat_layout
@@ -1671,6 +1673,95 @@ class ParallelRobot:
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         taua = as_vector(tau_a, self.n_active, "tau_a")
         return derivatives.forward_dynamics_derivatives(self, st, taua)
+
+    def inverse_dynamics_derivatives_batch(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+        threads: int | None = None,
+    ) -> InverseDynamicsDerivativesBatch:
+        """:meth:`inverse_dynamics_derivatives` of N states at once, stacked.
+
+        Each row is assembled at its ``q_a`` from the start given (one for
+        every row, or one per row), as the single call would be, and its
+        rows equal N single calls. The compiled core shares the rows among
+        threads; a row it refuses goes through the single call, and a row
+        that fails there (no assembly, a singularity) is NaN with ``ok``
+        false instead of raising.
+
+        Args:
+            q_a: Actuated coordinates (N, n_a) [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            qdd_a: Actuated accelerations (N, n_a) [rad/s^2 or m/s^2].
+            guess: Task poses to assemble from, (task_dim,) for every row or
+                (N, task_dim), as :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, full configurations (nq,) or (N, nq).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
+
+        Returns:
+            ``InverseDynamicsDerivativesBatch``
+            (:mod:`planar_pm.core.derivatives`): ``tau_a`` (N, n_a), ``q``
+            (N, nq), ``dtau_dq``, ``dtau_dqd``, ``dtau_dqdd`` (N, n_a, n_a)
+            and ``ok`` (N,).
+
+        Raises:
+            InvalidInputError: A bad argument (shapes, non-finite values, both
+                guesses).
+        """
+        return batch.run_derivatives_batch(
+            self, False, q_a, qd_a, qdd_a, guess, q_guess, data, threads
+        )
+
+    def forward_dynamics_derivatives_batch(
+        self,
+        q_a: object,
+        qd_a: object,
+        tau_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+        threads: int | None = None,
+    ) -> ForwardDynamicsDerivativesBatch:
+        """:meth:`forward_dynamics_derivatives` of N states at once, stacked.
+
+        As :meth:`inverse_dynamics_derivatives_batch`, with the efforts
+        ``tau_a`` in place of the accelerations; a row where ``M_a`` is
+        singular is NaN with ``ok`` false too.
+
+        Args:
+            q_a: Actuated coordinates (N, n_a) [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            tau_a: Actuated efforts (N, n_a) [N m or N].
+            guess: Task poses to assemble from, (task_dim,) for every row or
+                (N, task_dim), as :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, full configurations (nq,) or (N, nq).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
+
+        Returns:
+            ``ForwardDynamicsDerivativesBatch``
+            (:mod:`planar_pm.core.derivatives`): ``qdd_a`` (N, n_a), ``q``
+            (N, nq), ``dqdd_dq``, ``dqdd_dqd``, ``dqdd_dtau`` (N, n_a, n_a)
+            and ``ok`` (N,).
+
+        Raises:
+            InvalidInputError: A bad argument (shapes, non-finite values, both
+                guesses).
+        """
+        return batch.run_derivatives_batch(
+            self, True, q_a, qd_a, tau_a, guess, q_guess, data, threads
+        )
 
     def linearize(
         self,

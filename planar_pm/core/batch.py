@@ -156,8 +156,8 @@ def run_derivatives_batch(
     q_guess: object,
     data: RobotData | None,
     threads: int | None,
-) -> Any:
-    """The derivatives of N states at once (forward or inverse dynamics).
+) -> tuple[np.ndarray, ...]:
+    """The derivatives of N states at once (forward or inverse dynamics), stacked.
 
     Each row assembled from its start (``q_guess``, or the configuration of
     the task pose ``guess``, one for every row or one per row; neither: the
@@ -165,9 +165,9 @@ def run_derivatives_batch(
     ``derivatives_batch`` over every row on ``threads`` threads; a row it
     refuses goes through the single call (which may still succeed on the
     Python path); a row that fails there is NaN with ``ok`` false.
+    Returns the fields of the batch record: ``tau_a`` or ``qdd_a`` (N, n_a),
+    ``q`` (N, nq), the three Jacobians (N, n_a, n_a) and ``ok`` (N,).
     """
-    from planar_pm.core import derivatives
-
     name = "tau_a" if forward else "qdd_a"
     na, nq = robot.n_active, robot.nq
     QA, QD, B = (
@@ -200,12 +200,7 @@ def run_derivatives_batch(
         first, q, m1, m2, m3 = (getattr(rec, f) for f in dataclass_fields(rec))
         out[k] = np.concatenate((first, q, m1.ravel(), m2.ravel(), m3.ravel()))
     m = out[:, na + nq :].reshape(n, 3, na, na)
-    cls = (
-        derivatives.ForwardDynamicsDerivativesBatch
-        if forward
-        else derivatives.InverseDynamicsDerivativesBatch
-    )
-    return cls(out[:, :na], out[:, na : na + nq], m[:, 0], m[:, 1], m[:, 2], ok)
+    return out[:, :na], out[:, na : na + nq], m[:, 0], m[:, 1], m[:, 2], ok
 
 
 def dataclass_fields(record: Any) -> list[str]:

@@ -1716,8 +1716,10 @@ class ParallelRobot:
             InvalidInputError: A bad argument (shapes, non-finite values, both
                 guesses).
         """
-        return batch.run_derivatives_batch(
-            self, False, q_a, qd_a, qdd_a, guess, q_guess, data, threads
+        return InverseDynamicsDerivativesBatch(
+            *batch.run_derivatives_batch(
+                self, False, q_a, qd_a, qdd_a, guess, q_guess, data, threads
+            )
         )
 
     def forward_dynamics_derivatives_batch(
@@ -1759,8 +1761,10 @@ class ParallelRobot:
             InvalidInputError: A bad argument (shapes, non-finite values, both
                 guesses).
         """
-        return batch.run_derivatives_batch(
-            self, True, q_a, qd_a, tau_a, guess, q_guess, data, threads
+        return ForwardDynamicsDerivativesBatch(
+            *batch.run_derivatives_batch(
+                self, True, q_a, qd_a, tau_a, guess, q_guess, data, threads
+            )
         )
 
     def linearize(

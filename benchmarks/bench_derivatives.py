@@ -9,7 +9,9 @@ trajectory passes it):
 * the same plus ``pin.computeConstraintDynamicsDerivatives`` (the issue's
   goal: the compiled ``forward_dynamics_derivatives`` at most this);
 * ``forward_dynamics_derivatives`` and ``inverse_dynamics_derivatives``,
-  compiled and on the Python path (the reference).
+  compiled and on the Python path (the reference);
+* ``forward_dynamics_derivatives_batch`` over ``--batch`` rows (the states
+  cycled, each with its own ``q_guess``), per state, on 1 and on 2 threads.
 
 Medians of per-call means; ratios in the same run. Prints a markdown table
 and writes ``results/derivatives.json``.
@@ -33,7 +35,7 @@ import planar_pm as pp  # noqa: E402
 DT = 1e-3
 
 
-def bench_kind(name: str, n: int) -> dict:
+def bench_kind(name: str, n: int, n_batch: int) -> dict:
     robot = pp.load_robot(name)
     ia = robot.active_index
     cd = pp.ConstrainedDynamics(robot)
@@ -59,6 +61,23 @@ def bench_kind(name: str, n: int) -> dict:
         cd(q, v, tf)
         pin.computeConstraintDynamicsDerivatives(cd.model, cd.data, cd.models, cd.datas, cd.prox)
 
+    picks = [rows[k % n] for k in range(n_batch)]
+    QA = np.array([r[0][ia] for r in picks])
+    QG = np.array([r[1] for r in picks])
+    QD = np.array([r[2] for r in picks])
+    TAU = np.array([r[3] for r in picks])
+
+    def batch_per_state(threads: int) -> float:
+        return (
+            median_us(
+                lambda: robot.forward_dynamics_derivatives_batch(
+                    QA, QD, TAU, q_guess=QG, data=data, threads=threads
+                ),
+                repeat=5,
+            )
+            / n_batch
+        )
+
     t = {
         "constraintDynamics": timed(lambda q, qp, qd, tau, v, tf: cd(q, v, tf)),
         "constraintDynamics_and_derivatives": timed(cd_and_derivatives),
@@ -82,8 +101,10 @@ def bench_kind(name: str, n: int) -> dict:
                 q[ia], qd, tau, q_guess=qp, data=data_py
             )
         ),
+        "forward_derivatives_batch_1": batch_per_state(1),
+        "forward_derivatives_batch_2": batch_per_state(2),
     }
-    return {"kind": name, "states": n, "us": t}
+    return {"kind": name, "states": n, "batch": n_batch, "us": t}
 
 
 LABELS = [
@@ -93,6 +114,8 @@ LABELS = [
     ("forward_derivatives_python", "same, Python path (the reference)"),
     ("inverse_derivatives", "inverse_dynamics_derivatives, compiled"),
     ("inverse_derivatives_python", "same, Python path"),
+    ("forward_derivatives_batch_1", "forward_dynamics_derivatives_batch, per state, 1 thread"),
+    ("forward_derivatives_batch_2", "same, 2 threads"),
 ]
 
 
@@ -100,8 +123,9 @@ def main() -> None:
     print_hot_path()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=50, help="random states (default 50)")
+    parser.add_argument("--batch", type=int, default=2000, help="rows of a batch (default 2000)")
     args = parser.parse_args()
-    results = [bench_kind(k, args.states) for k in pp.robots.KINDS]
+    results = [bench_kind(k, args.states, args.batch) for k in pp.robots.KINDS]
     header = ["operation", *[r["kind"] + " [us]" for r in results], "vs constraintDynamics"]
     rows = []
     for key, label in LABELS:
@@ -110,7 +134,10 @@ def main() -> None:
         rows.append([label, *cells, ratios])
     print(markdown_table(header, rows))
     m = machine()
-    print(f"{args.states} states per kind; {m['cpu']}, pin {m['pin']}, numpy {m['numpy']}.")
+    print(
+        f"{args.states} states per kind, batches of {args.batch}; {m['cpu']}, pin {m['pin']}, "
+        f"numpy {m['numpy']}."
+    )
     path = write_json("derivatives", {"machine": m, "kinds": results})
     print(f"wrote {path}")
 

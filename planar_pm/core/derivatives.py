@@ -13,7 +13,9 @@ along the constraint manifold:
 * the acceleration ``a`` keeps the loops closed, ``c(q, v, a) = G a + Gdot v
   = 0`` with ``a_a = qdd_a``: its dependent part moves by ``G_u da_u = -(dc/dq
   dq + dc/dv dv)``, ``dc/dq`` and ``dc/dv`` from the frames' classical
-  accelerations;
+  accelerations (a ``3d`` loop) or from their spatial accelerations in
+  ``LOCAL``, ``c = a_B - Ad(M_BA) a_A`` (a ``6d`` loop, exact on the
+  manifold: :func:`_spatial_partials`);
 * ``tau_a = W^T tau_o(q, v, a)`` (paper eq. 27), so ``dtau_a/dq_a,j =
   (dW/dq_a,j)^T tau_o + W^T dtau_o``, where ``dW/dq_a,j`` is ``Wdot`` taken
   along ``W e_j`` (``G_u dW_u = -Gdot(W e_j) W``).
@@ -30,6 +32,16 @@ along the constraint manifold:
 The forward dynamics' follow from the inverse's at the accelerations they
 give: ``dqdd_a/dtau_a = M_a^-1``, ``dqdd_a/dq_a = -M_a^-1 dtau_a/dq_a``,
 ``dqdd_a/dqd_a = -M_a^-1 dtau_a/dqd_a``.
+
+The compiled core (``csrc/closed_chain.cpp``) computes the same numbers
+(equal to 1e-12, tests/test_derivatives.py) more cheaply, with two
+identities of the closed chain: ``tau_o = S^T tau_a + G^T lambda`` gives
+``(dW/dq_a,j)^T tau_o = -(Gdot(W e_j) W)^T lambda`` (``lambda = G_u^-T
+tau_o,u``, one solve instead of one per column), and along ``qd_a`` (a
+direction tangent to the manifold) the dependent accelerations move by
+``2 Wdot`` (the closure's quadratic form is symmetric there). On its planar
+kernel the partials are forward-mode tangents of the 2-D recursions, one
+pass per actuated coordinate and direction.
 """
 
 from __future__ import annotations

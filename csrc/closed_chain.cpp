@@ -26,8 +26,14 @@
 //                      frames' Jacobian time variations), M_o (CRBA), C_o
 //                      (computeCoriolisMatrix), M_a, C_a = W^T M_o Wdot + W^T C_o W
 //                      and g_a = W^T g_o (eq. 27);
+//   *_derivatives:     the derivatives of the inverse and forward dynamics in the
+//                      actuated coordinates along the loops (planar_pm.core.derivatives):
+//                      on the planar kernel forward-mode tangents of its recursions,
+//                      otherwise Pinocchio's RNEA and kinematics derivatives (3d and 6d
+//                      loops);
 //   *_batch:           the same over N assembled states, rows shared among
-//                      threads (one scratch each), the GIL released.
+//                      threads (one scratch each), the GIL released
+//                      (derivatives_batch: N states, each assembled from its start).
 //
 // Every work vector and matrix is sized once (struct Work); the single-state
 // calls write into arrays the caller passes, since a returned Eigen object
@@ -97,7 +103,7 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 // Status codes, shared with planar_pm.core.compiled.
 constexpr int kOk = 0, kNoConvergence = 1, kSingular = 2, kRowOpen = 3, kSingularMass = 4, kBadInput = 5,
-              kFar = 6, kBusy = 7, kOverflow = 8, kNoPoseStart = 9, kNotImplemented = 10;
+              kFar = 6, kBusy = 7, kOverflow = 8, kNoPoseStart = 9;
 // The predictor (ClosedChain::start) only for actuated steps up to this [rad or m].
 constexpr double kPredictMax = 1e-2;
 
@@ -1803,7 +1809,19 @@ class ClosedChain {
       w.Ma.noalias() = w.W.transpose() * w.MW;
     }
     D.Ma = w.Ma;
-    p_projected_id(w, qd_a, qdd_a, D.tau_a);  // the values: w.v, w.a, w.f, ..., w.tau = tau_o, w.lam
+    if (mw) {  // after forward(): w.v = W qd_a, w.au the dependent accelerations at qdd_a = 0,
+               // so a = [qdd_a; au - W_u' qdd_a] (W_u = -w.Wu) and one RNEA gives the values
+      for (int i = 0; i < na; ++i) w.a[active_[i]] = qdd_a[i];
+      w.rhs.noalias() = w.Wu * qdd_a;
+      for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = w.au[j] - w.rhs[j];
+      p_rnea(w, w.v, w.a, true, w.tau);
+      for (int j = 0; j < nu_; ++j) w.tau_u[j] = w.tau[dependent_[j]];
+      w.lam.noalias() = w.lu.transpose().solve(w.tau_u);
+      for (int i = 0; i < na; ++i) D.tau_a[i] = w.tau[active_[i]];
+      D.tau_a.noalias() -= w.Ga.transpose() * w.lam;
+    } else {
+      p_projected_id(w, qd_a, qdd_a, D.tau_a);  // the values: w.v, w.a, w.f, ..., w.tau = tau_o, w.lam
+    }
     p_tangent_place(w, D, w.v);
     p_tangent_G(w, D, w.Gd);
     w.GdW.noalias() = w.Gd * w.W;

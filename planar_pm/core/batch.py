@@ -165,8 +165,22 @@ def run_derivatives_batch(
     ``derivatives_batch`` over every row on ``threads`` threads; a row it
     refuses goes through the single call (which may still succeed on the
     Python path); a row that fails there is NaN with ``ok`` false.
-    Returns the fields of the batch record: ``tau_a`` or ``qdd_a`` (N, n_a),
-    ``q`` (N, nq), the three Jacobians (N, n_a, n_a) and ``ok`` (N,).
+
+    Args:
+        robot: The robot (:class:`planar_pm.ParallelRobot`).
+        forward: The forward dynamics' derivatives, else the inverse's.
+        q_a: Actuated coordinates (N, n_a) [rad or m].
+        qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+        third: The efforts ``tau_a`` (forward) or the accelerations
+            ``qdd_a`` (inverse), (N, n_a).
+        guess: Task poses (task_dim,) or (N, task_dim), or ``None``.
+        q_guess: Full configurations (nq,) or (N, nq), or ``None``.
+        data: Per-user scratch, or ``None`` (the robot's own).
+        threads: Threads of the compiled core, or ``None`` (one per core).
+
+    Returns:
+        The fields of the batch record: ``tau_a`` or ``qdd_a`` (N, n_a),
+        ``q`` (N, nq), the three Jacobians (N, n_a, n_a) and ``ok`` (N,).
     """
     name = "tau_a" if forward else "qdd_a"
     na, nq = robot.n_active, robot.nq
@@ -197,13 +211,13 @@ def run_derivatives_batch(
             ok[k] = False
             out[k] = np.nan
             continue
-        first, q, m1, m2, m3 = (getattr(rec, f) for f in dataclass_fields(rec))
+        first, q, m1, m2, m3 = (getattr(rec, f) for f in _fields_of(rec))
         out[k] = np.concatenate((first, q, m1.ravel(), m2.ravel(), m3.ravel()))
     m = out[:, na + nq :].reshape(n, 3, na, na)
     return out[:, :na], out[:, na : na + nq], m[:, 0], m[:, 1], m[:, 2], ok
 
 
-def dataclass_fields(record: Any) -> list[str]:
+def _fields_of(record: Any) -> list[str]:
     """The field names of a dataclass instance, in order."""
     from dataclasses import fields
 

@@ -15,7 +15,7 @@ along the constraint manifold:
   dq + dc/dv dv)``, ``dc/dq`` and ``dc/dv`` from the frames' classical
   accelerations (a ``3d`` loop) or from their spatial accelerations in
   ``LOCAL``, ``c = a_B - Ad(M_BA) a_A`` (a ``6d`` loop, exact on the
-  manifold: :func:`_spatial_partials`);
+  manifold: ``_spatial_partials``);
 * ``tau_a = W^T tau_o(q, v, a)`` (paper eq. 27), so ``dtau_a/dq_a,j =
   (dW/dq_a,j)^T tau_o + W^T dtau_o``, where ``dW/dq_a,j`` is ``Wdot`` taken
   along ``W e_j`` (``G_u dW_u = -Gdot(W e_j) W``).
@@ -99,7 +99,7 @@ class ForwardDynamicsDerivatives:
 
 @dataclass(frozen=True)
 class InverseDynamicsDerivativesBatch:
-    """:class:`InverseDynamicsDerivatives` of N states, stacked.
+    """:class:`planar_pm.InverseDynamicsDerivatives` of N states, stacked.
 
     Made by :meth:`planar_pm.ParallelRobot.inverse_dynamics_derivatives_batch`.
     A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
@@ -133,7 +133,7 @@ class InverseDynamicsDerivativesBatch:
 
 @dataclass(frozen=True)
 class ForwardDynamicsDerivativesBatch:
-    """:class:`ForwardDynamicsDerivatives` of N states, stacked.
+    """:class:`planar_pm.ForwardDynamicsDerivatives` of N states, stacked.
 
     Made by :meth:`planar_pm.ParallelRobot.forward_dynamics_derivatives_batch`.
     A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
@@ -169,7 +169,8 @@ def from_buffer(forward: bool, out: np.ndarray, na: int, nq: int) -> Any:
     """The record of a compiled call's flat result ``out`` (views of it, no copies).
 
     ``out`` is ``(first (n_a), q (nq), three (n_a, n_a) row-major)``: a
-    :class:`ForwardDynamicsDerivatives` or an :class:`InverseDynamicsDerivatives`.
+    :class:`planar_pm.ForwardDynamicsDerivatives` or an
+    :class:`planar_pm.InverseDynamicsDerivatives`.
     The hot path's constructor: the generated ``__init__`` of a frozen
     dataclass sets each field through ``object.__setattr__``; here the
     instance's ``__dict__`` is filled directly (the same instance).
@@ -255,7 +256,7 @@ def _constraint_partials(robot: Any, data: pin.Data, q, v, a) -> tuple[np.ndarra
     """``dc/dq`` and ``dc/dv`` (rank, nv) of the kept closure accelerations ``c = G a + Gdot v``.
 
     3d loops: the cut frames' classical accelerations (world axes); 6d loops:
-    ``a_B - Ad(M_BA) a_A`` (:func:`_spatial_partials`).
+    ``a_B - Ad(M_BA) a_A`` (``_spatial_partials``).
     """
     closure, model = robot.closure, robot.model
     pin.computeForwardKinematicsDerivatives(model, data, q, v, a)

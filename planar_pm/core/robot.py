@@ -1707,10 +1707,10 @@ class ParallelRobot:
                 batches under 64 rows per thread use fewer).
 
         Returns:
-            ``InverseDynamicsDerivativesBatch``
-            (:mod:`planar_pm.core.derivatives`): ``tau_a`` (N, n_a), ``q``
-            (N, nq), ``dtau_dq``, ``dtau_dqd``, ``dtau_dqdd`` (N, n_a, n_a)
-            and ``ok`` (N,).
+            The stacked record
+            (:class:`planar_pm.core.derivatives.InverseDynamicsDerivativesBatch`):
+            ``tau_a`` (N, n_a), ``q`` (N, nq), ``dtau_dq``, ``dtau_dqd``, ``dtau_dqdd``
+            (N, n_a, n_a) and ``ok`` (N,).
 
         Raises:
             InvalidInputError: A bad argument (shapes, non-finite values, both
@@ -1752,10 +1752,10 @@ class ParallelRobot:
                 batches under 64 rows per thread use fewer).
 
         Returns:
-            ``ForwardDynamicsDerivativesBatch``
-            (:mod:`planar_pm.core.derivatives`): ``qdd_a`` (N, n_a), ``q``
-            (N, nq), ``dqdd_dq``, ``dqdd_dqd``, ``dqdd_dtau`` (N, n_a, n_a)
-            and ``ok`` (N,).
+            The stacked record
+            (:class:`planar_pm.core.derivatives.ForwardDynamicsDerivativesBatch`):
+            ``qdd_a`` (N, n_a), ``q`` (N, nq), ``dqdd_dq``, ``dqdd_dqd``, ``dqdd_dtau``
+            (N, n_a, n_a) and ``ok`` (N,).
 
         Raises:
             InvalidInputError: A bad argument (shapes, non-finite values, both

@@ -259,10 +259,12 @@ def test_6d_loop_compiled_derivatives_equal_the_python_path(tmp_path):
 def test_6d_loop_against_pinocchios_constraint_dynamics_derivatives(tmp_path):
     """Pinocchio's computeConstraintDynamicsDerivatives with a CONTACT_6D loop (LOCAL):
     ``dqdd_dqd`` = actuated rows of ``ddq_dv`` times W and ``dqdd_dtau`` = ``ddq_dtau``
-    on the actuated rows and columns, to round-off (measured 4e-16, 2e-16); unlike the 3d
+    on the actuated rows and columns, to round-off (measured 8e-16, 4e-16); unlike the 3d
     loop's, its ``ddq_dq`` is right here: at zero velocity ``dqdd_dq`` = its actuated
-    rows times W to round-off (1e-15); at a moving state both against central
-    differences of Pinocchio's own constraintDynamics along the manifold."""
+    rows times W (3e-16), and at a moving state, where the velocity v = W qd_a moves
+    with q_a, ``dqdd_dq`` = ``ddq_dq W + ddq_dv Wdot`` on the actuated rows (the chain
+    rule; 8e-16); and against central differences of Pinocchio's own
+    constraintDynamics along the manifold (4e-10)."""
     robot, d_c, d_p, states = _six_d(tmp_path)
     cd = pp.ConstrainedDynamics(robot)
     assert cd.models[0].type == pin.ContactType.CONTACT_6D
@@ -281,6 +283,7 @@ def test_6d_loop_against_pinocchios_constraint_dynamics_derivatives(tmp_path):
         assert _rel(D.dqdd_dtau, ddq_dtau[np.ix_(ia, ia)]) <= 1e-10
         if not qd.any():
             assert _rel(D.dqdd_dq, ddq_dq[ia] @ st.W) <= 1e-10
+        assert _rel(D.dqdd_dq, ddq_dq[ia] @ st.W + ddq_dv[ia] @ st.Wdot) <= 1e-10
 
         def pinocchio_qdd(x, qd=qd, tau=tau, q=q):
             qq = robot.full_configuration(x, q_guess=q)

@@ -35,6 +35,17 @@ def test_rows_equal_single_calls(name, threads):
     assert inv.ok.all() and inv.dtau_dq.shape == (200, robot.n_active, robot.n_active)
     fwd = robot.forward_dynamics_derivatives_batch(QA, QD, inv.tau_a, q_guess=q0, threads=threads)
     assert fwd.ok.all() and fwd.q.shape == (200, robot.nq)
+    if pp.core.compiled.BACKEND == "compiled":
+        # the compiled rows themselves, no fallback: from starts near each row (from q0,
+        # 0.03 rad away, a kind with its own assembly hands most rows to the Python path,
+        # status 6, as the single call does)
+        cc = robot._compiled_chain(robot.create_data())
+        QG = inv.q + 1e-6
+        for forward, third in ((False, QDD), (True, inv.tau_a)):
+            raw, status = cc.derivatives_batch(forward, QA, QD, third, QG, 1e-14, 50, threads)
+            assert not status.any()
+            ref = fwd if forward else inv
+            assert _rel(raw[:, : robot.n_active], ref.qdd_a if forward else ref.tau_a) <= ROW_RTOL
     d_p = robot.create_data()
     d_p.compiled = False
     for k in (0, 57, 199):

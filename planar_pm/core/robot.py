@@ -1692,7 +1692,12 @@ class ParallelRobot:
         rows equal N single calls. The compiled core shares the rows among
         threads; a row it refuses goes through the single call, and a row
         that fails there (no assembly, a singularity) is NaN with ``ok``
-        false instead of raising.
+        false instead of raising. For speed give starts near the rows (a
+        trajectory's previous configurations): for a kind with its own
+        forward kinematics, a row whose start leaves the loops open by more
+        than :data:`planar_pm.core.compiled.FAR` of the robot's extent is
+        assembled by the kind's method on the Python path, as in the single
+        call.
 
         Args:
             q_a: Actuated coordinates (N, n_a) [rad or m].

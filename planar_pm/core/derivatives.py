@@ -13,7 +13,9 @@ along the constraint manifold:
 * the acceleration ``a`` keeps the loops closed, ``c(q, v, a) = G a + Gdot v
   = 0`` with ``a_a = qdd_a``: its dependent part moves by ``G_u da_u = -(dc/dq
   dq + dc/dv dv)``, ``dc/dq`` and ``dc/dv`` from the frames' classical
-  accelerations;
+  accelerations (a ``3d`` loop) or from their spatial accelerations in
+  ``LOCAL``, ``c = a_B - Ad(M_BA) a_A`` (a ``6d`` loop, exact on the
+  manifold: ``_spatial_partials``);
 * ``tau_a = W^T tau_o(q, v, a)`` (paper eq. 27), so ``dtau_a/dq_a,j =
   (dW/dq_a,j)^T tau_o + W^T dtau_o``, where ``dW/dq_a,j`` is ``Wdot`` taken
   along ``W e_j`` (``G_u dW_u = -Gdot(W e_j) W``).
@@ -30,6 +32,16 @@ along the constraint manifold:
 The forward dynamics' follow from the inverse's at the accelerations they
 give: ``dqdd_a/dtau_a = M_a^-1``, ``dqdd_a/dq_a = -M_a^-1 dtau_a/dq_a``,
 ``dqdd_a/dqd_a = -M_a^-1 dtau_a/dqd_a``.
+
+The compiled core (``csrc/closed_chain.cpp``) computes the same numbers
+(equal to 1e-12, tests/test_derivatives.py) more cheaply, with two
+identities of the closed chain: ``tau_o = S^T tau_a + G^T lambda`` gives
+``(dW/dq_a,j)^T tau_o = -(Gdot(W e_j) W)^T lambda`` (``lambda = G_u^-T
+tau_o,u``, one solve instead of one per column), and along ``qd_a`` (a
+direction tangent to the manifold) the dependent accelerations move by
+``2 Wdot`` (the closure's quadratic form is symmetric there). On its planar
+kernel the partials are forward-mode tangents of the 2-D recursions, one
+pass per actuated coordinate and direction.
 """
 
 from __future__ import annotations
@@ -42,7 +54,8 @@ import pinocchio as pin
 
 from planar_pm._checks import finite_result
 from planar_pm.core.state import State
-from planar_pm.errors import MechanismError
+
+_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 @dataclass(frozen=True)
@@ -84,6 +97,110 @@ class ForwardDynamicsDerivatives:
     dqdd_dtau: np.ndarray
 
 
+@dataclass(frozen=True)
+class InverseDynamicsDerivativesBatch:
+    """:class:`planar_pm.InverseDynamicsDerivatives` of N states, stacked.
+
+    Made by :meth:`planar_pm.ParallelRobot.inverse_dynamics_derivatives_batch`.
+    A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
+
+    Attributes:
+        tau_a: Actuated efforts (N, n_a) [N m or N].
+        q: The assembled configurations (N, nq), Pinocchio order.
+        dtau_dq: ``dtau_a/dq_a`` (N, n_a, n_a).
+        dtau_dqd: ``dtau_a/dqd_a`` (N, n_a, n_a).
+        dtau_dqdd: ``dtau_a/dqdd_a`` (N, n_a, n_a), ``M_a`` per row.
+        ok: Which rows were computed (N,) bool.
+    """
+
+    tau_a: np.ndarray
+    q: np.ndarray
+    dtau_dq: np.ndarray
+    dtau_dqd: np.ndarray
+    dtau_dqdd: np.ndarray
+    ok: np.ndarray
+
+    def row(self, k: int) -> InverseDynamicsDerivatives:
+        """Row ``k`` as the single call's record (views, no copies).
+
+        Args:
+            k: Row index.
+        """
+        return InverseDynamicsDerivatives(
+            self.tau_a[k], self.q[k], self.dtau_dq[k], self.dtau_dqd[k], self.dtau_dqdd[k]
+        )
+
+
+@dataclass(frozen=True)
+class ForwardDynamicsDerivativesBatch:
+    """:class:`planar_pm.ForwardDynamicsDerivatives` of N states, stacked.
+
+    Made by :meth:`planar_pm.ParallelRobot.forward_dynamics_derivatives_batch`.
+    A row that failed (no assembly, a singularity) is NaN, its ``ok`` false.
+
+    Attributes:
+        qdd_a: Actuated accelerations (N, n_a) [rad/s^2 or m/s^2], frictionless.
+        q: The assembled configurations (N, nq), Pinocchio order.
+        dqdd_dq: ``dqdd_a/dq_a`` (N, n_a, n_a).
+        dqdd_dqd: ``dqdd_a/dqd_a`` (N, n_a, n_a).
+        dqdd_dtau: ``dqdd_a/dtau_a`` (N, n_a, n_a), ``M_a^-1`` per row.
+        ok: Which rows were computed (N,) bool.
+    """
+
+    qdd_a: np.ndarray
+    q: np.ndarray
+    dqdd_dq: np.ndarray
+    dqdd_dqd: np.ndarray
+    dqdd_dtau: np.ndarray
+    ok: np.ndarray
+
+    def row(self, k: int) -> ForwardDynamicsDerivatives:
+        """Row ``k`` as the single call's record (views, no copies).
+
+        Args:
+            k: Row index.
+        """
+        return ForwardDynamicsDerivatives(
+            self.qdd_a[k], self.q[k], self.dqdd_dq[k], self.dqdd_dqd[k], self.dqdd_dtau[k]
+        )
+
+
+def from_buffer(forward: bool, out: np.ndarray, na: int, nq: int) -> Any:
+    """The record of a compiled call's flat result ``out`` (views of it, no copies).
+
+    ``out`` is ``(first (n_a), q (nq), three (n_a, n_a) row-major)``: a
+    :class:`planar_pm.ForwardDynamicsDerivatives` or an
+    :class:`planar_pm.InverseDynamicsDerivatives`.
+    The hot path's constructor: the generated ``__init__`` of a frozen
+    dataclass sets each field through ``object.__setattr__``; here the
+    instance's ``__dict__`` is filled directly (the same instance).
+
+    Args:
+        forward: The forward dynamics' record, else the inverse's.
+        out: The flat result (n_a + nq + 3 n_a^2,).
+        na: Number of actuated coordinates.
+        nq: Size of the configuration.
+    """
+    m = out[na + nq :].reshape(3, na, na)
+    if forward:
+        obj = object.__new__(ForwardDynamicsDerivatives)
+        d = obj.__dict__
+        d["qdd_a"] = out[:na]
+        d["q"] = out[na : na + nq]
+        d["dqdd_dq"] = m[0]
+        d["dqdd_dqd"] = m[1]
+        d["dqdd_dtau"] = m[2]
+        return obj
+    inv = object.__new__(InverseDynamicsDerivatives)
+    d = inv.__dict__
+    d["tau_a"] = out[:na]
+    d["q"] = out[na : na + nq]
+    d["dtau_dq"] = m[0]
+    d["dtau_dqd"] = m[1]
+    d["dtau_dqdd"] = m[2]
+    return inv
+
+
 def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
@@ -117,15 +234,31 @@ def _classical_partials(
     return dq, dv
 
 
+def _spatial_partials(
+    model: pin.Model, data: pin.Data, lf: Any, sel: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """A 6d loop's kept rows of ``d/dq`` and ``d/dv`` of ``psi = a_B - Ad(M_BA) a_A``.
+
+    ``psi`` is the drift's expression (spatial accelerations, ``LOCAL``;
+    :meth:`planar_pm.core.closure.Closure.drift`). The variation of
+    ``Ad(M_BA)`` itself, ``((J_A - J_B) dq) x Ad(M_BA) a_A`` on the manifold,
+    vanishes along its tangent (``G W = 0``), the only directions the ``q``
+    partials are taken in. Needs ``computeForwardKinematicsDerivatives`` and
+    the frame placements on ``data``.
+    """
+    _, aq_a, av_a, _ = pin.getFrameAccelerationDerivatives(model, data, lf.a, _LOCAL)
+    _, aq_b, av_b, _ = pin.getFrameAccelerationDerivatives(model, data, lf.b, _LOCAL)
+    Ad = data.oMf[lf.a].actInv(data.oMf[lf.b]).inverse().toActionMatrix()
+    return (aq_b - Ad @ aq_a)[sel], (av_b - Ad @ av_a)[sel]
+
+
 def _constraint_partials(robot: Any, data: pin.Data, q, v, a) -> tuple[np.ndarray, np.ndarray]:
-    """``dc/dq`` and ``dc/dv`` (rank, nv) of the kept closure accelerations ``c = G a + Gdot v``."""
+    """``dc/dq`` and ``dc/dv`` (rank, nv) of the kept closure accelerations ``c = G a + Gdot v``.
+
+    3d loops: the cut frames' classical accelerations (world axes); 6d loops:
+    ``a_B - Ad(M_BA) a_A`` (``_spatial_partials``).
+    """
     closure, model = robot.closure, robot.model
-    if any(lf.type != "3d" for lf in robot.loop_frames):
-        raise MechanismError(
-            robot.declaration.source,
-            "derivatives of 6d loops are not implemented yet: this robot's loops are "
-            + ", ".join(lf.type for lf in robot.loop_frames),
-        )
     pin.computeForwardKinematicsDerivatives(model, data, q, v, a)
     dc_dq = np.empty((closure.rank, model.nv))
     dc_dv = np.empty((closure.rank, model.nv))
@@ -134,6 +267,10 @@ def _constraint_partials(robot: Any, data: pin.Data, q, v, a) -> tuple[np.ndarra
         qb_, vb_ = _classical_partials(model, data, fb)
         dc_dq[i0:i1] = (qa_ - qb_)[sel]
         dc_dv[i0:i1] = (va_ - vb_)[sel]
+    if closure._plan6:
+        pin.updateFramePlacements(model, data)
+        for lf, i0, i1, sel in closure._plan6:
+            dc_dq[i0:i1], dc_dv[i0:i1] = _spatial_partials(model, data, lf, sel)
     return dc_dq, dc_dv
 
 

@@ -73,7 +73,9 @@ from planar_pm.core.closure import (
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.derivatives import (
     ForwardDynamicsDerivatives,
+    ForwardDynamicsDerivativesBatch,
     InverseDynamicsDerivatives,
+    InverseDynamicsDerivativesBatch,
     LinearModel,
 )
 from planar_pm.core.dynamics import ActiveDynamics, flat_layout
@@ -1621,12 +1623,11 @@ class ParallelRobot:
         Raises:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity.
-            MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
-        out = self._compiled_derivatives("inverse", q_a, qd_a, qdd_a, guess, q_guess, d)
+        out = self._compiled_derivatives(False, q_a, qd_a, qdd_a, guess, q_guess, d)
         if out is not None:
-            return derivatives.InverseDynamicsDerivatives(*out)
+            return out
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         qdda = as_vector(qdd_a, self.n_active, "qdd_a")
         return derivatives.inverse_dynamics_derivatives(self, st, qdda)
@@ -1667,15 +1668,112 @@ class ParallelRobot:
             AssemblyError: The chain does not close at ``q_a``.
             SingularConfigurationError: At a parallel singularity, or where
                 ``M_a`` is singular.
-            MechanismError: A ``6d`` loop (not implemented yet).
         """
         d = self._data if data is None else self._d(data)
-        out = self._compiled_derivatives("forward", q_a, qd_a, tau_a, guess, q_guess, d)
+        out = self._compiled_derivatives(True, q_a, qd_a, tau_a, guess, q_guess, d)
         if out is not None:
-            return derivatives.ForwardDynamicsDerivatives(*out)
+            return out
         st = self.state(q_a, qd_a, guess, q_guess=q_guess, data=d)
         taua = as_vector(tau_a, self.n_active, "tau_a")
         return derivatives.forward_dynamics_derivatives(self, st, taua)
+
+    def inverse_dynamics_derivatives_batch(
+        self,
+        q_a: object,
+        qd_a: object,
+        qdd_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+        threads: int | None = None,
+    ) -> InverseDynamicsDerivativesBatch:
+        """:meth:`inverse_dynamics_derivatives` of N states at once, stacked.
+
+        Each row is assembled at its ``q_a`` from the start given (one for
+        every row, or one per row), as the single call would be, and its
+        rows equal N single calls. The compiled core shares the rows among
+        threads; a row it refuses goes through the single call, and a row
+        that fails there (no assembly, a singularity) is NaN with ``ok``
+        false instead of raising. For speed give starts near the rows (a
+        trajectory's previous configurations): for a kind with its own
+        forward kinematics, a row whose start leaves the loops open by more
+        than :data:`planar_pm.core.compiled.FAR` of the robot's extent is
+        assembled by the kind's method on the Python path, as in the single
+        call.
+
+        Args:
+            q_a: Actuated coordinates (N, n_a) [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            qdd_a: Actuated accelerations (N, n_a) [rad/s^2 or m/s^2].
+            guess: Task poses to assemble from, (task_dim,) for every row or
+                (N, task_dim), as :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, full configurations (nq,) or (N, nq).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
+
+        Returns:
+            The stacked record
+            (:class:`planar_pm.core.derivatives.InverseDynamicsDerivativesBatch`):
+            ``tau_a`` (N, n_a), ``q`` (N, nq), ``dtau_dq``, ``dtau_dqd``, ``dtau_dqdd``
+            (N, n_a, n_a) and ``ok`` (N,).
+
+        Raises:
+            InvalidInputError: A bad argument (shapes, non-finite values, both
+                guesses).
+        """
+        return InverseDynamicsDerivativesBatch(
+            *batch.run_derivatives_batch(
+                self, False, q_a, qd_a, qdd_a, guess, q_guess, data, threads
+            )
+        )
+
+    def forward_dynamics_derivatives_batch(
+        self,
+        q_a: object,
+        qd_a: object,
+        tau_a: object,
+        guess: object = None,
+        *,
+        q_guess: object = None,
+        data: RobotData | None = None,
+        threads: int | None = None,
+    ) -> ForwardDynamicsDerivativesBatch:
+        """:meth:`forward_dynamics_derivatives` of N states at once, stacked.
+
+        As :meth:`inverse_dynamics_derivatives_batch`, with the efforts
+        ``tau_a`` in place of the accelerations; a row where ``M_a`` is
+        singular is NaN with ``ok`` false too.
+
+        Args:
+            q_a: Actuated coordinates (N, n_a) [rad or m].
+            qd_a: Actuated rates (N, n_a) [rad/s or m/s].
+            tau_a: Actuated efforts (N, n_a) [N m or N].
+            guess: Task poses to assemble from, (task_dim,) for every row or
+                (N, task_dim), as :meth:`full_configuration`.
+            q_guess: Instead of ``guess``, full configurations (nq,) or (N, nq).
+            data: Per-user scratch (:class:`planar_pm.RobotData`, from
+                :meth:`create_data`) to compute on; default the robot's own.
+            threads: Threads of the compiled core (default: one per core;
+                batches under 64 rows per thread use fewer).
+
+        Returns:
+            The stacked record
+            (:class:`planar_pm.core.derivatives.ForwardDynamicsDerivativesBatch`):
+            ``qdd_a`` (N, n_a), ``q`` (N, nq), ``dqdd_dq``, ``dqdd_dqd``, ``dqdd_dtau``
+            (N, n_a, n_a) and ``ok`` (N,).
+
+        Raises:
+            InvalidInputError: A bad argument (shapes, non-finite values, both
+                guesses).
+        """
+        return ForwardDynamicsDerivativesBatch(
+            *batch.run_derivatives_batch(
+                self, True, q_a, qd_a, tau_a, guess, q_guess, data, threads
+            )
+        )
 
     def linearize(
         self,
@@ -1727,18 +1825,18 @@ class ParallelRobot:
 
     def _compiled_derivatives(
         self,
-        which: str,
+        forward: bool,
         q_a: object,
         qd_a: object,
         third: object,
         guess: object,
         q_guess: object,
         data: RobotData,
-    ) -> tuple[np.ndarray, ...] | None:
-        """The compiled core's ``<which>_dynamics_derivatives``, unpacked, or ``None``.
+    ) -> Any:
+        """The compiled core's forward or inverse dynamics derivatives (their record), or ``None``.
 
-        ``None``: the Python path (not compiled, both guesses, a 6d loop, or a
-        failure, whose error the Python path raises).
+        ``None``: the Python path (not compiled, both guesses, or a failure,
+        whose error the Python path raises).
         """
         cc = data.compiled
         if cc is None:
@@ -1749,19 +1847,22 @@ class ParallelRobot:
             g, pose = (self._compiled_home if q_guess is None else q_guess), False
         else:
             g, pose = guess, True
-        na, nq = self.n_active, self.nq
-        out = np.empty(na + nq + 3 * na * na)
-        call = getattr(cc, f"{which}_dynamics_derivatives")
+        sizes: tuple[int, int, int] | None = self.__dict__.get("_derivative_sizes")
+        if sizes is None:  # the sizes of a compiled derivative call's result (n_a, nq, all)
+            na, nq = self.n_active, self.nq
+            sizes = self.__dict__["_derivative_sizes"] = (na, nq, na + nq + 3 * na * na)
+        na, nq, size = sizes
+        out = np.empty(size)
+        call = cc.forward_dynamics_derivatives if forward else cc.inverse_dynamics_derivatives
         try:
             status = call(q_a, qd_a, third, g, FK_TOL, 50, out, pose)
         except TypeError:  # not float arrays: the Python path checks and converts
             return None
-        if status == _BUSY:
-            raise _busy(data)
-        if status != 0:
+        if status:
+            if status == _BUSY:
+                raise _busy(data)
             return None
-        m = out[na + nq :].reshape(3, na, na)
-        return out[:na], out[na : na + nq], m[0], m[1], m[2]
+        return derivatives.from_buffer(forward, out, na, nq)
 
     def active_dynamics(
         self,

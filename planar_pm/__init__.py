@@ -22,7 +22,7 @@ The subpackages (``pp.core``, ``pp.robots``, ``pp.control``, ``pp.sim``,
 ``pp.viz``, ``pp.study``, ``pp.app``) import on first use.
 """
 
-from planar_pm.control import ASCTC, CTC, LQR, SCTC, Controller, OpenLoop
+from planar_pm.control import ASCTC, CTC, LQR, SCTC, Controller, OpenLoop, SlotineLi
 from planar_pm.core import (
     KindDefaults,
     LoopDeclaration,
@@ -35,7 +35,9 @@ from planar_pm.core.analysis import KinematicSolution, Solutions
 from planar_pm.core.constrained import ConstrainedDynamics
 from planar_pm.core.derivatives import (
     ForwardDynamicsDerivatives,
+    ForwardDynamicsDerivativesBatch,
     InverseDynamicsDerivatives,
+    InverseDynamicsDerivativesBatch,
     LinearModel,
 )
 from planar_pm.core.dynamics import ActiveDynamics
@@ -109,6 +111,7 @@ __all__ = [
     "ConstrainedDynamics",
     "Controller",
     "ForwardDynamicsDerivatives",
+    "ForwardDynamicsDerivativesBatch",
     "Friction",
     "FunctionTrajectory",
     "Hold",
@@ -116,6 +119,7 @@ __all__ = [
     "InvalidInputError",
     "InvalidParametersError",
     "InverseDynamicsDerivatives",
+    "InverseDynamicsDerivativesBatch",
     "JointReference",
     "KindDefaults",
     "KinematicJacobians",
@@ -147,6 +151,7 @@ __all__ = [
     "SingularConfigurationError",
     "SingularityMargins",
     "SingularityMeasures",
+    "SlotineLi",
     "Solutions",
     "State",
     "StepDisturbance",

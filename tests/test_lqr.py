@@ -162,7 +162,7 @@ def test_lqr_in_a_configuration_file_and_a_study(tmp_path):
 
 def test_the_paper_comparison_still_runs_the_paper_three():
     assert pp.control.PAPER_CONTROLLERS == ("ctc", "sctc", "asctc")
-    assert list(pp.control.CONTROLLERS) == ["ctc", "sctc", "asctc", "lqr"]
+    assert list(pp.control.CONTROLLERS) == ["ctc", "sctc", "asctc", "lqr", "slotine_li"]
     assert experiments.run.__defaults__[0] == ("ctc", "sctc", "asctc")
 
 

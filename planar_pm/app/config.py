@@ -5,7 +5,7 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
     robot = "3-RRR"           # 3-RRR, 3-RPR, five-bar
     preset = "paper"          # the base: paper, authors, model_error (3-RRR);
                               # demo (any robot: its kind's demo path)
-    controller = "asctc"      # ctc, sctc, asctc, lqr (planar-pm simulate)
+    controller = "asctc"      # ctc, sctc, asctc, lqr, slotine_li (planar-pm simulate)
     duration = 20.0           # [s]
     dt = 0.001                # controller period [s]
     sim_dt = 0.001            # plant step [s]
@@ -33,7 +33,8 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
     Kp = 50.0                 # (CTC, SCTC, ASCTC); for controller = "lqr":
                               # Q, R (a number or a diagonal), pose (regulate
                               # about it), schedule [s], discrete,
-                              # friction = {coulomb = 0.5, viscous = 0.4}
+                              # friction = {coulomb = 0.5, viscous = 0.4};
+                              # "slotine_li": Lambda, K, gamma, bound
 
 Unknown keys and wrong types raise :class:`planar_pm.ConfigError` naming the
 key; so do vectors whose length does not fit the robot (``start.X0`` has one
@@ -99,6 +100,11 @@ SCHEMA: dict[str, str] = {
     "controller_params.schedule": FLOAT,
     "controller_params.discrete": BOOL,
     "controller_params.friction": FRICTION,
+    # Slotine-Li (planar_pm.SlotineLi)
+    "controller_params.Lambda": NUMS,
+    "controller_params.K": NUMS,
+    "controller_params.gamma": FLOAT,
+    "controller_params.bound": FLOAT,
 }
 
 

@@ -3,7 +3,8 @@
 :data:`CONTROLLERS` is the one list of the built-in controllers by name (the
 CLI, the configuration, the experiments, the studies and the figures read
 it): the paper's three (:data:`PAPER_CONTROLLERS`, what the paper's
-comparison runs) and LQR on the exact linear model.
+comparison runs), LQR on the exact linear model and Slotine-Li adaptive
+control on the closed chain's regressor.
 :func:`controller_parameters` gives the keyword parameters each takes.
 """
 
@@ -15,9 +16,16 @@ from planar_pm.control.ctc import CTC
 from planar_pm.control.lqr import LQR
 from planar_pm.control.rbf import RBFBank, grid_centers
 from planar_pm.control.sctc import SCTC, coupling, sync_errors
+from planar_pm.control.slotine_li import SlotineLi
 
-#: The built-in controllers by name: the paper's, in its order, then LQR.
-CONTROLLERS: dict[str, type[Controller]] = {"ctc": CTC, "sctc": SCTC, "asctc": ASCTC, "lqr": LQR}
+#: The built-in controllers by name: the paper's, in its order, then LQR and Slotine-Li.
+CONTROLLERS: dict[str, type[Controller]] = {
+    "ctc": CTC,
+    "sctc": SCTC,
+    "asctc": ASCTC,
+    "lqr": LQR,
+    "slotine_li": SlotineLi,
+}
 
 #: The paper's controllers (eqs. 60, 61, 37): what its comparison runs.
 PAPER_CONTROLLERS: tuple[str, ...] = ("ctc", "sctc", "asctc")
@@ -39,6 +47,7 @@ __all__ = [
     "PAPER_CONTROLLERS",
     "RBFBank",
     "SCTC",
+    "SlotineLi",
     "controller_parameters",
     "coupling",
     "grid_centers",

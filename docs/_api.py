@@ -26,6 +26,8 @@ EXTRA = [
     "planar_pm.ident",
     "planar_pm.ident.excitation",
     "planar_pm.ident.identify",
+    "planar_pm.ident.logs",
+    "planar_pm.ident.report",
     "planar_pm.ocp",
     "planar_pm.robots.five_bar",
     "planar_pm.robots.rpr3",

@@ -72,6 +72,7 @@ NUMBERS: dict[tuple[str, str], tuple[str, type]] = {
     ("workspace", "--phi-range"): ("[-2 pi, 2 pi]", float),
     ("workspace", "--n-phi"): ("[1, 360]", int),
     ("workspace", "--resolution"): ("[8, 1000]", int),
+    ("identify", "--cutoff"): ("(0, 10000]", float),
 }
 
 #: (command, option): the kind of path it takes.
@@ -99,6 +100,11 @@ PATHS: dict[tuple[str, str], type] = {
     ("check-path", "--robot"): arguments.RobotArgument,
     ("check-path", "--loops"): arguments.InputTextFile,
     ("check-path", "--config"): arguments.InputTextFile,
+    ("identify", "LOG"): arguments.InputBinaryFile,
+    ("identify", "--validate"): arguments.InputBinaryFile,
+    ("identify", "--robot"): arguments.RobotArgument,
+    ("identify", "--loops"): arguments.InputTextFile,
+    ("identify", "--out"): arguments.OutputFolder,
 }
 
 #: Options that take free text, checked by the command (a mode, a KEY=VALUE, an address).
@@ -375,6 +381,12 @@ EXPECT: dict[object, dict[str, str | None]] = {
     ("urdf", "--out"): {**_OUT_FILE, "directory": ACCEPT},  # a folder with --robot all
     arguments.OutputFile: _OUT_FILE,
 }
+# identify's logs: binary files (CSV or .npz: planar_pm.ident.logs reads them)
+for _option in ("LOG", "--validate"):
+    EXPECT[("identify", _option)] = {
+        **EXPECT[arguments.InputBinaryFile],
+        "directory": "is a folder, not a log file",
+    }
 #: The cases of a mode-000 file or folder (skipped as root).
 UNREADABLE = {"unreadable"}
 

@@ -19,7 +19,9 @@ def log():
     true = pp.load_robot("five-bar", params=nominal.params.with_scaled_masses(1.2))
     ex = ident.excitation_trajectory(nominal, 3.0, harmonics=4, samples=40, margin=0.12, seed=1)
     fr = pp.Friction(0.0, 0.03, 0.0)
-    res = pp.simulate(pp.Plant(true, friction=fr), pp.CTC(nominal, Kp=400, Kv=40), ex, 3.0)
+    res = pp.simulate(
+        pp.Plant(true, friction=fr), pp.CTC(nominal, Kp=400, Kv=40), ex.reference(), 3.0
+    )
     assert res.status == "completed"
     rng = np.random.default_rng(0)
     q = res.q_a + rng.normal(scale=1e-6, size=res.q_a.shape)
@@ -86,8 +88,8 @@ def test_the_physical_estimate_is_a_robot_close_to_the_true_one(log):
 
 def test_bad_logs_are_clear(log):
     nominal, _, _, t, q, tau, _ = log
-    with pytest.raises(pp.InvalidInputError, match="uniformly"):
-        ident.identify(nominal, t**2, q, tau)
+    with pytest.raises(pp.InvalidInputError, match="increase"):
+        ident.identify(nominal, t[::-1], q, tau)
     with pytest.raises(pp.InvalidInputError, match="rows"):
         ident.identify(nominal, t, q[:-5], tau)
     with pytest.raises(pp.InvalidInputError, match="finite"):
@@ -96,3 +98,31 @@ def test_bad_logs_are_clear(log):
         ident.identify(nominal, t, q, tau, method="magic")
     with pytest.raises(pp.InvalidInputError, match="too short"):
         ident.identify(nominal, t[:60], q[:60], tau[:60], cutoff=1.0)
+
+
+def test_a_log_with_jittered_times_gives_the_same_estimates(log):
+    """Timestamps need not be uniform: the log is resampled (positions by splines, the held
+    efforts averaged over each period) before filtering."""
+    nominal, true, _, t, q, tau, theta = log
+    ref = ident.identify(nominal, t, q, tau, cutoff=5.0)
+    keep = np.sort(np.random.default_rng(2).choice(len(t), size=len(t) * 3 // 4, replace=False))
+    keep[0], keep[-1] = 0, len(t) - 1
+    # the held effort of a dropped sample is the one before it: tau_k over [t_k, t_k+1)
+    jit = ident.identify(nominal, t[keep], q[keep], tau[keep], cutoff=5.0)
+    well = ref.relative_std < 5.0
+    assert np.abs(jit.estimate - ref.estimate)[well].max() <= 3 * ref.std[well].max()
+
+
+def test_measured_quantises_encoders_and_adds_seeded_noise():
+    r = pp.load_robot("3-RPR")  # prismatic actuators: 1 um steps
+    q = np.full((200, 3), 0.3 + 1.234e-7)
+    tau = np.tile([1.0, -2.0, 0.5], (200, 1))
+    Q, T = ident.measured(r, q, tau, noise=0.01, seed=4)
+    np.testing.assert_allclose(Q, np.round(q / 1e-6) * 1e-6)
+    assert 0.005 < np.std(T[:, 1] + 2.0) / 2.0 < 0.015
+    Q2, T2 = ident.measured(r, q, tau, noise=0.01, seed=4)
+    np.testing.assert_array_equal(T, T2)
+    rev = pp.load_robot("five-bar")
+    Qr, _ = ident.measured(rev, np.full((3, 2), 0.1), np.ones((3, 2)), noise=0.0)
+    step = 2 * np.pi / 2**16
+    np.testing.assert_allclose(Qr / step, np.round(Qr / step), atol=1e-9)

@@ -18,6 +18,9 @@ Commands:
     check-path the singularity margins and the assembly mode along a run's
               task path (the settings of ``simulate``); ``simulate`` prints
               the same check before it runs.
+    identify  the base parameters of a robot from encoder and effort logs
+              (CSV or .npz, :mod:`planar_pm.ident.logs`): the estimates and
+              a report (Markdown, PNGs, JSON) in ``--out``.
 
 ``--robot`` takes a kind (``3-RRR``, ``3-RPR``, ``five-bar``) or a URDF path
 (with ``--loops PATH.yaml``, default the ``.yaml`` beside it).
@@ -32,6 +35,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -56,11 +60,14 @@ from planar_pm.app.arguments import (
     URDF_FILE,
     URDF_OUT,
     WORKERS,
+    InputBinaryFile,
+    Number,
     Parser,
 )
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import (
     ConfigError,
+    InvalidInputError,
     PlanarPMError,
     ReferencePathError,
     SimulationError,
@@ -68,6 +75,11 @@ from planar_pm.errors import (
     UnreachablePoseError,
 )
 from planar_pm.robots import DEFAULT_KIND, KINDS, kind_class, load_robot
+
+if TYPE_CHECKING:
+    from planar_pm.ident import Identification
+    from planar_pm.ident.logs import Log
+    from planar_pm.ident.report import Comparison
 
 
 def _robot(name: str | None, loops: str | None = None) -> ParallelRobot:
@@ -591,6 +603,108 @@ def cmd_study_report(args: argparse.Namespace) -> int:
     return 0
 
 
+#: ``identify``'s log files (their format is read by :func:`planar_pm.ident.logs.read_log`).
+LOG_FILE = InputBinaryFile("log file")
+#: ``identify --cutoff`` [Hz]; a cutoff at or above half a log's rate is refused by the run.
+CUTOFF = Number(0.0, 10000.0, lo_open=True)
+#: Relative difference of the logs' sampling periods that ``identify`` takes.
+PERIOD_TOLERANCE = 0.01
+
+
+def _identify_log(robot: ParallelRobot, log: Log, settings: dict) -> Identification:
+    """``ident.identify`` on one log; its errors name the log's file."""
+    from planar_pm import ident
+
+    try:
+        return ident.identify(robot, log.t, log.q_a, log.tau_a, **settings)
+    except PlanarPMError as exc:
+        raise InvalidInputError(f"log {log.source}", log.source, str(exc)) from exc
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """Identify a robot's base parameters from logs; print the estimates, write the report."""
+    import importlib.util
+
+    from planar_pm.ident.logs import read_log
+    from planar_pm.ident.report import compare, write_report
+
+    out = _check_out_dir(args.out)
+    if args.method == "physical" and importlib.util.find_spec("cvxpy") is None:
+        raise ConfigError(
+            "--method",
+            "command line",
+            "physical needs cvxpy and Clarabel (the ident extra: pip install 'planar_pm[ident]')",
+        )
+    sources = [str(Path(p).resolve()) for p in args.logs]
+    twice = sorted({p for p in sources if sources.count(p) > 1})
+    if twice:
+        raise ConfigError("LOG", "command line", f"a log given twice: {', '.join(twice)}")
+    robot = _robot(args.robot, args.loops)
+    logs = [read_log(p, robot) for p in args.logs]
+    first = logs[0]
+    for log in logs[1:]:
+        if abs(log.period - first.period) > PERIOD_TOLERANCE * first.period:
+            raise ConfigError(
+                "LOG",
+                "command line",
+                f"the logs differ in sampling period: {first.source} {first.period:.6g} s, "
+                f"{log.source} {log.period:.6g} s (give logs of one rate, or identify each "
+                "on its own)",
+            )
+    validation = ([read_log(args.validate, robot)] if args.validate else []) + logs[1:]
+    settings = {
+        "method": args.method,
+        "friction": not args.no_friction,
+        "armature": args.armature,
+        "offset": args.offset,
+        "cutoff": args.cutoff,
+    }
+    t0 = time.perf_counter()
+    idn = _identify_log(robot, first, settings)
+    others = {log.source: _identify_log(robot, log, settings) for log in logs[1:]}
+    paths = write_report(
+        idn, out, log=first, validation=validation, others=others, cutoff=args.cutoff
+    )
+    wall = time.perf_counter() - t0
+    checks = [compare(idn, log, cutoff=args.cutoff) for log in validation]
+    _print_identification(robot, first, idn, checks, wall)
+    for path in paths.values():
+        print(f"wrote {path}")
+    return 0
+
+
+def _print_identification(
+    robot: ParallelRobot,
+    log: Log,
+    idn: Identification,
+    validation: list[Comparison],
+    wall: float,
+) -> None:
+    """The summary of ``identify``: the log, the table, the condition number, the residuals."""
+    print(
+        f"{robot.name}: {idn.method} on {log.source} ({log.samples} samples over "
+        f"{log.duration:.4g} s at {1.0 / log.period:.4g} Hz; {idn.samples} used), "
+        f"{len(idn.names)} base parameters, condition number {idn.condition:.4g} "
+        f"({wall:.1f} s)"
+    )
+    print(idn.table())
+    units = robot.effort_units
+    print(
+        "residual RMS: "
+        + ", ".join(
+            f"{j} {v:.3g} {u}" for j, v, u in zip(robot.active_joints, idn.residual_rms, units)
+        )
+    )
+    for c in validation:
+        print(
+            f"validation on {c.source}: error RMS "
+            + ", ".join(
+                f"{j} {e:.3g} {u} ({r:.3g} % of its RMS)"
+                for j, e, u, r in zip(c.joints, c.error_rms, c.units, c.relative)
+            )
+        )
+
+
 def _robot_options(p: argparse.ArgumentParser, what: str) -> None:
     kinds = ", ".join(KINDS)
     p.add_argument(
@@ -871,6 +985,68 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--mode", help="working mode (default: the kind's)")
     p.set_defaults(func=cmd_check_path)
+
+    from planar_pm.ident import METHODS
+
+    p = sub.add_parser(
+        "identify",
+        help="identify a robot's base parameters from encoder and effort logs; a report",
+        description="The base parameters (masses, first moments and inertias as the "
+        "actuated efforts see them, with friction) of --robot from logs of its encoders "
+        "and efforts: .csv with the columns t, q[<joint>], tau[<joint>] per actuated joint "
+        "(SI units), or .npz (see planar_pm.ident.logs). Prints the estimates with their "
+        "standard deviations, the condition number and the residual RMS; writes "
+        "identification.md, torques.png, residuals.png and estimates.json into --out. "
+        "With several LOGs (of one sampling period), the first gives the estimate, the "
+        "others are validation logs, and each is also identified on its own (its "
+        "estimates tabulated beside, to see whether the logs agree).",
+    )
+    p.add_argument(
+        "logs",
+        nargs="+",
+        type=LOG_FILE,
+        metavar="LOG",
+        help="log files (.csv or .npz); the first is identified, the others validate",
+    )
+    kinds = ", ".join(KINDS)
+    p.add_argument(
+        "--robot",
+        type=ROBOT,
+        required=True,
+        help=f"the robot the logs are of: {kinds}, or a .urdf file of the open chain",
+    )
+    p.add_argument(
+        "--loops",
+        type=LOOP_FILE,
+        help="the loop file (.yaml) of a --robot URDF (default: the .yaml beside it)",
+    )
+    p.add_argument("--out", type=OUT_FOLDER, required=True, help="output folder of the report")
+    p.add_argument(
+        "--method",
+        choices=list(METHODS),
+        default="wls",
+        help="ols, wls (weighted least squares, default) or physical (physically consistent, "
+        "needs the ident extra)",
+    )
+    p.add_argument(
+        "--validate",
+        type=LOG_FILE,
+        metavar="LOG",
+        help="a log of another motion: torques.png shows the model's prediction on it",
+    )
+    p.add_argument(
+        "--cutoff",
+        type=CUTOFF,
+        metavar="HZ",
+        help=f"low-pass cutoff [Hz], in {CUTOFF.interval}, below half the logs' rate "
+        "(default: a fiftieth of the rate)",
+    )
+    p.add_argument(
+        "--no-friction", action="store_true", help="no viscous and Coulomb friction columns"
+    )
+    p.add_argument("--armature", action="store_true", help="identify an armature per joint")
+    p.add_argument("--offset", action="store_true", help="identify an effort offset per joint")
+    p.set_defaults(func=cmd_identify)
     return parser
 
 

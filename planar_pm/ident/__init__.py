@@ -5,7 +5,10 @@ Fourier excitation of the actuated joints; :func:`~planar_pm.ident.identify.iden
 estimates the base parameters from times, encoder angles and efforts, by
 ordinary, weighted or physically consistent least squares
 (:mod:`planar_pm.ident.identify`). The regressor they stand on is the core's
-(:mod:`planar_pm.core.regressor`). The physically consistent method needs
+(:mod:`planar_pm.core.regressor`). :func:`~planar_pm.ident.logs.read_log` reads
+logs (CSV or ``.npz``, :mod:`planar_pm.ident.logs`), and
+:func:`~planar_pm.ident.report.write_report` writes the report of
+``planar-pm identify``. The physically consistent method needs
 the ``ident`` extra (cvxpy with Clarabel).
 """
 
@@ -15,17 +18,25 @@ from planar_pm.ident.identify import (
     Identification,
     Samples,
     identify,
+    measured,
     prepare,
     pseudo_inertia,
 )
+from planar_pm.ident.logs import Log, read_log, write_log
+from planar_pm.ident.report import write_report
 
 __all__ = [
     "METHODS",
     "Excitation",
     "Identification",
+    "Log",
     "Samples",
     "excitation_trajectory",
     "identify",
+    "measured",
     "prepare",
     "pseudo_inertia",
+    "read_log",
+    "write_log",
+    "write_report",
 ]

@@ -16,7 +16,8 @@ the condition number of the base regressor stacked along the path, subject
 to, at every sample: the chain assembling with its singularity margins
 above ``margin``, the joint limits of the URDF, ``|qd_j| <= velocity_limit``
 and ``|tau_j| <= torque_limit`` (the nominal model's efforts), each
-tightened by a safety band (0.02 on the margin, 5 % on the others). The
+tightened by a safety band (0.02 on the margin and the joint limits, 5 %
+on the others). The
 result is checked against the bounds themselves on a grid ten times finer
 (:meth:`Excitation.check`).
 """
@@ -36,6 +37,7 @@ from planar_pm.errors import (
     InvalidInputError,
     SingularConfigurationError,
 )
+from planar_pm.sim.trajectory import JointReference, ReferenceTable
 
 
 class Excitation:
@@ -153,18 +155,27 @@ class Excitation:
         A[outside] = 0.0
         return A[0] if ts.ndim == 0 else A
 
+    def reference(self) -> JointReference:
+        """The excitation as the controllers' joint reference, for :func:`planar_pm.simulate`.
+
+        Its actuated coordinates are the Fourier series itself (continuous:
+        not the task pose's inverse kinematics, which would wrap a revolute
+        joint at pi), its task poses their forward kinematics.
+        """
+        return _ExcitationReference(self)
+
     def check(self, samples: int | None = None) -> dict[str, float]:
         """The path's worst margin, rate and effort on a fine grid, after checking its bounds.
 
         Args:
             samples: Grid points (default ten per optimisation sample, at
-                least 1001).
+                least 4001).
 
         Raises:
             InvalidInputError: The path does not assemble, or leaves a bound
                 (the message says which and where).
         """
-        n = samples or max(1001, 10 * int(self.limits["samples"]))
+        n = samples or max(4001, 10 * int(self.limits["samples"]))
         t = np.linspace(0.0, self.duration, n)
         return _evaluate(self.robot, self, t, self.limits, strict=True)
 
@@ -318,6 +329,8 @@ def excitation_trajectory(
         "margin": limits["margin"] + 0.02,
         "velocity_limit": 0.95 * limits["velocity_limit"],
         "torque_limit": None if torque_limit is None else 0.95 * limits["torque_limit"],
+        "_lower": None if limits["_lower"] is None else limits["_lower"] + 0.02,
+        "_upper": None if limits["_upper"] is None else limits["_upper"] - 0.02,
     }
 
     def build(z: np.ndarray) -> Excitation:
@@ -394,5 +407,45 @@ def excitation_trajectory(
             "relax the margin or the limits, or change the seed",
         )
     result = Excitation(robot, duration, qs, ex.a, ex.b, cond, bool(sol.success), kept)
-    result.check()
+    try:
+        result.check()
+    except InvalidInputError:  # between the samples: back towards the start on the fine grid
+        lo_, hi_ = 0.0, 1.0
+        for _ in range(12):
+            mid = 0.5 * (lo_ + hi_)
+            trial = build(z0 + mid * (z - z0))
+            trial = Excitation(robot, duration, qs, trial.a, trial.b, cond, False, kept)
+            try:
+                trial.check()
+                lo_ = mid
+            except InvalidInputError:
+                hi_ = mid
+        ex = build(z0 + lo_ * (z - z0))
+        Y = evaluate(z0 + lo_ * (z - z0))["Y"]
+        cond = float(np.linalg.cond(Y)) if Y is not None else float("inf")
+        result = Excitation(robot, duration, qs, ex.a, ex.b, cond, False, kept)
+        result.check()
     return result
+
+
+class _ExcitationReference(JointReference):
+    """A :class:`planar_pm.JointReference` whose joints come from an :class:`Excitation`."""
+
+    def __init__(self, excitation: Excitation) -> None:
+        super().__init__(excitation.robot, excitation)
+        self.excitation = excitation
+
+    def tabulate(self, times: np.ndarray, *, check: bool = False) -> ReferenceTable:
+        """The excitation on a grid of times (its bounds were checked when it was made).
+
+        Args:
+            times: (N,) [s].
+            check: Check the bounds again on this grid.
+        """
+        ex = self.excitation
+        ts = np.asarray(times, dtype=float).reshape(-1)
+        if check:
+            _evaluate(ex.robot, ex, ts, {**ex.limits, "_base": None}, strict=True)
+        q, qd, qdd = ex.joint_motion(ts)
+        X, Xd = ex._poses(ts)
+        return ReferenceTable(ts, q, qd, qdd, X, Xd, ex.acceleration(ts))

@@ -84,6 +84,29 @@ def _rows(name: str, value: object, n: int, count: int | None) -> np.ndarray:
     return arr
 
 
+def _resample_positions(t: np.ndarray, Q: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(t, Q, axis=0)(grid)
+
+
+def _resample_efforts(
+    t: np.ndarray, T: np.ndarray, grid: np.ndarray, dt: float, held: bool
+) -> np.ndarray:
+    """Efforts on ``grid``: held ones averaged over each grid period, sampled ones interpolated."""
+    if not held:
+        return np.stack([np.interp(grid, t, T[:, j]) for j in range(T.shape[1])], axis=1)
+    # the integral of the held signal is piecewise linear through its breakpoints
+    F = np.vstack((np.zeros((1, T.shape[1])), np.cumsum(T[:-1] * np.diff(t)[:, None], axis=0)))
+    lo = np.clip(grid - 0.5 * dt, t[0], t[-1])
+    hi = np.clip(grid + 0.5 * dt, t[0], t[-1])
+    out = np.empty((grid.size, T.shape[1]))
+    for j in range(T.shape[1]):
+        a, b = np.interp(lo, t, F[:, j]), np.interp(hi, t, F[:, j])
+        out[:, j] = (b - a) / np.maximum(hi - lo, 1e-300)
+    return out
+
+
 def prepare(
     t: object,
     q_a: object,
@@ -97,18 +120,26 @@ def prepare(
     """Filter, differentiate, trim and decimate a log (the module's step 1).
 
     Args:
-        t: Times (N,) [s], uniformly spaced (to 1 %).
+        t: Times (N,) [s], increasing; when their steps differ by more than
+            1 %, the log goes onto a uniform grid of the median step first
+            (positions by cubic splines, held efforts averaged over each
+            grid period, sampled ones interpolated).
         q_a: Encoder readings (N, n).
         tau_a: Commanded or measured efforts (N, n).
         n: The number of actuated joints.
-        cutoff: Low-pass cutoff [Hz] (default: a twentieth of the sampling
-            rate).
+        cutoff: Low-pass cutoff [Hz] (default: a fiftieth of the sampling
+            rate, 20 Hz for a 1 kHz log; lower it for noisier logs, raise it
+            for cleaner ones: it also smooths the efforts' jumps at a
+            Coulomb reversal, which biases the estimates).
         decimate: Keep every ``decimate``-th sample (default: about five per
             period of the cutoff).
-        held: The efforts were held from their sample to the next (a
-            controller's zero-order hold): the effort acting at sample ``k``
-            is then the mean of ``tau[k-1]`` and ``tau[k]`` (the hold delays
-            it half a period, which would bias the estimates).
+        held: The efforts were held from their sample to the next, ``tau_k``
+            over ``[t_k, t_k+1)`` (a controller's zero-order hold, the log
+            convention): the effort acting at sample ``k`` is then its mean
+            over ``[t_k - dt/2, t_k + dt/2]``, on a uniform log the mean of
+            ``tau[k-1]`` and ``tau[k]`` (the hold delays it half a period,
+            which would bias the estimates). ``False``: efforts measured at
+            their times.
     """
     from scipy import signal
 
@@ -116,15 +147,20 @@ def prepare(
     if ts.size < 50 or not np.isfinite(ts).all():
         raise InvalidInputError("t", t, "expected at least 50 finite times")
     steps = np.diff(ts)
-    dt = float(np.median(steps))
-    if dt <= 0 or np.abs(steps - dt).max() > 0.01 * dt:
-        raise InvalidInputError("t", t, "times must increase uniformly (resample the log first)")
+    if (steps <= 0).any():
+        raise InvalidInputError("t", t, "times must increase")
     Q = _rows("q_a", q_a, n, ts.size)
     T = _rows("tau_a", tau_a, n, ts.size)
-    if held:
+    dt = float(np.median(steps))
+    if np.abs(steps - dt).max() > 0.01 * dt:  # non-uniform: onto a uniform grid
+        grid = ts[0] + dt * np.arange(int(np.floor((ts[-1] - ts[0]) / dt)) + 1)
+        Q = _resample_positions(ts, Q, grid)
+        T = _resample_efforts(ts, T, grid, dt, held)
+        ts = grid
+    elif held:
         T = np.vstack((T[:1], 0.5 * (T[1:] + T[:-1])))
     fs = 1.0 / dt
-    fc = fs / 20.0 if cutoff is None else positive_parameter("cutoff", cutoff)
+    fc = fs / 50.0 if cutoff is None else positive_parameter("cutoff", cutoff)
     if fc >= 0.5 * fs:
         raise InvalidParametersError(
             "cutoff", cutoff, f"must be below half the rate ({fs / 2:g} Hz)"
@@ -148,6 +184,42 @@ def prepare(
             "t", t, f"too short a log for a {fc:g} Hz filter: {keep.size} samples left"
         )
     return Samples(ts[keep], qf[keep], qd[keep], qdd[keep], tf[keep])
+
+
+def measured(
+    robot: ParallelRobot,
+    q_a: object,
+    tau_a: object,
+    *,
+    noise: float = 0.01,
+    quantise: bool = True,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """What sensors report of a true motion: quantised encoders and noisy efforts.
+
+    Encoders rounded to ``2^-16`` of a turn (a revolute actuator) or 1 um (a
+    prismatic one); efforts with Gaussian noise of ``noise`` times each
+    joint's RMS effort (seeded). For validating an identification against
+    a known truth (a plant's run).
+
+    Args:
+        robot: The robot (which joints are prismatic).
+        q_a: True actuated coordinates (N, n_a).
+        tau_a: True efforts (N, n_a).
+        noise: The efforts' noise, a fraction of each joint's RMS (0.01: 1 %).
+        quantise: Round the encoders.
+        seed: The noise's seed.
+    """
+    n = robot.n_active
+    Q = _rows("q_a", q_a, n, None)
+    T = _rows("tau_a", tau_a, n, Q.shape[0])
+    noise = float(as_number(noise, "noise", minimum=0.0))
+    if quantise:
+        step = np.where(np.asarray(robot.prismatic), 1e-6, 2.0 * np.pi / 2**16)
+        Q = np.round(Q / step) * step
+    rng = np.random.default_rng(seed)
+    rms = np.sqrt((T**2).mean(axis=0))
+    return Q, T + noise * rms * rng.standard_normal(T.shape)
 
 
 @dataclass(frozen=True)
@@ -394,7 +466,8 @@ def identify(
     Args:
         robot: The nominal robot (its structure; its parameters are the
             start of ``physical`` and what unidentifiable directions keep).
-        t: Times (N,) [s], uniformly spaced.
+        t: Times (N,) [s], increasing (non-uniform ones are resampled, see
+            :func:`prepare`).
         q_a: Encoder readings of the actuated joints (N, n_a) [rad or m].
         tau_a: Commanded or measured efforts (N, n_a) [N m or N].
         method: ``"ols"``, ``"wls"`` (default) or ``"physical"``.
@@ -402,14 +475,15 @@ def identify(
         armature: Identify an armature per joint.
         offset: Identify an effort offset per joint.
         smoothing: The Coulomb law's band [rad/s or m/s] (0: the sign).
-        cutoff: Low-pass cutoff [Hz] (default a twentieth of the rate).
+        cutoff: Low-pass cutoff [Hz] (default a fiftieth of the rate).
         decimate: Keep every k-th sample (default about five per cutoff period).
         held: The efforts were held over each period (zero-order hold; see
             :func:`prepare`).
         slow: With friction, a joint's rows where its filtered rate is below
             ``slow`` [rad/s or m/s] are left out: around a reversal the
             Coulomb law is not linear in the filtered signals and biases the
-            estimates (default 0.1; 0 keeps every row).
+            estimates (default a fifth of each joint's RMS rate; 0 keeps
+            every row).
         q_guess: Where the log's first sample assembles from (nq,)
             (default: the robot's home configuration).
         regularization: ``physical``: weight of the pull to the nominal
@@ -441,7 +515,10 @@ def identify(
     M = Y.shape[0]
     Yb = base.base_regressor(Y)  # (M, n, r)
     r = base.rank
-    slow_ = 0.1 if slow is None else positive_parameter("slow", slow, allow_zero=True)
+    if slow is None:  # a fifth of each joint's RMS rate
+        slow_ = 0.2 * np.sqrt((s.qd_a**2).mean(axis=0))
+    else:
+        slow_ = np.full(n, positive_parameter("slow", slow, allow_zero=True))
     keep = (np.abs(s.qd_a) >= slow_) if flags["friction"] else np.ones((M, n), dtype=bool)
     Y = np.where(keep[:, :, None], Y, 0.0)  # a left-out row: zero on both sides
     Yb = np.where(keep[:, :, None], Yb, 0.0)

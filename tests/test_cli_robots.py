@@ -53,9 +53,18 @@ def test_simulate_3rpr_and_its_sized_keys(tmp_path, capsys):
     assert cli.main(bad) == 2
     err = capsys.readouterr().err
     assert "key 'start.X0': expected 3 numbers, one per task coordinates (x, y, phi)" in err
-    bad = ["simulate", "--robot", "five-bar", "--set", "plant.payload_mass=1.0"]
-    assert cli.main([*bad, "--out", str(tmp_path / "q")]) == 2
-    assert "five-bar has no platform to carry a payload" in capsys.readouterr().err
+    # a payload at the five-bar's end point (it has no platform: the generic one)
+    ok = ["simulate", "--robot", "five-bar", "--controller", "ctc", "--duration", "0.05"]
+    ok += ["--set", "plant.payload_mass=0.1", "--no-figures"]
+    assert cli.main([*ok, "--out", str(tmp_path / "q")]) == 0
+    plant = pp.SimResult.load(tmp_path / "q" / "ctc.npz").robot()
+    base = pp.load_robot("five-bar")
+    assert plant.inertial_parameters()[0::10].sum() == pytest.approx(
+        base.inertial_parameters()[0::10].sum() + 0.1
+    )
+    bad = ["simulate", "--robot", "five-bar", "--set", "plant.payload_mass=-1.0"]
+    assert cli.main([*bad, "--out", str(tmp_path / "q2")]) == 2
+    assert "a payload must be >= 0" in capsys.readouterr().err
     bad = ["simulate", "--robot", "five-bar", "--preset", "paper"]
     assert cli.main([*bad, "--out", str(tmp_path / "r")]) == 2
     assert "preset 'paper' is the paper's 3-RRR; for five-bar use 'demo'" in capsys.readouterr().err

@@ -166,3 +166,51 @@ def test_base_parameter_names_read_as_combinations():
     assert "moves no actuated effort" in bp.unidentifiable["leg1_active.m"]
     with pytest.raises(pp.InvalidInputError, match="expected 40"):
         bp.to_base(np.zeros(3))
+
+
+@pytest.mark.parametrize("kind", ["3-RRR", "3-RPR", "five-bar"])
+def test_a_robot_with_other_inertias_is_its_urdf_rewritten(kind):
+    r = pp.load_robot(kind)
+    theta = r.inertial_parameters()
+    same = r.with_inertial_parameters(theta)
+    np.testing.assert_allclose(same.inertial_parameters(), theta, rtol=1e-12, atol=1e-15)
+    other = r.with_inertial_parameters(theta * 1.3, name="heavier")
+    assert other.name == "heavier"
+    q, qa, qd, qdd, _, _ = _state(r, 7)
+    tau = r.inverse_dynamics(qa, qd, qdd, q_guess=q)
+    np.testing.assert_allclose(same.inverse_dynamics(qa, qd, qdd, q_guess=q), tau, rtol=1e-12)
+    # the efforts are linear in the parameters
+    np.testing.assert_allclose(
+        other.inverse_dynamics(qa, qd, qdd, q_guess=q), 1.3 * tau, rtol=1e-10
+    )
+    # the spec rebuilds the new robot, not the first
+    back = pp.robot_from_spec(other.spec())
+    np.testing.assert_allclose(back.inertial_parameters(), 1.3 * theta, rtol=1e-12, atol=1e-15)
+    with pytest.raises(pp.InvalidInputError, match="theta"):
+        r.with_inertial_parameters(theta[:5])
+
+
+def test_a_payload_on_any_robot_equals_the_kinds_own():
+    """The generic payload at the task frame is the 3-RRR's params.with_payload (a mass and
+    an inertia about P on the platform); the five-bar, which has no platform, takes it too."""
+    r = pp.load_robot("3-RRR")
+    kind = pp.load_robot("3-RRR", params=r.params.with_payload(1.5, 0.01))
+    generic = r.with_payload(1.5, 0.01)
+    q, qa, qd, qdd, _, _ = _state(r, 8)
+    np.testing.assert_allclose(
+        generic.inverse_dynamics(qa, qd, qdd, q_guess=q),
+        kind.inverse_dynamics(qa, qd, qdd, q_guess=q),
+        rtol=1e-10,
+    )
+    fb = pp.load_robot("five-bar")
+    loaded = fb.with_payload(0.2)
+    q, qa, _, _, _, _ = _state(fb, 9)
+    zero = np.zeros(2)
+    extra = loaded.inverse_dynamics(qa, zero, zero, q_guess=q) - fb.inverse_dynamics(
+        qa, zero, zero, q_guess=q
+    )
+    # holding 0.2 kg at the end point: J_X^T m g, the virtual work of its weight
+    J = fb.actuated_task_jacobian(q)
+    np.testing.assert_allclose(extra, J.T @ np.array([0.0, 0.2 * 9.81]), rtol=1e-9)
+    with pytest.raises(pp.PlanarPMError, match="mass"):
+        fb.with_payload(-1.0)

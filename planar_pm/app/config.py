@@ -21,7 +21,7 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
                                         # coordinate; default A0 at phi
 
     [plant]
-    payload_mass = 0.0        # [kg] on the platform, true robot only
+    payload_mass = 0.0        # [kg] at the platform or end effector, true robot only
     payload_inertia = 0.0     # [kg m^2]
     mass_scale = 1.0          # links' masses and inertias, true robot only
     torque_limit = 0.0        # [N m or N], 0 = none
@@ -202,7 +202,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
     Raises:
         ConfigError: An unknown robot, preset or controller, a preset of
             another robot, a vector whose length does not fit the robot, or a
-            setting the robot does not have (a payload on the five-bar).
+            setting the robot does not have (a payload without a task frame).
     """
     robot = settings.get("robot", DEFAULT_KIND)
     loops = settings.get("loops")
@@ -290,20 +290,28 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
             tuple(settings.get("plant.disturbance.torque", (0.0,) * r.n_active)),
         )
     plant_params = base.plant_params
-    if from_files and any(k in settings for k in ("plant.mass_scale", "plant.payload_mass")):
+    plant_payload = base.plant_payload
+    if from_files and "plant.mass_scale" in settings:
         raise ConfigError(
             "plant", "settings", f"{robot} is a robot from files: no parameters to scale"
         )
     if "plant.mass_scale" in settings:
         plant_params = plant_params.with_scaled_masses(settings["plant.mass_scale"])
     if "plant.payload_mass" in settings or "plant.payload_inertia" in settings:
-        if not hasattr(plant_params, "with_payload"):
-            raise ConfigError(
-                "plant.payload_mass", "settings", f"{robot} has no platform to carry a payload"
-            )
-        plant_params = plant_params.with_payload(
-            settings.get("plant.payload_mass", 0.0), settings.get("plant.payload_inertia", 0.0)
+        payload = (
+            settings.get("plant.payload_mass", 0.0),
+            settings.get("plant.payload_inertia", 0.0),
         )
+        if min(payload) < 0.0:
+            raise ConfigError("plant.payload_mass", "settings", "a payload must be >= 0")
+        if hasattr(plant_params, "with_payload"):  # the kind's own (a platform)
+            plant_params = plant_params.with_payload(*payload)
+        elif not r.has_task:
+            raise ConfigError(
+                "plant.payload_mass", "settings", f"{robot} has no task frame to carry a payload"
+            )
+        else:  # at the task frame (ParallelRobot.with_payload)
+            plant_payload = payload
     kwargs = {k: dict(v) for k, v in base.controller_kwargs.items()}
     own = {k.split(".", 1)[1]: v for k, v in settings.items() if k.startswith("controller_params.")}
     if own:
@@ -330,6 +338,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
         friction=friction,
         disturbance=disturbance,
         plant_params=plant_params,
+        plant_payload=plant_payload,
         controller_kwargs=kwargs,
         torque_limit=settings.get("plant.torque_limit", base.torque_limit) or None,
         start=tuple(settings["start.X0"]) if "start.X0" in settings else base.start,

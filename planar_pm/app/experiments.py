@@ -61,6 +61,10 @@ class Preset:
         plant_params: The true robot's parameters (the kind's dataclass;
             ``None``: the kind's default).
         model_params: The controllers' nominal robot's parameters.
+        plant_payload: ``(mass, inertia)`` of a payload at the true robot's
+            task frame, for robots whose parameters carry none (the
+            five-bar, robots from files; :meth:`planar_pm.ParallelRobot.with_payload`),
+            or ``None``.
         controller_kwargs: Extra arguments per controller name.
         dt: Controller period [s].
         sim_dt: Plant step [s].
@@ -78,6 +82,7 @@ class Preset:
     disturbance: Callable[[float], np.ndarray] | None = None
     plant_params: Any = field(default_factory=lambda: _paper_params())
     model_params: Any = field(default_factory=lambda: _paper_params())
+    plant_payload: tuple[float, float] | None = None
     controller_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     dt: float = 1e-3
     sim_dt: float = 1e-3
@@ -240,6 +245,8 @@ def run(
         true = load_robot(p.robot, params=p.plant_params)
     else:  # a robot from files: no parameters to perturb
         model, true = load_robot(p.robot, p.loops), load_robot(p.robot, p.loops)
+    if p.plant_payload is not None and any(p.plant_payload):
+        true = true.with_payload(*p.plant_payload)
     out = {}
     for name in controllers:
         ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))

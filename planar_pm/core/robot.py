@@ -2142,6 +2142,113 @@ class ParallelRobot:
         names = self.parameter_names(friction=friction, armature=armature, offset=offset)
         return regression.base_parameters(Y, names, got)
 
+    def with_inertial_parameters(self, theta: object, *, name: str | None = None) -> ParallelRobot:
+        """The same chain with other inertias: its URDF rewritten (a robot from files).
+
+        Each body's ten parameters (:meth:`inertial_parameters`' order) go
+        into the URDF link its joint carries; links fixed to that one lose
+        theirs (Pinocchio merges them into the same body). The loops, the
+        task, the visuals and the joint limits stay; so do the spec (a saved
+        result or a study rebuilds this robot, not the first one). A kind's
+        own closed forms do not carry over: the new robot is generic.
+
+        Args:
+            theta: Standard parameters (10 nb,).
+            name: The new robot's name (default: this one's).
+
+        Raises:
+            InvalidInputError: Another size, non-finite values, or a robot
+                without URDF text.
+        """
+        from lxml import etree
+
+        nb = self.model.njoints - 1
+        th = as_vector(theta, 10 * nb, "theta")
+        if self.urdf_text is None:
+            raise InvalidInputError("robot", self, "a robot without URDF text: nothing to rewrite")
+        root = etree.fromstring(self.urdf_text.encode("utf-8"))
+        joints = {j.get("name"): j for j in root.iter("joint")}
+        links = {lk.get("name"): lk for lk in root.iter("link")}
+        children: dict[str, list[str]] = {}
+        for j in joints.values():
+            if j.get("type") == "fixed":
+                children.setdefault(j.find("parent").get("link"), []).append(
+                    j.find("child").get("link")
+                )
+        m = self.model
+        for i in range(1, m.njoints):
+            link = links[joints[m.names[i]].find("child").get("link")]
+            stack = list(children.get(link.get("name"), []))
+            while stack:  # links fixed to the body: their inertia is now the body's
+                fixed = stack.pop()
+                for old in links[fixed].findall("inertial"):
+                    links[fixed].remove(old)
+                stack += children.get(fixed, [])
+            body = th[10 * (i - 1) : 10 * i]
+            if body[0] != 0.0:
+                inertia = pin.Inertia.FromDynamicParameters(body.copy())
+                mass, lever, Ic = inertia.mass, inertia.lever, inertia.inertia
+            else:  # massless: no centre; the inertia about the origin as it is
+                mass, lever = 0.0, np.zeros(3)
+                ixx, ixy, iyy, ixz, iyz, izz = body[4:]
+                Ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+            for old in link.findall("inertial"):
+                link.remove(old)
+            el = etree.SubElement(link, "inertial")
+            etree.SubElement(el, "origin", xyz=" ".join(f"{x:.17g}" for x in lever))
+            etree.SubElement(el, "mass", value=f"{mass:.17g}")
+            etree.SubElement(
+                el,
+                "inertia",
+                **{
+                    k: f"{Ic[a, b]:.17g}"
+                    for k, (a, b) in {
+                        "ixx": (0, 0),
+                        "ixy": (0, 1),
+                        "ixz": (0, 2),
+                        "iyy": (1, 1),
+                        "iyz": (1, 2),
+                        "izz": (2, 2),
+                    }.items()
+                },
+            )
+        text = etree.tostring(root, encoding="unicode")
+        return ParallelRobot.from_urdf_text(text, self.declaration, name=name or self.name)
+
+    def with_payload(
+        self, mass: float, inertia: float = 0.0, *, offset: object = (0.0, 0.0, 0.0)
+    ) -> ParallelRobot:
+        """The same chain carrying a payload at its task frame (platform or end effector).
+
+        A rigid body of ``mass`` with its centre at the task frame (moved by
+        ``offset`` in that frame's axes) and moment of inertia ``inertia``
+        about its centre, about the plane's normal ``z``, added to the body
+        that carries the task frame (:meth:`with_inertial_parameters`: the
+        result is a robot from files). Kinds with a platform also take a
+        payload in their parameters (``params.with_payload``), which keeps
+        the kind.
+
+        Args:
+            mass: Payload mass [kg], >= 0.
+            inertia: Its moment of inertia about its centre [kg m^2], >= 0.
+            offset: Its centre in the task frame [m] (3 numbers).
+
+        Raises:
+            InvalidInputError: A robot without a task frame, or bad values.
+        """
+        mass = positive_number("mass", mass, allow_zero=True)
+        inertia = positive_number("inertia", inertia, allow_zero=True)
+        off = as_vector(offset, 3, "offset")
+        if self._task_id is None:
+            raise InvalidInputError("robot", self, "no task frame to carry a payload")
+        frame = self.model.frames[self._task_id]
+        c = frame.placement.act(off)  # the payload's centre in its joint's frame
+        body = pin.Inertia(mass, c, np.diag([0.0, 0.0, inertia]))
+        theta = self.inertial_parameters()
+        i = int(frame.parentJoint)
+        theta[10 * (i - 1) : 10 * i] += body.toDynamicParameters()
+        return self.with_inertial_parameters(theta, name=f"{self.name} + {mass:g} kg")
+
 
 def _check_urdf_xml(text: str, source: str) -> None:
     """Raise :class:`planar_pm.UrdfError` unless ``text`` is XML with a ``<robot>`` root.

@@ -21,11 +21,12 @@ core loads, from arrays as a user has them:
    ``s^2 (A^T A)^-1`` of the weighted problem ``A`` gives each estimate's
    standard deviation. ``physical``: the full standard parameters with every
    body's pseudo-inertia ``[[tr(I)/2 1 - I, h], [h^T, m]]`` positive
-   semidefinite and the friction, armature non-negative, the weighted
-   residual plus a small pull ``lambda ||theta - theta_0||^2`` to the
-   nominal values (which fixes the unidentifiable directions), solved by
-   cvxpy with Clarabel (the ``ident`` extra); its standard deviations are
-   the weighted problem's.
+   definite with a margin (a thousandth of the nominal body's smallest
+   eigenvalue, so that the identified ``M_o`` stays invertible), the
+   friction and armature non-negative; the weighted residual plus a small
+   pull ``lambda ||theta - theta_0||^2`` to the nominal values (which fixes
+   the unidentifiable directions), solved by cvxpy with Clarabel (the
+   ``ident`` extra); its standard deviations are the weighted problem's.
 
 :class:`Identification` holds the estimates, their standard deviations and
 relative standard deviations, the condition number, the residual RMS per
@@ -311,10 +312,7 @@ class Identification:
                 f"the inertias of {', '.join(bad)} are not physical (a {self.method} estimate): "
                 "identify with method='physical'",
             )
-        if r.urdf_text is None:
-            raise InvalidInputError("robot", r, "the nominal robot has no URDF text to rewrite")
-        text = _urdf_with_inertias(r, theta)
-        return ParallelRobot.from_urdf_text(text, r.declaration, name=f"{r.name} (identified)")
+        return r.with_inertial_parameters(theta, name=f"{r.name} (identified)")
 
     def table(self) -> str:
         """The estimates as a Markdown table (name, value, std, relative std)."""
@@ -345,51 +343,6 @@ def _physical(theta: np.ndarray) -> bool:
     return bool(np.linalg.eigvalsh(J).min() >= -1e-12 * max(1.0, np.abs(J).max()))
 
 
-def _urdf_with_inertias(robot: ParallelRobot, theta: np.ndarray) -> str:
-    """The robot's URDF with each body's inertia ``theta`` on the child link of its joint."""
-    import pinocchio as pin
-    from lxml import etree
-
-    assert robot.urdf_text is not None
-    root = etree.fromstring(robot.urdf_text.encode("utf-8"))
-    joints = {j.get("name"): j for j in root.iter("joint")}
-    links = {lk.get("name"): lk for lk in root.iter("link")}
-    children: dict[str, list[str]] = {}
-    for j in joints.values():
-        if j.get("type") == "fixed":
-            parent = j.find("parent").get("link")
-            children.setdefault(parent, []).append(j.find("child").get("link"))
-    m = robot.model
-    for i in range(1, m.njoints):
-        joint = joints[m.names[i]]
-        link = links[joint.find("child").get("link")]
-        stack = list(children.get(link.get("name"), []))
-        while stack:  # links fixed to the body: their inertia is now in the body's
-            name = stack.pop()
-            for old in links[name].findall("inertial"):
-                links[name].remove(old)
-            stack += children.get(name, [])
-        inertia = pin.Inertia.FromDynamicParameters(np.asarray(theta[10 * (i - 1) : 10 * i]))
-        for old in link.findall("inertial"):
-            link.remove(old)
-        el = etree.SubElement(link, "inertial")
-        c = inertia.lever
-        etree.SubElement(el, "origin", xyz=" ".join(f"{x:.17g}" for x in c), rpy="0 0 0")
-        etree.SubElement(el, "mass", value=f"{inertia.mass:.17g}")
-        Ic = inertia.inertia
-        etree.SubElement(
-            el,
-            "inertia",
-            ixx=f"{Ic[0, 0]:.17g}",
-            ixy=f"{Ic[0, 1]:.17g}",
-            ixz=f"{Ic[0, 2]:.17g}",
-            iyy=f"{Ic[1, 1]:.17g}",
-            iyz=f"{Ic[1, 2]:.17g}",
-            izz=f"{Ic[2, 2]:.17g}",
-        )
-    return etree.tostring(root, encoding="unicode")
-
-
 def _stack(
     robot: ParallelRobot, s: Samples, base: BaseParameters, flags: dict[str, Any], q_guess: object
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -413,6 +366,15 @@ def _physical_fit(
     b = (tau * weights[None, :]).reshape(M * n)
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0.0] = 1.0
+    # each pseudo-inertia positive definite with a margin (M_o stays invertible): a
+    # thousandth of the nominal body's smallest eigenvalue
+    margins = [
+        max(
+            1e-3 * float(np.linalg.eigvalsh(pseudo_inertia(theta0[10 * i : 10 * i + 10])).min()),
+            0.0,
+        )
+        for i in range(nb)
+    ]
     x = cp.Variable(p)  # scaled parameters: theta = x / scale
     theta = cp.multiply(x, 1.0 / scale)
     cons = []
@@ -428,7 +390,7 @@ def _physical_fit(
                 [hx, hy, hz, m_],
             ]
         )
-        cons.append(0.5 * (J + J.T) >> 0)
+        cons.append(0.5 * (J + J.T) >> margins[i] * np.eye(4))
     if nonnegative.size:
         cons.append(theta[nonnegative] >= 0)  # friction and armature (not the offsets)
     fit = cp.sum_squares((A / scale) @ x - b)

@@ -126,3 +126,37 @@ def test_measured_quantises_encoders_and_adds_seeded_noise():
     Qr, _ = ident.measured(rev, np.full((3, 2), 0.1), np.ones((3, 2)), noise=0.0)
     step = 2 * np.pi / 2**16
     np.testing.assert_allclose(Qr / step, np.round(Qr / step), atol=1e-9)
+
+
+def test_a_configuration_runs_ctc_on_the_plants_identified_model():
+    """``model.identified = true``: an identification experiment on the plant first (cached
+    per plant), and the controller gets the identified model."""
+    from planar_pm.app import config, experiments
+
+    settings = {
+        "robot": "five-bar",
+        "preset": "demo",
+        "controller": "ctc",
+        "duration": 1.0,
+        "plant.payload_mass": 0.3,
+        "plant.mass_scale": 1.2,
+    }
+    runs = {}
+    for flag in (False, True):
+        p, name = config.build({**settings, "model.identified": flag})
+        assert p.identify_model is flag
+        runs[flag] = experiments.run(p, [name])["ctc"]
+        assert runs[flag].status == "completed"
+    late = runs[True].t > 0.5
+    err = {f: np.sqrt((r.X_error[late] ** 2).mean()) for f, r in runs.items()}
+    assert err[True] < 0.05 * err[False]  # the payload is in the identified model
+    assert "identified" in runs[True].meta["controller_robot"]["name"]
+    # the plant's identification is cached: the same plant again costs nothing
+    plant = pp.Plant(
+        pp.load_robot(
+            "five-bar", params=pp.load_robot("five-bar").params.with_scaled_masses(1.2)
+        ).with_payload(0.3),
+        friction=p.friction,
+    )
+    a = ident.identify_plant(pp.load_robot("five-bar"), plant)
+    assert ident.identify_plant(pp.load_robot("five-bar"), plant) is a

@@ -425,7 +425,13 @@ def test_the_paired_table_pairs_by_sample():
 
 
 STUDIES = sorted((Path(__file__).resolve().parents[1] / "studies").glob("*.toml"))
-SIZES = {"asctc_vs_sctc": 240, "robustness_3rrr": 600, "robustness_five_bar": 600}
+SIZES = {
+    "asctc_vs_sctc": 240,
+    "identified_3rrr": 80,
+    "identified_five_bar": 80,
+    "robustness_3rrr": 600,
+    "robustness_five_bar": 600,
+}
 
 
 @pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])

@@ -29,6 +29,10 @@ Every setting has a dotted key; a TOML file uses the same keys as tables::
     disturbance = {t0 = 0.5, torque = [0.001, 0.001, 0.001]}   # step [s]; one
                               # effort per actuated joint [N m or N]
 
+    [model]
+    identified = false        # true: the controllers get the plant's identified
+                              # model (an identification experiment first)
+
     [controller_params]       # any of Kp, Kv, sigma, mu, eta, w0, width
     Kp = 50.0                 # (CTC, SCTC, ASCTC); for controller = "lqr":
                               # Q, R (a number or a diagonal), pose (regulate
@@ -105,6 +109,8 @@ SCHEMA: dict[str, str] = {
     "controller_params.K": NUMS,
     "controller_params.gamma": FLOAT,
     "controller_params.bound": FLOAT,
+    # the controllers' model: the plant's identified one (planar_pm.ident.identify_plant)
+    "model.identified": BOOL,
 }
 
 
@@ -339,6 +345,7 @@ def build(settings: dict[str, Any]) -> tuple[Preset, str]:
         disturbance=disturbance,
         plant_params=plant_params,
         plant_payload=plant_payload,
+        identify_model=bool(settings.get("model.identified", False)),
         controller_kwargs=kwargs,
         torque_limit=settings.get("plant.torque_limit", base.torque_limit) or None,
         start=tuple(settings["start.X0"]) if "start.X0" in settings else base.start,

@@ -65,6 +65,8 @@ class Preset:
             task frame, for robots whose parameters carry none (the
             five-bar, robots from files; :meth:`planar_pm.ParallelRobot.with_payload`),
             or ``None``.
+        identify_model: Give the controllers the identified model of the plant
+            (:func:`planar_pm.ident.identify_plant`) instead of ``model_params``'.
         controller_kwargs: Extra arguments per controller name.
         dt: Controller period [s].
         sim_dt: Plant step [s].
@@ -83,6 +85,7 @@ class Preset:
     plant_params: Any = field(default_factory=lambda: _paper_params())
     model_params: Any = field(default_factory=lambda: _paper_params())
     plant_payload: tuple[float, float] | None = None
+    identify_model: bool = False
     controller_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     dt: float = 1e-3
     sim_dt: float = 1e-3
@@ -247,6 +250,11 @@ def run(
         model, true = load_robot(p.robot, p.loops), load_robot(p.robot, p.loops)
     if p.plant_payload is not None and any(p.plant_payload):
         true = true.with_payload(*p.plant_payload)
+    if p.identify_model:  # the controllers get the plant's identified model
+        from planar_pm.ident import identify_plant
+
+        plant = Plant(true, friction=p.friction, disturbance=p.disturbance)
+        model = identify_plant(model, plant).robot()
     out = {}
     for name in controllers:
         ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))

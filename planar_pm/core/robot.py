@@ -173,6 +173,7 @@ class ParallelRobot:
         self._data = RobotData(model)
         self._visual_model: pin.GeometryModel | None = None
         self._tmpdir: tempfile.TemporaryDirectory[str] | None = None
+        self._kept_defaults: KindDefaults | None = None
 
     # -- construction ------------------------------------------------------------
 
@@ -274,8 +275,13 @@ class ParallelRobot:
 
     @property
     def defaults(self) -> KindDefaults:
-        """Settings that fit this robot (gains, friction, RBF centres, demo)."""
-        return KindDefaults()
+        """Settings that fit this robot (gains, friction, RBF centres, demo).
+
+        A robot made from another by :meth:`with_inertial_parameters` or
+        :meth:`with_payload` keeps the other's (the same chain, other masses).
+        """
+        kept = getattr(self, "_kept_defaults", None)
+        return KindDefaults() if kept is None else kept
 
     @property
     def home_pose(self) -> np.ndarray:
@@ -2150,7 +2156,10 @@ class ParallelRobot:
         theirs (Pinocchio merges them into the same body). The loops, the
         task, the visuals and the joint limits stay; so do the spec (a saved
         result or a study rebuilds this robot, not the first one). A kind's
-        own closed forms do not carry over: the new robot is generic.
+        own closed forms do not carry over: the new robot is generic, with the
+        kind's defaults, home pose and home configuration written into its
+        loop declaration (so that it starts in the kind's default working
+        mode).
 
         Args:
             theta: Standard parameters (10 nb,).
@@ -2213,7 +2222,24 @@ class ParallelRobot:
                 },
             )
         text = etree.tostring(root, encoding="unicode")
-        return ParallelRobot.from_urdf_text(text, self.declaration, name=name or self.name)
+        decl = self.declaration
+        if self.has_task and (decl.home is None or not decl.home_configuration):
+            # a kind's home in its own hooks: written down, so that the new robot starts
+            # (and its inverse kinematics converges) in the kind's default working mode
+            import dataclasses
+
+            X = self.home_pose
+            q = self.pose_configuration(X)
+            names = [m.names[i] for i in range(1, m.njoints)]
+            decl = dataclasses.replace(
+                decl,
+                home=tuple(float(x) for x in X) if decl.home is None else decl.home,
+                home_configuration=decl.home_configuration
+                or {nm: float(q[m.joints[m.getJointId(nm)].idx_q]) for nm in names},
+            )
+        new = ParallelRobot.from_urdf_text(text, decl, name=name or self.name)
+        new._kept_defaults = self.defaults  # the same chain: the same gains and demo
+        return new
 
     def with_payload(
         self, mass: float, inertia: float = 0.0, *, offset: object = (0.0, 0.0, 0.0)

@@ -23,6 +23,7 @@ from planar_pm.ident.identify import (
     pseudo_inertia,
 )
 from planar_pm.ident.logs import Log, read_log, write_log
+from planar_pm.ident.plant import identify_plant
 from planar_pm.ident.report import write_report
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "Samples",
     "excitation_trajectory",
     "identify",
+    "identify_plant",
     "measured",
     "prepare",
     "pseudo_inertia",

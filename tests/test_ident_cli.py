@@ -267,6 +267,12 @@ def test_identify_writes_the_report(logs, tmp_path, capsys):
     assert re.search(r"^\| leg1_active\.fv \| \S+ \| N m s/rad \| alone \|$", md, re.M)
     est = json.loads((out / "estimates.json").read_text())
     assert len(est["names"]) == len(est["values"]) == len(est["std"]) >= 10
+    # the identified robot as files, which a config or a study takes as --robot
+    if (out / "identified.urdf").is_file():
+        model = pp.ParallelRobot.from_urdf(out / "identified.urdf", out / "identified.yaml")
+        assert model.n_active == 2
+    else:
+        assert "no identified robot written" in printed
     assert est["method"] == "wls" and est["joints"] == list(JOINTS)
     # the model is good: its prediction on the other motion is within 0.1 % of the efforts
     rel = [

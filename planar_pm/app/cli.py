@@ -668,6 +668,16 @@ def cmd_identify(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     checks = [compare(idn, log, cutoff=args.cutoff) for log in validation]
     _print_identification(robot, first, idn, checks, wall)
+    try:  # the identified robot as files: --robot identified.urdf in a config or a study
+        model = idn.robot()
+    except PlanarPMError as exc:
+        print(f"no identified robot written: {exc}")
+    else:
+        assert model.urdf_text is not None
+        for suffix, text in ((".urdf", model.urdf_text), (".yaml", model.declaration.to_yaml())):
+            path = out / f"identified{suffix}"
+            path.write_text(text, encoding="utf-8")
+            paths[f"identified{suffix}"] = path
     for path in paths.values():
         print(f"wrote {path}")
     return 0

@@ -27,6 +27,7 @@ EXTRA = [
     "planar_pm.ident.excitation",
     "planar_pm.ident.identify",
     "planar_pm.ident.logs",
+    "planar_pm.ident.plant",
     "planar_pm.ident.report",
     "planar_pm.ocp",
     "planar_pm.robots.five_bar",

@@ -66,7 +66,7 @@ class Preset:
             five-bar, robots from files; :meth:`planar_pm.ParallelRobot.with_payload`),
             or ``None``.
         identify_model: Give the controllers the identified model of the plant
-            (:func:`planar_pm.ident.identify_plant`) instead of ``model_params``'.
+            (:func:`planar_pm.ident.plant.identify_plant`) instead of ``model_params``'.
         controller_kwargs: Extra arguments per controller name.
         dt: Controller period [s].
         sim_dt: Plant step [s].

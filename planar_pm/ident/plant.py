@@ -51,10 +51,13 @@ def identify_plant(
     Raises:
         InvalidInputError: Not a plant, or the experiment failed (its cause).
     """
-    import planar_pm as pp
-    from planar_pm.ident import excitation_trajectory, identify, measured
+    from planar_pm.control.ctc import CTC
+    from planar_pm.ident.excitation import excitation_trajectory
+    from planar_pm.ident.identify import identify, measured
+    from planar_pm.sim.plant import Plant
+    from planar_pm.sim.simulation import simulate
 
-    if not isinstance(plant, pp.Plant):
+    if not isinstance(plant, Plant):
         raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
     f = plant.friction
     key = json.dumps(
@@ -79,9 +82,9 @@ def identify_plant(
             nominal, duration, margin=0.12, velocity_limit=1.5, seed=seed
         )
     ex = _EXCITATIONS[ex_key]
-    ctl = pp.CTC(nominal, Kp=400.0, Kv=40.0)
-    run = pp.Plant(plant.robot, friction=f, disturbance=plant.disturbance)
-    res = pp.simulate(run, ctl, ex.reference(), duration)
+    ctl = CTC(nominal, Kp=400.0, Kv=40.0)
+    run = Plant(plant.robot, friction=f, disturbance=plant.disturbance)
+    res = simulate(run, ctl, ex.reference(), duration)
     q, tau = measured(plant.robot, res.q_a, res.tau, noise=noise, quantise=quantise, seed=seed)
     idn = identify(nominal, res.t, q, tau, method=method, smoothing=f.smoothing)
     _CACHE[key] = idn

@@ -55,6 +55,7 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/frames-derivatives.hpp>
 #include <pinocchio/algorithm/kinematics-derivatives.hpp>
+#include <pinocchio/algorithm/regressor.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/spatial/skew.hpp>
@@ -589,6 +590,68 @@ class ClosedChain {
         return;
       }
       out.row(k) = w.tau_a.transpose();
+    });
+    return {out, status};
+  }
+
+  // The closed chain's regressor at N assembled states (planar_pm.core.regressor):
+  // Y_a = W^T Y_o(q, v, a), v = W qd_a, a = (qdd_a, a_u) with G a + Gdot v = 0, Y_o
+  // Pinocchio's computeJointTorqueRegressor (nv, 10 nb); W^T applied as Y_oa - G_a^T
+  // G_u^-T Y_ou (one solve). Rows (N, n_a 10 nb), each Y_a row-major; a status per
+  // row as inverse_dynamics_batch.
+  std::tuple<RowMat, Eigen::VectorXi> regressor_batch(nb::DRef<const Mat> Q, nb::DRef<const Mat> QD,
+                                                      nb::DRef<const Mat> QDD, double tol, int threads) {
+    check_batch(Q, QD, QDD);
+    const Eigen::Index p = 10 * (model_.njoints - 1);
+    RowMat out = RowMat::Zero(Q.rows(), na_ * p);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(Q.rows());
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {out, Eigen::VectorXi::Constant(Q.rows(), kBusy)};
+    run_rows(static_cast<int>(Q.rows()), threads, [&](Work& w, int k) {
+      w.q = Q.row(k).transpose();
+      if (!w.q.allFinite() || !QD.row(k).allFinite() || !QDD.row(k).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      evaluate(w, w.q, w.r);
+      if (tol >= 0.0 && full_residual(w) > tol) {
+        status[k] = kRowOpen;
+        return;
+      }
+      build_G(w);
+      if (!factor(w)) {
+        status[k] = kSingular;
+        return;
+      }
+      velocity(w, QD.row(k).transpose());
+      for (int i = 0; i < na_; ++i) w.a[active_[i]] = QDD(k, i);
+      for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = 0.0;
+      if (planar_) {  // the frames' accelerations at a_u = 0, as p_projected_id
+        p_rnea(w, w.v, w.a, true, w.tau);
+        for (std::size_t l = 0; l < loops_.size(); ++l) {
+          const Loop& lp = loops_[l];
+          const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+          for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
+        }
+      } else {
+        pin::rnea(model_, w.data, w.q, w.v, w.a);
+        loop_drift(w, true, w.drift);
+        w.drift = -w.drift;
+      }
+      w.au.noalias() = w.lu.solve(w.drift);
+      for (int j = 0; j < nu_; ++j) w.a[dependent_[j]] = w.au[j];
+      pin::computeJointTorqueRegressor(model_, w.data, w.q, w.v, w.a);
+      const auto& Y = w.data.jointTorqueRegressor;
+      Mat Yu(nu_, p), Ya(na_, p);
+      for (int j = 0; j < nu_; ++j) Yu.row(j) = Y.row(dependent_[j]);
+      for (int i = 0; i < na_; ++i) Ya.row(i) = Y.row(active_[i]);
+      const Mat L = w.lu.transpose().solve(Yu);  // G_u^-T Y_ou
+      Ya.noalias() -= w.Ga.transpose() * L;
+      if (!Ya.allFinite()) {
+        status[k] = kOverflow;
+        return;
+      }
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out.row(k).data(), na_, p) = Ya;
     });
     return {out, status};
   }
@@ -2100,6 +2163,8 @@ NB_MODULE(_compiled, m) {
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("tau_out"), nb::arg("q_out"),
            nb::arg("pose") = false)
       .def("inverse_dynamics_batch", &ClosedChain::inverse_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
+           nb::arg("QDD_a"), nb::arg("tol"), nb::arg("threads"))
+      .def("regressor_batch", &ClosedChain::regressor_batch, nb::arg("Q"), nb::arg("QD_a"),
            nb::arg("QDD_a"), nb::arg("tol"), nb::arg("threads"))
       .def("forward_dynamics_batch", &ClosedChain::forward_dynamics_batch, nb::arg("Q"), nb::arg("QD_a"),
            nb::arg("TAU_a"), nb::arg("tol"), nb::arg("threads"))

@@ -214,3 +214,23 @@ def test_a_payload_on_any_robot_equals_the_kinds_own():
     np.testing.assert_allclose(extra, J.T @ np.array([0.0, 0.2 * 9.81]), rtol=1e-9)
     with pytest.raises(pp.PlanarPMError, match="mass"):
         fb.with_payload(-1.0)
+
+
+@pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=IDS)
+def test_the_compiled_regressor_batch_equals_the_python_path(label, robot):
+    from planar_pm.core import compiled
+
+    if compiled.BACKEND != "compiled":
+        pytest.skip("no compiled core")
+    q0, qa, qd, qdd, _, _ = _state(robot, 12)
+    rng = np.random.default_rng(13)
+    n = robot.n_active
+    QA = qa + 0.02 * np.cumsum(rng.standard_normal((30, n)), axis=0) / 10
+    QD, QDD = rng.standard_normal((30, n)), rng.standard_normal((30, n))
+    Yc, qc = robot.regressor_batch(QA, QD, QDD, q_guess=q0, friction=True)
+    Yp, qp = robot.regressor_batch(QA, QD, QDD, q_guess=q0, friction=True, python_path=True)
+    np.testing.assert_allclose(qc, qp, atol=1e-12)
+    assert np.abs(Yc - Yp).max() <= 1e-12 * max(1.0, np.abs(Yp).max())
+    theta = np.concatenate((robot.inertial_parameters(), np.zeros(2 * n)))
+    tau = robot.inverse_dynamics_batch(qc, QD, QDD)
+    assert np.abs(np.einsum("kij,j->ki", Yc, theta) - tau).max() <= 1e-12 * np.abs(tau).max()

@@ -2066,11 +2066,14 @@ class ParallelRobot:
         offset: bool = False,
         smoothing: float = 0.0,
         data: RobotData | None = None,
+        python_path: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`regressor` at N samples of a trajectory: ``Y`` (N, n_a, p) and ``q`` (N, nq).
 
         Each sample assembles from the one before (the first from ``guess``
-        or ``q_guess``), so a log stays in its assembly mode.
+        or ``q_guess``), so a log stays in its assembly mode; on the compiled
+        core the regressors then run in C++ threads (equal to the Python path
+        to 1e-12).
 
         Args:
             q_a: Actuated coordinates (N, n_a).
@@ -2083,6 +2086,7 @@ class ParallelRobot:
             offset: Add the offset columns.
             smoothing: The Coulomb column's band [rad/s or m/s].
             data: Per-user scratch; default the robot's own.
+            python_path: Run the Python reference path (the tests compare).
         """
         n = self.n_active
         Q = input_rows(q_a, n, "q_a")
@@ -2098,7 +2102,30 @@ class ParallelRobot:
         q = np.empty((len(Q), self.nq))
         d = self._d(data)
         nb = 10 * (self.model.njoints - 1)
-        for k in range(len(Q)):
+        cc = self._compiled_chain(d) if python_path is False else None
+        if cc is not None:  # assembled one after the other, the regressors in C++ threads
+            for k in range(len(Q)):
+                first = k == 0
+                q[k] = self.full_configuration(
+                    Q[k],
+                    guess if first else None,
+                    q_guess=q_guess if first else q[k - 1],
+                    data=d,
+                )
+            out, status = cc.regressor_batch(q, QD, QDD, -1.0, 0)
+            if not status.any():
+                Y[:, :, :nb] = out.reshape(len(Q), n, nb)
+                for k in range(len(Q)):
+                    Y[k, :, nb:] = regression.actuator_columns(
+                        QD[k],
+                        QDD[k],
+                        friction=friction,
+                        armature=armature,
+                        offset=offset,
+                        smoothing=sm,
+                    )
+                return Y, q
+        for k in range(len(Q)):  # the Python path (the reference), and the compiled one's faults
             first = k == 0
             st = self.state(
                 Q[k],

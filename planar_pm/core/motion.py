@@ -63,9 +63,13 @@ def joint_motion(
     zero_v = np.zeros(model.nv)
     failed = n  # the first sample out of reach
     unreachable: UnreachablePoseError | None = None
+    Qb = robot._ik_batch(X, modes)  # a kind's closed form for every sample at once, or None
     for k in range(n):
         try:
-            q = robot._ik_closed_form(X[k], modes)  # None: no closed form
+            if Qb is not None and np.isfinite(Qb[k]).all():
+                q = Qb[k].copy()
+            else:  # no batch, or out of reach: the single closed form raises its error
+                q = robot._ik_closed_form(X[k], modes)  # None: no closed form
             if q is None and q_prev is None:
                 q = robot.pose_configuration(X[k], modes, check=False)
             elif q is None:

@@ -15,7 +15,7 @@ OUT    ?= out
 # isolation, so that it compiles against the very pin wheel that runs it.
 BUILD_REQS := "scikit-build-core>=0.10" "nanobind>=2.4" "cmeel-eigen>=3.4" "pin==4.1.0"
 
-$(STAMP): pyproject.toml CMakeLists.txt csrc/closed_chain.cpp
+$(STAMP): pyproject.toml CMakeLists.txt $(wildcard csrc/*.cpp csrc/*.hpp)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(BUILD_REQS)

@@ -46,6 +46,7 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/map.h>
 #include <nanobind/stl/vector.h>
 
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
@@ -67,9 +68,11 @@
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -136,6 +139,113 @@ struct PFrame {
 inline double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-r.y(), r.x()); }  // e_z x r
 
+// LU with partial pivoting of a small dense matrix, row-major, by hand: for the
+// plant's n_u x n_u G_u and its n_a + 2 solves per evaluation Eigen's dynamic-size
+// PartialPivLU costs more in dispatch than in flops (benchmarks/bench_closed_loop.py's
+// profile). The same pivots as Eigen's (largest magnitude in the column), the same
+// singularity test as ClosedChain::factor (the smallest |U_ii| over the largest).
+struct SmallLU {
+  int n = 0;
+  std::vector<double> a;
+  std::vector<int> piv;
+  void resize(int m) {
+    n = m;
+    a.assign(static_cast<size_t>(m) * m, 0.0);
+    piv.assign(m, 0);
+  }
+  // Factor a (filled by the caller); false below the pivot ratio.
+  bool factor(double ratio) {
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    for (int k = 0; k < n; ++k) {
+      int p = k;
+      double best = std::abs(a[k * n + k]);
+      for (int i = k + 1; i < n; ++i)
+        if (const double m = std::abs(a[i * n + k]); m > best) {
+          best = m;
+          p = i;
+        }
+      piv[k] = p;
+      if (p != k)
+        for (int j = 0; j < n; ++j) std::swap(a[k * n + j], a[p * n + j]);
+      const double d = a[k * n + k];
+      lo = std::min(lo, best);
+      hi = std::max(hi, best);
+      if (d == 0.0) return false;
+      for (int i = k + 1; i < n; ++i) {
+        const double f = (a[i * n + k] /= d);
+        if (f != 0.0)
+          for (int j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
+      }
+    }
+    return n == 0 || (hi > 0.0 && lo / hi >= ratio);
+  }
+  // x = A^-1 x in place.
+  void solve(double* x) const {
+    for (int k = 0; k < n; ++k)
+      if (piv[k] != k) std::swap(x[k], x[piv[k]]);
+    for (int i = 1; i < n; ++i) {
+      double s = x[i];
+      for (int j = 0; j < i; ++j) s -= a[i * n + j] * x[j];
+      x[i] = s;
+    }
+    for (int i = n - 1; i >= 0; --i) {
+      double s = x[i];
+      for (int j = i + 1; j < n; ++j) s -= a[i * n + j] * x[j];
+      x[i] = s / a[i * n + i];
+    }
+  }
+  // x = A^-T x in place.
+  void solve_t(double* x) const {
+    for (int i = 0; i < n; ++i) {
+      double s = x[i];
+      for (int j = 0; j < i; ++j) s -= a[j * n + i] * x[j];
+      x[i] = s / a[i * n + i];
+    }
+    for (int i = n - 1; i >= 0; --i) {
+      double s = x[i];
+      for (int j = i + 1; j < n; ++j) s -= a[j * n + i] * x[j];
+      x[i] = s;
+    }
+    for (int k = n - 1; k >= 0; --k)
+      if (piv[k] != k) std::swap(x[k], x[piv[k]]);
+  }
+};
+
+// Cholesky of a small symmetric positive definite matrix (row-major, lower factor in
+// place), and its solve; false when not positive definite or below the ratio test of
+// ClosedChain::forward ((min L_ii / max L_ii)^2 > 1e-12).
+inline bool small_cholesky(double* m, int n) {
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (int j = 0; j < n; ++j) {
+    double d = m[j * n + j];
+    for (int k = 0; k < j; ++k) d -= m[j * n + k] * m[j * n + k];
+    if (!(d > 0.0)) return false;
+    d = std::sqrt(d);
+    m[j * n + j] = d;
+    lo = std::min(lo, d);
+    hi = std::max(hi, d);
+    for (int i = j + 1; i < n; ++i) {
+      double s = m[i * n + j];
+      for (int k = 0; k < j; ++k) s -= m[i * n + k] * m[j * n + k];
+      m[i * n + j] = s / d;
+    }
+  }
+  return n == 0 || (lo / hi) * (lo / hi) > 1e-12;
+}
+
+inline void small_cholesky_solve(const double* m, int n, double* x) {
+  for (int i = 0; i < n; ++i) {
+    double s = x[i];
+    for (int k = 0; k < i; ++k) s -= m[i * n + k] * x[k];
+    x[i] = s / m[i * n + i];
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = x[i];
+    for (int k = i + 1; k < n; ++k) s -= m[k * n + i] * x[k];
+    x[i] = s / m[i * n + i];
+  }
+}
+
 // Scratch of the derivatives (ClosedChain::deriv), one per Work, sized on first use:
 // the Pinocchio path's partials and the planar kernel's tangents (per joint: placement
 // angle, origin and prismatic axis; angular velocity and acceleration, origin velocity
@@ -168,6 +278,10 @@ struct Work {
   std::vector<Eigen::Vector2d> t, u, td, tdd, f;
   std::vector<double> wz, om, al, nz;
   std::unique_ptr<Deriv> deriv;  // the derivatives' scratch, on first use
+  SmallLU slu;                    // the plant's G_u (plant_acc)
+  std::vector<double> ma;         // the plant's M_a and its Cholesky factor (row-major)
+  std::vector<Eigen::Vector2d> pc;  // the plant's bodies' velocities per actuated rate
+  std::vector<double> pw;
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
         vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
@@ -688,6 +802,247 @@ class ClosedChain {
     return {out, status};
   }
 
+  // ---- the plant's constrained dynamics on the planar kernel (planar_pm.Plant, engine
+  // "planar") --------------------------------------------------------------------------
+  // qdd (nv) of the open chain under the loops:
+  //     M_o qdd + h(q, v) = S^T tau_a + G^T lambda,   G qdd = -Gdot v - Kd G v - Kp phi(q),
+  // the system pinocchio::constraintDynamics solves for CONTACT_3D loops in
+  // LOCAL_WORLD_ALIGNED with the Baumgarte corrector (its acceleration error -Kp (p_a -
+  // p_b) - Kd (pdot_a - pdot_b) in world axes), on the kept x, y rows. By the null space
+  // of G: qdd = p + W qdd_a with p = [0; G_u^-1 gamma], gamma = -Gdot v - Kd G v - Kp phi,
+  // and W^T (M_o (p + W qdd_a) + h) = tau_a (W^T G^T = 0, W^T S^T = I): one 2-D forward
+  // pass for Gdot v, one Newton-Euler pass RNEA(q, v, p), n_a passes at rest for M_o W,
+  // the LU of G_u and the Cholesky of M_a = W^T M_o W. At an assembled state with a
+  // consistent velocity (phi = 0, G v = 0) this is the projected forward dynamics
+  // (forward) with the drift; off the manifold the same Baumgarte pull as Pinocchio's.
+  // Status kOk, kSingular (G_u), kSingularMass (M_a), kBadInput (sizes).
+  int plant_acceleration(RefVec q, RefVec v, RefVec tau_a, double kp, double kd, OutVec qdd_out) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return kBusy;
+    if (!planar_) return kBadInput;
+    if (!ok(q, model_.nq) || !ok(v, model_.nv) || !ok(tau_a, na_) || qdd_out.size() != model_.nv) return kBadInput;
+    Work& w = *work_;
+    w.qn = q;
+    w.vp = v;
+    Vec tau = tau_a, qdd(model_.nv);
+    const int status = plant_acc(w.qn, w.vp, tau, kp, kd, qdd);
+    if (status == kOk) qdd_out = qdd;
+    return status;
+  }
+
+  // plant_acceleration without the lock and the checks (the plant's own chain; q and v
+  // must not be Work vectors that it overwrites: w.q, w.v, w.a).
+  template <class T>
+  int plant_acc(const Vec& q, const Vec& v, const T& tau_a, double kp, double kd, Vec& qdd,
+                std::chrono::steady_clock::time_point* laps = nullptr) {
+    Work& w = *work_;
+    auto lap = [&laps]() {
+      if (laps) *laps++ = std::chrono::steady_clock::now();
+    };
+    lap();
+    const int nu = nu_, na = na_, nv = model_.nv;
+    SmallLU& lu = w.slu;
+    if (lu.n != nu) {
+      lu.resize(nu);
+      w.ma.assign(static_cast<size_t>(na) * na, 0.0);
+    }
+    p_evaluate(w, q, w.r);  // placements and phi (the kept rows)
+    lap();
+    p_build_G(w);
+    lap();
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nu; ++j) lu.a[i * nu + j] = w.G(i, dependent_[j]);
+    if (!lu.factor(kPivotRatio)) return kSingular;
+    lap();
+    p_forward(w, v);  // zero accelerations: the points' accelerations are Gdot v
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+      for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+    }
+    for (int r = 0; r < nu; ++r) {
+      double gv = 0.0;  // (G v)_r
+      for (int j = 0; j < nv; ++j) gv += w.G(r, j) * v[j];
+      w.au[r] = -w.drift[r] + (-(kp * w.r[r]) - kd * gv);
+    }
+    lu.solve(w.au.data());  // p_u = G_u^-1 gamma
+    lap();
+    for (int i = 0; i < na; ++i) w.a[active_[i]] = 0.0;
+    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
+    p_rnea(w, v, w.a, true, w.tau);  // RNEA(q, v, p)
+    for (int j = 0; j < nu; ++j) w.lam[j] = w.tau[dependent_[j]];
+    lu.solve_t(w.lam.data());
+    for (int i = 0; i < na; ++i) {  // W^T RNEA(q, v, p) = tau_oa - G_a^T G_u^-T tau_ou
+      double b = w.tau[active_[i]];
+      for (int r = 0; r < nu; ++r) b -= w.G(r, active_[i]) * w.lam[r];
+      w.bias[i] = b;
+    }
+    lap();
+    w.W.setZero();  // W = [I; -G_u^-1 G_a], w.Wu = G_u^-1 G_a
+    for (int i = 0; i < na; ++i) {
+      double* x = w.Wu.col(i).data();
+      for (int r = 0; r < nu; ++r) x[r] = w.G(r, active_[i]);
+      lu.solve(x);
+      w.W(active_[i], i) = 1.0;
+      for (int j = 0; j < nu; ++j) w.W(dependent_[j], i) = -x[j];
+    }
+    lap();
+    // M_a = W^T M_o W from the kinetic energy: per actuated rate e_j the bodies' centre-of-
+    // mass velocities c_bj and angular rates w_bj (a velocity pass at v = W e_j), then
+    // M_a,ij = sum_b m_b c_bi . c_bj + I_b w_bi w_bj (I_b about the centre of mass)
+    const int nb = static_cast<int>(pj_.size());
+    w.pc.resize(static_cast<size_t>(nb) * na);
+    w.pw.resize(static_cast<size_t>(nb) * na);
+    for (int j = 0; j < na; ++j) {
+      p_velocities(w, w.W.col(j));
+      for (int b = 0; b < nb; ++b) {
+        const PJoint& B = pj_[b];
+        w.pc[b * na + j] = w.td[b] + w.om[b] * perp(w.R[b] * B.lever);
+        w.pw[b * na + j] = w.om[b];
+      }
+    }
+    lap();
+    double* M = w.ma.data();
+    for (int i = 0; i < na; ++i)
+      for (int j = 0; j <= i; ++j) {
+        double m = 0.0;
+        for (int b = 0; b < nb; ++b) {
+          const PJoint& B = pj_[b];
+          if (B.mass == 0.0 && B.izz == 0.0) continue;
+          m += B.mass * w.pc[b * na + i].dot(w.pc[b * na + j]) + B.izz * (w.pw[b * na + i] * w.pw[b * na + j]);
+        }
+        M[i * na + j] = m;
+      }
+    if (!small_cholesky(M, na)) return kSingularMass;
+    for (int i = 0; i < na; ++i) w.dqa[i] = tau_a[i] - w.bias[i];
+    small_cholesky_solve(M, na, w.dqa.data());  // qdd_a
+    for (int i = 0; i < na; ++i) qdd[active_[i]] = w.dqa[i];
+    for (int j = 0; j < nu; ++j) {
+      double s = w.au[j];
+      for (int i = 0; i < na; ++i) s -= w.Wu(j, i) * w.dqa[i];
+      qdd[dependent_[j]] = s;
+    }
+    lap();
+    return kOk;
+  }
+
+  // Max-norm of the loop-closure residual at q, every row, on the planar kernel.
+  double plant_residual(const Vec& q) {
+    Work& w = *work_;
+    p_place(w, q);
+    return p_full_residual(w);
+  }
+
+  // Where plant_acc's time goes, stage by stage (benchmarks/bench_closed_loop.py prints
+  // it): the median over `reps` runs of each, in nanoseconds, named.
+  std::vector<std::tuple<std::string, double>> plant_profile(RefVec q_in, RefVec v_in, RefVec tau_a, double kp,
+                                                             double kd, int reps) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("this compiled chain is in use by another thread");
+    if (!planar_ || q_in.size() != model_.nq || v_in.size() != model_.nv || tau_a.size() != na_)
+      throw std::invalid_argument("plant_profile: a planar chain and (nq, nv, n_a) inputs");
+    Work& w = *work_;
+    using clock = std::chrono::steady_clock;
+    // the 8 stages between plant_acc's 9 laps, then the whole call
+    const std::vector<std::string> names = {
+        "placements and closure rows", "closure Jacobian G", "LU of G_u", "forward pass, gamma, p_u",
+        "RNEA(q, v, p) and W^T of it", "W = [I; -G_u^-1 G_a]", "bodies' velocities along W (n_a passes)",
+        "M_a = W^T M_o W, Cholesky, qdd", "the whole plant_acc"};
+    std::vector<std::vector<double>> t(names.size());
+    const Vec q = q_in, v = v_in, ta = tau_a;
+    Vec qdd(model_.nv);
+    std::vector<clock::time_point> laps(names.size());
+    for (int n = 0; n < reps; ++n) {
+      const auto t0 = clock::now();
+      plant_acc(q, v, ta, kp, kd, qdd, laps.data());
+      const auto t1 = clock::now();
+      for (std::size_t k = 0; k + 1 < names.size(); ++k)
+        t[k].push_back(std::chrono::duration<double, std::nano>(laps[k + 1] - laps[k]).count());
+      t[names.size() - 1].push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    }
+    std::vector<std::tuple<std::string, double>> out;
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      std::sort(t[k].begin(), t[k].end());
+      out.emplace_back(names[k], t[k][t[k].size() / 2]);
+    }
+    return out;
+  }
+
+  // The task poses (N, task_dim) of configurations Q (N, nq), row by row as the Python
+  // core's _task_from_data: (x, y) of the task frame's origin, phi = atan2(R_10, R_00),
+  // by Pinocchio's forward kinematics (the task frame of set_pose_start). Status 9
+  // without one (the Python path then computes them).
+  std::tuple<RowMat, int> task_poses(nb::DRef<const Mat> Q) {
+    const int m = static_cast<int>(task_rows_.size());
+    RowMat out = RowMat::Zero(Q.rows(), m);
+    if (!has_pose_) return {out, kNoPoseStart};
+    if (Q.cols() != model_.nq) throw std::invalid_argument("task_poses: (N, nq)");
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {out, kBusy};
+    Work& w = *work_;
+    nb::gil_scoped_release release;
+    for (Eigen::Index k = 0; k < Q.rows(); ++k) {
+      w.q = Q.row(k).transpose();
+      pin::forwardKinematics(model_, w.data, w.q);
+      pin::updateFramePlacement(model_, w.data, task_id_);
+      const pin::SE3& M = w.data.oMf[task_id_];
+      for (int c = 0; c < m; ++c) {
+        const int row = task_rows_[c];
+        out(k, c) = row == 5 ? std::atan2(M.rotation()(1, 0), M.rotation()(0, 0)) : M.translation()[row];
+      }
+    }
+    return {out, kOk};
+  }
+
+  // ---- the built-in controllers' calls (closed_loop.hpp), no lock: the loop holds it ----
+  std::mutex& mutex() { return mu_; }
+
+  // tau_a = M_a u + C_a qd_a + g_a at the configuration assembled from the guess (a full
+  // configuration, with the predictor of start), into tau and q_out: inverse_dynamics.
+  int control_id(const Vec& q_a, const Vec& qd_a, const Vec& u, const Vec& guess, double tol, int max_iter,
+                 Vec& tau, Vec& q_out) {
+    Work& w = *work_;
+    if (!qd_a.allFinite() || !u.allFinite()) return kBadInput;
+    if (const int b = begin(w, q_a, guess, false); b != kOk) return b;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    projected_id(w, w.q, qd_a, u, w.tau_a);
+    if (!w.tau_a.allFinite()) return kOverflow;
+    tau = w.tau_a;
+    q_out = w.q;
+    return kOk;
+  }
+
+  // Slotine-Li's regressor (planar_pm.core.regressor.slotine_li_regressor) at the
+  // configuration assembled from the guess: with v = W qd_a, w = W v_r,
+  //   Y_a = W^T [Y_o(q, 0, W a_r + Wdot v_r) + (Y_o(q, v + w, 0) - Y_o(q, v - w, 0)) / 4]
+  // (Y_o Pinocchio's computeJointTorqueRegressor: the Christoffel form by polarisation),
+  // into Y (n_a, 10 nb) and q_out.
+  int control_regressor(const Vec& q_a, const Vec& qd_a, const Vec& v_r, const Vec& a_r, const Vec& guess,
+                        double tol, int max_iter, Mat& Y, Vec& q_out) {
+    Work& w = *work_;
+    if (!qd_a.allFinite() || !v_r.allFinite() || !a_r.allFinite()) return kBadInput;
+    if (const int b = begin(w, q_a, guess, false); b != kOk) return b;
+    const int status = assembled(w, tol, max_iter);
+    if (status != kOk) return status;
+    build_W(w);
+    w.v.noalias() = w.W * qd_a;
+    if (planar_) p_W_rate(w);
+    else pin_W_rate(w, w.q);
+    w.du.noalias() = w.W * a_r;
+    w.du.noalias() += w.Wd * v_r;  // W a_r + Wdot v_r
+    w.vp.noalias() = w.W * v_r;
+    Y = pin::computeJointTorqueRegressor(model_, w.data, w.q, w.zero_v, w.du);
+    const Vec vpl = w.v + w.vp, vmi = w.v - w.vp;
+    const Mat Yp = pin::computeJointTorqueRegressor(model_, w.data, w.q, vpl, w.zero_v);
+    const Mat& Ym = pin::computeJointTorqueRegressor(model_, w.data, w.q, vmi, w.zero_v);
+    Y += 0.25 * (Yp - Ym);
+    Y = (w.W.transpose() * Y).eval();
+    if (!Y.allFinite()) return kOverflow;
+    q_out = w.q;
+    return kOk;
+  }
+
  private:
   template <class V>
   static bool ok(const V& x, int n) {
@@ -1027,17 +1382,10 @@ class ClosedChain {
            Ca.rows() == na_ && Ca.cols() == na_ && ga.size() == na_;
   }
 
-  // (W, Wdot, M_o, C_o, M_a, C_a, g_a) at an assembled q whose G and LU are in w:
-  // Wdot from G_u Wdot_u = -Gdot W (the frames' Jacobian time variations), M_o by
-  // CRBA, C_o = computeCoriolisMatrix, M_a = W^T M_o W, C_a = W^T M_o Wdot + W^T C_o W,
-  // g_a = W^T g_o (eq. 27). Leaves w.v = W qd_a.
-  template <class A, class MO, class VO>
-  void matrices(Work& w, const Vec& q, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca,
-                VO& ga) const {
-    if (planar_) return p_matrices(w, qd_a, W, Wd, M, C, Ma, Ca, ga);
-    build_W(w);
-    W = w.W;
-    w.v.noalias() = w.W * qd_a;
+  // Wdot (nv x n_a) into w.Wd at an assembled q whose G, LU and W are in w, along
+  // w.v: G_u Wdot_u = -Gdot W, Gdot W from the frames' Jacobian time variations
+  // (3d loops) or by polarisation of the drift (a 6d loop). Pinocchio's algorithms.
+  void pin_W_rate(Work& w, const Vec& q) const {
     if (any_six_) {
       // with a 6d loop: Gdot W by polarisation of the drift, a quadratic form on the
       // manifold: Gdot(v) w = (drift(v + w) - drift(v - w)) / 4 (closure.jacobian_rate_times)
@@ -1056,20 +1404,35 @@ class ClosedChain {
         w.GdW.col(j) = 0.25 * (w.dplus - w.dminus);
       }
     } else {
-    pin::computeJointJacobiansTimeVariation(model_, w.data, q, w.v);
-    for (const Loop& lp : loops_) {
-      w.dJa.setZero();
-      w.dJb.setZero();
-      pin::getFrameJacobianTimeVariation(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED, w.dJa);
-      pin::getFrameJacobianTimeVariation(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED, w.dJb);
-      for (size_t k = 0; k < lp.rows.size(); ++k)
-        w.GdW.row(lp.first + static_cast<int>(k)).noalias() =
-            (w.dJa.row(lp.rows[k]) - w.dJb.row(lp.rows[k])) * w.W;
-    }
+      pin::computeJointJacobiansTimeVariation(model_, w.data, q, w.v);
+      for (const Loop& lp : loops_) {
+        w.dJa.setZero();
+        w.dJb.setZero();
+        pin::getFrameJacobianTimeVariation(model_, w.data, lp.a, pin::LOCAL_WORLD_ALIGNED, w.dJa);
+        pin::getFrameJacobianTimeVariation(model_, w.data, lp.b, pin::LOCAL_WORLD_ALIGNED, w.dJb);
+        for (size_t k = 0; k < lp.rows.size(); ++k)
+          w.GdW.row(lp.first + static_cast<int>(k)).noalias() =
+              (w.dJa.row(lp.rows[k]) - w.dJb.row(lp.rows[k])) * w.W;
+      }
     }
     w.Wdu.noalias() = w.lu.solve(w.GdW);  // = -Wdot_u
-    Wd.setZero();
-    for (int j = 0; j < nu_; ++j) Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    w.Wd.setZero();
+    for (int j = 0; j < nu_; ++j) w.Wd.row(dependent_[j]) = -w.Wdu.row(j);
+  }
+
+  // (W, Wdot, M_o, C_o, M_a, C_a, g_a) at an assembled q whose G and LU are in w:
+  // Wdot from G_u Wdot_u = -Gdot W (the frames' Jacobian time variations), M_o by
+  // CRBA, C_o = computeCoriolisMatrix, M_a = W^T M_o W, C_a = W^T M_o Wdot + W^T C_o W,
+  // g_a = W^T g_o (eq. 27). Leaves w.v = W qd_a.
+  template <class A, class MO, class VO>
+  void matrices(Work& w, const Vec& q, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca,
+                VO& ga) const {
+    if (planar_) return p_matrices(w, qd_a, W, Wd, M, C, Ma, Ca, ga);
+    build_W(w);
+    W = w.W;
+    w.v.noalias() = w.W * qd_a;
+    pin_W_rate(w, q);
+    Wd = w.Wd;
     pin::crba(model_, w.data, q);
     w.data.M.triangularView<Eigen::StrictlyLower>() = w.data.M.transpose().triangularView<Eigen::StrictlyLower>();
     M = w.data.M;
@@ -1078,7 +1441,6 @@ class ClosedChain {
     pin::computeGeneralizedGravity(model_, w.data, q);
     w.MW.noalias() = w.data.M * w.W;
     Ma.noalias() = w.W.transpose() * w.MW;
-    w.Wd = Wd;
     Ca.noalias() = w.MW.transpose() * w.Wd;
     w.CW.noalias() = w.data.C * w.W;
     Ca.noalias() += w.W.transpose() * w.CW;
@@ -1182,6 +1544,29 @@ class ClosedChain {
     }
   }
 
+  // p_rnea's forward pass at v with zero accelerations (the joints' velocities and
+  // accelerations: the points' accelerations are then Jdot v), without the forces.
+  template <class V>
+  void p_forward(Work& w, const V& v) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double omp = P < 0 ? 0.0 : w.om[P], alp = P < 0 ? 0.0 : w.al[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      const Eigen::Vector2d tdp = P < 0 ? zero : w.td[P], tddp = P < 0 ? zero : w.tdd[P];
+      const double vj = v[J.idx];
+      w.td[j] = tdp + omp * perp(r);
+      w.tdd[j] = tddp + alp * perp(r) - (omp * omp) * r;
+      w.om[j] = J.revolute ? omp + w.wz[j] * vj : omp;
+      w.al[j] = alp;
+      if (!J.revolute) {
+        w.td[j] += w.u[j] * vj;
+        w.tdd[j] += (2.0 * omp * vj) * perp(w.u[j]);
+      }
+    }
+  }
+
   // Column k of the velocity Jacobian of a point p carried by joint j's subtree, and its
   // time derivative (pdot: the point's velocity): revolute w_k e_z x (p - t_k), prismatic u_k.
   Eigen::Vector2d p_col(const Work& w, int k, const Eigen::Vector2d& p) const {
@@ -1193,16 +1578,9 @@ class ClosedChain {
     return (P < 0 ? 0.0 : w.om[P]) * perp(w.u[k]);
   }
 
-  // The matrices of `matrices` for a planar chain whose placements, G and LU are
-  // in w: Gdot from the points' Jacobian rates; M_o = sum_b m J_c^T J_c +
-  // I_zz J_w^T J_w; C_o = sum_b m J_c^T Jdot_c (the Christoffel form: for a
-  // point mass m J^T Jdot is it, and J_w is constant in the plane); g_o =
-  // -sum_b m J_c^T g.
-  template <class A, class MO, class VO>
-  void p_matrices(Work& w, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca, VO& ga) const {
-    build_W(w);
-    W = w.W;
-    w.v.noalias() = w.W * qd_a;
+  // Wdot into w.Wd on the planar kernel, along w.v (placements, G, LU and W in w):
+  // Gdot from the points' Jacobian rates; leaves the joints' velocities (p_velocities).
+  void p_W_rate(Work& w) const {
     p_velocities(w, w.v);
     w.Gd.setZero();
     for (std::size_t l = 0; l < loops_.size(); ++l) {
@@ -1222,8 +1600,22 @@ class ClosedChain {
     }
     w.GdW.noalias() = w.Gd * w.W;
     w.Wdu.noalias() = w.lu.solve(w.GdW);  // = -Wdot_u
-    Wd.setZero();
-    for (int j = 0; j < nu_; ++j) Wd.row(dependent_[j]) = -w.Wdu.row(j);
+    w.Wd.setZero();
+    for (int j = 0; j < nu_; ++j) w.Wd.row(dependent_[j]) = -w.Wdu.row(j);
+  }
+
+  // The matrices of `matrices` for a planar chain whose placements, G and LU are
+  // in w: Gdot from the points' Jacobian rates; M_o = sum_b m J_c^T J_c +
+  // I_zz J_w^T J_w; C_o = sum_b m J_c^T Jdot_c (the Christoffel form: for a
+  // point mass m J^T Jdot is it, and J_w is constant in the plane); g_o =
+  // -sum_b m J_c^T g.
+  template <class A, class MO, class VO>
+  void p_matrices(Work& w, const A& qd_a, MO& W, MO& Wd, MO& M, MO& C, MO& Ma, MO& Ca, VO& ga) const {
+    build_W(w);
+    W = w.W;
+    w.v.noalias() = w.W * qd_a;
+    p_W_rate(w);
+    Wd = w.Wd;
     M.setZero();
     C.setZero();
     w.g.setZero();
@@ -1247,7 +1639,6 @@ class ClosedChain {
     }
     w.MW.noalias() = M * w.W;
     Ma.noalias() = w.W.transpose() * w.MW;
-    w.Wd = Wd;
     Ca.noalias() = w.MW.transpose() * w.Wd;
     w.CW.noalias() = C * w.W;
     Ca.noalias() += w.W.transpose() * w.CW;
@@ -1959,7 +2350,7 @@ class PlantStepper {
                const std::vector<std::tuple<double, double, double>>& friction, int disturbance, double t0,
                const std::vector<double>& torque)
       : active_(active), friction_(friction), disturbance_(disturbance), t0_(t0), torque_(torque),
-        prox_(accuracy, mu, max_iter) {
+        prox_(accuracy, mu, max_iter), kp_(kp), kd_(kd) {
     model_.loadFromString(model_text);
     data_ = pin::Data(model_);
     for (const auto& [six, j1, M1, j2, M2] : loops) {
@@ -1975,7 +2366,8 @@ class PlantStepper {
     for (const auto& cm : models_) datas_.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(model_, data_, models_, datas_);
     tau_ = Vec::Zero(model_.nv);
-    for (Vec* x : {&q0_, &qs_}) x->resize(model_.nq);
+    load_ = Vec::Zero(static_cast<int>(active_.size()));
+    for (Vec* x : {&q0_, &qs_, &qr_}) x->resize(model_.nq);
     for (Vec* x : {&v0_, &v2_, &v3_, &v4_, &k1_, &k2_, &k3_, &k4_}) x->resize(model_.nv);
   }
 
@@ -1996,8 +2388,27 @@ class PlantStepper {
       const double load = tau_a[k] - (fc * s + fv * w);
       tau_[active_[k]] = on ? load - torque_[k] : load;
     }
+    if (chain_ != nullptr) {  // the planar kernel (engine "planar")
+      for (size_t k = 0; k < active_.size(); ++k) load_[k] = tau_[active_[k]];
+      if (chain_->plant_acc(q, v, load_, kp_, kd_, out) != kOk) out.setConstant(std::numeric_limits<double>::quiet_NaN());
+      return;
+    }
     out = pin::constraintDynamics(model_, data_, q, v, tau_, models_, datas_, prox_);
   }
+
+  // The plant's dynamics on the planar kernel of `chain` (a ClosedChain of the plant's
+  // robot with set_planar, its own: the stepper uses it without its lock), instead of
+  // constraintDynamics; the residual too.
+  void set_chain(ClosedChain& chain) {
+    if (!chain.planar() || chain.nq() != model_.nq || chain.nv() != model_.nv)
+      throw std::invalid_argument("set_chain: a planar chain of the same model");
+    chain_ = &chain;
+  }
+  bool planar() const { return chain_ != nullptr; }
+  int n_active() const { return static_cast<int>(active_.size()); }
+  int nq() const { return model_.nq; }
+  int nv() const { return model_.nv; }
+  const std::vector<int>& active() const { return active_; }
 
   // One RK4 step of h from (q, v, t), into (q_out, v_out): the same stages, in
   // the same floating-point order, as Plant.step (the states are bit-identical).
@@ -2034,6 +2445,10 @@ class PlantStepper {
   // full_residual): p_1 - p_2 for a 3d loop, log6(oM1^-1 oM2) for a 6d one.
   template <class Q>
   double residual(const Q& q) {
+    if (chain_ != nullptr) {
+      qr_ = q;
+      return chain_->plant_residual(qr_);
+    }
     pin::forwardKinematics(model_, data_, q);
     double worst = 0.0;
     for (const auto& lp : loops_) {
@@ -2126,8 +2541,13 @@ class PlantStepper {
   double t0_;
   std::vector<double> torque_;
   pin::ProximalSettings prox_;
-  Vec tau_, q0_, v0_, qs_, v2_, v3_, v4_, k1_, k2_, k3_, k4_;
+  double kp_, kd_;
+  ClosedChain* chain_ = nullptr;
+  Vec tau_, load_, q0_, v0_, qs_, qr_, v2_, v3_, v4_, k1_, k2_, k3_, k4_;
 };
+
+#include "closed_loop.hpp"
+
 
 }  // namespace
 
@@ -2176,7 +2596,12 @@ NB_MODULE(_compiled, m) {
       .def("set_order", &ClosedChain::set_order, nb::arg("order"))
       .def("forward_dynamics", &ClosedChain::forward_dynamics, nb::arg("q_a"), nb::arg("qd_a"), nb::arg("tau_a"),
            nb::arg("q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("qdd_out"), nb::arg("q_out"),
-           nb::arg("pose") = false);
+           nb::arg("pose") = false)
+      .def("plant_acceleration", &ClosedChain::plant_acceleration, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"),
+           nb::arg("kp"), nb::arg("kd"), nb::arg("qdd_out"))
+      .def("plant_profile", &ClosedChain::plant_profile, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("kp"),
+           nb::arg("kd"), nb::arg("reps"))
+      .def("task_poses", &ClosedChain::task_poses, nb::arg("Q"));
   nb::class_<PlantStepper>(m, "PlantStepper")
       .def(nb::init<const std::string&, const std::vector<std::tuple<bool, int, Mat, int, Mat>>&, double, double,
                     double, double, int, const std::vector<int>&,
@@ -2185,8 +2610,27 @@ NB_MODULE(_compiled, m) {
       .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"), nb::arg("q_out"),
            nb::arg("v_out"))
       .def("residual", &PlantStepper::residual_at, nb::arg("q"))
+      .def("set_chain", &PlantStepper::set_chain, nb::arg("chain"), nb::keep_alive<1, 2>())
+      .def_prop_ro("planar", &PlantStepper::planar)
       .def("run", &PlantStepper::run, nb::arg("period"), nb::arg("project"), nb::arg("n"), nb::arg("sub"),
            nb::arg("h"), nb::arg("q"), nb::arg("v"), nb::arg("progress"), nb::arg("Q"), nb::arg("QA"),
            nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"), nb::arg("RES"), nb::arg("limit"),
            nb::arg("project_tol"), nb::arg("residual_tol"), nb::arg("residual"));
+  nb::class_<ClosedLoop>(m, "ClosedLoop")
+      .def(nb::init<PlantStepper&, ClosedChain*, int, const Params&>(), nb::arg("plant"), nb::arg("chain").none(),
+           nb::arg("kind"), nb::arg("params"), nb::keep_alive<1, 2>(), nb::keep_alive<1, 3>())
+      .def("state", &ClosedLoop::state)
+      .def("set_state", &ClosedLoop::set_state, nb::arg("state"))
+      .def_prop_ro("width", &ClosedLoop::width)
+      .def_prop_ro("status", &ClosedLoop::status)
+      .def_prop_ro("message", &ClosedLoop::message)
+      .def_prop_ro("residual", &ClosedLoop::residual)
+      .def("bind", &ClosedLoop::bind, nb::arg("n"), nb::arg("sub"), nb::arg("h"), nb::arg("q"), nb::arg("v"),
+           nb::arg("progress"), nb::arg("Q"), nb::arg("QA"), nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"),
+           nb::arg("RES"), nb::arg("REF"), nb::arg("SIG"), nb::arg("limit"), nb::arg("project_tol"),
+           nb::arg("residual_tol"), nb::arg("residual"), nb::arg("fallback"), nb::arg("project"),
+           nb::arg("tick").none())
+      .def("run", &ClosedLoop::run)
+      .def("release", &ClosedLoop::release_objects);
+  m.def("run_many", &run_many, nb::arg("loops"), nb::arg("threads"));
 }

@@ -16,10 +16,13 @@ its own :class:`planar_pm.RobotData`, never the plant's.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planar_pm._checks import gain
-from planar_pm.control.base import Controller
+from planar_pm.control.base import Controller, law_arrays
+from planar_pm.core.numerics import FK_TOL
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidParametersError
 
@@ -73,6 +76,33 @@ class ComputedTorque(Controller):
         if self._q2 is None:
             return self._q1
         return 2.0 * self._q1 - self._q2
+
+    #: What a subclass's compiled law must not find replaced on the instance.
+    _LAW_METHODS = ("step", "torque", "guess", "signals", "coupled_errors")
+
+    def _law_chain(self) -> Any:
+        """The nominal robot's compiled chain of this controller's data, or ``None``."""
+        return self.robot._compiled_chain(self._data)
+
+    def _law_common(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The parameters and state every computed-torque law shares (the guess's)."""
+        r = self.robot
+        nq = r.nq
+        params = law_arrays(
+            dt=self.dt, tol=FK_TOL, max_iter=50, home=getattr(r, "_compiled_home", r.home_configuration)
+        )
+        state = law_arrays(
+            has=[self._q1 is not None, self._q2 is not None],
+            q1=self._q1 if self._q1 is not None else np.zeros(nq),
+            q2=self._q2 if self._q2 is not None else np.zeros(nq),
+        )
+        return params, state
+
+    def _load_common(self, state: dict[str, np.ndarray]) -> None:
+        """The tracked configurations from a compiled law's state."""
+        has = state["has"].reshape(-1)
+        self._q1 = state["q1"].reshape(-1).copy() if has[0] else None
+        self._q2 = state["q2"].reshape(-1).copy() if has[1] else None
 
     def torque(self, q_a: np.ndarray, qd_a: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``M_a u + C_a qd_a + g_a`` of the nominal model at the measured state."""

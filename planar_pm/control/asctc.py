@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from planar_pm._checks import positive_parameter as positive
+from planar_pm.control.base import CompiledLaw, law_arrays
 from planar_pm.control.rbf import RBFBank, grid_centers
 from planar_pm.control.sctc import SCTC
 from planar_pm.core.robot import ParallelRobot
@@ -186,3 +189,49 @@ class ASCTC(SCTC):
             XPB=self.s,
         )
         return out
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """Eqs. 37-55 in C++ (``csrc/closed_loop.hpp``): SCTC's, the networks, the laws."""
+        plain = self._own(ASCTC, *self._LAW_METHODS) and type(self.rbf) is RBFBank
+        chain = self._law_chain() if plain and self.rbf.centers.shape[1] == 2 else None
+        if chain is None:
+            return None
+        params = self._law_params()
+        rbf = self.rbf
+        params.update(
+            law_arrays(
+                centers=rbf.centers, k=rbf._k, c2=rbf._c2, mu=self.mu, eta=self.eta, PB=self._PB
+            )
+        )
+        n = (self.n,)
+        signals = (
+            ("e_star", n),
+            ("e_star_dot", n),
+            ("eps", n),
+            ("weights", (self.n, rbf.size)),
+            ("rho_hat", n),
+            ("theta_hat", n),
+            ("XPB", n),
+        )
+        return CompiledLaw(2, chain, params, self._law_state(), signals)
+
+    def _law_state(self) -> dict[str, np.ndarray]:
+        """SCTC's state, the weights, the compensators and ``X^T P B``."""
+        state = super()._law_state()
+        state.update(
+            law_arrays(
+                weights=self.rbf.weights,
+                theta_hat=self.theta_hat,
+                rho_hat=self.rho_hat,
+                s=self.s,
+            )
+        )
+        return state
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """SCTC's, the weights, the compensators and ``X^T P B``."""
+        super()._load_law_state(state, law, row)
+        self.rbf.weights = state["weights"].reshape(self.rbf.weights.shape).copy()
+        self.theta_hat = state["theta_hat"].reshape(-1).copy()
+        self.rho_hat = state["rho_hat"].reshape(-1).copy()
+        self.s = state["s"].reshape(-1).copy()

@@ -4,11 +4,50 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from planar_pm._checks import positive_parameter
 from planar_pm.sim.trajectory import ReferenceSample
+
+
+@dataclass
+class CompiledLaw:
+    """A built-in controller's compiled form for one run (``csrc/closed_loop.hpp``).
+
+    :func:`planar_pm.simulate` runs the whole loop in C++ when the controller
+    gives one (:meth:`Controller._compiled_law`); the Python class stays the
+    reference, equal to 1e-12.
+
+    Attributes:
+        kind: The law (``LawKind``: 0 CTC, 1 SCTC, 2 ASCTC, 3 LQR, 4 Slotine-Li).
+        chain: The nominal robot's compiled chain the law calls (the
+            controller's own), or ``None`` for a law that calls none.
+        params: The law's parameters by name, float arrays.
+        state: Its state by name (the controller's attributes), float arrays.
+        signals: ``(name, shape)`` of each recorded signal, in the order of
+            the controller's :meth:`Controller.signals`.
+        rows: Per-row data the law was tabulated with (an LQR's schedule),
+            for :meth:`Controller._load_law_state`.
+    """
+
+    kind: int
+    chain: Any
+    params: dict[str, np.ndarray]
+    state: dict[str, np.ndarray]
+    signals: tuple[tuple[str, tuple[int, ...]], ...]
+    rows: Any = field(default=None)
+
+
+def law_arrays(**values: object) -> dict[str, np.ndarray]:
+    """Values as 2-D float arrays (the compiled law's parameters and state).
+
+    Args:
+        values: Numbers, vectors or matrices by name.
+    """
+    return {k: np.atleast_2d(np.asarray(v, dtype=float)) for k, v in values.items()}
 
 
 class Controller(ABC):
@@ -75,6 +114,32 @@ class Controller(ABC):
         a controller of your own may extend it (the default: class and ``dt``).
         """
         return {"class": type(self).__name__, "dt": self.dt}
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """This controller's compiled law for a run on ``table``, or ``None`` (Python steps).
+
+        Called by :func:`planar_pm.simulate` after :meth:`reset` and
+        :meth:`initialize`. The built-in controllers give theirs when the
+        instance is of their own class with nothing of it replaced; any
+        other controller runs its :meth:`step` from the loop.
+
+        Args:
+            table: The run's :class:`planar_pm.ReferenceTable` (``None`` in open loop).
+        """
+        return None
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """Take the compiled law's state (after a run, or before a Python step).
+
+        Args:
+            state: The law's state by name (``ClosedLoop.state()``).
+            law: The law it came from.
+            row: The last row the law stepped (-1: none).
+        """
+
+    def _own(self, cls: type, *names: str) -> bool:
+        """Whether this instance is a plain ``cls``: its class, nothing in ``names`` replaced."""
+        return type(self) is cls and not any(n in vars(self) for n in names)
 
 
 class OpenLoop(Controller):

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planar_pm.control._computed_torque import ComputedTorque
+from planar_pm.control.base import CompiledLaw, law_arrays
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
 from planar_pm.sim.trajectory import ReferenceSample
@@ -61,3 +64,23 @@ class CTC(ComputedTorque):
     def signals(self) -> dict[str, np.ndarray]:
         """``e``: the tracking error used (n_a,)."""
         return {"e": self._e}
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """Eq. 60 in C++ (``csrc/closed_loop.hpp``), on this controller's compiled chain."""
+        chain = self._law_chain() if self._own(CTC, *self._LAW_METHODS) else None
+        if chain is None:
+            return None
+        params, _ = self._law_common()
+        params.update(law_arrays(Kp=self.Kp, Kv=self.Kv))
+        return CompiledLaw(0, chain, params, self._law_state(), (("e", (self.n,)),))
+
+    def _law_state(self) -> dict[str, np.ndarray]:
+        """The compiled law's state: the tracked configurations and ``e``."""
+        state = self._law_common()[1]
+        state.update(law_arrays(e=self._e))
+        return state
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """The tracked configurations and ``e``."""
+        self._load_common(state)
+        self._e = state["e"].reshape(-1).copy()

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from planar_pm._checks import as_vector, gain, positive_parameter
-from planar_pm.control.base import Controller
+from planar_pm.control.base import CompiledLaw, Controller, law_arrays
 from planar_pm.control.iosys import _control
 from planar_pm.core.derivatives import LinearModel, linear_model
 from planar_pm.core.robot import ParallelRobot
@@ -269,3 +269,76 @@ class LQR(Controller):
                 "smoothing": self.friction.smoothing,
             },
         }
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """``u_ff - K (x - x_d)`` in C++ (``csrc/closed_loop.hpp``), the schedule tabulated.
+
+        Regulating: the set point's effort and gain. Tracking: what :meth:`step`
+        computes from the reference alone, row by row before the run (the
+        feedforward, the configuration it assembles, the gain at each knot of
+        the schedule, by the same calls), so that the loop only applies them.
+        """
+        if not self._own(LQR, "step", "_gain", "signals"):
+            return None
+        n = self.n
+        if self.pose is not None:
+            assert self.K is not None and self._u_set is not None
+            params = law_arrays(
+                dt=self.dt,
+                regulate=1.0,
+                U=self._u_set[None, :],
+                K=self.K.reshape(1, -1),
+                knot=[0.0],
+                xset=self._x_set,
+            )
+            return CompiledLaw(3, None, params, self._law_state(), (("e", (n,)),))
+        if table is None:
+            return None
+        U = np.empty((len(table.t), n))
+        knots = np.empty(len(table.t))
+        gains: list[np.ndarray] = []
+        rows: list[tuple[np.ndarray, int, int]] = []  # per row: the configuration, gain, knot
+        q, K, knot_now = self._q, self.K, self._knot
+        models: list[LinearModel | None] = []
+        r = self.robot
+        try:
+            for k in range(len(table.t)):
+                ref = table.sample(k)
+                u, q = r.inverse_dynamics_and_configuration(
+                    ref.q, ref.qd, ref.qdd, q_guess=q, data=self._data
+                )
+                if self.friction is not None:
+                    u = u + self.friction.torque(ref.qd)
+                knot = 0 if self.schedule == 0.0 else math.floor(ref.t / self.schedule + 1e-9)
+                if self.schedule == 0.0 or knot != knot_now or K is None:
+                    K, model = self._gain(ref.q, ref.qd, u, q)
+                    knot_now = knot
+                    gains.append(K)
+                    models.append(model)
+                U[k] = u
+                knots[k] = len(gains) - 1
+                rows.append((q, len(gains) - 1, knot_now))
+        except Exception:  # the Python steps reach the same error at its row, in the run
+            return None
+        params = law_arrays(
+            dt=self.dt,
+            regulate=0.0,
+            U=U,
+            K=np.array([g.reshape(-1) for g in gains]),
+            knot=knots,
+        )
+        return CompiledLaw(
+            3, None, params, self._law_state(), (("e", (n,)),), rows=(rows, gains, models)
+        )
+
+    def _law_state(self) -> dict[str, np.ndarray]:
+        """The compiled law's state: ``e`` (the rest is tabulated)."""
+        return law_arrays(e=self._e)
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """``e``, and a tracking LQR's schedule as :meth:`step` leaves it after ``row``."""
+        self._e = state["e"].reshape(-1).copy()
+        if law.rows is not None and row >= 0:
+            rows, gains, models = law.rows
+            q, g, knot = rows[row]
+            self._q, self.K, self.model, self._knot = q, gains[g], models[g], knot

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planar_pm._checks import positive_parameter as positive
 from planar_pm.control._computed_torque import ComputedTorque
+from planar_pm.control.base import CompiledLaw, law_arrays
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
 from planar_pm.sim.trajectory import ReferenceSample
@@ -152,3 +155,36 @@ class SCTC(ComputedTorque):
     def signals(self) -> dict[str, np.ndarray]:
         """``e_star``, ``e_star_dot`` (eq. 34) and ``eps`` (eq. 33), each (n_a,)."""
         return {"e_star": self.e_star, "e_star_dot": self.e_star_dot, "eps": self.eps}
+
+    def _law_params(self) -> dict[str, np.ndarray]:
+        """SCTC's parameters for the compiled law."""
+        params = self._law_common()[0]
+        params.update(law_arrays(Kp=self.Kp, Kv=self.Kv, sigma=self.sigma))
+        return params
+
+    def _law_state(self) -> dict[str, np.ndarray]:
+        """The compiled law's state: the tracked configurations, the integral, the errors."""
+        state = self._law_common()[1]
+        state.update(
+            law_arrays(
+                integral=self._integral, e_star=self.e_star, e_star_dot=self.e_star_dot, eps=self.eps
+            )
+        )
+        return state
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """Eqs. 31-36 and 61 in C++ (``csrc/closed_loop.hpp``)."""
+        chain = self._law_chain() if self._own(SCTC, *self._LAW_METHODS) else None
+        if chain is None:
+            return None
+        n = (self.n,)
+        signals = (("e_star", n), ("e_star_dot", n), ("eps", n))
+        return CompiledLaw(1, chain, self._law_params(), self._law_state(), signals)
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """The tracked configurations, the integral and the last errors."""
+        self._load_common(state)
+        self._integral = state["integral"].reshape(-1).copy()
+        self.e_star = state["e_star"].reshape(-1).copy()
+        self.e_star_dot = state["e_star_dot"].reshape(-1).copy()
+        self.eps = state["eps"].reshape(-1).copy()

@@ -34,10 +34,13 @@ hundredfold).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from planar_pm._checks import gain, positive_parameter
 from planar_pm.control._computed_torque import ComputedTorque
+from planar_pm.control.base import CompiledLaw, law_arrays
 from planar_pm.core import regressor as reg
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError
@@ -146,3 +149,42 @@ class SlotineLi(ComputedTorque):
             "bound": self.bound,
             "base_parameters": list(self.base.names),
         }
+
+    def _compiled_law(self, table: Any) -> CompiledLaw | None:
+        """The law and its projected adaptation in C++ (``csrc/closed_loop.hpp``).
+
+        The regressor there is this module's: Pinocchio's
+        ``computeJointTorqueRegressor`` three times and ``W^T``, at the
+        configuration the nominal chain assembles.
+        """
+        chain = self._law_chain() if self._own(SlotineLi, *self._LAW_METHODS) else None
+        if chain is None:
+            return None
+        params = self._law_common()[0]
+        params.update(
+            law_arrays(
+                Lambda=self.Lambda,
+                K=self.K,
+                Gamma=self.Gamma,
+                lo=self._lo,
+                hi=self._hi,
+                columns=self.base.columns,
+                adapt=self.gamma > 0.0,
+            )
+        )
+        n = (self.n,)
+        signals = (("e", n), ("s", n), ("theta", (self.theta.size,)))
+        return CompiledLaw(4, chain, params, self._law_state(), signals)
+
+    def _law_state(self) -> dict[str, np.ndarray]:
+        """The compiled law's state: the tracked configurations, ``e``, ``s``, the estimates."""
+        state = self._law_common()[1]
+        state.update(law_arrays(e=self._e, s=self._s, theta=self.theta))
+        return state
+
+    def _load_law_state(self, state: dict[str, np.ndarray], law: CompiledLaw, row: int) -> None:
+        """The tracked configurations, ``e``, ``s`` and the estimates."""
+        self._load_common(state)
+        self._e = state["e"].reshape(-1).copy()
+        self._s = state["s"].reshape(-1).copy()
+        self.theta = state["theta"].reshape(-1).copy()

@@ -317,3 +317,37 @@ def plant_stepper(
         float(t0),
         torque,
     )
+
+
+def closed_loop(stepper: Any, chain: Any, kind: int, params: dict[str, np.ndarray]) -> Any:
+    """A compiled closed loop (``csrc/closed_loop.hpp``'s ``ClosedLoop``), or ``None``.
+
+    One run of a built-in controller's law on a plant's compiled step: the
+    law calls ``chain`` (the controller's nominal robot), the loop steps
+    ``stepper`` (:func:`plant_stepper`); :func:`planar_pm.simulate` binds the
+    record's arrays and runs it, :func:`planar_pm.simulate_many` runs many on
+    threads (:func:`run_many`).
+
+    Args:
+        stepper: The plant's compiled step.
+        chain: The nominal robot's compiled chain, or ``None`` for a law that
+            calls none (an LQR).
+        kind: The law (0 CTC, 1 SCTC, 2 ASCTC, 3 LQR, 4 Slotine-Li).
+        params: The law's parameters by name (2-D float arrays).
+    """
+    if _module is None or stepper is None:
+        return None
+    return _module.ClosedLoop(stepper, chain, int(kind), params)
+
+
+def run_many(loops: list, threads: int) -> None:
+    """Run bound compiled loops on ``threads`` threads (0: every core), the GIL released.
+
+    Each loop's ``status`` and ``message`` tell how its run ended; a Ctrl-C
+    stops them all and raises :class:`KeyboardInterrupt` here.
+
+    Args:
+        loops: Bound ``ClosedLoop`` objects (:func:`closed_loop`).
+        threads: Threads to share them among.
+    """
+    _module.run_many(loops, int(threads))

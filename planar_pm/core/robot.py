@@ -559,7 +559,16 @@ class ParallelRobot:
         return worst, (self._task_from_data(d) if self._task_id is not None else np.zeros(0))
 
     def _task_poses(self, Q: np.ndarray, data: RobotData) -> np.ndarray:
-        """The task poses (N, task_dim) of configurations (N, nq): the plant's pose, row by row."""
+        """The task poses (N, task_dim) of configurations (N, nq): the plant's pose, row by row.
+
+        On the compiled core in one call (Pinocchio's forward kinematics per row,
+        as :meth:`_task_from_data`), else row by row here.
+        """
+        cc = data.compiled if data.compiled is not None else self._compiled_chain(data)
+        if cc and len(Q) and self._task_id is not None:
+            X, status = cc.task_poses(np.ascontiguousarray(Q, dtype=float))
+            if status == 0:
+                return X
         out = np.empty((len(Q), self.task_dim))
         for k, q in enumerate(Q):
             out[k] = self._residual_and_pose(q, data)[1]

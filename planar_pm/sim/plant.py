@@ -1,9 +1,10 @@
 r"""The closed-chain plant: the *true* robot integrated in all its coordinates.
 
-The plant stands in for the paper's SimMechanics model. It shares no dynamics
-code with the controllers: the controllers project a nominal model onto the
-active joints (:meth:`planar_pm.ParallelRobot.inverse_dynamics`), the plant integrates
-the open chain of its own robot with Pinocchio's constrained dynamics,
+The plant stands in for the paper's SimMechanics model. The controllers
+project a nominal model onto the active joints
+(:meth:`planar_pm.ParallelRobot.inverse_dynamics`); the plant integrates the
+open chain of its own robot, with its own parameters, under the loops'
+constraints,
 
 .. math::
 
@@ -12,12 +13,30 @@ the open chain of its own robot with Pinocchio's constrained dynamics,
     \begin{bmatrix} S^T (\tau_a - F_a(\dot q_a) - d_a(t)) - h(q, \dot q) \\
                     -\dot G \dot q - K_d G \dot q - K_p \phi(q) \end{bmatrix},
 
-(``pin.constraintDynamics`` with the constraint models of the robot's loop
-declaration, :class:`planar_pm.ConstrainedDynamics`; for the 3-RRR three 3-D
-point constraints ``tip_i = C_i``, the redundant z rows handled by its
-proximal solver), plus friction and a disturbance at the actuated joints
-(the paper's eqs. 28, 63), and optional effort limits. Integration is
-fixed-step RK4 with the torque held over the step.
+plus friction and a disturbance at the actuated joints (the paper's eqs.
+28, 63), and optional effort limits. Integration is fixed-step RK4 with the
+torque held over the step. Two engines solve the system (``engine=``):
+
+* ``"pinocchio"``: Pinocchio's own constrained dynamics
+  (``pin.constraintDynamics`` with the constraint models of the robot's loop
+  declaration, :class:`planar_pm.ConstrainedDynamics`; for the 3-RRR three
+  3-D point constraints ``tip_i = C_i``, the redundant z rows handled by its
+  proximal solver). It shares no code with the controllers' projection,
+  which is what makes a simulation a test of it.
+* ``"planar"``, for a planar chain with ``3d`` loops (every shipped kind):
+  the same system on the planar kernel of the compiled core (2-D
+  Newton-Euler), by the null space of ``G``: ``qdd = p + W qdd_a`` with ``p =
+  [0; G_u^-1 gamma]``, ``gamma`` the right-hand side above, and ``W^T (M_o
+  qdd + h) = tau_a`` (``W^T G^T = 0``): one factorisation of ``G_u`` and one
+  of ``M_a`` per stage, four to five times cheaper than a
+  ``constraintDynamics`` call. It shares the kernel with the controllers'
+  compiled path, so the tests hold it equal to ``"pinocchio"`` (1e-12 at
+  every state of a run, on every kind, also off the constraint manifold where
+  the Baumgarte terms act: the same corrector as Pinocchio's), and the tests
+  against MuJoCo and ``constraintDynamics`` run on both.
+
+The default ``"auto"`` takes ``"planar"`` where it applies (a planar chain,
+``3d`` loops closing in the plane) and ``"pinocchio"`` elsewhere.
 
 Drift control: the acceleration-level constraint ``G qdd = -Gdot qd`` is
 exact, so RK4 keeps the loops closed to its truncation error; Baumgarte
@@ -125,6 +144,34 @@ def _efforts(value: object) -> tuple[float, ...]:
     return tuple(float(x) for x in arr)
 
 
+#: The plant's engines (:class:`Plant`'s ``engine``).
+ENGINES = ("auto", "planar", "pinocchio")
+
+
+def planar_engine_applies(robot: ParallelRobot) -> str:
+    """Why the ``"planar"`` engine does not apply to ``robot``, or ``""`` when it does.
+
+    It needs the planar kernel (:func:`planar_pm.core.compiled.planar_spec`: a
+    planar chain, ``3d`` loops keeping ``x, y`` rows) and loops whose frames
+    share their height (a constant ``z`` offset would be an inconsistent
+    row of Pinocchio's system).
+
+    Args:
+        robot: The plant's robot.
+    """
+    from planar_pm.core import compiled
+
+    spec = robot.__dict__.get("_planar_engine_spec", False)
+    if spec is False:
+        spec = compiled.planar_spec(robot)
+        robot.__dict__["_planar_engine_spec"] = spec
+    if spec is None:
+        return "not a planar chain with 3d loops in its plane"
+    if np.abs(spec[3]).max(initial=0.0) > 1e-12:
+        return "a loop's frames at different heights"
+    return ""
+
+
 class Plant:
     """The closed chain of ``robot`` under efforts at its actuated joints.
 
@@ -146,6 +193,13 @@ class Plant:
             ``inf`` never.
         residual_tol: Loop-closure residual [m] beyond which :meth:`step`
             raises (the chain came apart).
+        engine: ``"planar"`` (the planar kernel), ``"pinocchio"``
+            (``pin.constraintDynamics``) or ``"auto"`` (the planar kernel
+            where it applies); see the module docstring.
+
+    Raises:
+        InvalidParametersError: ``engine="planar"`` for a robot it does not
+            apply to, or an unknown engine.
     """
 
     def __init__(
@@ -157,6 +211,7 @@ class Plant:
         baumgarte: tuple[float, float] = (100.0, 20.0),
         project_tol: float = 1e-11,
         residual_tol: float = 1e-6,
+        engine: str = "auto",
     ) -> None:
         if not isinstance(robot, ParallelRobot):
             raise InvalidInputError("robot", robot, "expected a planar_pm robot")
@@ -205,6 +260,13 @@ class Plant:
         self.baumgarte = (kp, kd)
         self.project_tol = float(project_tol)
         self.residual_tol = float(residual_tol)
+        if engine not in ENGINES:
+            raise InvalidParametersError("engine", engine, f"expected one of {', '.join(ENGINES)}")
+        why = planar_engine_applies(robot) if engine != "pinocchio" else "asked for"
+        if engine == "planar" and why:
+            raise InvalidParametersError("engine", engine, f"{robot.name}: {why}")
+        #: The engine in use, ``"planar"`` or ``"pinocchio"``.
+        self.engine = "pinocchio" if why else "planar"
         self.projections = 0  # how many steps ended with a projection
         model = robot.model
         self._model = model
@@ -354,7 +416,37 @@ class Plant:
         for k, j in enumerate(self._ia_list):
             load = tau_a[k] - self._friction_laws[k](v[j])
             tau[j] = load if d is None else load - d[k]
+        if self.engine == "planar":
+            return self._projected(q, v, tau.take(self._ia))
         return self._dynamics(q, v, tau)
+
+    def _projected(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
+        """The ``"planar"`` engine's ``qdd`` on the Python core: its reference.
+
+        ``gamma = -Gdot v - Kd G v - Kp phi`` on the kept rows, ``p = [0;
+        G_u^-1 gamma]``, ``M_a qdd_a = tau_a - W^T RNEA(q, v, p)``, ``qdd = p + W
+        qdd_a`` (the module docstring), with Pinocchio's algorithms.
+        """
+        r, d, model = self.robot, self._data, self._model
+        kp, kd = self.baumgarte
+        closure = r.closure
+        G = closure.jacobian(d, q)
+        pin.updateFramePlacements(model, d)
+        phi = closure.selected_residual(d)
+        drift = closure.drift(d, q, v)
+        f = closure.factor(G)
+        ia, iu = self._ia, r.dependent_index
+        p = np.zeros(model.nv)
+        p[iu] = f.solve(-drift - kd * (G @ v) - kp * phi)
+        b = pin.rnea(model, d, q, v, p)
+        bias = b[ia] - f.Ga.T @ f.solve_transposed(b[iu])
+        W = np.zeros((model.nv, len(ia)))
+        W[ia, np.arange(len(ia))] = 1.0
+        W[iu] = f.W_dependent()
+        M = pin.crba(model, d, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        qdd_a = np.linalg.solve(W.T @ M @ W, tau_a - bias)
+        return p + W @ qdd_a
 
     def _compiled_stepper(self) -> Any:
         """The compiled step of this plant, when the core is built and the laws are known ones.
@@ -393,7 +485,7 @@ class Plant:
                 )
             )
         cd = self._dynamics
-        return compiled.plant_stepper(
+        stepper = compiled.plant_stepper(
             model,
             loops,
             self.baumgarte,
@@ -402,6 +494,12 @@ class Plant:
             [(f.coulomb, f.viscous, f.smoothing) for f in self.frictions],
             (kind, float(t0), [float(x) for x in torque]),
         )
+        if stepper is not None and self.engine == "planar":
+            chain = compiled.closed_chain(self.robot)  # the plant's own: no one else's kernel data
+            if chain is None or not chain.planar:
+                return None
+            stepper.set_chain(chain)
+        return stepper
 
     def _fast_stepper(self) -> Any:
         """The compiled step for the plant's current laws, or ``None`` (the Python step).

@@ -336,6 +336,43 @@ def simulate(
             exception, which is the ``__cause__``); its ``result`` holds what
             was computed up to there, with status ``"failed"``.
     """
+    run = _prepare(plant, controller, reference, duration, X0, Xdot0, sim_dt, progress, meta)
+    return _execute(run)
+
+
+@dataclass
+class _Run:
+    """A run set up by :func:`_prepare`: what :func:`_execute` needs."""
+
+    plant: Plant
+    controller: Controller
+    table: Any
+    info: dict[str, Any]
+    n: int
+    sub: int
+    h: float
+    dt: float
+    times: np.ndarray
+    progress: bool | None
+    rec: _Recorder = field(init=False)
+
+    def __post_init__(self) -> None:
+        robot = self.plant.robot
+        self.rec = _Recorder(self.n + 1, robot.n_active, robot.task_dim)
+
+
+def _prepare(
+    plant: Plant,
+    controller: Controller,
+    reference: JointReference | Trajectory | None,
+    duration: float,
+    X0: object,
+    Xdot0: object,
+    sim_dt: float | None,
+    progress: bool | None,
+    meta: dict[str, Any] | None,
+) -> _Run:
+    """:func:`simulate`'s checks and set-up: the reference table, the start, the record's header."""
     if not isinstance(plant, Plant):
         raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
     if not isinstance(controller, Controller):
@@ -423,15 +460,31 @@ def simulate(
         info["plant_mp"] = robot.params.mp
     info.update(meta or {})
 
-    rec = _Recorder(n + 1, robot.n_active, robot.task_dim)
+    return _Run(plant, controller, table, info, n, sub, h, dt, times, progress)
+
+
+def _execute(run: _Run) -> SimResult:
+    """:func:`simulate`'s loop on a prepared run: in C++ with a built-in law, else around the step."""
+    plant, controller, table, info = run.plant, run.controller, run.table, run.info
+    n, sub, h, dt, times, rec = run.n, run.sub, run.h, run.dt, run.times, run.rec
+    robot = plant.robot
     n_a = robot.n_active
     a = rec.a
-    bar = _progress(progress, n)
+    bar = _progress(run.progress, n)
     start = time.perf_counter()
     status, message = "completed", ""
     stepper = _compiled_loop(plant)
+    law = controller._compiled_law(table) if stepper is not None else None
+    info["loop"] = "compiled law" if law is not None else ("compiled" if stepper else "python")
     try:
-        if stepper is not None:  # the same loop in C++ around the Python controller
+        if law is not None:  # the whole loop in C++: plant, law, hold, record
+            bound = _BoundLaw(stepper, law, run, bar)
+            try:
+                code = bound.loop.run()
+            finally:
+                bound.finish()
+            bound.check(code)
+        elif stepper is not None:  # the same loop in C++ around the Python controller
             _run_compiled(stepper, plant, controller, table, rec, n, sub, h, times, bar)
         for k in range(n + 1) if stepper is None else ():
             t = float(times[k])
@@ -601,6 +654,129 @@ def _run_compiled(
             f"at t = {plant.t:.6g} s",
             t=plant.t,
         )
+
+
+class _BoundLaw:
+    """A run's compiled closed loop (``csrc/closed_loop.hpp``) bound to its record.
+
+    Row ``k`` as in :func:`_run_compiled`, with the law's effort and signals
+    computed in C++ as well; a period the law cannot compute (the nominal
+    model does not assemble, a singularity) goes to the Python controller
+    (``fallback``), which raises the library's error with every detail, or
+    computes it (then the loop goes on in C++). After the run (or its stop)
+    the controller takes the law's state, so it is left as its own steps
+    would have left it.
+    """
+
+    def __init__(self, stepper: Any, law: Any, run: _Run, bar: Any) -> None:
+        from planar_pm.core import compiled
+
+        plant, controller, table, rec, n = run.plant, run.controller, run.table, run.rec, run.n
+        robot = plant.robot
+        n_a = robot.n_active
+        a = rec.a
+        self.run, self.law, self.bar = run, law, bar
+        self.Q = np.empty((n + 1, robot.nq))
+        self.q, self.v = plant.q.copy(), plant.v.copy()  # the plant's state, updated in place
+        self.progress = np.array([0.0, plant.t])
+        sizes = [int(np.prod(shape)) for _, shape in law.signals]
+        self.SIG = np.full((n + 1, sum(sizes)), np.nan)
+        self.layout = []
+        c = 0
+        for (name, shape), size in zip(law.signals, sizes):
+            self.layout.append((name, shape, c, c + size))
+            c += size
+        # every array the loop writes or reads stays referenced here until the run ends
+        if table is not None:
+            self.REF = np.hstack((table.q, table.qd, table.qdd))
+        else:
+            self.REF = np.empty((0, 3 * n_a))
+        self.loop = compiled.closed_loop(stepper, law.chain, law.kind, law.params)
+        self.loop.set_state(law.state)
+        tl = run.times.tolist()
+        TAU, QA, QDA = a["tau"], a["q_a"], a["qd_a"]
+        q, v, progress, SIG = self.q, self.v, self.progress, self.SIG
+
+        def fallback(k: int) -> None:
+            controller._load_law_state(self.loop.state(), law, k - 1)
+            t = tl[k]
+            plant.q, plant.v, plant.t = q.copy(), v.copy(), float(progress[1])
+            plant._pose_of = None
+            ref = table.sample(k) if table is not None else None
+            tau = np.asarray(controller.step(t, QA[k].copy(), QDA[k].copy(), ref), dtype=float)
+            if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
+                raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+            TAU[k] = tau
+            values = controller.signals()
+            for name, _, c0, c1 in self.layout:
+                SIG[k, c0:c1] = np.asarray(values[name], dtype=float).reshape(-1)
+            self.loop.set_state(controller._law_state())  # type: ignore[attr-defined]
+
+        def project() -> None:
+            plant.q, plant.v, plant.t = q.copy(), v.copy(), float(progress[1])
+            plant._project()
+            plant.projections += 1
+            q[:] = plant.q
+            v[:] = plant.v
+
+        def tick(k: int) -> None:
+            bar.update(k - self.ticked)
+            self.ticked = k
+
+        self.ticked = 0
+        limit = plant.torque_limit if plant.torque_limit is not None else np.zeros(0)
+        self.loop.bind(
+            n, run.sub, run.h, q, v, progress, self.Q, QA, QDA, TAU, a["tau_applied"],
+            a["residual"], self.REF, SIG, limit, plant.project_tol, plant.residual_tol,
+            plant.last_residual, fallback, project, tick if bar is not None else None,
+        )  # fmt: skip
+
+    def finish(self) -> None:
+        """The record's rows so far, the plant's and the controller's state after them."""
+        run, law = self.run, self.law
+        plant, controller, table, rec = run.plant, run.controller, run.table, run.rec
+        robot = plant.robot
+        a = rec.a
+        self.loop.release()  # the callbacks (they refer to this object: no cycle through C++)
+        k = rec.k = int(self.progress[0])
+        controller._load_law_state(self.loop.state(), law, k - 1)
+        for name, shape, c0, c1 in self.layout:
+            rec.signals[name] = self.SIG[:, c0:c1].reshape(run.n + 1, *shape)
+        plant.q, plant.v, plant.t = self.q, self.v, float(self.progress[1])
+        a["t"][:k] = run.times[:k]
+        a["X"][:k] = robot._task_poses(self.Q[:k], plant._rdata)
+        if table is not None:
+            a["q_ref"][:k], a["qd_ref"][:k], a["qdd_ref"][:k] = (
+                table.q[:k],
+                table.qd[:k],
+                table.qdd[:k],
+            )
+            a["X_ref"][:k] = table.X[:k]
+        if min(k, run.n):  # the effort of the last row that stepped (row n does not)
+            plant.last_applied = a["tau_applied"][min(k, run.n) - 1].copy()
+        self.res_now = plant.residual()  # and the plant's pose
+        if self.loop.status == 0:
+            plant.last_residual = float(self.loop.residual)  # as the compiled step's
+
+    def check(self, code: int) -> None:
+        """Raise the :class:`planar_pm.SimulationError` of a run's stop (status ``code``)."""
+        plant, rec = self.run.plant, self.run.rec
+        if code == 1:
+            t = plant.t + self.run.h
+            raise SimulationError(f"non-finite plant state at t = {t:.6g} s", t=t)
+        if code == 2:  # the plant's own residual in the message, as the Python loop's
+            raise SimulationError(
+                f"loop-closure residual {self.res_now:.3g} m exceeds {plant.residual_tol:.3g} m "
+                f"at t = {plant.t:.6g} s",
+                t=plant.t,
+            )
+        if code == 4:
+            k = rec.k
+            t = float(self.run.times[k])
+            tau = rec.a["tau"][k]
+            raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+        if code not in (0, 3):
+            raise SimulationError(f"the compiled loop stopped: {self.loop.message}", t=plant.t)
 
 
 def _jsonable(value: Any) -> Any:

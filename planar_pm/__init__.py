@@ -65,7 +65,7 @@ from planar_pm.robots.rrr3.params import RRR3Params
 from planar_pm.robots.rrr3.robot import RRR3Robot, SingularityMeasures
 from planar_pm.sim.friction import Friction
 from planar_pm.sim.plant import ConstantDisturbance, Plant, StepDisturbance
-from planar_pm.sim.simulation import SimResult, simulate
+from planar_pm.sim.simulation import SimResult, simulate, simulate_many
 from planar_pm.sim.trajectory import (
     Circle,
     FunctionTrajectory,
@@ -163,4 +163,5 @@ __all__ = [
     "load_robot",
     "robot_from_spec",
     "simulate",
+    "simulate_many",
 ]

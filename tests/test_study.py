@@ -189,23 +189,25 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "holds another study" in err and "Traceback" not in err
     assert len(st.done_hashes(tmp_path / "o")) == 8  # and nothing of it removed
-    # Ctrl-C after two runs: they are kept, the command exits 130, a rerun resumes
-    # (run_study calls the back ends' run_one: the one to replace)
+    # Ctrl-C in the second task (8 runs in tasks of 2): the first task's two runs are
+    # kept, the command exits 130, a rerun resumes (run_study calls the back ends'
+    # run_batch: the one to replace)
     calls = {"n": 0}
-    real = backends.run_one
-    assert real is st.run_one
+    real = backends.run_batch
+    assert real is st.run_batch
+    assert [len(t) for t in backends.batches(list(range(8)), 1)] == [2, 2, 2, 2]
 
-    def interrupted(run, trace_dir=None):
+    def interrupted(runs, trace_dir=None):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == 2:
             raise KeyboardInterrupt
-        return real(run, trace_dir)
+        return real(runs, trace_dir)
 
-    monkeypatch.setattr(backends, "run_one", interrupted)
+    monkeypatch.setattr(backends, "run_batch", interrupted)
     assert cli.main(["study", "run", str(path), "--out", str(tmp_path / "p")]) == 130
     assert "2 finished runs are in" in capsys.readouterr().err
     assert len(st.done_hashes(tmp_path / "p")) == 2
-    monkeypatch.setattr(backends, "run_one", real)
+    monkeypatch.setattr(backends, "run_batch", real)
     seen = []
     st.run_study(st.Study.from_toml(path), tmp_path / "q", progress=lambda *a: seen.append(a))
     assert seen[0] == (0, 8, 0) and seen[-1] == (8, 8, 0) and len(seen) == 9
@@ -543,6 +545,7 @@ NAMES = [
     "metric_unit",
     "plots",
     "report",
+    "run_batch",
     "run_one",
     "run_study",
     "study_rows_equal",

@@ -243,6 +243,35 @@ def run(
         controllers: Controller names, run in this order (default the paper's three).
         progress: Show a progress bar per run (see :func:`planar_pm.simulate`).
     """
+    out = {}
+    robots = _robots(p)
+    for name in controllers:
+        args = run_arguments(p, name, robots)
+        try:
+            out[name] = simulate(**args, progress=progress)
+        except SimulationError as exc:
+            if isinstance(exc.result, SimResult):
+                out[name] = exc.result
+            exc.results = out  # type: ignore[attr-defined]
+            raise
+        if out[name].status == "interrupted":
+            break
+    return out
+
+
+def _robots(p: Preset, cache: dict[Any, Any] | None = None) -> tuple[Any, Any]:
+    """The controllers' nominal robot and the plant's true robot of a preset.
+
+    Args:
+        p: The preset.
+        cache: Robots already built, by what defines them (a batch of runs
+            shares them: building a robot costs about 10 ms); ``None``: none.
+    """
+    key = None
+    if cache is not None:
+        key = (p.robot, p.loops, repr(p.model_params), repr(p.plant_params), p.plant_payload)
+        if not p.identify_model and key in cache:
+            return cache[key]
     if p.robot in KINDS and p.loops is None:
         model = load_robot(p.robot, params=p.model_params)
         true = load_robot(p.robot, params=p.plant_params)
@@ -255,36 +284,40 @@ def run(
 
         plant = Plant(true, friction=p.friction, disturbance=p.disturbance)
         model = identify_plant(model, plant).robot()
-    out = {}
-    for name in controllers:
-        ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))
-        plant = Plant(
-            true, friction=p.friction, disturbance=p.disturbance, torque_limit=p.torque_limit
-        )
-        try:
-            out[name] = simulate(
-                plant,
-                ctl,
-                p.trajectory,
-                p.duration,
-                X0=p.X0,
-                sim_dt=p.sim_dt,
-                progress=progress,
-                meta={
-                    "preset": p.name,
-                    "description": p.description,
-                    "controller_robot": model.spec(),
-                    **_kwargs_meta(p, name),
-                },
-            )
-        except SimulationError as exc:
-            if isinstance(exc.result, SimResult):
-                out[name] = exc.result
-            exc.results = out  # type: ignore[attr-defined]
-            raise
-        if out[name].status == "interrupted":
-            break
-    return out
+    elif cache is not None:
+        cache[key] = (model, true)
+    return model, true
+
+
+def run_arguments(p: Preset, name: str, robots: tuple[Any, Any] | None = None) -> dict[str, Any]:
+    """:func:`planar_pm.simulate`'s arguments for ``p`` with one controller, by name.
+
+    A new plant and controller (the run's own), the trajectory, duration,
+    start, plant step and the record's ``meta``: what :func:`run` simulates,
+    and what :func:`planar_pm.simulate_many` takes as one run.
+
+    Args:
+        p: The preset.
+        name: The controller's name (:func:`make_controller`).
+        robots: ``(nominal, true)`` robots of the preset (default built here).
+    """
+    model, true = robots if robots is not None else _robots(p)
+    ctl = make_controller(name, model, p.dt, **p.controller_kwargs.get(name, {}))
+    plant = Plant(true, friction=p.friction, disturbance=p.disturbance, torque_limit=p.torque_limit)
+    return {
+        "plant": plant,
+        "controller": ctl,
+        "reference": p.trajectory,
+        "duration": p.duration,
+        "X0": p.X0,
+        "sim_dt": p.sim_dt,
+        "meta": {
+            "preset": p.name,
+            "description": p.description,
+            "controller_robot": model.spec(),
+            **_kwargs_meta(p, name),
+        },
+    }
 
 
 def _plain(value: Any) -> Any:

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 import zipfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -531,6 +533,139 @@ def _execute(run: _Run) -> SimResult:
     return rec.result(info, status, message)
 
 
+#: The keys of a run of :func:`simulate_many`: :func:`simulate`'s arguments.
+RUN_KEYS = ("plant", "controller", "reference", "duration", "X0", "Xdot0", "sim_dt", "meta")
+
+
+def simulate_many(runs: Sequence[Mapping[str, Any]], *, threads: int = 0) -> list[SimResult]:
+    """Run many independent simulations at once, the built-in controllers' in C++ threads.
+
+    Each run is what :func:`simulate` would do with the same arguments, and
+    its record equals :func:`simulate`'s (the tests hold them equal). The
+    runs whose controller is a built-in one (CTC, SCTC, ASCTC, LQR,
+    Slotine-Li) on a compiled plant run on ``threads`` threads with the GIL
+    released (``csrc/closed_loop.hpp``); the others run one after another on
+    the calling thread, as :func:`simulate` runs them.
+
+    Args:
+        runs: One mapping per run with :func:`simulate`'s arguments by name
+            (:data:`RUN_KEYS`: ``plant``, ``controller`` and ``duration``
+            required, ``reference``, ``X0``, ``Xdot0``, ``sim_dt``, ``meta``
+            optional). The runs share nothing: each has its own plant and
+            controller objects.
+        threads: Threads for the compiled runs (``0``: one per core).
+
+    Returns:
+        One :class:`SimResult` per run, in order. A run that stops early (it
+        diverged, the plant came apart, its controller raised) gives its
+        partial record with status ``"failed"`` and the reason as its
+        message, rather than an exception; a Ctrl-C stops every run and
+        returns what was computed (status ``"interrupted"``; the runs not
+        started have no rows). Each record's ``meta["wall_time"]`` is the
+        batch's wall time shared equally among its compiled runs.
+
+    Raises:
+        InvalidInputError: A run that is not a mapping of those keys, a
+            missing key, or two runs sharing a plant or a controller.
+        ReferencePathError: A run's reference leaves the workspace (as
+            :func:`simulate`, before any run starts).
+    """
+    if isinstance(runs, Mapping) or not isinstance(runs, Sequence):
+        raise InvalidInputError("runs", runs, "expected a sequence of mappings, one per run")
+    threads = _threads(threads)
+    seen: dict[int, int] = {}
+    prepared = []
+    for i, spec in enumerate(runs):
+        if not isinstance(spec, Mapping):
+            raise InvalidInputError(f"runs[{i}]", spec, "expected a mapping of simulate's arguments")
+        unknown = sorted(set(spec) - set(RUN_KEYS))
+        missing = [k for k in ("plant", "controller", "duration") if k not in spec]
+        if unknown or missing:
+            what = f"unknown keys {unknown}" if unknown else f"missing {missing}"
+            raise InvalidInputError(f"runs[{i}]", dict(spec), f"{what}; the keys are {RUN_KEYS}")
+        for key in ("plant", "controller"):
+            j = seen.setdefault(id(spec[key]), i)
+            if j != i:
+                raise InvalidInputError(
+                    f"runs[{i}]", spec[key], f"its {key} is also run {j}'s: give each run its own"
+                )
+        prepared.append(
+            _prepare(
+                spec["plant"],
+                spec["controller"],
+                spec.get("reference"),
+                spec["duration"],
+                spec.get("X0"),
+                spec.get("Xdot0"),
+                spec.get("sim_dt"),
+                False,
+                spec.get("meta"),
+            )
+        )
+    return _execute_many(prepared, threads)
+
+
+def _threads(threads: object) -> int:
+    """A thread count: an int >= 0 (0: one per core)."""
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+        raise InvalidParametersError("threads", threads, "expected an integer >= 0 (0: every core)")
+    return int(threads)
+
+
+def _execute_many(prepared: list[_Run], threads: int) -> list[SimResult]:
+    """:func:`simulate_many`'s runs: the compiled ones on threads, then the others in turn."""
+    from planar_pm.core import compiled
+
+    results: list[SimResult | None] = [None] * len(prepared)
+    bound: dict[int, _BoundLaw] = {}
+    for i, run in enumerate(prepared):
+        stepper = _compiled_loop(run.plant)
+        law = run.controller._compiled_law(run.table) if stepper is not None else None
+        if law is not None:
+            run.info["loop"] = "compiled law"
+            bound[i] = _BoundLaw(stepper, law, run, None)
+    start = time.perf_counter()
+    interrupted = False
+    try:
+        if bound:
+            compiled.run_many([b.loop for b in bound.values()], threads)
+    except KeyboardInterrupt:
+        interrupted = True
+    wall = time.perf_counter() - start
+    width = min(threads or (os.cpu_count() or 1), len(bound)) if bound else 1
+    for i, b in bound.items():
+        b.finish()
+        run = b.run
+        run.info["wall_time"] = wall * width / len(bound)
+        run.info["projections"] = run.plant.projections
+        code = b.loop.status
+        if code == 0:
+            results[i] = run.rec.result(run.info, "completed", "")
+        elif code in (3, -1):
+            at = f"interrupted at t = {run.rec.k * run.dt:.6g} s"
+            results[i] = run.rec.result(run.info, "interrupted", at)
+        else:
+            try:
+                b.check(code)
+            except Exception as exc:  # a controller's own exception, as in simulate
+                what = str(exc) if isinstance(exc, PlanarPMError) else f"{type(exc).__name__}: {exc}"
+                results[i] = run.rec.result(run.info, "failed", what)
+            else:
+                results[i] = run.rec.result(run.info, "completed", "")
+    for i, run in enumerate(prepared):
+        if i in bound:
+            continue
+        if interrupted:
+            results[i] = run.rec.result(run.info, "interrupted", "interrupted before it started")
+            continue
+        try:
+            results[i] = _execute(run)
+        except SimulationError as exc:
+            results[i] = exc.result
+        interrupted = results[i].status == "interrupted"  # type: ignore[union-attr]
+    return results  # type: ignore[return-value]
+
+
 def _compiled_loop(plant: Plant) -> Any:
     """The plant's compiled stepper when the loop can run in C++, else ``None``.
 
@@ -697,7 +832,16 @@ class _BoundLaw:
         TAU, QA, QDA = a["tau"], a["q_a"], a["qd_a"]
         q, v, progress, SIG = self.q, self.v, self.progress, self.SIG
 
+        self.error: BaseException | None = None  # what a Python callback raised
+
         def fallback(k: int) -> None:
+            try:
+                step(k)
+            except BaseException as exc:
+                self.error = exc
+                raise
+
+        def step(k: int) -> None:
             controller._load_law_state(self.loop.state(), law, k - 1)
             t = tl[k]
             plant.q, plant.v, plant.t = q.copy(), v.copy(), float(progress[1])
@@ -714,7 +858,11 @@ class _BoundLaw:
 
         def project() -> None:
             plant.q, plant.v, plant.t = q.copy(), v.copy(), float(progress[1])
-            plant._project()
+            try:
+                plant._project()
+            except BaseException as exc:
+                self.error = exc
+                raise
             plant.projections += 1
             q[:] = plant.q
             v[:] = plant.v
@@ -775,7 +923,9 @@ class _BoundLaw:
             t = float(self.run.times[k])
             tau = rec.a["tau"][k]
             raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
-        if code not in (0, 3):
+        if code == 5 and self.error is not None:  # many runs: a callback's exception, kept
+            raise self.error
+        if code not in (0, 3, -1):
             raise SimulationError(f"the compiled loop stopped: {self.loop.message}", t=plant.t)
 
 

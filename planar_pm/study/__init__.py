@@ -38,7 +38,7 @@ from __future__ import annotations
 from planar_pm.study.backends import run_study
 from planar_pm.study.design import DISTRIBUTIONS, FORMAT, INERTIA_KEY, Study, configs
 from planar_pm.study.figures import plots
-from planar_pm.study.run import run_one
+from planar_pm.study.run import run_batch, run_one
 from planar_pm.study.storage import done_hashes, load_rows
 from planar_pm.study.summary import metric_unit, report, study_rows_equal
 
@@ -53,6 +53,7 @@ __all__ = [
     "metric_unit",
     "plots",
     "report",
+    "run_batch",
     "run_one",
     "run_study",
     "study_rows_equal",

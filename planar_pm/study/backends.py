@@ -3,11 +3,15 @@
 :func:`run_study` runs what a study folder is missing: serially in this
 process (``workers=1``), in local processes (``workers=N``), on a Dask
 ``LocalCluster`` (``dask=True``) or on an existing Dask cluster
-(``client=``). Every run rebuilds its robots from its configuration
-(:func:`planar_pm.study.run.run_one`), so a worker needs nothing but the
-installed package, and the rows are the same whichever runs them (wall times
-aside). The rows are written by the calling process, each as it arrives
-(:func:`planar_pm.study.storage.write_row`).
+(``client=``). A task is a batch of a few runs
+(:func:`planar_pm.study.run.run_batch`: their robots built once, the
+built-in controllers' runs together in the compiled loop,
+:func:`planar_pm.simulate_many`); every task rebuilds its robots from its
+runs' configurations, so a worker needs nothing but the installed package,
+and the rows are the same whichever runs them (wall times aside). The rows
+are written by the calling process, each as its task returns
+(:func:`planar_pm.study.storage.write_row`): a study loses at most the
+tasks in flight.
 """
 
 from __future__ import annotations
@@ -21,7 +25,24 @@ from typing import Any
 from planar_pm.study import design, storage
 from planar_pm.study.design import Study
 from planar_pm.study.records import Row, Run
-from planar_pm.study.run import run_one
+from planar_pm.study.run import run_batch
+
+#: The most runs in one task: enough to share a task's fixed costs (a worker's
+#: call, its robots), few enough that the tasks in flight are a small loss.
+BATCH = 8
+
+
+def batches(todo: list[Run], workers: int) -> list[list[Run]]:
+    """The runs in tasks of at most :data:`BATCH`, about four tasks per worker at least.
+
+    Args:
+        todo: The runs to do, in order.
+        workers: The workers that share them.
+    """
+    if not todo:
+        return []
+    size = max(1, min(BATCH, math.ceil(len(todo) / (4 * max(1, workers)))))
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
 def run_study(
@@ -90,14 +111,16 @@ def run_study(
     if client is not None or dask:
         _run_dask(todo, trace_dir, finish, client, workers)
     elif workers <= 1:
-        for run in todo:
-            finish(Row.from_dict(run_one(run, trace_dir)))
+        for task in batches(todo, 1):
+            for row in run_batch(task, trace_dir):
+                finish(Row.from_dict(row))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_one, run, trace_dir) for run in todo]
+            futures = [pool.submit(run_batch, task, trace_dir) for task in batches(todo, workers)]
             try:
                 for fut in as_completed(futures):
-                    finish(Row.from_dict(fut.result()))
+                    for row in fut.result():
+                        finish(Row.from_dict(row))
             except KeyboardInterrupt:
                 for fut in futures:
                     fut.cancel()
@@ -138,25 +161,27 @@ def _run_dask(
         client = Client(own)
     # a key per call: a cluster may still hold an earlier call's erred task of a run
     call = uuid.uuid4().hex[:8]
+    n = len(client.scheduler_info().get("workers", {})) or workers or 1
     try:
         futures = {
             client.submit(
-                run_one, run, trace_dir, pure=False, retries=2, key=f"run-{run.hash}-{call}"
-            ): run
-            for run in todo
+                run_batch, task, trace_dir, pure=False, retries=2, key=f"runs-{task[0].hash}-{call}"
+            ): task
+            for task in batches(todo, n)
         }
         for fut in dask_completed(list(futures)):
-            run = futures.pop(fut)
+            task = futures.pop(fut)
             try:
-                row = Row.from_dict(fut.result())
+                rows = [Row.from_dict(row) for row in fut.result()]
             except KeyboardInterrupt:
                 raise
-            except Exception as exc:  # the task, not the run, failed: still a row
-                row = _lost(run, exc)
-            # the row is the client's now: free the worker's copy, so that a worker
+            except Exception as exc:  # the task, not its runs, failed: still rows
+                rows = [_lost(run, exc) for run in task]
+            # the rows are the client's now: free the worker's copy, so that a worker
             # that dies later takes no finished run with it (it would run again)
             fut.release()
-            finish(row)
+            for row in rows:
+                finish(row)
     except KeyboardInterrupt:
         client.cancel(list(futures))
         raise

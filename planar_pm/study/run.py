@@ -11,7 +11,7 @@ run's fault (an unreachable start, a failed simulation) is a row with status
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -36,19 +36,14 @@ def simulate(run: Run, trace_dir: str | None = None) -> Row:
         ``interrupted``), message, metrics (when the run took a step) and
         wall time [s].
     """
-    from planar_pm.app import config, experiments
+    from planar_pm.app import experiments
     from planar_pm.errors import SimulationError
 
     t0 = time.perf_counter()
     result: Any = None
     p: Any = None
     try:
-        p, controller = config.build(dict(run.settings))
-        rel = run.varied.get(INERTIA_KEY)
-        if rel:
-            p = replace(
-                p, plant_params=_perturb_inertia(p.plant_params, rel, run.varied["inertia_seed"])
-            )
+        p, controller = _preset(run)
         results = experiments.run(p, [controller], progress=False)
         result = results[controller]
         status, message = result.status, result.message
@@ -63,6 +58,92 @@ def simulate(run: Run, trace_dir: str | None = None) -> Row:
         if trace_dir is not None:
             result.save(Path(trace_dir) / f"{run.hash}.npz")
     return Row.of(run, status, message, metrics, wall_time=time.perf_counter() - t0)
+
+
+def _preset(run: Run) -> tuple[Any, str]:
+    """The run's preset (its plant's inertias perturbed when the design asks) and controller."""
+    from planar_pm.app import config
+
+    p, controller = config.build(dict(run.settings))
+    rel = run.varied.get(INERTIA_KEY)
+    if rel:
+        p = replace(
+            p, plant_params=_perturb_inertia(p.plant_params, rel, run.varied["inertia_seed"])
+        )
+    return p, controller
+
+
+def simulate_batch(runs: Sequence[Run], trace_dir: str | None = None, threads: int = 1) -> list[Row]:
+    """Simulate several runs at once and reduce each to its row (never raises a run's fault).
+
+    The rows equal :func:`simulate`'s, wall times aside: the same runs, set up
+    one after another (robots built once for the runs that share them), then
+    run together by :func:`planar_pm.simulate_many`'s machinery, the built-in
+    controllers' in C++ on ``threads`` threads, any other in turn.
+
+    Args:
+        runs: Runs of :func:`planar_pm.study.design.runs`.
+        trace_dir: A folder to save each run's full record in, as
+            ``<hash>.npz``; ``None`` saves nothing.
+        threads: Threads for the compiled runs (``0``: one per core).
+
+    Returns:
+        One row per run, in order; a run's wall time is its set-up and its
+        share of the batch's loop.
+    """
+    from planar_pm.app import experiments
+    from planar_pm.sim.simulation import _execute_many, _prepare
+
+    rows: list[Row | None] = [None] * len(runs)
+    prepared, owners = [], []
+    cache: dict[Any, Any] = {}
+    for i, run in enumerate(runs):
+        t0 = time.perf_counter()
+        try:
+            p, controller = _preset(run)
+            a = experiments.run_arguments(p, controller, experiments._robots(p, cache))
+            prepared.append(
+                _prepare(
+                    a["plant"], a["controller"], a["reference"], a["duration"], a["X0"], None,
+                    a["sim_dt"], False, a["meta"],
+                )
+            )  # fmt: skip
+            owners.append((i, p, time.perf_counter() - t0))
+        except PlanarPMError as exc:
+            rows[i] = Row.of(run, "failed", str(exc), {}, wall_time=time.perf_counter() - t0)
+    results = _execute_many(prepared, threads)
+    for (i, p, setup), result in zip(owners, results):
+        run = runs[i]
+        message = result.message
+        if result.status == "failed":  # as simulate's SimulationError says it
+            message = f"simulation stopped at t = {len(result) * p.dt:.6g} s: {message}"
+        metrics: dict[str, float] = {}
+        if len(result) > 1:
+            metrics = _metrics(result, run.transient, p)
+            if trace_dir is not None:
+                result.save(Path(trace_dir) / f"{run.hash}.npz")
+        wall = setup + float(result.meta.get("wall_time", 0.0))
+        rows[i] = Row.of(run, result.status, message, metrics, wall_time=wall)
+    return rows  # type: ignore[return-value]
+
+
+def run_batch(runs: Sequence[Mapping[str, Any] | Run], trace_dir: str | None = None) -> list[dict[str, Any]]:
+    """:func:`simulate_batch` of runs given as dicts (a task of the study back ends).
+
+    Args:
+        runs: Entries of :func:`planar_pm.study.design.configs` (or
+            :class:`~planar_pm.study.records.Run` objects).
+        trace_dir: A folder to save each run's full record in, as
+            ``<hash>.npz``; ``None`` saves nothing.
+
+    Returns:
+        One row per run, as :func:`run_one`'s dicts.
+
+    Raises:
+        ConfigError: An entry is not a run.
+    """
+    records = [r if isinstance(r, Run) else Run.from_dict(r) for r in runs]
+    return [row.to_dict() for row in simulate_batch(records, trace_dir)]
 
 
 def run_one(run: Mapping[str, Any] | Run, trace_dir: str | None = None) -> dict[str, Any]:

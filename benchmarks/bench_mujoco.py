@@ -105,13 +105,15 @@ def lean_loop(m, q0: np.ndarray, duration: float, tau: np.ndarray) -> float:
     return time.perf_counter() - t0
 
 
-def library_ctc(robot: pp.ParallelRobot, p, duration: float, friction: pp.Friction) -> tuple:
-    """(c): :func:`planar_pm.simulate` as ``bench_simulation.py``.
+def library_ctc(
+    robot: pp.ParallelRobot, p, duration: float, friction: pp.Friction, engine: str = "auto"
+) -> tuple:
+    """(c): :func:`planar_pm.simulate` as ``bench_simulation.py``, on the plant's ``engine``.
 
     Returns ``(wall of the call, wall of its loop, result)``.
     """
     ctl = experiments.make_controller("ctc", robot, DT)
-    plant = pp.Plant(robot, friction=friction)
+    plant = pp.Plant(robot, friction=friction, engine=engine)
     t0 = time.perf_counter()
     res = pp.simulate(plant, ctl, p.trajectory, duration, X0=p.X0, progress=False)
     return time.perf_counter() - t0, float(res.meta["wall_time"]), res
@@ -160,6 +162,12 @@ def main() -> None:
             "mujoco": tracking(run_mj["e"]),
             "library": tracking(e_lib),
             "max_q_a_difference_rad": float(np.abs(run_mj["q_a"] - res.q_a).max()),
+            "max_q_a_difference_rad_pinocchio_engine": float(
+                np.abs(
+                    run_mj["q_a"]
+                    - library_ctc(robot, p, T, friction or pp.Friction.none(), "pinocchio")[2].q_a
+                ).max()
+            ),
             "max_tau_difference_Nm": float(np.abs(run_mj["tau"] - res.tau).max()),
             "mujoco_max_loop_residual_m": run_mj["residual"],
             "library_max_loop_residual_m": float(res.residual.max()),

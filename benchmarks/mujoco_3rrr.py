@@ -239,30 +239,37 @@ def acceleration_errors(m, robot: pp.ParallelRobot, states: list[tuple]) -> dict
 
     Returns the largest relative error (max-norm of the difference over the
     max-norm of the reference, per state) against ``State.forward_dynamics``
-    and against ``pin.constraintDynamics`` (:class:`planar_pm.ConstrainedDynamics`),
-    the largest loop residual MuJoCo sees there, and the largest relative
-    difference of the two library paths.
+    against ``pin.constraintDynamics`` (:class:`planar_pm.ConstrainedDynamics`)
+    and against the plant's ``"planar"`` engine, the largest loop residual
+    MuJoCo sees there, and the largest relative difference of the library's
+    paths (``constraintDynamics`` against each of the other two).
     """
     import mujoco
 
     d = mujoco.MjData(m)
     cd = pp.ConstrainedDynamics(robot)
+    planar = pp.Plant(robot, engine="planar", baumgarte=(0.0, 0.0))  # the plant's own engine
     ia = robot.active_index
-    e_fd = e_cd = e_lib = res = 0.0
+    e_fd = e_cd = e_lib = e_pl = res = 0.0
     for q, v, tau in states:
         st = robot.state_at(q, v[ia])
         lib = st.forward_dynamics(tau)
         ref = cd(q, v, robot.actuated_vector(tau))[ia]
+        pl = planar.acceleration(q, v, np.asarray(tau, dtype=float), 0.0)[ia]
         mj = actuated_acceleration(m, d, q, v, tau)
         scale = float(np.abs(lib).max())
         e_fd = max(e_fd, float(np.abs(mj - lib).max()) / scale)
         e_cd = max(e_cd, float(np.abs(mj - ref).max()) / scale)
-        e_lib = max(e_lib, float(np.abs(ref - lib).max()) / scale)
+        e_pl = max(e_pl, float(np.abs(mj - pl).max()) / scale)
+        e_lib = max(
+            e_lib, float(np.abs(ref - lib).max()) / scale, float(np.abs(ref - pl).max()) / scale
+        )
         eq = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
         res = max(res, float(np.abs(d.efc_pos[eq]).max()))
     return {
         "vs_forward_dynamics": e_fd,
         "vs_constraint_dynamics": e_cd,
+        "vs_planar_engine": e_pl,
         "library_paths": e_lib,
         "mujoco_loop_residual_m": res,
     }

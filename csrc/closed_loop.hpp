@@ -526,7 +526,7 @@ class ClosedLoop {
   // kRunPython, message) instead of raised, and Ctrl-C is the caller's to see
   // (`stop`), unless `check` (then this thread looks every kCheckEvery periods).
   int loop(bool many, std::atomic<bool>& stop, bool check = true) {
-    std::unique_lock<std::mutex> lock_n, lock_p;
+    std::unique_lock<std::mutex> lock_n;
     if (chain_) {
       lock_n = std::unique_lock<std::mutex>(chain_->mutex(), std::try_to_lock);
       if (!lock_n.owns_lock()) return finish(kRunBusy, "the controller's data is in use by another thread");
@@ -567,10 +567,12 @@ class ClosedLoop {
         for (int i = 0; i < na; ++i) TAU_(k, i) = tau[i];
       } else {  // the Python controller takes this period (and raises the library's error)
         write_state(q, v, t);
+        if (lock_n.owns_lock()) lock_n.unlock();  // its steps call the same chain
         {
           nb::gil_scoped_acquire gil;
           if (const int s = call(many, [&]() { fallback_(k); }); s != kRunDone) return s;
         }
+        if (chain_ && !lock_n.try_lock()) return finish(kRunBusy, "the controller's data is in use by another thread");
         read_state(q, v);
         for (int i = 0; i < na; ++i) tau[i] = TAU_(k, i);
       }

@@ -71,10 +71,12 @@ def test_model_is_the_library_open_chain(paper):
 def test_accelerations_match_the_library(paper, states):
     m, _ = mj3.build(paper)
     err = mj3.acceleration_errors(m, paper, states)
-    assert err["library_paths"] < 1e-12  # forward_dynamics = constraintDynamics (the reference)
+    # forward_dynamics = constraintDynamics = the plant's planar engine (the references)
+    assert err["library_paths"] < 1e-12
     assert err["mujoco_loop_residual_m"] < 1e-12  # the states are assembled for MuJoCo too
     assert err["vs_forward_dynamics"] < ACC_REL
     assert err["vs_constraint_dynamics"] < ACC_REL
+    assert err["vs_planar_engine"] < ACC_REL
     # the error is the softness: ten times less softness, ten times less error ...
     soft, _ = mj3.build(paper, solimp=(0.999, 0.999, 0.001))
     ratio = mj3.acceleration_errors(soft, paper, states)["vs_forward_dynamics"]
@@ -103,5 +105,7 @@ def test_benchmark_script_runs(tmp_path):
     assert data["mujoco"] == mujoco.__version__ == "3.17.0"
     assert data["accuracy"]["vs_forward_dynamics"] < ACC_REL
     # the same frictionless CTC run in MuJoCo and on the plant
+    # (on both of the plant's engines)
     assert data["tracking"]["friction off"]["max_q_a_difference_rad"] < 1e-6
+    assert data["tracking"]["friction off"]["max_q_a_difference_rad_pinocchio_engine"] < 1e-6
     assert all(v > 0 for v in data["real_time_factor"].values())

@@ -18,8 +18,9 @@ def free_run(plant, duration, dt, tau=lambda t: np.zeros(3)):
     return plant
 
 
-def test_energy_is_conserved_in_free_motion(robot):
-    plant = pp.Plant(robot)
+@pytest.mark.parametrize("engine", ["planar", "pinocchio"])
+def test_energy_is_conserved_in_free_motion(robot, engine):
+    plant = pp.Plant(robot, engine=engine)
     plant.reset(X0, XDOT0)
     E0 = plant.kinetic_energy()
     worst = 0.0
@@ -30,10 +31,11 @@ def test_energy_is_conserved_in_free_motion(robot):
     print(f"energy drift over 2 s: {worst:.2e}, residual {plant.residual():.2e} m")
 
 
-def test_power_balance_with_torque_and_friction(robot):
+@pytest.mark.parametrize("engine", ["planar", "pinocchio"])
+def test_power_balance_with_torque_and_friction(robot, engine):
     """dT/dt = (tau - F_a) . qd_a: the energy change matches the work done."""
     friction = pp.Friction(0.0, 0.4)
-    plant = pp.Plant(robot, friction=friction)
+    plant = pp.Plant(robot, friction=friction, engine=engine)
     plant.reset(X0, XDOT0)
     E0, work, dt = plant.kinetic_energy(), 0.0, 1e-4
     tau = np.array([0.3, -0.2, 0.1])
@@ -64,9 +66,10 @@ def rk4_reduced(robot, q_a, qd_a, X, tau, duration, dt):
     return q_a, qd_a
 
 
-def test_plant_matches_the_reduced_model(robot):
+@pytest.mark.parametrize("engine", ["planar", "pinocchio"])
+def test_plant_matches_the_reduced_model(robot, engine):
     tau = np.array([0.2, -0.1, 0.15])
-    plant = pp.Plant(robot)
+    plant = pp.Plant(robot, engine=engine)
     plant.reset(X0, XDOT0)
     q_a0, qd_a0 = plant.measure()
     free_run(plant, 2.0, 1e-3, lambda t: tau)

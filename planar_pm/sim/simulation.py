@@ -888,7 +888,7 @@ class _BoundLaw:
         self.loop.release()  # the callbacks (they refer to this object: no cycle through C++)
         k = rec.k = int(self.progress[0])
         controller._load_law_state(self.loop.state(), law, k - 1)
-        for name, shape, c0, c1 in self.layout:
+        for name, shape, c0, c1 in self.layout if k else ():  # as recorded from row 0 on
             rec.signals[name] = self.SIG[:, c0:c1].reshape(run.n + 1, *shape)
         plant.q, plant.v, plant.t = self.q, self.v, float(self.progress[1])
         a["t"][:k] = run.times[:k]

@@ -89,7 +89,10 @@ class ComputedTorque(Controller):
         r = self.robot
         nq = r.nq
         params = law_arrays(
-            dt=self.dt, tol=FK_TOL, max_iter=50, home=getattr(r, "_compiled_home", r.home_configuration)
+            dt=self.dt,
+            tol=FK_TOL,
+            max_iter=50,
+            home=getattr(r, "_compiled_home", r.home_configuration),
         )
         state = law_arrays(
             has=[self._q1 is not None, self._q2 is not None],

@@ -18,8 +18,8 @@ class CompiledLaw:
     """A built-in controller's compiled form for one run (``csrc/closed_loop.hpp``).
 
     :func:`planar_pm.simulate` runs the whole loop in C++ when the controller
-    gives one (:meth:`Controller._compiled_law`); the Python class stays the
-    reference, equal to 1e-12.
+    gives one (its ``_compiled_law``); the Python class stays the reference,
+    equal to 1e-12.
 
     Attributes:
         kind: The law (``LawKind``: 0 CTC, 1 SCTC, 2 ASCTC, 3 LQR, 4 Slotine-Li).
@@ -28,9 +28,9 @@ class CompiledLaw:
         params: The law's parameters by name, float arrays.
         state: Its state by name (the controller's attributes), float arrays.
         signals: ``(name, shape)`` of each recorded signal, in the order of
-            the controller's :meth:`Controller.signals`.
+            the controller's :meth:`planar_pm.Controller.signals`.
         rows: Per-row data the law was tabulated with (an LQR's schedule),
-            for :meth:`Controller._load_law_state`.
+            for the controller's ``_load_law_state``.
     """
 
     kind: int

@@ -167,7 +167,10 @@ class SCTC(ComputedTorque):
         state = self._law_common()[1]
         state.update(
             law_arrays(
-                integral=self._integral, e_star=self.e_star, e_star_dot=self.e_star_dot, eps=self.eps
+                integral=self._integral,
+                e_star=self.e_star,
+                e_star_dot=self.e_star_dot,
+                eps=self.eps,
             )
         )
         return state

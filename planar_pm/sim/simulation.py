@@ -466,7 +466,7 @@ def _prepare(
 
 
 def _execute(run: _Run) -> SimResult:
-    """:func:`simulate`'s loop on a prepared run: in C++ with a built-in law, else around the step."""
+    """:func:`simulate`'s loop on a prepared run: in C++ with a built-in law, else its steps."""
     plant, controller, table, info = run.plant, run.controller, run.table, run.info
     n, sub, h, dt, times, rec = run.n, run.sub, run.h, run.dt, run.times, run.rec
     robot = plant.robot
@@ -533,7 +533,7 @@ def _execute(run: _Run) -> SimResult:
     return rec.result(info, status, message)
 
 
-#: The keys of a run of :func:`simulate_many`: :func:`simulate`'s arguments.
+#: The keys of a run of :func:`planar_pm.simulate_many`: :func:`planar_pm.simulate`'s arguments.
 RUN_KEYS = ("plant", "controller", "reference", "duration", "X0", "Xdot0", "sim_dt", "meta")
 
 
@@ -549,7 +549,7 @@ def simulate_many(runs: Sequence[Mapping[str, Any]], *, threads: int = 0) -> lis
 
     Args:
         runs: One mapping per run with :func:`simulate`'s arguments by name
-            (:data:`RUN_KEYS`: ``plant``, ``controller`` and ``duration``
+            (:data:`planar_pm.sim.simulation.RUN_KEYS`: ``plant``, ``controller`` and ``duration``
             required, ``reference``, ``X0``, ``Xdot0``, ``sim_dt``, ``meta``
             optional). The runs share nothing: each has its own plant and
             controller objects.
@@ -577,7 +577,9 @@ def simulate_many(runs: Sequence[Mapping[str, Any]], *, threads: int = 0) -> lis
     prepared = []
     for i, spec in enumerate(runs):
         if not isinstance(spec, Mapping):
-            raise InvalidInputError(f"runs[{i}]", spec, "expected a mapping of simulate's arguments")
+            raise InvalidInputError(
+                f"runs[{i}]", spec, "expected a mapping of simulate's arguments"
+            )
         unknown = sorted(set(spec) - set(RUN_KEYS))
         missing = [k for k in ("plant", "controller", "duration") if k not in spec]
         if unknown or missing:
@@ -648,7 +650,9 @@ def _execute_many(prepared: list[_Run], threads: int) -> list[SimResult]:
             try:
                 b.check(code)
             except Exception as exc:  # a controller's own exception, as in simulate
-                what = str(exc) if isinstance(exc, PlanarPMError) else f"{type(exc).__name__}: {exc}"
+                what = (
+                    str(exc) if isinstance(exc, PlanarPMError) else f"{type(exc).__name__}: {exc}"
+                )
                 results[i] = run.rec.result(run.info, "failed", what)
             else:
                 results[i] = run.rec.result(run.info, "completed", "")

@@ -27,8 +27,9 @@ from planar_pm.study.design import Study
 from planar_pm.study.records import Row, Run
 from planar_pm.study.run import run_batch
 
-#: The most runs in one task: enough to share a task's fixed costs (a worker's
-#: call, its robots), few enough that the tasks in flight are a small loss.
+#: At most this many runs make one task (enough to share a task's fixed costs,
+#: a worker's call and its robots; few enough that the tasks in flight are a
+#: small loss).
 BATCH = 8
 
 

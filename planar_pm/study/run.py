@@ -73,7 +73,9 @@ def _preset(run: Run) -> tuple[Any, str]:
     return p, controller
 
 
-def simulate_batch(runs: Sequence[Run], trace_dir: str | None = None, threads: int = 1) -> list[Row]:
+def simulate_batch(
+    runs: Sequence[Run], trace_dir: str | None = None, threads: int = 1
+) -> list[Row]:
     """Simulate several runs at once and reduce each to its row (never raises a run's fault).
 
     The rows equal :func:`simulate`'s, wall times aside: the same runs, set up
@@ -127,7 +129,9 @@ def simulate_batch(runs: Sequence[Run], trace_dir: str | None = None, threads: i
     return rows  # type: ignore[return-value]
 
 
-def run_batch(runs: Sequence[Mapping[str, Any] | Run], trace_dir: str | None = None) -> list[dict[str, Any]]:
+def run_batch(
+    runs: Sequence[Mapping[str, Any] | Run], trace_dir: str | None = None
+) -> list[dict[str, Any]]:
     """:func:`simulate_batch` of runs given as dicts (a task of the study back ends).
 
     Args:

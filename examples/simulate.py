@@ -124,3 +124,22 @@ free = pp.simulate(
 print(f"open loop: q_a moved by {free.q_a[-1] - free.q_a[0]} rad in 0.2 s; q_ref is NaN:", end=" ")
 print(np.isnan(free.q_ref).all())
 # [/open-loop]
+
+# [many]
+# many independent runs at once: the built-in controllers' loops in C++ threads
+gains = (30.0, 50.0, 80.0, 120.0)
+runs = [
+    {
+        "plant": pp.Plant(pp.RRR3Robot.paper(), friction=pp.Friction.paper()),  # each its own
+        "controller": pp.CTC(robot, Kp=kp, Kv=2.0 * math.sqrt(kp)),
+        "reference": pp.Circle.paper(),
+        "duration": DURATION,
+        "X0": X0,
+    }
+    for kp in gains
+]
+batch = pp.simulate_many(runs, threads=0)  # 0: one thread per core; the records of simulate
+for kp, res in zip(gains, batch):
+    rms = 1e3 * np.sqrt(np.mean(res.e**2))
+    print(f"CTC Kp = {kp:5.1f}: joint RMS error {rms:.3f} mrad, {res.status}, {res.meta['loop']}")
+# [/many]

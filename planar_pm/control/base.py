@@ -41,6 +41,10 @@ class CompiledLaw:
     rows: Any = field(default=None)
 
 
+#: The methods a compiled law stands for (:meth:`Controller._own` checks them).
+_LAW_NAMES = ("step", "torque", "guess", "signals", "coupled_errors", "_gain")
+
+
 def law_arrays(**values: object) -> dict[str, np.ndarray]:
     """Values as 2-D float arrays (the compiled law's parameters and state).
 
@@ -137,9 +141,24 @@ class Controller(ABC):
             row: The last row the law stepped (-1: none).
         """
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Remember the class's methods as defined (a compiled law needs them unpatched)."""
+        super().__init_subclass__(**kwargs)
+        cls._as_defined = {n: getattr(cls, n, None) for n in _LAW_NAMES}
+
     def _own(self, cls: type, *names: str) -> bool:
-        """Whether this instance is a plain ``cls``: its class, nothing in ``names`` replaced."""
-        return type(self) is cls and not any(n in vars(self) for n in names)
+        """Whether this instance is a plain ``cls``: its class, nothing in ``names`` replaced.
+
+        Replaced on the instance, or on the class after its definition (a
+        test's monkeypatch): then its compiled law would not be what runs.
+        """
+        if type(self) is not cls:
+            return False
+        defined = getattr(cls, "_as_defined", {})
+        return all(
+            n not in vars(self) and getattr(cls, n, None) is defined.get(n, object())
+            for n in names
+        )
 
 
 class OpenLoop(Controller):

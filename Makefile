@@ -73,6 +73,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_kinematics.py
 	$(PY) benchmarks/bench_dynamics.py
 	$(PY) benchmarks/bench_simulation.py
+	$(PY) benchmarks/bench_closed_loop.py
 	$(PY) benchmarks/bench_kinds.py
 	$(PY) benchmarks/bench_derivatives.py
 	$(PY) benchmarks/bench_analysis.py

@@ -1004,13 +1004,120 @@ class ClosedChain {
     Work& w = *work_;
     if (!qd_a.allFinite() || !u.allFinite()) return kBadInput;
     if (const int b = begin(w, q_a, guess, false); b != kOk) return b;
-    const int status = assembled(w, tol, max_iter);
-    if (status != kOk) return status;
-    projected_id(w, w.q, qd_a, u, w.tau_a);
+    if (planar_) {  // the same steps with the small LU by hand (plant_acc's): no Eigen dispatch
+      const int status = small_newton(w, tol, max_iter);
+      if (status != kOk) return status;
+      small_projected_id(w, qd_a, u, w.tau_a);
+    } else {
+      const int status = assembled(w, tol, max_iter);
+      if (status != kOk) return status;
+      projected_id(w, w.q, qd_a, u, w.tau_a);
+    }
     if (!w.tau_a.allFinite()) return kOverflow;
     tau = w.tau_a;
     q_out = w.q;
     return kOk;
+  }
+
+  // assembled() on the planar kernel with SmallLU: Newton on the kept rows from w.q (the
+  // steps of newton(), halved until the rows' max-norm falls), then G and the LU of G_u at
+  // the root (w.slu; a pivot ratio below kPivotRatio: singular), remembered for the
+  // predictor. Leaves the placements of w.q.
+  int small_newton(Work& w, double tol, int max_iter) {
+    const int nu = nu_;
+    SmallLU& lu = w.slu;
+    if (lu.n != nu) {
+      lu.resize(nu);
+      w.ma.assign(static_cast<size_t>(na_) * na_, 0.0);
+    }
+    double res = p_evaluate(w, w.q, w.r);
+    if (res > far_) return kFar;
+    int it = 0, status = kNoConvergence;
+    while (true) {
+      if (res <= tol) {
+        status = kOk;
+        break;
+      }
+      if (it == max_iter) break;
+      p_build_G(w);
+      for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nu; ++j) lu.a[i * nu + j] = w.G(i, dependent_[j]);
+      if (!lu.factor(0.0)) {
+        status = kSingular;
+        break;
+      }
+      w.step = w.r;
+      lu.solve(w.step.data());
+      double t = 1.0, res_n = res;
+      bool descended = false;
+      for (int h = 0; h < 30; ++h) {
+        w.qn = w.q;
+        for (int j = 0; j < nu; ++j) w.qn[dependent_[j]] -= t * w.step[j];
+        res_n = p_evaluate(w, w.qn, w.rn);
+        if (res_n < res || res_n <= tol) {
+          descended = true;
+          break;
+        }
+        t *= 0.5;
+      }
+      if (!descended) {
+        p_evaluate(w, w.q, w.r);
+        break;
+      }
+      w.q.swap(w.qn);
+      w.r.swap(w.rn);
+      res = res_n;
+      ++it;
+    }
+    if (status != kOk && status != kSingular && res <= kFloorTol) status = kOk;
+    if (status == kOk && p_full_residual(w) > std::max(kFloorTol, tol)) status = kRowOpen;
+    if (status != kOk) return status;
+    p_build_G(w);
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nu; ++j) lu.a[i * nu + j] = w.G(i, dependent_[j]);
+    for (int j = 0; j < na_; ++j) w.Ga.col(j) = w.G.col(active_[j]);
+    if (!lu.factor(kPivotRatio)) return kSingular;
+    last_q_ = w.q;  // remember(): the predictor's G_u^-1 G_a
+    for (int i = 0; i < na_; ++i) {
+      double* x = last_Wu_.col(i).data();
+      for (int r = 0; r < nu; ++r) x[r] = w.Ga(r, i);
+      lu.solve(x);
+    }
+    has_last_ = true;
+    return kOk;
+  }
+
+  // p_projected_id with the solves of w.slu (small_newton's factor).
+  template <class A, class B>
+  void small_projected_id(Work& w, const A& qd_a, const B& qdd_a, Vec& tau_a) const {
+    const int nu = nu_, na = na_;
+    const SmallLU& lu = w.slu;
+    for (int i = 0; i < na; ++i) w.v[active_[i]] = qd_a[i];
+    for (int r = 0; r < nu; ++r) {  // v_u = -G_u^-1 G_a qd_a
+      double s = 0.0;
+      for (int i = 0; i < na; ++i) s += w.Ga(r, i) * qd_a[i];
+      w.vu[r] = -s;
+    }
+    lu.solve(w.vu.data());
+    for (int j = 0; j < nu; ++j) w.v[dependent_[j]] = w.vu[j];
+    for (int i = 0; i < na; ++i) w.a[active_[i]] = qdd_a[i];
+    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = 0.0;
+    p_rnea(w, w.v, w.a, true, w.tau);
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+      for (size_t r = 0; r < lp.rows.size(); ++r) w.au[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
+    }
+    lu.solve(w.au.data());
+    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
+    p_rnea(w, w.v, w.a, true, w.tau);
+    for (int j = 0; j < nu; ++j) w.lam[j] = w.tau[dependent_[j]];
+    lu.solve_t(w.lam.data());
+    for (int i = 0; i < na; ++i) {
+      double s = w.tau[active_[i]];
+      for (int r = 0; r < nu; ++r) s -= w.Ga(r, i) * w.lam[r];
+      tau_a[i] = s;
+    }
   }
 
   // Slotine-Li's regressor (planar_pm.core.regressor.slotine_li_regressor) at the

@@ -26,6 +26,11 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
         ("bench_study.py", ["--runs", "4", "--seconds", "0.05", "--paper-runs", "1"], "study.json"),
         ("bench_analysis.py", ["--resolution", "24", "--calls", "4"], "analysis.json"),
         ("bench_derivatives.py", ["--states", "2"], "derivatives.json"),
+        (
+            "bench_closed_loop.py",
+            ["--seconds", "0.05", "--repeat", "1", "--runs", "2", "--batch-seconds", "0.05"],
+            "closed_loop.json",
+        ),
     ],
 )
 def test_benchmark_runs(tmp_path, script, args, result):
@@ -42,3 +47,9 @@ def test_benchmark_runs(tmp_path, script, args, result):
 
         assert [k["kind"] for k in data["kinds"]] == list(KINDS)
         assert all(k["qdd_rel_error"] < 1e-10 for k in data["kinds"])
+    if script == "bench_closed_loop.py":  # every kind, both paths, the batch and the profile
+        assert sorted(data["kinds"]) == sorted(["3-RRR", "3-RPR", "five-bar"])
+        for k in data["kinds"].values():
+            assert set(k["period_us"]) >= {"ctc_before", "ctc_after", "slotine_li_after"}
+            assert len(k["plant_profile_ns"]) == 9
+        assert len(data["batch"]["runs_per_minute"]) == 4

@@ -380,6 +380,132 @@ class ClosedChain {
     return {out, status};
   }
 
+  // ---- the reference motion of a task motion, batched (planar_pm.core.motion.joint_motion) ----
+  // At N assembled configurations Q (N, nq), with task velocities XD and accelerations
+  // XDD (N, m): J = [G; J_X], J_X the rows `task_rows` (0..2 linear, 3..5 angular) of the
+  // task frame's LOCAL_WORLD_ALIGNED Jacobian; v from J v = [0; Xdot]; at a = 0 one
+  // forward pass at (q, v) gives the drift G a + Gdot v of the kept rows and the task
+  // frame's classical acceleration Jdot_X v; then J a = [-drift; Xddot - Jdot_X v]. On
+  // the planar kernel where it runs (task rows 0, 1, 5), Pinocchio's algorithms
+  // otherwise (6d loops, chains out of the plane). Returns qd_a and qdd_a (N, n_a), the
+  // two singularity margins (N, 2) of check_margins: numerics.inverse_condition (unit
+  // columns, s_min / s_max) of G_u and of J, and a status per row: 0; 2 J has an exactly
+  // zero pivot (numpy's LinAlgError); 5 a row not finite; 8 qdd_a not finite. The
+  // margins (screened_inverse_condition): threshold > 0, where a certificate shows a
+  // margin at least threshold (1 + 1e-6), that bound, elsewhere its exact value; 0, exact
+  // everywhere; < 0, none (NaN). Rows shared among `threads` threads (0: every core),
+  // the GIL released.
+  std::tuple<RowMat, RowMat, RowMat, Eigen::VectorXi> motion_batch(nb::DRef<const RowMat> Q,
+                                                                    nb::DRef<const RowMat> XD,
+                                                                    nb::DRef<const RowMat> XDD, int task_frame,
+                                                                    const std::vector<int>& task_rows,
+                                                                    double threshold, int threads) {
+    const int n = static_cast<int>(Q.rows()), m = static_cast<int>(task_rows.size()), nv = model_.nv;
+    if (Q.cols() != model_.nq || XD.rows() != n || XDD.rows() != n || XD.cols() != m || XDD.cols() != m ||
+        nu_ + m != nv)
+      throw std::invalid_argument("motion batch shapes: (N, nq), (N, m), (N, m) with n_u + m = nv");
+    if (task_frame < 0 || task_frame >= static_cast<int>(model_.nframes))
+      throw std::invalid_argument("motion batch: no such task frame");
+    bool planar_rows = planar_;
+    for (int r : task_rows) {
+      if (r < 0 || r > 5) throw std::invalid_argument("motion batch: task rows are 0..5");
+      if (r != 0 && r != 1 && r != 5) planar_rows = false;
+    }
+    const pin::FrameIndex tf = static_cast<pin::FrameIndex>(task_frame);
+    const PFrame task{static_cast<int>(model_.frames[tf].parentJoint) - 1,
+                      model_.frames[tf].placement.translation().head<2>()};
+    RowMat qd = RowMat::Zero(n, na_), qdd = RowMat::Zero(n, na_);
+    RowMat margins = RowMat::Constant(n, 2, std::numeric_limits<double>::quiet_NaN());
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {qd, qdd, margins, Eigen::VectorXi::Constant(n, kBusy)};
+    run_rows(n, threads, [&](Work& w, int k) {
+      MotionWork& s = motion_work(nv, m);
+      if (!Q.row(k).allFinite() || !XD.row(k).allFinite() || !XDD.row(k).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      w.q = Q.row(k).transpose();
+      if (planar_rows) {
+        p_place(w, w.q);
+        p_build_G(w);
+        p_task_jacobian(w, task, task_rows, s.J);
+      } else {
+        pin_evaluate(w, w.q, w.r);
+        pin_build_G(w);
+        s.J6.setZero();
+        pin::getFrameJacobian(model_, w.data, tf, pin::LOCAL_WORLD_ALIGNED, s.J6);
+        for (int i = 0; i < m; ++i) s.J.row(nu_ + i) = s.J6.row(task_rows[i]);
+      }
+      s.J.topRows(nu_) = w.G;
+      s.lu = s.J;
+      if (!small_lu(s.lu.data(), nv, s.piv.data())) {
+        status[k] = kSingular;
+        return;
+      }
+      s.rhs.head(nu_).setZero();
+      s.rhs.tail(m) = XD.row(k).transpose();
+      small_solve(s.lu.data(), s.piv.data(), nv, s.rhs.data());
+      w.v = s.rhs;
+      if (planar_rows) {  // the forward pass at (q, v, a = 0): point accelerations
+        p_accelerations(w, w.v);
+        for (std::size_t l = 0; l < loops_.size(); ++l) {
+          const Loop& lp = loops_[l];
+          const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+          for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+        }
+        const Eigen::Vector2d pa = p_point_acc(w, task);
+        const double alpha = task.joint < 0 ? 0.0 : w.al[task.joint];
+        for (int i = 0; i < m; ++i) s.jd[i] = task_rows[i] == 5 ? alpha : pa[task_rows[i]];
+      } else {
+        pin::forwardKinematics(model_, w.data, w.q, w.v, w.zero_v);
+        loop_drift(w, false, w.drift);
+        const pin::JointIndex j = model_.frames[tf].parentJoint;
+        const Eigen::Vector3d lin = classical(w, tf, false);
+        const Eigen::Vector3d ang = w.data.oMi[j].rotation() * w.data.a[j].angular();
+        for (int i = 0; i < m; ++i) s.jd[i] = task_rows[i] < 3 ? lin[task_rows[i]] : ang[task_rows[i] - 3];
+      }
+      s.rhs.head(nu_) = -w.drift;
+      s.rhs.tail(m) = XDD.row(k).transpose() - s.jd;
+      small_solve(s.lu.data(), s.piv.data(), nv, s.rhs.data());
+      if (!s.rhs.allFinite()) {
+        status[k] = kOverflow;
+        return;
+      }
+      for (int i = 0; i < na_; ++i) {
+        qd(k, i) = w.v[active_[i]];
+        qdd(k, i) = s.rhs[active_[i]];
+      }
+      if (threshold >= 0.0) {
+        gram_matrices(s);
+        for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
+        margins(k, 0) = screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
+        margins(k, 1) = screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+      }
+    });
+    return {qd, qdd, margins, status};
+  }
+
+  // numerics.inverse_condition of square matrices (N, n * n, each row-major) through
+  // motion_batch's screen (threshold > 0; 0: exact): the screen's test.
+  Vec inverse_condition_batch(nb::DRef<const RowMat> A, int n, double threshold) {
+    if (n < 0 || A.cols() != static_cast<Eigen::Index>(n) * n)
+      throw std::invalid_argument("inverse_condition_batch: rows of n * n numbers");
+    Vec out(A.rows());
+    Screen s;
+    s.K.assign(static_cast<std::size_t>(n) * n, 0.0);
+    for (Eigen::Index k = 0; k < A.rows(); ++k) {
+      const Mat M = Eigen::Map<const RowMat>(A.row(k).data(), n, n);
+      if (!M.allFinite()) {
+        out[k] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
+      Eigen::Map<RowMat>(s.K.data(), n, n).noalias() = M.transpose() * M;
+      out[k] = screened_inverse_condition(M, s.K.data(), threshold, s);
+    }
+    return out;
+  }
+
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
 
@@ -1915,6 +2041,233 @@ class ClosedChain {
     }
   }
 
+  // ---- motion_batch's helpers ----
+  // A margin's scratch: the Gram matrix K = A^T A (row-major, both triangles), the
+  // scaled B and the Cholesky factor L (n x n each), and the rare paths' vectors.
+  struct Screen {
+    std::vector<double> K, B, L, x, y;
+  };
+  // One thread's scratch of motion_batch (the batch's threads are its own: thread_local),
+  // sized on use: J = [G; J_X], its LU and pivots, the right-hand side, Jdot_X v, the task
+  // frame's 6 x nv Jacobian, and the two margins' (G_u, J).
+  struct MotionWork {
+    RowMat J, lu;
+    std::vector<int> piv;
+    Vec rhs, jd;
+    pin::Data::Matrix6x J6;
+    Screen par, ser;
+  };
+
+  MotionWork& motion_work(int nv, int m) const {
+    static thread_local MotionWork s;
+    if (s.J.rows() != nv || s.jd.size() != m || static_cast<int>(s.par.K.size()) != nu_ * nu_) {
+      s.J = RowMat::Zero(nv, nv);
+      s.lu = RowMat::Zero(nv, nv);
+      s.piv.assign(nv, 0);
+      s.rhs = Vec::Zero(nv);
+      s.jd = Vec::Zero(m);
+      s.J6 = pin::Data::Matrix6x::Zero(6, nv);
+      s.par.K.assign(static_cast<std::size_t>(nu_) * nu_, 0.0);
+      s.ser.K.assign(static_cast<std::size_t>(nv) * nv, 0.0);
+    }
+    return s;
+  }
+
+  // Rows `rows` (0 x, 1 y, 5 phi) of the task frame's LOCAL_WORLD_ALIGNED Jacobian on the
+  // planar kernel, after p_place, into J's rows from n_u on: per supporting joint k the
+  // point's velocity column (p_col) and the angular velocity's (w_k revolute, 0 prismatic).
+  void p_task_jacobian(const Work& w, const PFrame& f, const std::vector<int>& rows, RowMat& J) const {
+    J.bottomRows(static_cast<Eigen::Index>(rows.size())).setZero();
+    const Eigen::Vector2d p = p_point(w, f);
+    for (int k = f.joint; k >= 0; k = pj_[k].parent) {
+      const Eigen::Vector2d col = p_col(w, k, p);
+      const double om = pj_[k].revolute ? w.wz[k] : 0.0;
+      for (size_t i = 0; i < rows.size(); ++i)
+        J(nu_ + static_cast<int>(i), pj_[k].idx) = rows[i] == 5 ? om : col[rows[i]];
+    }
+  }
+
+  // p_rnea's forward pass at velocities v and zero joint accelerations: the joints'
+  // angular velocities and accelerations, origin velocities and accelerations (what
+  // p_point_acc reads), without the backward pass.
+  template <class V>
+  void p_accelerations(Work& w, const V& v) const {
+    const Eigen::Vector2d zero = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < pj_.size(); ++j) {
+      const PJoint& J = pj_[j];
+      const int P = J.parent;
+      const double omp = P < 0 ? 0.0 : w.om[P], alp = P < 0 ? 0.0 : w.al[P];
+      const Eigen::Vector2d r = w.t[j] - (P < 0 ? zero : w.t[P]);
+      w.td[j] = (P < 0 ? zero : w.td[P]) + omp * perp(r);
+      w.tdd[j] = (P < 0 ? zero : w.tdd[P]) + alp * perp(r) - (omp * omp) * r;
+      const double vj = v[J.idx];
+      w.al[j] = alp;
+      if (J.revolute) {
+        w.om[j] = omp + w.wz[j] * vj;
+      } else {
+        w.om[j] = omp;
+        w.td[j] += w.u[j] * vj;
+        w.tdd[j] += (2.0 * omp * vj) * perp(w.u[j]);
+      }
+    }
+  }
+
+  // LU with partial pivoting (the first largest |entry| of each column, as LAPACK's getrf)
+  // of the row-major n x n a, in place; false at an exactly zero pivot, where numpy's
+  // solve raises LinAlgError. Hand-written: Eigen's dynamic-size LU costs 2-3 times more
+  // at these orders.
+  static bool small_lu(double* a, int n, int* piv) {
+    for (int j = 0; j < n; ++j) {
+      int p = j;
+      double best = std::abs(a[j * n + j]);
+      for (int i = j + 1; i < n; ++i) {
+        const double v = std::abs(a[i * n + j]);
+        if (v > best) {
+          best = v;
+          p = i;
+        }
+      }
+      piv[j] = p;
+      if (best == 0.0) return false;
+      if (p != j)
+        for (int c = 0; c < n; ++c) std::swap(a[j * n + c], a[p * n + c]);
+      const double inv = 1.0 / a[j * n + j];
+      const double* rj = a + j * n;
+      for (int i = j + 1; i < n; ++i) {
+        double* ri = a + i * n;
+        const double f = ri[j] * inv;
+        ri[j] = f;
+        if (f != 0.0)
+          for (int c = j + 1; c < n; ++c) ri[c] -= f * rj[c];
+      }
+    }
+    return true;
+  }
+
+  // b := a^-1 b from small_lu's factors and pivots.
+  static void small_solve(const double* a, const int* piv, int n, double* b) {
+    for (int j = 0; j < n; ++j)
+      if (piv[j] != j) std::swap(b[j], b[piv[j]]);
+    for (int i = 1; i < n; ++i) {
+      double x = b[i];
+      for (int c = 0; c < i; ++c) x -= a[i * n + c] * b[c];
+      b[i] = x;
+    }
+    for (int i = n - 1; i >= 0; --i) {
+      double x = b[i];
+      for (int c = i + 1; c < n; ++c) x -= a[i * n + c] * b[c];
+      b[i] = x / a[i * n + i];
+    }
+  }
+
+  // The Gram matrices of the two margins from s.J = [G; J_X]: G^T G over G's rows (its
+  // zeros skipped: a loop row involves one leg), G_u^T G_u its dependent block, then
+  // J^T J = G^T G + J_X^T J_X.
+  void gram_matrices(MotionWork& s) const {
+    const int nv = model_.nv;
+    double* K = s.ser.K.data();
+    std::fill(s.ser.K.begin(), s.ser.K.end(), 0.0);
+    auto add_rows = [&](int r0, int r1) {
+      for (int r = r0; r < r1; ++r) {
+        const double* row = s.J.data() + static_cast<std::size_t>(r) * nv;
+        for (int i = 0; i < nv; ++i) {
+          const double a = row[i];
+          if (a == 0.0) continue;
+          for (int j = i; j < nv; ++j) K[i * nv + j] += a * row[j];
+        }
+      }
+    };
+    add_rows(0, nu_);
+    for (int a = 0; a < nu_; ++a)
+      for (int b = a; b < nu_; ++b) {
+        const int i = std::min(dependent_[a], dependent_[b]), j = std::max(dependent_[a], dependent_[b]);
+        s.par.K[a * nu_ + b] = s.par.K[b * nu_ + a] = K[i * nv + j];
+      }
+    add_rows(nu_, nv);
+    for (int i = 0; i < nv; ++i)
+      for (int j = 0; j < i; ++j) K[i * nv + j] = K[j * nv + i];
+  }
+
+  // Whether sign B + shift I (n x n, row-major, symmetric) is positive definite: its
+  // Cholesky factorisation, into L, completes with positive pivots. A completed
+  // factorisation is exact for a matrix within about n^2 eps |B| of it (backward
+  // stability), so success proves lambda_min(sign B + shift I) > -1e-13 |B| here.
+  static bool definite(const double* B, int n, double sign, double shift, double* L) {
+    for (int i = 0; i < n * n; ++i) L[i] = sign * B[i];
+    for (int i = 0; i < n; ++i) L[i * n + i] += shift;
+    for (int j = 0; j < n; ++j) {
+      double x = L[j * n + j];
+      for (int k = 0; k < j; ++k) x -= L[j * n + k] * L[j * n + k];
+      if (!(x > 0.0)) return false;
+      x = std::sqrt(x);
+      L[j * n + j] = x;
+      for (int i = j + 1; i < n; ++i) {
+        double y = L[i * n + j];
+        for (int k = 0; k < j; ++k) y -= L[i * n + k] * L[j * n + k];
+        L[i * n + j] = y / x;
+      }
+    }
+    return true;
+  }
+
+  // numerics.inverse_condition of a square A, given K = A^T A: s_min / s_max of S = A with
+  // unit columns (0 with a zero column, 1 when empty), exact by JacobiSVD; but where
+  // threshold > 0 first a screen: B = S^T S (K scaled to a unit diagonal) and an upper
+  // bound U of lambda_max(B) = s_max^2; B - r^2 U I positive definite proves s_min / s_max
+  // > r = threshold (1 + 1e-6), and r is returned. U: Gershgorin's bound (B's largest
+  // absolute row sum), else 1.02 times a power iteration's Rayleigh quotient, itself
+  // proved (U I - B positive definite). The margin 1e-6 covers the rounding of K, B and
+  // the factorisations (about 1e-13) and the difference between this matrix and the
+  // Python path's (1e-15 relative), by many orders of magnitude.
+  static double screened_inverse_condition(const Mat& A, const double* K, double threshold, Screen& s) {
+    const int n = static_cast<int>(A.cols());
+    if (n == 0) return 1.0;
+    for (int i = 0; i < n; ++i)
+      if (!(K[i * n + i] > 0.0)) return 0.0;
+    if (threshold > 0.0) {
+      const double r = threshold * (1.0 + kScreenMargin);
+      s.B.resize(static_cast<std::size_t>(n) * n);
+      s.L.resize(s.B.size());
+      s.x.resize(n);
+      s.y.resize(n);
+      for (int i = 0; i < n; ++i) s.x[i] = 1.0 / std::sqrt(K[i * n + i]);
+      double gershgorin = 0.0;
+      for (int i = 0; i < n; ++i) {
+        double sum = 0.0;
+        for (int j = 0; j < n; ++j) sum += std::abs(s.B[i * n + j] = K[i * n + j] * s.x[i] * s.x[j]);
+        gershgorin = std::max(gershgorin, sum);
+      }
+      if (definite(s.B.data(), n, 1.0, -r * r * gershgorin, s.L.data())) return r;
+      std::fill(s.x.begin(), s.x.end(), 1.0);
+      double rayleigh = 0.0;
+      for (int it = 0; it < 8; ++it) {
+        double xy = 0.0, xx = 0.0, yy = 0.0;
+        for (int i = 0; i < n; ++i) {
+          double y = 0.0;
+          for (int j = 0; j < n; ++j) y += s.B[i * n + j] * s.x[j];
+          s.y[i] = y;
+          xy += s.x[i] * y;
+          xx += s.x[i] * s.x[i];
+          yy += y * y;
+        }
+        rayleigh = xy / xx;
+        const double norm = std::sqrt(yy);
+        for (int i = 0; i < n; ++i) s.x[i] = s.y[i] / norm;
+      }
+      const double upper = 1.02 * rayleigh;
+      if (std::isfinite(upper) && upper < gershgorin && definite(s.B.data(), n, -1.0, upper, s.L.data()) &&
+          definite(s.B.data(), n, 1.0, -r * r * upper, s.L.data()))
+        return r;
+    }
+    const Mat S = A.array().rowwise() / A.colwise().norm().array();
+    Eigen::JacobiSVD<Mat> svd(S);
+    const Vec& sv = svd.singularValues();
+    return sv[0] > 0.0 ? sv[n - 1] / sv[0] : 0.0;
+  }
+
+  // The screen's relative margin above the threshold (screened_inverse_condition).
+  static constexpr double kScreenMargin = 1e-6;
+
   pin::Model model_;
   std::vector<Loop> loops_;
   std::vector<int> active_, dependent_;
@@ -2154,6 +2507,10 @@ NB_MODULE(_compiled, m) {
            nb::arg("pose") = false)
       .def("derivatives_batch", &ClosedChain::derivatives_batch, nb::arg("forward"), nb::arg("Q_a"), nb::arg("QD_a"),
            nb::arg("THIRD"), nb::arg("Q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("threads"))
+      .def("motion_batch", &ClosedChain::motion_batch, nb::arg("Q"), nb::arg("XD"), nb::arg("XDD"),
+           nb::arg("task_frame"), nb::arg("task_rows"), nb::arg("threshold"), nb::arg("threads"))
+      .def("inverse_condition_batch", &ClosedChain::inverse_condition_batch, nb::arg("A"), nb::arg("n"),
+           nb::arg("threshold"))
       .def("set_pose_start", &ClosedChain::set_pose_start, nb::arg("task_frame"), nb::arg("task_rows"),
            nb::arg("program"), nb::arg("home"), nb::arg("tol"), nb::arg("max_iter"))
       .def("pose_start", &ClosedChain::pose_start, nb::arg("X"), nb::arg("q_out"))

@@ -3,18 +3,31 @@
 :meth:`planar_pm.ParallelRobot.joint_motion` delegates here: the kind's
 closed form (or Newton from the previous sample) for the configuration,
 then ``[G; J_X] v = [0; Xdot]`` and ``[G; J_X] a = [-Gdot v; Xddot - Jdot_X
-v]``, and with the path check the singularity margins of every sample in
-one batched SVD.
+v]``, and with the path check the singularity margins of every sample.
+
+Where the compiled core runs (:mod:`planar_pm.core.compiled`), the
+configurations come first, each revolute coordinate unwrapped along the
+path by whole turns at once (:func:`path_configurations`), then the
+per-sample part of every sample in one call of the compiled
+``motion_batch``, which also screens the margins: a sample whose margins it
+proves above the threshold needs no singular value decomposition. The
+samples it cannot clear, and any it refuses, go through the Python path
+(:func:`sample_motion`, the reference loop's own body), so that the errors,
+their first failing sample and the margin they report are the reference's.
+``PLANAR_PM_BACKEND=python`` or ``data.compiled = False`` runs the reference
+loop, :func:`reference_motion`.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from planar_pm._checks import finite_result
+from planar_pm.core import compiled
 from planar_pm.core.numerics import SINGULAR_THRESHOLD, TWO_PI, inverse_condition_batch
 from planar_pm.errors import (
     InvalidInputError,
@@ -24,6 +37,11 @@ from planar_pm.errors import (
 )
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: A compiled margin below ``threshold (1 + SCREEN_SLACK)`` is decided again on the
+#: Python path's matrices (the compiled screen clears margins above ``threshold (1 +
+#: 1e-6)``; its exact values differ from numpy's by about 1e-15).
+SCREEN_SLACK = 1e-9
 
 
 def joint_motion(
@@ -36,7 +54,22 @@ def joint_motion(
     *,
     check: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The body of :meth:`planar_pm.ParallelRobot.joint_motion`."""
+    """The body of :meth:`planar_pm.ParallelRobot.joint_motion`.
+
+    Args:
+        robot: The robot (:class:`planar_pm.ParallelRobot`, with a task frame).
+        times: Sample times (N,) [s] (for the error messages).
+        X: Task poses (N, task_dim).
+        Xd: Task velocities (N, task_dim).
+        Xdd: Task accelerations (N, task_dim).
+        modes: Working mode, as :meth:`planar_pm.ParallelRobot.joint_motion` takes it.
+        check: Raise :class:`planar_pm.ReferencePathError` at the first sample out
+            of reach or too near a singularity.
+
+    Returns:
+        ``(q_a, qd_a, qdd_a)``, each (N, n_a); NaN rows where a sample is out of
+        reach (without ``check``) or ``[G; J_X]`` is singular.
+    """
     robot._need_task()
     times = np.asarray(times, dtype=float).reshape(-1)
     n = len(times)
@@ -51,31 +84,54 @@ def joint_motion(
             raise InvalidInputError(name, arr, f"expected finite ({n}, {m}), got {a_.shape}")
         arrays.append(a_)
     X, Xd, Xdd = arrays
+    cc = robot._compiled_chain(robot._data)
+    if cc is None:
+        return reference_motion(robot, times, X, Xd, Xdd, modes, check=check)
+    return _compiled_motion(robot, cc, times, X, Xd, Xdd, modes, check)
+
+
+def reference_motion(
+    robot: Any,
+    times: np.ndarray,
+    X: np.ndarray,
+    Xd: np.ndarray,
+    Xdd: np.ndarray,
+    modes: object = None,
+    *,
+    check: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Python path of :func:`joint_motion` (checked arrays), one sample after another.
+
+    Per sample the configuration (:func:`sample_configuration`) and the
+    motion (:func:`sample_motion`); with ``check`` the margins of every
+    sample before the first one out of reach in one batched SVD
+    (:func:`check_margins`).
+
+    Args:
+        robot: The robot (with a task frame).
+        times: Sample times (N,) [s].
+        X: Task poses (N, task_dim), finite.
+        Xd: Task velocities (N, task_dim), finite.
+        Xdd: Task accelerations (N, task_dim), finite.
+        modes: Working mode, as :func:`joint_motion`.
+        check: As :func:`joint_motion`.
+
+    Returns:
+        ``(q_a, qd_a, qdd_a)``, each (N, n_a), as :func:`joint_motion`.
+    """
+    n = len(times)
     out = [np.full((n, robot.n_active), np.nan) for _ in range(3)]
-    data = robot._data
-    d = data.pin
-    model = robot.model
+    d = robot._data.pin
     q_prev: np.ndarray | None = None
     ia, iu = robot.active_index, robot.dependent_index
     G_u = np.empty((n, len(iu), len(iu)))
     GJ = np.empty((n, robot.nv, robot.nv))
-    zero_rows = np.zeros(robot.closure.rank)
-    zero_v = np.zeros(model.nv)
     failed = n  # the first sample out of reach
     unreachable: UnreachablePoseError | None = None
     Qb = robot._ik_batch(X, modes)  # a kind's closed form for every sample at once, or None
     for k in range(n):
         try:
-            if Qb is not None and np.isfinite(Qb[k]).all():
-                q = Qb[k].copy()
-            else:  # no batch, or out of reach: the single closed form raises its error
-                q = robot._ik_closed_form(X[k], modes)  # None: no closed form
-            if q is None and q_prev is None:
-                q = robot.pose_configuration(X[k], modes, check=False)
-            elif q is None:
-                q = robot.pose_configuration(X[k], q_guess=q_prev, check=False)
-            elif q_prev is not None:
-                q = unwrap(robot, q, q_prev)
+            q = sample_configuration(robot, X[k], None if Qb is None else Qb[k], modes, q_prev)
         except UnreachablePoseError as exc:
             if check:  # a singularity before it is the first failure, if any
                 unreachable = exc
@@ -84,20 +140,9 @@ def joint_motion(
             failed = min(failed, k)
             continue
         q_prev = q
-        G = robot.closure.jacobian(d, q)
-        J = np.vstack((G, robot._task_jacobian_from_data(d)))
-        G_u[k], GJ[k] = G[:, iu], J
-        try:
-            v = np.linalg.solve(J, np.concatenate((zero_rows, Xd[k])))
-        except np.linalg.LinAlgError:
-            GJ[k] = 0.0
+        G_u[k], GJ[k], v, a = sample_motion(robot, d, q, X[k], Xd[k], Xdd[k])
+        if v is None or a is None:  # [G; J_X] singular: no motion, a zero serial margin
             continue
-        drift = robot.closure.drift(d, q, v)
-        pin.forwardKinematics(model, d, q, v, zero_v)
-        acc = pin.getFrameClassicalAcceleration(model, d, robot._task_id, _LWA)
-        jd = np.concatenate((acc.linear, acc.angular))[robot._task_rows]
-        a = np.linalg.solve(J, np.concatenate((-drift, Xdd[k] - jd)))
-        finite_result(a, "joint_motion", X=X[k], Xd=Xd[k], Xdd=Xdd[k])  # NaN: unreachable only
         out[0][k], out[1][k], out[2][k] = q.take(ia), v.take(ia), a.take(ia)
     if check:
         check_margins(robot, times, X, G_u[:failed], GJ[:failed])
@@ -106,12 +151,98 @@ def joint_motion(
     return out[0], out[1], out[2]
 
 
+def sample_configuration(
+    robot: Any, X: np.ndarray, q_batch: np.ndarray | None, modes: object, q_prev: np.ndarray | None
+) -> np.ndarray:
+    """One sample's configuration (nq,), as the reference loop makes it.
+
+    The batched closed form's row ``q_batch`` where it is finite, else the
+    kind's single closed form (which raises the pose's error); without a
+    closed form Newton's method (:meth:`planar_pm.ParallelRobot.pose_configuration`),
+    from ``q_prev`` when there is one. A closed form's result is unwrapped
+    next to ``q_prev`` (:func:`unwrap`).
+
+    Args:
+        robot: The robot (with a task frame).
+        X: The task pose (task_dim,).
+        q_batch: Its row of the kind's batched closed form (nq,), or ``None``.
+        modes: Working mode, as :func:`joint_motion`.
+        q_prev: The previous sample's configuration (nq,), or ``None``.
+
+    Returns:
+        The configuration (nq,), Pinocchio order.
+
+    Raises:
+        UnreachablePoseError: ``X`` is out of reach.
+    """
+    if q_batch is not None and np.isfinite(q_batch).all():
+        q = q_batch.copy()
+    else:  # no batch, or out of reach: the single closed form raises its error
+        q = robot._ik_closed_form(X, modes)  # None: no closed form
+    if q is None and q_prev is None:
+        return robot.pose_configuration(X, modes, check=False)
+    if q is None:
+        return robot.pose_configuration(X, q_guess=q_prev, check=False)
+    if q_prev is not None:
+        return unwrap(robot, q, q_prev)
+    return q
+
+
+def sample_motion(
+    robot: Any, d: pin.Data, q: np.ndarray, X: np.ndarray, Xd: np.ndarray, Xdd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """One sample's motion on the Python path: ``(G_u, [G; J_X], v, a)``.
+
+    ``v`` from ``[G; J_X] v = [0; Xdot]``, ``a`` from ``[G; J_X] a = [-drift;
+    Xddot - Jdot_X v]`` (the drift ``Gdot v`` of the kept closure rows and
+    ``Jdot_X v`` the task frame's classical acceleration at zero joint
+    accelerations). Where ``[G; J_X]`` is singular, ``v`` and ``a`` are
+    ``None`` and the second matrix zero (its margin 0).
+
+    Args:
+        robot: The robot (with a task frame).
+        d: The ``pin.Data`` to compute on.
+        q: The configuration (nq,), loops closed.
+        X: The task pose (task_dim,) (for the error message).
+        Xd: The task velocity (task_dim,).
+        Xdd: The task acceleration (task_dim,).
+
+    Returns:
+        ``G_u`` (n_u, n_u), ``[G; J_X]`` (nv, nv), ``v`` and ``a`` (nv,) or ``None``.
+
+    Raises:
+        InputOverflowError: ``a`` is not finite.
+    """
+    model = robot.model
+    G = robot.closure.jacobian(d, q)
+    J = np.vstack((G, robot._task_jacobian_from_data(d)))
+    G_u = G[:, robot.dependent_index]
+    try:
+        v = np.linalg.solve(J, np.concatenate((np.zeros(robot.closure.rank), Xd)))
+    except np.linalg.LinAlgError:
+        return G_u, np.zeros_like(J), None, None
+    drift = robot.closure.drift(d, q, v)
+    pin.forwardKinematics(model, d, q, v, np.zeros(model.nv))
+    acc = pin.getFrameClassicalAcceleration(model, d, robot._task_id, _LWA)
+    jd = np.concatenate((acc.linear, acc.angular))[robot._task_rows]
+    a = np.linalg.solve(J, np.concatenate((-drift, Xdd - jd)))
+    finite_result(a, "joint_motion", X=X, Xd=Xd, Xdd=Xdd)  # NaN: unreachable only
+    return G_u, J, v, a
+
+
 def check_margins(
     robot: Any, times: np.ndarray, X: np.ndarray, G_u: np.ndarray, GJ: np.ndarray
 ) -> None:
     """Raise :class:`planar_pm.ReferencePathError` at the first sample too near a singularity.
 
     The measures of :meth:`planar_pm.ParallelRobot.check_singularity_margins`, batched.
+
+    Args:
+        robot: The robot.
+        times: Sample times (N,) [s].
+        X: Task poses (N, task_dim).
+        G_u: The samples' ``G_u`` (K, n_u, n_u), K <= N.
+        GJ: The samples' ``[G; J_X]`` (K, nv, nv).
     """
     if not len(G_u):
         return
@@ -120,14 +251,189 @@ def check_margins(
     bad = np.flatnonzero((par < SINGULAR_THRESHOLD) | (ser < SINGULAR_THRESHOLD))
     if bad.size:
         k = int(bad[0])
-        kind, m = ("parallel", par[k]) if par[k] < SINGULAR_THRESHOLD else ("serial", ser[k])
-        exc = SingularConfigurationError(kind, float(m), SINGULAR_THRESHOLD)
-        raise ReferencePathError(float(times[k]), X[k], exc)
+        _raise_singular(times, X, k, float(par[k]), float(ser[k]))
+
+
+def _raise_singular(times: np.ndarray, X: np.ndarray, k: int, par: float, ser: float) -> None:
+    """:func:`check_margins`' error at sample ``k`` with its margins ``par``, ``ser``."""
+    kind, m = ("parallel", par) if par < SINGULAR_THRESHOLD else ("serial", ser)
+    exc = SingularConfigurationError(kind, float(m), SINGULAR_THRESHOLD)
+    raise ReferencePathError(float(times[k]), X[k], exc)
 
 
 def unwrap(robot: Any, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``q`` with each revolute coordinate shifted by ``2 pi k`` nearest to ``ref``."""
+    """``q`` with each revolute coordinate shifted by ``2 pi k`` nearest to ``ref``.
+
+    Args:
+        robot: The robot (its revolute coordinates).
+        q: A configuration (nq,).
+        ref: The configuration to stay next to (nq,).
+
+    Returns:
+        The shifted configuration (nq,).
+    """
     out = q.copy()
     for i in robot._revolute_indices:
         out[i] += TWO_PI * round((ref[i] - q[i]) / TWO_PI)
     return out
+
+
+def unwrap_path(robot: Any, Q: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
+    """:func:`unwrap` along consecutive configurations (K, nq) at once, to the same bits.
+
+    Row ``k`` unwrapped next to row ``k - 1`` as unwrapped (the first next
+    to ``ref``; with ``ref`` ``None`` as it is): the whole turns of each
+    row from the cumulated turns between raw rows, then checked against
+    :func:`unwrap`'s own rule on the rows before; where the check fails
+    (two samples half a turn apart), one row after another as
+    :func:`unwrap` does.
+
+    Args:
+        robot: The robot (its revolute coordinates).
+        Q: Configurations (K, nq), a path's consecutive samples.
+        ref: The configuration before the first (nq,), or ``None``.
+
+    Returns:
+        The unwrapped configurations (K, nq).
+    """
+    out = Q.copy()
+    idx = list(robot._revolute_indices)
+    if not idx or not len(Q):
+        return out
+    R = Q[:, idx]
+    steps = np.empty_like(R)
+    steps[0] = 0.0 if ref is None else np.round((ref[idx] - R[0]) / TWO_PI)
+    steps[1:] = np.round((R[:-1] - R[1:]) / TWO_PI)
+    turns = np.cumsum(steps, axis=0)
+    U = R + TWO_PI * turns
+    if ref is None:
+        U[0] = R[0]
+    if (np.round((U[:-1] - R[1:]) / TWO_PI) == turns[1:]).all():
+        out[:, idx] = U
+        return out
+    prev = ref
+    for k in range(len(Q)):  # the rule at half a turn: one row at a time
+        out[k] = Q[k] if prev is None else unwrap(robot, Q[k], prev)
+        prev = out[k]
+    return out
+
+
+def path_configurations(
+    robot: Any, X: np.ndarray, modes: object, check: bool
+) -> tuple[np.ndarray, int, UnreachablePoseError | None]:
+    """The configurations of :func:`reference_motion`'s samples, batched where they can be.
+
+    Runs of samples that the kind's batched closed form reaches are
+    unwrapped at once (:func:`unwrap_path`); every other sample as the
+    reference loop takes it (:func:`sample_configuration`).
+
+    Args:
+        robot: The robot (with a task frame).
+        X: Task poses (N, task_dim), finite.
+        modes: Working mode, as :func:`joint_motion`.
+        check: Stop at the first sample out of reach.
+
+    Returns:
+        The configurations (N, nq) (NaN rows out of reach, and with ``check``
+        from the first such sample on), the first sample out of reach (N if
+        none) and, with ``check``, its error.
+    """
+    n = len(X)
+    Q = np.full((n, robot.nq), np.nan)
+    Qb = robot._ik_batch(X, modes)
+    fin = np.isfinite(Qb).all(axis=1) if Qb is not None else np.zeros(n, dtype=bool)
+    q_prev: np.ndarray | None = None
+    failed = n
+    k = 0
+    while k < n:
+        if fin[k]:
+            stop = k + int(np.argmin(fin[k:])) if not fin[k:].all() else n
+            Q[k:stop] = unwrap_path(robot, Qb[k:stop], q_prev)  # type: ignore[index]
+            q_prev = Q[stop - 1]
+            k = stop
+            continue
+        try:
+            q = sample_configuration(robot, X[k], None if Qb is None else Qb[k], modes, q_prev)
+        except UnreachablePoseError as exc:
+            if check:
+                return Q, k, exc
+            failed = min(failed, k)
+            k += 1
+            continue
+        Q[k] = q_prev = q
+        k += 1
+    return Q, failed, None
+
+
+def _threads() -> int:
+    """Threads of the compiled batch: one per core this process may use (0: the core's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not on Linux
+        return 0
+
+
+def _compiled_motion(
+    robot: Any,
+    cc: Any,
+    times: np.ndarray,
+    X: np.ndarray,
+    Xd: np.ndarray,
+    Xdd: np.ndarray,
+    modes: object,
+    check: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`reference_motion`'s results and errors through the compiled ``motion_batch``."""
+    n = len(times)
+    data = robot._data
+    d = data.pin
+    ia = robot.active_index
+    out = [np.full((n, robot.n_active), np.nan) for _ in range(3)]
+    Q, failed, unreachable = path_configurations(robot, X, modes, check)
+    stop = failed if check else n
+    rows = np.flatnonzero(np.isfinite(Q[:stop]).all(axis=1))
+    qd, qdd, margins, status = cc.motion_batch(
+        Q[rows],
+        Xd[rows],
+        Xdd[rows],
+        int(robot._task_id),
+        [int(r) for r in robot._task_rows],
+        SINGULAR_THRESHOLD if check else -1.0,
+        _threads(),
+    )
+    if (status == compiled.BUSY).any():
+        raise compiled.busy(data)
+    done = status == 0
+    k_ok = rows[done]
+    out[0][k_ok] = Q[k_ok][:, ia]
+    out[1][k_ok], out[2][k_ok] = qd[done], qdd[done]
+    par = np.full(n, np.inf)
+    ser = np.full(n, np.inf)
+    par[rows], ser[rows] = margins[:, 0], margins[:, 1]
+    matrices: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for k in rows[~done].tolist():  # refused rows, in order: the Python path and its errors
+        G_u, GJ, v, a = sample_motion(robot, d, Q[k], X[k], Xd[k], Xdd[k])
+        matrices[k] = (G_u, GJ)
+        par[k], ser[k] = inverse_condition_batch(G_u[None])[0], inverse_condition_batch(GJ[None])[0]
+        if v is not None and a is not None:
+            out[0][k], out[1][k], out[2][k] = Q[k].take(ia), v.take(ia), a.take(ia)
+    if check:
+        near = SINGULAR_THRESHOLD * (1.0 + SCREEN_SLACK)
+        for k in np.flatnonzero((par < near) | (ser < near)).tolist():  # the reference decides
+            if k not in matrices:
+                G_u, GJ = _sample_matrices(robot, d, Q[k])
+                matrices[k] = (G_u, GJ)
+            G_u, GJ = matrices[k]
+            p = float(inverse_condition_batch(G_u[None])[0])
+            s = float(inverse_condition_batch(GJ[None])[0])
+            if p < SINGULAR_THRESHOLD or s < SINGULAR_THRESHOLD:
+                _raise_singular(times, X, k, p, s)
+        if unreachable is not None:
+            raise ReferencePathError(float(times[failed]), X[failed], unreachable) from None
+    return out[0], out[1], out[2]
+
+
+def _sample_matrices(robot: Any, d: pin.Data, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G_u`` and ``[G; J_X]`` at ``q``, as :func:`sample_motion` makes them."""
+    G = robot.closure.jacobian(d, q)
+    return G[:, robot.dependent_index], np.vstack((G, robot._task_jacobian_from_data(d)))

@@ -2193,18 +2193,19 @@ class ClosedChain {
   // factorisation is exact for a matrix within about n^2 eps |B| of it (backward
   // stability), so success proves lambda_min(sign B + shift I) > -1e-13 |B| here.
   static bool definite(const double* B, int n, double sign, double shift, double* L) {
-    for (int i = 0; i < n * n; ++i) L[i] = sign * B[i];
-    for (int i = 0; i < n; ++i) L[i * n + i] += shift;
-    for (int j = 0; j < n; ++j) {
-      double x = L[j * n + j];
-      for (int k = 0; k < j; ++k) x -= L[j * n + k] * L[j * n + k];
+    for (int j = 0; j < n; ++j) {  // column j of the factor: rows j.. of L (lower, row-major)
+      const double* lj = L + j * n;
+      double x = sign * B[j * n + j] + shift;
+      for (int k = 0; k < j; ++k) x -= lj[k] * lj[k];
       if (!(x > 0.0)) return false;
       x = std::sqrt(x);
       L[j * n + j] = x;
+      const double inv = 1.0 / x;
       for (int i = j + 1; i < n; ++i) {
-        double y = L[i * n + j];
-        for (int k = 0; k < j; ++k) y -= L[i * n + k] * L[j * n + k];
-        L[i * n + j] = y / x;
+        double* li = L + i * n;
+        double y = sign * B[i * n + j];
+        for (int k = 0; k < j; ++k) y -= li[k] * lj[k];
+        li[j] = y * inv;
       }
     }
     return true;

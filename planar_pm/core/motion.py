@@ -348,7 +348,7 @@ def path_configurations(
     while k < n:
         if fin[k]:
             stop = k + int(np.argmin(fin[k:])) if not fin[k:].all() else n
-            Q[k:stop] = unwrap_path(robot, Qb[k:stop], q_prev)  # type: ignore[index]
+            Q[k:stop] = unwrap_path(robot, Qb[k:stop], q_prev)
             q_prev = Q[stop - 1]
             k = stop
             continue

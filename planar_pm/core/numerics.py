@@ -78,6 +78,66 @@ def inverse_condition_batch(A: np.ndarray) -> np.ndarray:
     return np.where(ok, out, 0.0)
 
 
+#: The relative margin above its threshold that :func:`clears_inverse_condition`
+#: proves (the compiled core's ``motion_batch`` screens with the same).
+SCREEN_MARGIN = 1e-6
+
+
+def clears_inverse_condition(A: np.ndarray, threshold: float) -> np.ndarray:
+    r"""Where a certificate proves ``s_min(A) / s_max(A) > threshold (1 + SCREEN_MARGIN)``.
+
+    For square matrices (N, n, n), without a singular value decomposition:
+    with :math:`B = A^T A` and Gershgorin's bound :math:`U \ge
+    \lambda_{max}(B) = s_{max}^2` (the largest absolute row sum of ``B``),
+    :math:`B - r^2 U I` positive definite proves :math:`s_{min}^2 >
+    r^2 s_{max}^2`, ``r = threshold (1 + SCREEN_MARGIN)``. Definiteness by
+    :math:`L D L^T` without pivoting (every pivot positive), which is
+    backward stable for it: success proves it for a matrix within about
+    :math:`n^2 \epsilon |B|` of ``B``, far inside the margin. False where it
+    proves nothing (the caller computes the measure there, e.g. by
+    :func:`inverse_condition_batch`); never True where the measure is below
+    the threshold. Not finite rows: False.
+
+    Args:
+        A: Square matrices (N, n, n).
+        threshold: The measure's threshold, > 0.
+
+    Returns:
+        The rows proved above ``threshold (1 + SCREEN_MARGIN)``, (N,) bool.
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[-1]
+    r = threshold * (1.0 + SCREEN_MARGIN)
+    At = np.ascontiguousarray(np.moveaxis(A, 0, -1))  # (n, n, N): entries as contiguous rows
+    with np.errstate(all="ignore"):
+        B = [[np.zeros(0)] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(i, n):
+                b = At[0, i] * At[0, j]
+                for k in range(1, n):
+                    b += At[k, i] * At[k, j]
+                B[i][j] = B[j][i] = b
+        bound = np.zeros(A.shape[0])  # Gershgorin's: the largest absolute row sum
+        for row in B:
+            np.maximum(bound, sum(np.abs(b) for b in row), out=bound)
+        shift = r * r * bound
+        ok = np.isfinite(shift)
+        L = [[np.zeros(0)] * n for _ in range(n)]
+        D: list[np.ndarray] = []
+        for j in range(n):
+            dj = B[j][j] - shift
+            for k in range(j):
+                dj = dj - L[j][k] * L[j][k] * D[k]
+            ok &= dj > 0.0
+            D.append(dj)
+            for i in range(j + 1, n):
+                x = B[i][j]
+                for k in range(j):
+                    x = x - L[i][k] * L[j][k] * D[k]
+                L[i][j] = x / dj
+    return ok
+
+
 def within_limits(
     lower: np.ndarray, upper: np.ndarray, revolute: Iterable[int], Q: np.ndarray
 ) -> np.ndarray:

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planar_pm.core.numerics import SCREEN_MARGIN, clears_inverse_condition
 from planar_pm.errors import InvalidInputError, SingularConfigurationError
 from planar_pm.robots.rrr3.kinematics import Geometry, inverse_kinematics_batch
 from planar_pm.robots.rrr3.params import RRR3Params
@@ -450,9 +451,17 @@ class AnalyticModel:
             ``(q_a, qd_a, qdd_a)``, each (N, 3) [rad, rad/s, rad/s^2].
         """
         q = np.atleast_2d(q)
-        Xd, Xdd = np.atleast_2d(Xd), np.atleast_2d(Xdd)
+        return self._joint_motion(q, np.atleast_2d(Xd), np.atleast_2d(Xdd), None)
+
+    def _joint_motion(
+        self, q: np.ndarray, Xd: np.ndarray, Xdd: np.ndarray, jac: tuple[np.ndarray, ...] | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`joint_motion` at 2-D ``q``, with :meth:`_jacobians` at ``q`` given.
+
+        ``jac``: their tuple (``None``: computed here), so that a caller computes them once.
+        """
         g = self.geometry
-        J_z1, d_o, J_oz, _, _, J_pz = self._jacobians(q, frozenset())
+        J_z1, d_o, J_oz, _, _, J_pz = self._jacobians(q, frozenset()) if jac is None else jac
         qd_a = (J_oz @ Xd[..., None])[..., 0]
         qd_p = (J_pz @ Xd[..., None])[..., 0]
         q_a, q_p = q[:, 0:3], q[:, 3:6]
@@ -472,15 +481,31 @@ class AnalyticModel:
             q: Configurations ``[q_a, q_p, X]`` (N, 9) (or one (9,)), paper
                 order [rad x 6, m, m, rad].
         """
-        q = np.atleast_2d(q)
-        J_z1 = self._jacobians(q, frozenset())[0].copy()
-        J_z1[..., 2] /= self.geometry.l3.mean()
-        bad = ~np.isfinite(J_z1).all(axis=(1, 2))
-        J_z1[bad] = 0.0
-        s = np.linalg.svd(J_z1, compute_uv=False)
+        return self._parallel_screened(np.atleast_2d(q), None)
+
+    def _parallel_screened(
+        self, q: np.ndarray, threshold: float | None, J_z1: np.ndarray | None = None
+    ) -> np.ndarray:
+        """:meth:`parallel_measure` at 2-D ``q``, screened against ``threshold``.
+
+        Where :func:`planar_pm.core.numerics.clears_inverse_condition` proves the
+        measure above ``threshold (1 + SCREEN_MARGIN)``, that bound instead of it
+        (no SVD there); elsewhere the exact measure, to the bit. ``None``: exact
+        everywhere. ``J_z1``: :meth:`_jacobians`' at ``q``, if computed already.
+        """
+        J = (self._jacobians(q, frozenset())[0] if J_z1 is None else J_z1).copy()
+        J[..., 2] /= self.geometry.l3.mean()
+        bad = ~np.isfinite(J).all(axis=(1, 2))
+        J[bad] = 0.0
+        out = np.full(len(J), np.nan)
+        exact = ~bad
+        if threshold is not None:
+            clear = clears_inverse_condition(J, threshold)
+            out[clear] = threshold * (1.0 + SCREEN_MARGIN)
+            exact &= ~clear
+        s = np.linalg.svd(J[exact], compute_uv=False)
         with np.errstate(invalid="ignore", divide="ignore"):
-            out = s[:, -1] / s[:, 0]
-        out[bad] = np.nan
+            out[exact] = s[:, -1] / s[:, 0]
         return out
 
     def configurations(self, X: np.ndarray, modes: np.ndarray | None = None) -> np.ndarray:

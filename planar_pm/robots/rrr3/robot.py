@@ -553,21 +553,28 @@ class RRR3Robot(ParallelRobot):
         """
         m = as_modes(modes)
         q = self.analytic.configurations(X, m)
+        jac = self.analytic._jacobians(q, frozenset())  # once, for the check and the motion
         if check:
-            self._check_path(times, X, q, m)
-        out = self.analytic.joint_motion(q, Xd, Xdd)
+            self._check_path(times, X, q, m, jac[0])
+        out = self.analytic._joint_motion(q, np.atleast_2d(Xd), np.atleast_2d(Xdd), jac)
         reached = np.isfinite(q).all(axis=-1)  # NaN rows: out of reach, by design
         for part in out:
             finite_result(part[reached], "joint_motion", Xd=Xd, Xdd=Xdd)
         return out
 
     def _check_path(
-        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray
+        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray, J_z1: np.ndarray
     ) -> None:
+        """The first sample out of reach or below a threshold raises, as :meth:`check_pose`.
+
+        The parallel measure screened (an SVD only where a certificate cannot
+        clear the threshold, :meth:`planar_pm.AnalyticModel._parallel_screened`),
+        so that the first failing sample is the unscreened measure's.
+        """
         bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
         serial = np.abs(np.sin(q[:, 3:6]))
         with np.errstate(invalid="ignore"):
-            parallel = self.analytic.parallel_measure(q)
+            parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
             singular = np.flatnonzero(
                 (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
             )

@@ -439,13 +439,13 @@ class ClosedChain {
       }
       s.J.topRows(nu_) = w.G;
       s.lu = s.J;
-      if (!small_lu(s.lu.data(), nv, s.piv.data())) {
+      if (!small_lu(s.lu.data(), nv, s.piv.data(), s.dinv.data())) {
         status[k] = kSingular;
         return;
       }
       s.rhs.head(nu_).setZero();
       s.rhs.tail(m) = XD.row(k).transpose();
-      small_solve(s.lu.data(), s.piv.data(), nv, s.rhs.data());
+      small_solve(s.lu.data(), s.piv.data(), s.dinv.data(), nv, s.rhs.data());
       w.v = s.rhs;
       if (planar_rows) {  // the forward pass at (q, v, a = 0): point accelerations
         p_accelerations(w, w.v);
@@ -467,7 +467,7 @@ class ClosedChain {
       }
       s.rhs.head(nu_) = -w.drift;
       s.rhs.tail(m) = XDD.row(k).transpose() - s.jd;
-      small_solve(s.lu.data(), s.piv.data(), nv, s.rhs.data());
+      small_solve(s.lu.data(), s.piv.data(), s.dinv.data(), nv, s.rhs.data());
       if (!s.rhs.allFinite()) {
         status[k] = kOverflow;
         return;
@@ -2053,6 +2053,7 @@ class ClosedChain {
   struct MotionWork {
     RowMat J, lu;
     std::vector<int> piv;
+    std::vector<double> dinv;
     Vec rhs, jd;
     pin::Data::Matrix6x J6;
     Screen par, ser;
@@ -2064,6 +2065,7 @@ class ClosedChain {
       s.J = RowMat::Zero(nv, nv);
       s.lu = RowMat::Zero(nv, nv);
       s.piv.assign(nv, 0);
+      s.dinv.assign(nv, 0.0);
       s.rhs = Vec::Zero(nv);
       s.jd = Vec::Zero(m);
       s.J6 = pin::Data::Matrix6x::Zero(6, nv);
@@ -2113,10 +2115,10 @@ class ClosedChain {
   }
 
   // LU with partial pivoting (the first largest |entry| of each column, as LAPACK's getrf)
-  // of the row-major n x n a, in place; false at an exactly zero pivot, where numpy's
-  // solve raises LinAlgError. Hand-written: Eigen's dynamic-size LU costs 2-3 times more
-  // at these orders.
-  static bool small_lu(double* a, int n, int* piv) {
+  // of the row-major n x n a, in place, with the pivots' reciprocals in dinv; false at an
+  // exactly zero pivot, where numpy's solve raises LinAlgError. Hand-written: Eigen's
+  // dynamic-size LU costs 2-3 times more at these orders.
+  static bool small_lu(double* a, int n, int* piv, double* dinv) {
     for (int j = 0; j < n; ++j) {
       int p = j;
       double best = std::abs(a[j * n + j]);
@@ -2131,7 +2133,7 @@ class ClosedChain {
       if (best == 0.0) return false;
       if (p != j)
         for (int c = 0; c < n; ++c) std::swap(a[j * n + c], a[p * n + c]);
-      const double inv = 1.0 / a[j * n + j];
+      const double inv = dinv[j] = 1.0 / a[j * n + j];
       const double* rj = a + j * n;
       for (int i = j + 1; i < n; ++i) {
         double* ri = a + i * n;
@@ -2144,20 +2146,25 @@ class ClosedChain {
     return true;
   }
 
-  // b := a^-1 b from small_lu's factors and pivots.
-  static void small_solve(const double* a, const int* piv, int n, double* b) {
+  // sum_k x[k] y[k] for k < len, in two chains (the solves and factorisations here are
+  // bound by the latency of their dot products).
+  static double dot2(const double* x, const double* y, int len) {
+    double s0 = 0.0, s1 = 0.0;
+    int k = 0;
+    for (; k + 1 < len; k += 2) {
+      s0 += x[k] * y[k];
+      s1 += x[k + 1] * y[k + 1];
+    }
+    if (k < len) s0 += x[k] * y[k];
+    return s0 + s1;
+  }
+
+  // b := a^-1 b from small_lu's factors, pivots and pivot reciprocals.
+  static void small_solve(const double* a, const int* piv, const double* dinv, int n, double* b) {
     for (int j = 0; j < n; ++j)
       if (piv[j] != j) std::swap(b[j], b[piv[j]]);
-    for (int i = 1; i < n; ++i) {
-      double x = b[i];
-      for (int c = 0; c < i; ++c) x -= a[i * n + c] * b[c];
-      b[i] = x;
-    }
-    for (int i = n - 1; i >= 0; --i) {
-      double x = b[i];
-      for (int c = i + 1; c < n; ++c) x -= a[i * n + c] * b[c];
-      b[i] = x / a[i * n + i];
-    }
+    for (int i = 1; i < n; ++i) b[i] -= dot2(a + i * n, b, i);
+    for (int i = n - 1; i >= 0; --i) b[i] = (b[i] - dot2(a + i * n + i + 1, b + i + 1, n - 1 - i)) * dinv[i];
   }
 
   // The Gram matrices of the two margins from s.J = [G; J_X]: G^T G over G's rows (its
@@ -2195,17 +2202,14 @@ class ClosedChain {
   static bool definite(const double* B, int n, double sign, double shift, double* L) {
     for (int j = 0; j < n; ++j) {  // column j of the factor: rows j.. of L (lower, row-major)
       const double* lj = L + j * n;
-      double x = sign * B[j * n + j] + shift;
-      for (int k = 0; k < j; ++k) x -= lj[k] * lj[k];
+      double x = sign * B[j * n + j] + shift - dot2(lj, lj, j);
       if (!(x > 0.0)) return false;
       x = std::sqrt(x);
       L[j * n + j] = x;
       const double inv = 1.0 / x;
       for (int i = j + 1; i < n; ++i) {
         double* li = L + i * n;
-        double y = sign * B[i * n + j];
-        for (int k = 0; k < j; ++k) y -= li[k] * lj[k];
-        li[j] = y * inv;
+        li[j] = (sign * B[i * n + j] - dot2(li, lj, j)) * inv;
       }
     }
     return true;

@@ -381,20 +381,8 @@ def measures(
     """
     N = Q.shape[0]
     chain = analysis.planar_chain(robot)
-    frames, rows = analysis._closure_plan(robot) if chain is not None else ([], [])
     ia, iu = robot.active_index, robot.dependent_index
-    trow = [{"x": 0, "y": 1, "phi": 2}[c] for c in robot.task_coordinates]
-    if chain is not None:
-        pos, _, J = chain.jacobians(Q, [*frames, int(robot._task_id or 0)])
-        _, G = analysis._closure_rows(pos, J, rows)
-        GJ = np.concatenate((G, J[:, -1][:, trow]), axis=1)
-    else:
-        G = np.empty((N, robot.closure.rank, robot.nv))
-        GJ = np.empty((N, robot.nv, robot.nv))
-        d = robot._data.pin
-        for k in range(N):
-            G[k] = robot.closure.jacobian(d, Q[k])
-            GJ[k] = np.vstack((G[k], robot._task_jacobian_from_data(d)))
+    G, GJ = _jacobians(robot, chain, Q)
     out: dict[str, np.ndarray] = {
         "parallel": analysis._unit_det(G[:, :, iu]),
         "serial": analysis._unit_det(GJ),
@@ -430,6 +418,40 @@ def measures(
         out["parallel_margin"] = inverse_condition_batch(G[:, :, iu])
         out["serial_margin"] = inverse_condition_batch(GJ)
     return out
+
+
+def _jacobians(robot: ParallelRobot, chain: Any, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G`` (N, rank, nv) and ``[G; J_X]`` (N, nv, nv) at configurations (N, nq).
+
+    Batched on a planar chain (:meth:`planar_pm.core.planar.PlanarChain.jacobians`),
+    else one configuration after another on Pinocchio.
+    """
+    if chain is not None:
+        frames, rows = analysis._closure_plan(robot)
+        trow = [{"x": 0, "y": 1, "phi": 2}[c] for c in robot.task_coordinates]
+        pos, _, J = chain.jacobians(Q, [*frames, int(robot._task_id or 0)])
+        _, G = analysis._closure_rows(pos, J, rows)
+        return G, np.concatenate((G, J[:, -1][:, trow]), axis=1)
+    N = Q.shape[0]
+    G = np.empty((N, robot.closure.rank, robot.nv))
+    GJ = np.empty((N, robot.nv, robot.nv))
+    d = robot._data.pin
+    for k in range(N):
+        G[k] = robot.closure.jacobian(d, Q[k])
+        GJ[k] = np.vstack((G[k], robot._task_jacobian_from_data(d)))
+    return G, GJ
+
+
+def _path_margins(robot: ParallelRobot, Q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`check_path` takes of :func:`measures`, to the same bits, and no more.
+
+    The parallel determinant (for the assembly labels) and the two margins of
+    :class:`planar_pm.SingularityMargins` at configurations (N, nq), without
+    the serial determinant, the condition number and their solves.
+    """
+    G, GJ = _jacobians(robot, analysis.planar_chain(robot), Q)
+    G_u = G[:, :, robot.dependent_index]
+    return analysis._unit_det(G_u), inverse_condition_batch(G_u), inverse_condition_batch(GJ)
 
 
 def _crba(robot: ParallelRobot, Q: np.ndarray) -> np.ndarray:
@@ -825,9 +847,8 @@ def check_path(
     asm = np.zeros(len(Xa), dtype=int)
     start, count = -1, 0
     if ok.any():
-        vals = measures(robot, Q[ok], margins=True)
-        par[ok], ser[ok] = vals["parallel_margin"], vals["serial_margin"]
-        asm[ok] = robot._assembly_labels(Q[ok], vals["parallel"])
+        det, par[ok], ser[ok] = _path_margins(robot, Q[ok])
+        asm[ok] = robot._assembly_labels(Q[ok], det)
         k0 = int(np.flatnonzero(ok)[0])
         sols = robot.assembly_modes(Q[k0][robot.active_index])
         count = len(sols)

@@ -282,11 +282,12 @@ def unwrap_path(robot: Any, Q: np.ndarray, ref: np.ndarray | None) -> np.ndarray
     """:func:`unwrap` along consecutive configurations (K, nq) at once, to the same bits.
 
     Row ``k`` unwrapped next to row ``k - 1`` as unwrapped (the first next
-    to ``ref``; with ``ref`` ``None`` as it is): the whole turns of each
-    row from the cumulated turns between raw rows, then checked against
-    :func:`unwrap`'s own rule on the rows before; where the check fails
-    (two samples half a turn apart), one row after another as
-    :func:`unwrap` does.
+    to ``ref``; with ``ref`` ``None`` as it is). Where no coordinate moves
+    by 0.4 turn from one row to the next, every row keeps the first row's
+    turns; otherwise the turns of each row are the cumulated turns between
+    raw rows, checked against :func:`unwrap`'s own rule on the rows before,
+    and where the check fails (two samples half a turn apart, rounded to
+    even), one row after another as :func:`unwrap` does.
 
     Args:
         robot: The robot (its revolute coordinates).
@@ -301,14 +302,23 @@ def unwrap_path(robot: Any, Q: np.ndarray, ref: np.ndarray | None) -> np.ndarray
     if not idx or not len(Q):
         return out
     R = Q[:, idx]
-    steps = np.empty_like(R)
-    steps[0] = 0.0 if ref is None else np.round((ref[idx] - R[0]) / TWO_PI)
-    steps[1:] = np.round((R[:-1] - R[1:]) / TWO_PI)
-    turns = np.cumsum(steps, axis=0)
-    U = R + TWO_PI * turns
-    if ref is None:
-        U[0] = R[0]
-    if (np.round((U[:-1] - R[1:]) / TWO_PI) == turns[1:]).all():
+    first = np.zeros(len(idx)) if ref is None else np.round((ref[idx] - R[0]) / TWO_PI)
+    exact = True
+    small = np.abs(R).max() < 1e9 and np.abs(first).max() < 1e8
+    if small and np.abs(np.diff(R, axis=0)).max(initial=0.0) <= 0.8 * np.pi:
+        # no step of even 0.4 turn: every row keeps the first row's turns (the rounded
+        # ratio is within 1e-6 of a whole number plus at most 0.4, far from a half)
+        U = R + TWO_PI * first
+    else:
+        steps = np.empty_like(R)
+        steps[0] = first
+        steps[1:] = np.round((R[:-1] - R[1:]) / TWO_PI)
+        turns = np.cumsum(steps, axis=0)
+        U = R + TWO_PI * turns
+        exact = bool((np.round((U[:-1] - R[1:]) / TWO_PI) == turns[1:]).all())
+    if exact:
+        if ref is None:
+            U[0] = R[0]
         out[:, idx] = U
         return out
     prev = ref

@@ -1,6 +1,7 @@
 """The set-up of a simulation run: the reference tabulation and the path check, per kind.
 
-Run: ``python benchmarks/bench_setup.py [--duration T] [--repeat R] [--no-loop]``.
+Run: ``python benchmarks/bench_setup.py [--duration T] [--repeat R] [--no-loop]
+[--no-readme]``.
 Per kind, on its demo path sampled every 1 ms for ``T`` seconds (20 s: 20,001
 samples), what :func:`planar_pm.simulate` does before its loop:
 
@@ -20,7 +21,8 @@ samples), what :func:`planar_pm.simulate` does before its loop:
   tenth of the loop).
 
 Medians over ``R`` rounds after one warm-up (the compiled chain made before);
-prints a markdown table and writes ``results/setup.json``.
+prints a markdown table, writes ``results/setup.json`` and the table into
+``benchmarks/README.md`` (not with ``--no-readme``).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from _common import machine, markdown_table, print_hot_path, write_json  # noqa:
 import planar_pm as pp  # noqa: E402
 from planar_pm.core import maps, motion  # noqa: E402
 
+HERE = Path(__file__).resolve().parent
 DT = 1e-3
 
 
@@ -132,6 +135,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=20.0, help="run length [s] (1 kHz)")
     ap.add_argument("--repeat", type=int, default=5, help="rounds per median")
     ap.add_argument("--no-loop", action="store_true", help="skip the CTC runs")
+    ap.add_argument("--no-readme", action="store_true", help="do not update README.md")
     args = ap.parse_args()
     print_hot_path()
     rows = [
@@ -168,9 +172,22 @@ def main() -> None:
         "set-up [ms]",
         "CTC run incl. set-up [ms]",
     ]
-    print(markdown_table(header, table))
+    table_text = markdown_table(header, table)
+    print(table_text)
     info = machine()
-    print(f"\n{info['cpu']} ({info['cores']} cores), medians of {args.repeat} rounds.")
+    note = (
+        f"{info['cpu']} ({info['cores']} cores), Python {info['python']}, pin {info['pin']}, "
+        f"numpy {info['numpy']}; medians of {args.repeat} rounds (the Python path's of "
+        f"{max(1, args.repeat // 2)}), {args.duration:g} s at 1 kHz."
+    )
+    print(f"\n{note}")
+    if not args.no_readme:
+        readme = HERE / "README.md"
+        text = readme.read_text()
+        begin, end = "<!-- bench_setup:begin -->", "<!-- bench_setup:end -->"
+        if begin in text:
+            a, b = text.index(begin), text.index(end) + len(end)
+            readme.write_text(text[:a] + f"{begin}\n{table_text}\n\n{note}\n{end}" + text[b:])
     path = write_json(
         "setup",
         {"machine": info, "duration_s": args.duration, "repeat": args.repeat, "kinds": rows},

@@ -309,3 +309,24 @@ def test_the_3rrr_joint_motion_is_unchanged():
     ref = pp.JointReference(robot, pp.Line((0.5, 0.3, 0.0), (2.0, 0.3, 0.0), 2.0))
     with pytest.raises(pp.ReferencePathError, match=r"fails at t = 0\.\d+ s, leg 2: serial"):
         ref.check(3.0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6])
+def test_clears_inverse_condition_never_clears_a_measure_below(n):
+    """The vectorised certificate (numerics.clears_inverse_condition): True only where
+    s_min / s_max is above the threshold (1 + 1e-6), and it clears most of those well
+    above; a row not finite is never cleared."""
+    from planar_pm.core.numerics import clears_inverse_condition
+
+    rng = np.random.default_rng(10 + n)
+    A = np.array([_conditioned(rng, n, r) for r in np.geomspace(1e-4, 1.0, 600)])
+    A[3, 0, 0] = np.nan
+    s = np.linalg.svd(np.nan_to_num(A), compute_uv=False)
+    with np.errstate(invalid="ignore"):
+        measure = s[:, -1] / s[:, 0]
+    for thr in (0.02, 0.2, 0.5):
+        ok = clears_inverse_condition(A, thr)
+        assert not ok[3]
+        assert (measure[ok] > thr * (1.0 + 1e-6)).all()
+        if n > 1 and thr < 0.5:
+            assert ok.sum() >= 0.5 * (measure > 2.0 * thr).sum() > 0

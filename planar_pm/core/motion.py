@@ -349,9 +349,11 @@ def path_configurations(
         none) and, with ``check``, its error.
     """
     n = len(X)
-    Q = np.full((n, robot.nq), np.nan)
     Qb = robot._ik_batch(X, modes)
     fin = np.isfinite(Qb).all(axis=1) if Qb is not None else np.zeros(n, dtype=bool)
+    if Qb is not None and fin.all():  # every sample in reach: one run
+        return unwrap_path(robot, Qb, None), n, None
+    Q = np.full((n, robot.nq), np.nan)
     q_prev: np.ndarray | None = None
     failed = n
     k = 0
@@ -402,10 +404,11 @@ def _compiled_motion(
     Q, failed, unreachable = path_configurations(robot, X, modes, check)
     stop = failed if check else n
     rows = np.flatnonzero(np.isfinite(Q[:stop]).all(axis=1))
+    every = len(rows) == n  # every sample reached: the arrays themselves, no copies
     qd, qdd, margins, status = cc.motion_batch(
-        Q[rows],
-        Xd[rows],
-        Xdd[rows],
+        Q if every else Q[rows],
+        Xd if every else Xd[rows],
+        Xdd if every else Xdd[rows],
         int(robot._task_id),
         [int(r) for r in robot._task_rows],
         SINGULAR_THRESHOLD if check else -1.0,
@@ -415,7 +418,7 @@ def _compiled_motion(
         raise compiled.busy(data)
     done = status == 0
     k_ok = rows[done]
-    out[0][k_ok] = Q[k_ok][:, ia]
+    out[0][k_ok] = Q[np.ix_(k_ok, ia)]
     out[1][k_ok], out[2][k_ok] = qd[done], qdd[done]
     par = np.full(n, np.inf)
     ser = np.full(n, np.inf)

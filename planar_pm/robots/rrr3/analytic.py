@@ -175,12 +175,13 @@ class AnalyticModel:
         l2z = g.lc2 if "E5" in errata else l2
         kp = g.lc1 * g.lc2 if "E5" in errata else l1 * l2
         s_p = np.sin(q_p)
-        J_z1 = np.stack((np.cos(th), np.sin(th), sgn * l3 * np.sin(a_th)), axis=-1)
+        c_th, s_th, s_ath = np.cos(th), np.sin(th), np.sin(a_th)  # each once
+        J_z1 = np.stack((c_th, s_th, sgn * l3 * s_ath), axis=-1)
         J_z2 = np.stack(
             (
-                l1 * np.cos(q_a) + l2z * np.cos(th),
-                l1 * np.sin(q_a) + l2z * np.sin(th),
-                sgn * l3 * (l1 * np.sin(a_1) + l2 * np.sin(a_th)),
+                l1 * np.cos(q_a) + l2z * c_th,
+                l1 * np.sin(q_a) + l2z * s_th,
+                sgn * l3 * (l1 * np.sin(a_1) + l2 * s_ath),
             ),
             axis=-1,
         )

@@ -477,27 +477,36 @@ class ClosedChain {
         qdd(k, i) = s.rhs[active_[i]];
       }
       if (threshold >= 0.0) {
-        gram_matrices(s);
         for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
-        margins(k, 0) = screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
-        margins(k, 1) = screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+        const double r = threshold * (1.0 + kScreenMargin);
+        const bool par = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
+        const bool ser = threshold > 0.0 && near_anchor(s.J, r, s.ser);
+        if (!par || !ser) gram_matrices(s);
+        margins(k, 0) = par ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
+        margins(k, 1) = ser ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
       }
     });
     return {qd, qdd, margins, status};
   }
 
   // numerics.inverse_condition of square matrices (N, n * n, each row-major) through
-  // motion_batch's screen (threshold > 0; 0: exact): the screen's test.
+  // motion_batch's screen (threshold > 0, each row near the last anchor first; 0: exact):
+  // the screen's test.
   Vec inverse_condition_batch(nb::DRef<const RowMat> A, int n, double threshold) {
     if (n < 0 || A.cols() != static_cast<Eigen::Index>(n) * n)
       throw std::invalid_argument("inverse_condition_batch: rows of n * n numbers");
     Vec out(A.rows());
     Screen s;
     s.K.assign(static_cast<std::size_t>(n) * n, 0.0);
+    const double r = threshold * (1.0 + kScreenMargin);
     for (Eigen::Index k = 0; k < A.rows(); ++k) {
       const Mat M = Eigen::Map<const RowMat>(A.row(k).data(), n, n);
       if (!M.allFinite()) {
         out[k] = std::numeric_limits<double>::quiet_NaN();
+        continue;
+      }
+      if (threshold > 0.0 && near_anchor(M, r, s)) {
+        out[k] = r;
         continue;
       }
       Eigen::Map<RowMat>(s.K.data(), n, n).noalias() = M.transpose() * M;
@@ -2043,9 +2052,12 @@ class ClosedChain {
 
   // ---- motion_batch's helpers ----
   // A margin's scratch: the Gram matrix K = A^T A (row-major, both triangles), the
-  // scaled B and the Cholesky factor L (n x n each), and the rare paths' vectors.
+  // scaled B and the Cholesky factor L (n x n each), the columns' reciprocal norms, the
+  // rare paths' vectors, and the last anchor of near_anchor.
   struct Screen {
-    std::vector<double> K, B, L, x, y;
+    std::vector<double> K, B, L, x, y, c;
+    std::vector<double> Sa;  // the anchor: a scaled matrix the screen cleared (near_anchor)
+    double lo = 0.0, hi = 0.0;  // proved bounds: s_min(S_a) >= lo, s_max(S_a) <= hi
   };
   // One thread's scratch of motion_batch (the batch's threads are its own: thread_local),
   // sized on use: J = [G; J_X], its LU and pivots, the right-hand side, Jdot_X v, the task
@@ -2219,12 +2231,14 @@ class ClosedChain {
   // unit columns (0 with a zero column, 1 when empty), exact by JacobiSVD; but where
   // threshold > 0 first a screen: B = S^T S (K scaled to a unit diagonal) and an upper
   // bound U of lambda_max(B) = s_max^2; B - r^2 U I positive definite proves s_min / s_max
-  // > r = threshold (1 + 1e-6), and r is returned. U: Gershgorin's bound (B's largest
+  // > r = threshold (1 + 1e-6), and r is returned (A becomes the anchor of the next rows,
+  // set_anchor and near_anchor). U: Gershgorin's bound (B's largest
   // absolute row sum), else 1.02 times a power iteration's Rayleigh quotient, itself
   // proved (U I - B positive definite). The margin 1e-6 covers the rounding of K, B and
   // the factorisations (about 1e-13) and the difference between this matrix and the
   // Python path's (1e-15 relative), by many orders of magnitude.
-  static double screened_inverse_condition(const Mat& A, const double* K, double threshold, Screen& s) {
+  template <class M>
+  static double screened_inverse_condition(const M& A, const double* K, double threshold, Screen& s) {
     const int n = static_cast<int>(A.cols());
     if (n == 0) return 1.0;
     for (int i = 0; i < n; ++i)
@@ -2235,14 +2249,18 @@ class ClosedChain {
       s.L.resize(s.B.size());
       s.x.resize(n);
       s.y.resize(n);
-      for (int i = 0; i < n; ++i) s.x[i] = 1.0 / std::sqrt(K[i * n + i]);
+      s.c.resize(n);
+      for (int i = 0; i < n; ++i) s.c[i] = 1.0 / std::sqrt(K[i * n + i]);
       double gershgorin = 0.0;
       for (int i = 0; i < n; ++i) {
         double sum = 0.0;
-        for (int j = 0; j < n; ++j) sum += std::abs(s.B[i * n + j] = K[i * n + j] * s.x[i] * s.x[j]);
+        for (int j = 0; j < n; ++j) sum += std::abs(s.B[i * n + j] = K[i * n + j] * s.c[i] * s.c[j]);
         gershgorin = std::max(gershgorin, sum);
       }
-      if (definite(s.B.data(), n, 1.0, -r * r * gershgorin, s.L.data())) return r;
+      if (definite(s.B.data(), n, 1.0, -r * r * gershgorin, s.L.data())) {
+        set_anchor(A, r * r * gershgorin, gershgorin, s);
+        return r;
+      }
       std::fill(s.x.begin(), s.x.end(), 1.0);
       double rayleigh = 0.0;
       for (int it = 0; it < 8; ++it) {
@@ -2261,13 +2279,54 @@ class ClosedChain {
       }
       const double upper = 1.02 * rayleigh;
       if (std::isfinite(upper) && upper < gershgorin && definite(s.B.data(), n, -1.0, upper, s.L.data()) &&
-          definite(s.B.data(), n, 1.0, -r * r * upper, s.L.data()))
+          definite(s.B.data(), n, 1.0, -r * r * upper, s.L.data())) {
+        set_anchor(A, r * r * upper, upper, s);
         return r;
+      }
     }
     const Mat S = A.array().rowwise() / A.colwise().norm().array();
     Eigen::JacobiSVD<Mat> svd(S);
     const Vec& sv = svd.singularValues();
     return sv[0] > 0.0 ? sv[n - 1] / sv[0] : 0.0;
+  }
+
+  // A cleared matrix as the anchor of the rows after it: S_a = A with the columns scaled by
+  // s.c, and bounds from the screen's B (in s.B), lambda_min(B) > t and lambda_max(B) <= U,
+  // t raised by factors of 4 (up to 64) while B - 4 t I stays definite. The bounds allow for
+  // the rounding between B and S_a^T S_a and of the factorisations (1e-12 U; about 1e-13).
+  template <class M>
+  static void set_anchor(const M& A, double t, double U, Screen& s) {
+    const int n = static_cast<int>(A.cols());
+    for (int j = 0; j < 3 && definite(s.B.data(), n, 1.0, -4.0 * t, s.L.data()); ++j) t *= 4.0;
+    s.Sa.resize(static_cast<std::size_t>(n) * n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) s.Sa[i * n + j] = A(i, j) * s.c[j];
+    s.lo = std::sqrt(std::max(0.0, t - 1e-12 * U));
+    s.hi = std::sqrt(U * (1.0 + 1e-12));
+  }
+
+  // Whether the anchor clears A without a factorisation. Weyl: the singular values of S = A
+  // with unit columns differ from S_a's by at most ||S - S_a||_2 <= d = ||S - S_a||_F, so
+  // s_min(S) / s_max(S) >= (lo - d) / (hi + d) > r proves the margin above r (d rounded up
+  // by 1e-12 relative and absolute). A smooth path's samples stay near their anchor for
+  // tens to hundreds of samples; 3 n^2 flops instead of the Gram matrix and a Cholesky.
+  template <class M>
+  static bool near_anchor(const M& A, double r, Screen& s) {
+    const int n = static_cast<int>(A.cols());
+    if (!(s.lo > 0.0) || static_cast<int>(s.Sa.size()) != n * n) return false;
+    double d2 = 0.0;
+    for (int j = 0; j < n; ++j) {
+      double c2 = 0.0;
+      for (int i = 0; i < n; ++i) c2 += A(i, j) * A(i, j);
+      if (!(c2 > 0.0)) return false;
+      const double inv = 1.0 / std::sqrt(c2);
+      for (int i = 0; i < n; ++i) {
+        const double e = A(i, j) * inv - s.Sa[i * n + j];
+        d2 += e * e;
+      }
+    }
+    const double d = std::sqrt(d2) * (1.0 + 1e-12) + 1e-12;
+    return s.lo - d > r * (s.hi + d);
   }
 
   // The screen's relative margin above the threshold (screened_inverse_condition).

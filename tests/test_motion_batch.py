@@ -162,6 +162,34 @@ def test_the_screen_is_a_lower_bound_and_exact_below_the_threshold(n):
 
 
 @needs_compiled
+@pytest.mark.parametrize("n", [2, 6, 9])
+def test_the_screen_along_a_smooth_family_crossing_the_threshold(n):
+    """Rows near their predecessor (the anchor of near_anchor, Weyl's bound) as along a
+    path: a family whose measure falls through the threshold and rises again, slowly and
+    then in jumps; never cleared below, exact there, and most rows above cleared."""
+    rng = np.random.default_rng(40 + n)
+    U, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    V, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    t = np.linspace(0.0, 1.0, 3000)
+    low = np.concatenate((np.geomspace(0.5, 1e-3, 1500), np.geomspace(1e-3, 0.5, 1500)))
+    low[2000::97] = 0.011  # jumps down beside the threshold
+    cols = 1.0 + 0.5 * np.sin(3.0 * t)[:, None] * np.linspace(-1.0, 1.0, n)
+    A = np.array(
+        [(U * np.geomspace(1.0, lo, n)) @ V.T * c for lo, c in zip(low, cols, strict=True)]
+    )
+    want = inverse_condition_batch(A)
+    cc = pp.load_robot("five-bar")._compiled_chain(pp.load_robot("five-bar").create_data())
+    thr = 0.02
+    s = cc.inverse_condition_batch(A.reshape(len(A), n * n), n, thr)
+    bound = thr * (1.0 + 1e-6)
+    below = want < bound
+    assert below.sum() > 100 and (~below).sum() > 100
+    np.testing.assert_allclose(s[below], want[below], rtol=0, atol=TOL)
+    assert (s <= want + TOL).all()
+    assert (s == bound).sum() >= 0.8 * (want > 2.0 * thr).sum()
+
+
+@needs_compiled
 @pytest.mark.parametrize(
     ("kind", "line", "match"),
     [

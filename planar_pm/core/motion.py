@@ -10,10 +10,12 @@ configurations come first, each revolute coordinate unwrapped along the
 path by whole turns at once (:func:`path_configurations`), then the
 per-sample part of every sample in one call of the compiled
 ``motion_batch``, which also screens the margins: a sample whose margins it
-proves above the threshold needs no singular value decomposition. The
-samples it cannot clear, and any it refuses, go through the Python path
-(:func:`sample_motion`, the reference loop's own body), so that the errors,
-their first failing sample and the margin they report are the reference's.
+proves above the threshold needs no singular value decomposition, the others
+get their exact value. The samples it refuses go through the Python path
+(:func:`sample_motion`, the reference loop's own body), and every margin near
+or below the threshold is decided again on the Python path's own matrices, so
+that the errors, their first failing sample and the margin they report are
+the reference's.
 ``PLANAR_PM_BACKEND=python`` or ``data.compiled = False`` runs the reference
 loop, :func:`reference_motion`.
 """

@@ -146,11 +146,12 @@ inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-
 // singularity test as ClosedChain::factor (the smallest |U_ii| over the largest).
 struct SmallLU {
   int n = 0;
-  std::vector<double> a;
+  std::vector<double> a, inv;  // the factors, row-major; 1 / U_ii (the solves multiply)
   std::vector<int> piv;
   void resize(int m) {
     n = m;
     a.assign(static_cast<size_t>(m) * m, 0.0);
+    inv.assign(m, 0.0);
     piv.assign(m, 0);
   }
   // Factor a (filled by the caller); false below the pivot ratio.
@@ -171,8 +172,9 @@ struct SmallLU {
       lo = std::min(lo, best);
       hi = std::max(hi, best);
       if (d == 0.0) return false;
+      inv[k] = 1.0 / d;
       for (int i = k + 1; i < n; ++i) {
-        const double f = (a[i * n + k] /= d);
+        const double f = (a[i * n + k] *= inv[k]);
         if (f != 0.0)
           for (int j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
       }
@@ -191,7 +193,7 @@ struct SmallLU {
     for (int i = n - 1; i >= 0; --i) {
       double s = x[i];
       for (int j = i + 1; j < n; ++j) s -= a[i * n + j] * x[j];
-      x[i] = s / a[i * n + i];
+      x[i] = s * inv[i];
     }
   }
   // x = A^-T x in place.
@@ -199,7 +201,7 @@ struct SmallLU {
     for (int i = 0; i < n; ++i) {
       double s = x[i];
       for (int j = 0; j < i; ++j) s -= a[j * n + i] * x[j];
-      x[i] = s / a[i * n + i];
+      x[i] = s * inv[i];
     }
     for (int i = n - 1; i >= 0; --i) {
       double s = x[i];

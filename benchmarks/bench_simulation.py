@@ -34,11 +34,15 @@ def main() -> None:
     p = experiments.preset("paper")
     rows, record = [], {}
 
-    # reference: one constrained-dynamics evaluation, and one plant step
+    # reference: one constrained-dynamics evaluation (constraintDynamics with the friction
+    # law in Python: the pinocchio engine's acceleration), and one plant step (the default
+    # engine, the planar kernel)
+    ref_plant = pp.Plant(robot, friction=p.friction, engine="pinocchio")
+    ref_plant.reset(p.X0)
+    tau = np.array([0.3, -0.2, 0.1])
+    cd_us = median_us(lambda: ref_plant.acceleration(ref_plant.q, ref_plant.v, tau, 0.0))
     plant = pp.Plant(robot, friction=p.friction)
     plant.reset(p.X0)
-    tau = np.array([0.3, -0.2, 0.1])
-    cd_us = median_us(lambda: plant.acceleration(plant.q, plant.v, tau, 0.0))
     step_us = median_us(lambda: plant.step(tau, 1e-3))
     ref = pp.JointReference(robot, p.trajectory)
     sample = ref(0.0)

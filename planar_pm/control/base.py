@@ -156,8 +156,7 @@ class Controller(ABC):
             return False
         defined = getattr(cls, "_as_defined", {})
         return all(
-            n not in vars(self) and getattr(cls, n, None) is defined.get(n, object())
-            for n in names
+            n not in vars(self) and getattr(cls, n, None) is defined.get(n, object()) for n in names
         )
 
 

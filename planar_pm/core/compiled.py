@@ -7,9 +7,14 @@ loads (``3d`` and ``6d`` loops) it implements assembly by Newton on the
 kept closure rows, the projected inverse dynamics (paper eqs. 18-27: the
 controllers' one call per step), forward dynamics, the matrices of
 :meth:`planar_pm.State.dynamics`, batched inverse and forward dynamics
-over N states on every core; the plant's RK4 step over
-``constraintDynamics`` (:class:`planar_pm.Plant`); and
-:func:`planar_pm.simulate`'s fixed-step loop around the Python controller.
+over N states on every core; the per-sample motion of a reference
+(``motion_batch``: velocities, accelerations, singularity margins); the
+plant's RK4 step (:class:`planar_pm.Plant`) on the planar kernel or over
+``constraintDynamics``; and the closed loop of :func:`planar_pm.simulate`
+(``csrc/closed_loop.hpp``): the built-in controllers' laws with the plant,
+the hold and the record in C++, one run or many on threads
+(:func:`planar_pm.simulate_many`), or the same loop around a Python
+controller.
 The Python implementation (:mod:`planar_pm.core.robot`,
 :mod:`planar_pm.sim.plant`, :mod:`planar_pm.sim.simulation`) stays the
 reference; the tests compare both on every shipped robot and on robots

@@ -144,7 +144,7 @@ class Controller(ABC):
     def __init_subclass__(cls, **kwargs: Any) -> None:
         """Remember the class's methods as defined (a compiled law needs them unpatched)."""
         super().__init_subclass__(**kwargs)
-        cls._as_defined = {n: getattr(cls, n, None) for n in _LAW_NAMES}
+        cls._as_defined = {n: getattr(cls, n, None) for n in _LAW_NAMES}  # type: ignore[attr-defined]
 
     def _own(self, cls: type, *names: str) -> bool:
         """Whether this instance is a plain ``cls``: its class, nothing in ``names`` replaced.

@@ -665,8 +665,8 @@ def _execute_many(prepared: list[_Run], threads: int) -> list[SimResult]:
         try:
             results[i] = _execute(run)
         except SimulationError as exc:
-            results[i] = exc.result
-        interrupted = results[i].status == "interrupted"  # type: ignore[union-attr]
+            results[i] = exc.result if isinstance(exc.result, SimResult) else None
+        interrupted = results[i] is not None and results[i].status == "interrupted"  # type: ignore[union-attr]
     return results  # type: ignore[return-value]
 
 
@@ -871,11 +871,12 @@ class _BoundLaw:
             q[:] = plant.q
             v[:] = plant.v
 
+        self.ticked: int = 0
+
         def tick(k: int) -> None:
             bar.update(k - self.ticked)
             self.ticked = k
 
-        self.ticked = 0
         limit = plant.torque_limit if plant.torque_limit is not None else np.zeros(0)
         self.loop.bind(
             n, run.sub, run.h, q, v, progress, self.Q, QA, QDA, TAU, a["tau_applied"],

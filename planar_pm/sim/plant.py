@@ -28,15 +28,20 @@ torque held over the step. Two engines solve the system (``engine=``):
   Newton-Euler), by the null space of ``G``: ``qdd = p + W qdd_a`` with ``p =
   [0; G_u^-1 gamma]``, ``gamma`` the right-hand side above, and ``W^T (M_o
   qdd + h) = tau_a`` (``W^T G^T = 0``): one factorisation of ``G_u`` and one
-  of ``M_a`` per stage, four to five times cheaper than a
-  ``constraintDynamics`` call. It shares the kernel with the controllers'
-  compiled path, so the tests hold it equal to ``"pinocchio"`` (1e-12 at
-  every state of a run, on every kind, also off the constraint manifold where
-  the Baumgarte terms act: the same corrector as Pinocchio's), and the tests
-  against MuJoCo and ``constraintDynamics`` run on both.
+  of ``M_a`` per stage, about three times cheaper than a
+  ``constraintDynamics`` call (``benchmarks/bench_closed_loop.py``). It
+  shares the kernel with the controllers' compiled path, so the tests hold it
+  equal to ``"pinocchio"`` (1e-12 at every state of a run, on every kind,
+  also off the constraint manifold where the Baumgarte terms act: the same
+  corrector as Pinocchio's), and the tests against MuJoCo and
+  ``constraintDynamics`` run on both. Its Python reference
+  (:meth:`planar_pm.Plant.acceleration`) runs the same steps on Pinocchio's
+  algorithms.
 
 The default ``"auto"`` takes ``"planar"`` where it applies (a planar chain,
-``3d`` loops closing in the plane) and ``"pinocchio"`` elsewhere.
+``3d`` loops closing in the plane) and the compiled core runs, and
+``"pinocchio"`` elsewhere (without the compiled core, ``constraintDynamics``
+is the faster of the two Python paths).
 
 Drift control: the acceleration-level constraint ``G qdd = -Gdot qd`` is
 exact, so RK4 keeps the loops closed to its truncation error; Baumgarte
@@ -195,7 +200,8 @@ class Plant:
             raises (the chain came apart).
         engine: ``"planar"`` (the planar kernel), ``"pinocchio"``
             (``pin.constraintDynamics``) or ``"auto"`` (the planar kernel
-            where it applies); see the module docstring.
+            where it applies and the compiled core runs); see the module
+            docstring.
 
     Raises:
         InvalidParametersError: ``engine="planar"`` for a robot it does not
@@ -263,6 +269,11 @@ class Plant:
         if engine not in ENGINES:
             raise InvalidParametersError("engine", engine, f"expected one of {', '.join(ENGINES)}")
         why = planar_engine_applies(robot) if engine != "pinocchio" else "asked for"
+        if engine == "auto" and not why:
+            from planar_pm.core import compiled
+
+            if compiled.BACKEND != "compiled":
+                why = "the Python path"  # constraintDynamics is its faster engine
         if engine == "planar" and why:
             raise InvalidParametersError("engine", engine, f"{robot.name}: {why}")
         #: The engine in use, ``"planar"`` or ``"pinocchio"``.

@@ -666,9 +666,15 @@ class ClosedChain {
     Work& w = *work_;
     if (!ok(qd_a, na_) || !ok(qdd_a, na_) || tau_out.size() != na_ || q_out.size() != model_.nq) return kBadInput;
     if (const int b = begin(w, q_a, q_guess, pose); b != kOk) return b;
-    const int status = assembled(w, tol, max_iter);
-    if (status != kOk) return status;
-    projected_id(w, w.q, qd_a, qdd_a, w.tau_a);
+    if (planar_) {  // the small LU by hand, as the compiled laws (control_id): the same numbers
+      const int status = small_newton(w, tol, max_iter);
+      if (status != kOk) return status;
+      small_projected_id(w, qd_a, qdd_a, w.tau_a);
+    } else {
+      const int status = assembled(w, tol, max_iter);
+      if (status != kOk) return status;
+      projected_id(w, w.q, qd_a, qdd_a, w.tau_a);
+    }
     if (!w.tau_a.allFinite()) return kOverflow;
     tau_out = w.tau_a;
     q_out = w.q;
@@ -1060,6 +1066,26 @@ class ClosedChain {
       qdd[dependent_[j]] = s;
     }
     lap();
+    return kOk;
+  }
+
+  // Plant._project in C++ (robot.project_state on the compiled core): q_a and qd_a kept,
+  // the dependent coordinates by Newton from q, their rates W qd_a; the same steps as
+  // state_dynamics (no predictor: q is not a configuration this chain returned), so the
+  // same numbers. A status; on any but kOk the caller projects in Python (its error).
+  int plant_project(Vec& q, Vec& v, double tol, int max_iter) {
+    Work& w = *work_;
+    w.q = q;
+    const int status = newton(w, w.q, tol, max_iter);
+    if (status != kOk) return status;
+    build_G(w);
+    if (!factor(w)) return kSingular;
+    build_W(w);
+    for (int i = 0; i < na_; ++i) w.dqa[i] = v[active_[i]];
+    w.v.noalias() = w.W * w.dqa;
+    if (!w.q.allFinite() || !w.v.allFinite()) return kOverflow;
+    q = w.q;
+    v = w.v;
     return kOk;
   }
 
@@ -2925,10 +2951,31 @@ class PlantStepper {
   // The plant's dynamics on the planar kernel of `chain` (a ClosedChain of the plant's
   // robot with set_planar, its own: the stepper uses it without its lock), instead of
   // constraintDynamics; the residual too.
-  void set_chain(ClosedChain& chain) {
+  // project: the projection on the chain too (false: always Plant._project's, a robot
+  // whose project_state is its own).
+  void set_chain(ClosedChain& chain, double fk_tol, bool project) {
     if (!chain.planar() || chain.nq() != model_.nq || chain.nv() != model_.nv)
       throw std::invalid_argument("set_chain: a planar chain of the same model");
     chain_ = &chain;
+    fk_tol_ = fk_tol;
+    c_project_ = project;
+  }
+
+  // The plant's projection on its chain (ClosedChain::plant_project); kBadInput without one.
+  int project(Vec& q, Vec& v) {
+    return chain_ && c_project_ ? chain_->plant_project(q, v, fk_tol_, 50) : kBadInput;
+  }
+
+  // The same on numpy arrays, in place (Plant._project: every loop projects alike).
+  int project_arrays(OutVec q, OutVec v) {
+    if (q.size() != model_.nq || v.size() != model_.nv) return kBadInput;
+    Vec qq = q, vv = v;
+    const int status = project(qq, vv);
+    if (status == kOk) {
+      q = qq;
+      v = vv;
+    }
+    return status;
   }
   bool planar() const { return chain_ != nullptr; }
   int n_active() const { return static_cast<int>(active_.size()); }
@@ -3067,7 +3114,8 @@ class PlantStepper {
   double t0_;
   std::vector<double> torque_;
   pin::ProximalSettings prox_;
-  double kp_, kd_;
+  double kp_, kd_, fk_tol_ = 1e-14;
+  bool c_project_ = true;
   ClosedChain* chain_ = nullptr;
   Vec tau_, load_, q0_, v0_, qs_, qr_, v2_, v3_, v4_, k1_, k2_, k3_, k4_;
 };
@@ -3140,8 +3188,10 @@ NB_MODULE(_compiled, m) {
       .def("step", &PlantStepper::step, nb::arg("q"), nb::arg("v"), nb::arg("tau_a"), nb::arg("t"), nb::arg("h"), nb::arg("q_out"),
            nb::arg("v_out"))
       .def("residual", &PlantStepper::residual_at, nb::arg("q"))
-      .def("set_chain", &PlantStepper::set_chain, nb::arg("chain"), nb::keep_alive<1, 2>())
+      .def("set_chain", &PlantStepper::set_chain, nb::arg("chain"), nb::arg("fk_tol"), nb::arg("project"),
+           nb::keep_alive<1, 2>())
       .def_prop_ro("planar", &PlantStepper::planar)
+      .def("project", &PlantStepper::project_arrays, nb::arg("q"), nb::arg("v"))
       .def("run", &PlantStepper::run, nb::arg("period"), nb::arg("project"), nb::arg("n"), nb::arg("sub"),
            nb::arg("h"), nb::arg("q"), nb::arg("v"), nb::arg("progress"), nb::arg("Q"), nb::arg("QA"),
            nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"), nb::arg("RES"), nb::arg("limit"),
@@ -3155,6 +3205,7 @@ NB_MODULE(_compiled, m) {
       .def_prop_ro("status", &ClosedLoop::status)
       .def_prop_ro("message", &ClosedLoop::message)
       .def_prop_ro("residual", &ClosedLoop::residual)
+      .def_prop_ro("projections", &ClosedLoop::projections)
       .def("bind", &ClosedLoop::bind, nb::arg("n"), nb::arg("sub"), nb::arg("h"), nb::arg("q"), nb::arg("v"),
            nb::arg("progress"), nb::arg("Q"), nb::arg("QA"), nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"),
            nb::arg("RES"), nb::arg("REF"), nb::arg("SIG"), nb::arg("limit"), nb::arg("project_tol"),

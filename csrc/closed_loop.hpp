@@ -503,6 +503,7 @@ class ClosedLoop {
     ticks_ = tick_.is_valid() && !tick_.is_none();
     bound_ = true;
     status_ = -1;
+    projections_ = 0;
     message_.clear();
   }
 
@@ -592,13 +593,17 @@ class ClosedLoop {
         t = t + h_;
         progress_[1] = t;
         res = plant_->residual(q);
-        if (res > project_tol_) {
-          write_state(q, v, t);
-          {
-            nb::gil_scoped_acquire gil;
-            if (const int st = call(many, [&]() { project_(); }); st != kRunDone) return st;
+        if (res > project_tol_) {  // on the plant's chain, else (or when it fails) in Python
+          if (plant_->project(q, v) == kOk) {
+            ++projections_;
+          } else {
+            write_state(q, v, t);
+            {
+              nb::gil_scoped_acquire gil;
+              if (const int st = call(many, [&]() { project_(); }); st != kRunDone) return st;
+            }
+            read_state(q, v);
           }
-          read_state(q, v);
           res = plant_->residual(q);
         }
         if (res > residual_tol_) {
@@ -622,6 +627,7 @@ class ClosedLoop {
   }
 
   double residual() const { return residual_; }
+  int projections() const { return projections_; }  // those made in C++ (the others count in Python)
 
  private:
   template <class F>
@@ -665,7 +671,7 @@ class ClosedLoop {
   View q_, v_, progress_, Q_, QA_, QDA_, TAU_, TAUAP_, RES_, REF_, SIG_;
   Vec limit_;
   nb::object fallback_, project_, tick_;
-  int status_ = -1;
+  int status_ = -1, projections_ = 0;
   std::string message_;
 };
 

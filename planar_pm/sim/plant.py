@@ -73,6 +73,7 @@ import pinocchio as pin
 
 from planar_pm._checks import as_number, as_vector
 from planar_pm.core.constrained import ConstrainedDynamics
+from planar_pm.core.numerics import FK_TOL
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import (
     AssemblyError,
@@ -509,7 +510,9 @@ class Plant:
             chain = compiled.closed_chain(self.robot)  # the plant's own: no one else's kernel data
             if chain is None or not chain.planar:
                 return None
-            stepper.set_chain(chain)
+            # the projection in C++ too, unless the robot's project_state is its own
+            own = "project_state" in vars(self.robot)
+            stepper.set_chain(chain, FK_TOL, not own)
         return stepper
 
     def _fast_stepper(self) -> Any:
@@ -593,7 +596,20 @@ class Plant:
         self.last_residual = res
 
     def _project(self) -> None:
-        """Back onto the constraint manifold: keep ``q_a``, ``qd_a``; re-solve the rest."""
+        """Back onto the constraint manifold: keep ``q_a``, ``qd_a``; re-solve the rest.
+
+        On the planar engine's compiled chain when there is one (the steps of
+        :meth:`planar_pm.ParallelRobot.project_state` in C++, which the
+        compiled loop takes too, so that every loop projects alike), else by
+        :meth:`planar_pm.ParallelRobot.project_state`, which also raises
+        when the chain does not assemble.
+        """
+        stepper = self._fast_stepper()
+        if stepper is not None and stepper.planar and "project_state" not in vars(self.robot):
+            q, v = self.q.copy(), self.v.copy()
+            if stepper.project(q, v) == 0:
+                self.q, self.v = q, v
+                return
         try:
             self.q, self.v = self.robot.project_state(self.q, self.v, data=self._rdata)
         except AssemblyError as exc:

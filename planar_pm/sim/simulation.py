@@ -891,6 +891,7 @@ class _BoundLaw:
         robot = plant.robot
         a = rec.a
         self.loop.release()  # the callbacks (they refer to this object: no cycle through C++)
+        plant.projections += self.loop.projections  # those in C++ (the others counted already)
         k = rec.k = int(self.progress[0])
         controller._load_law_state(self.loop.state(), law, k - 1)
         for name, shape, c0, c1 in self.layout if k else ():  # as recorded from row 0 on

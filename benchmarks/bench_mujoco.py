@@ -1,8 +1,9 @@
 """The paper's 20 s CTC run, side by side: MuJoCo from Python against the library's plant.
 
 Run: ``python benchmarks/bench_mujoco.py [--duration 20] [--repeat 3] [--quick]``
-(needs the ``bench`` extra, ``mujoco==3.17.0``). The MuJoCo model is
-``mujoco_3rrr.py``'s 3-RRR (the library's open chain, the three loops closed
+(needs the ``bench`` extra, ``mujoco==3.17.0``). The MuJoCo model is the
+library's MJCF export of the 3-RRR (:meth:`planar_pm.ParallelRobot.mjcf_text`,
+through ``mujoco_3rrr.py``: the library's open chain, the three loops closed
 by ``<connect>`` equalities, 1 ms RK4), checked first to be the same robot:
 
 * accuracy: MuJoCo's actuated accelerations (``mj_forward``) against the

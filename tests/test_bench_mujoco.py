@@ -1,8 +1,8 @@
 """The MuJoCo comparison of ``benchmarks/bench_mujoco.py`` stays a comparison of the same robot.
 
-The MuJoCo model (``benchmarks/mujoco_3rrr.py``, the ``bench`` extra) must be
-the library's 3-RRR: built from its Pinocchio model, with the same masses and
-inertias, joints in Pinocchio's order, its accelerations those of
+The MuJoCo model (``benchmarks/mujoco_3rrr.py`` on the library's MJCF export,
+the ``bench`` extra) must be the library's 3-RRR: built from its Pinocchio
+model, with the same masses and inertias, joints in Pinocchio's order, its accelerations those of
 ``State.forward_dynamics`` up to MuJoCo's constraint softness; and the
 benchmark script must run end to end (tiny duration).
 
@@ -61,7 +61,8 @@ def test_model_is_the_library_open_chain(paper):
         assert mass[f"leg{i}_link1"] == p.m1[i - 1] and mass[f"leg{i}_link2"] == p.m2[i - 1]
     assert mass["platform"] == p.mp
     # the inertia about the plane normal, whatever order MuJoCo's principal axes take
-    izz = sorted(float(m.body_inertia[b].max()) for b in range(1, m.nbody))
+    # (the moving bodies: not the root body "base", welded to the world)
+    izz = sorted(float(m.body_inertia[b].max()) for b in range(1, m.nbody) if m.body_dofnum[b])
     assert izz == sorted([*p.I1, *p.I2, p.Ip])
     assert all(m.eq_type[k] == mujoco.mjtEq.mjEQ_CONNECT for k in range(3))
     motors = [int(m.jnt_dofadr[m.actuator_trnid[k, 0]]) for k in range(3)]

@@ -387,6 +387,8 @@ PHI = Number(-2 * math.pi, 2 * math.pi, lo_text="-2 pi", hi_text="2 pi")
 N_PHI = Number(1, 360, integer=True)
 #: Grid points per axis of the maps (memory grows as its square).
 RESOLUTION = Number(8, 1000, integer=True)
+#: MuJoCo's time step [s] (``planar-pm mjcf``).
+TIMESTEP = Number(0.0, 0.1, lo_open=True)
 
 CONFIG_FILE = InputTextFile("config file")
 STUDY_FILE = InputTextFile("study file", missing="no such study file")
@@ -397,6 +399,7 @@ STUDY_FOLDER = InputFolder("study folder", "study.json")
 OUT_FOLDER = OutputFolder()
 HTML_FILE = OutputFile("output file")
 URDF_OUT = OutputFile("output .urdf file", folder_too=True)
+MJCF_OUT = OutputFile("output MJCF file")
 ROBOT = RobotArgument()
 #: Every path type, for the tests that walk the parser.
 PATH_TYPES = (InputTextFile, InputBinaryFile, InputFolder, OutputFolder, OutputFile, RobotArgument)

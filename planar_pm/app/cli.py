@@ -12,6 +12,8 @@ Commands:
     info      the robot's structure, a kinematics round trip, and the
               loop-closure residual along its demo path.
     urdf      write the URDF of a kind's open chain and its loop file.
+    mjcf      write any robot as a MuJoCo model (MJCF): the open chain, its
+              loops as equality constraints, motors, friction, visuals.
     workspace the kinematic maps of a robot (reachable set, singularity
               curves, conditioning, effort) for one orientation and working
               mode: PNGs with the base, home and the demo path, and the .npz.
@@ -44,6 +46,7 @@ from planar_pm.app.arguments import (
     DURATION,
     HTML_FILE,
     LOOP_FILE,
+    MJCF_OUT,
     N_PHI,
     OUT_FOLDER,
     PACKAGE,
@@ -57,6 +60,7 @@ from planar_pm.app.arguments import (
     SPEED,
     STUDY_FILE,
     STUDY_FOLDER,
+    TIMESTEP,
     URDF_FILE,
     URDF_OUT,
     WORKERS,
@@ -396,6 +400,30 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     _check_out_dir(out.parent)
     written = write_kind_files(kind, out, params)
     print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+def cmd_mjcf(args: argparse.Namespace) -> int:
+    """Write the robot as MJCF (:meth:`planar_pm.ParallelRobot.write_mjcf`) to ``--out``."""
+    from planar_pm.core.mjcf import MjcfOptions
+
+    robot = _robot(args.robot, args.loops)
+    options = {
+        "friction": None if args.no_friction else "kind",
+        "visuals": not args.no_visuals,
+        "timestep": args.timestep,
+        "integrator": args.integrator,
+    }
+    written = robot.write_mjcf(args.out, **options)
+    opts = MjcfOptions.of(options)
+    loops = ", ".join(lp.type for lp in robot.declaration.loops)
+    print(
+        f"wrote {written}: {robot.name}, nq = {robot.nq}, loops {loops}, motors on "
+        f"{', '.join(robot.active_joints)}; equalities solref "
+        + " ".join(f"{v:g}" for v in opts.equality_solref)
+        + ", solimp "
+        + " ".join(f"{v:g}" for v in opts.solimp)
+    )
     return 0
 
 
@@ -927,6 +955,34 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"payload mass at P [kg], in {PAYLOAD.interval} (default 0)",
     )
     p.set_defaults(func=cmd_urdf)
+
+    p = sub.add_parser(
+        "mjcf",
+        help="write a robot as a MuJoCo model (MJCF)",
+        description="The robot as MJCF for MuJoCo: the open chain's bodies with the same "
+        "inertias, hinges and slides in Pinocchio's order, the loops as connect (3d) or weld "
+        "(6d) equalities between sites (soft: solref = (2 timestep, 1), solimp = (0.9999, "
+        "0.9999, 0.001)), motors on the actuated joints with the URDF's effort limits, the "
+        "kind's friction as damping and frictionloss, the visuals as non-colliding geoms, "
+        "the gravity.",
+    )
+    _robot_options(p, "default: the paper's 3-RRR")
+    p.add_argument("--out", type=MJCF_OUT, required=True, help="output MJCF file (.xml)")
+    p.add_argument("--no-friction", action="store_true", help="no joint damping nor frictionloss")
+    p.add_argument("--no-visuals", action="store_true", help="no visual geoms (nor meshes)")
+    p.add_argument(
+        "--timestep",
+        type=TIMESTEP,
+        default=1e-3,
+        help=f"MuJoCo's time step [s], in {TIMESTEP.interval} (default 0.001)",
+    )
+    p.add_argument(
+        "--integrator",
+        choices=["RK4", "Euler", "implicit", "implicitfast"],
+        default="RK4",
+        help="MuJoCo's integrator (default RK4)",
+    )
+    p.set_defaults(func=cmd_mjcf)
 
     p = sub.add_parser(
         "workspace",

@@ -473,6 +473,49 @@ class ParallelRobot:
     def _write_assets(self, directory: Path) -> None:
         """Write the meshes a generated URDF refers to (kinds that have some)."""
 
+    def mjcf_text(self, **options: Any) -> str:
+        """The robot as a MuJoCo model: MJCF text (see :mod:`planar_pm.core.mjcf`).
+
+        The open chain's bodies with the same inertias, its joints as hinges
+        and slides (``qpos``/``qvel`` in Pinocchio's order), the loops as
+        ``<connect>`` (3d) or ``<weld>`` (6d) equalities between sites,
+        motors on the actuated joints (``ctrl`` is ``tau_a``) with the URDF's
+        limits, the friction as ``damping`` and ``frictionloss``, the visuals
+        as non-colliding massless geoms, the gravity. MuJoCo's constraints are
+        soft: its accelerations agree with :meth:`forward_dynamics` to about
+        1e-4 relative (the guide page "MuJoCo and Gymnasium").
+
+        Args:
+            **options: The settings of :class:`planar_pm.core.mjcf.MjcfOptions`:
+                ``friction`` (default ``"kind"``: :attr:`defaults`' friction;
+                ``None``: none), ``visuals``, ``visual_group``, ``timestep``
+                [s], ``integrator``, ``solver``, ``iterations``, ``tolerance``,
+                ``solref``, ``solimp``, ``limits``, ``bound_mass`` [kg],
+                ``bound_inertia`` [kg m^2], ``name``.
+
+        Raises:
+            InvalidInputError: An unknown option or a bad value, or a robot
+                that has no MJCF form (a joint with no MuJoCo counterpart, a
+                massless body that cannot be merged, an inertia MuJoCo refuses).
+        """
+        from planar_pm.core import mjcf
+
+        return mjcf.mjcf_text(self, **options)
+
+    def write_mjcf(self, path: str | Path, **options: Any) -> Path:
+        """Write :meth:`mjcf_text` to ``path`` (atomically); returns the path.
+
+        Args:
+            path: The MJCF file to write (``.xml``); its folder is made if absent.
+            **options: As :meth:`mjcf_text`.
+
+        Raises:
+            InvalidInputError: As :meth:`mjcf_text`, or ``path`` is not a path.
+        """
+        from planar_pm.core import mjcf
+
+        return mjcf.write_mjcf(self, path, **options)
+
     # -- task frame ---------------------------------------------------------------
 
     def _need_task(self) -> None:

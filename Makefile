@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml CMakeLists.txt $(wildcard csrc/*.cpp csrc/*.hpp)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(BUILD_REQS)
-	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench,docs,lin,ocp,ident]"
+	$(PY) -m pip install --quiet --no-build-isolation -e ".[dev,viz,study,bench,docs,lin,ocp,ident,gym]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -78,6 +78,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_derivatives.py
 	$(PY) benchmarks/bench_analysis.py
 	$(PY) benchmarks/bench_mujoco.py
+	$(PY) benchmarks/bench_envs.py
 	$(PY) benchmarks/bench_study.py
 
 # Regenerates the checked-in robot files on purpose (planar-pm urdf alone

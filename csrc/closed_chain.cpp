@@ -1096,6 +1096,39 @@ class ClosedChain {
     return p_full_residual(w);
   }
 
+  // The two singularity margins of motion_batch at q (G_u's and [G; J_X]'s, screened
+  // with threshold), on the planar kernel, without the lock (the plant's own chain, as
+  // plant_acc): the vector environment's termination check (planar_pm.envs). The task
+  // rows must be planar ones (0, 1, 5); par and ser receive the margins.
+  void plant_margins(const Vec& q, int task_frame, const std::vector<int>& task_rows, double threshold,
+                     double& par, double& ser) {
+    Work& w = *work_;
+    const int nv = model_.nv, m = static_cast<int>(task_rows.size());
+    MotionWork& s = motion_work(nv, m);
+    const pin::FrameIndex tf = static_cast<pin::FrameIndex>(task_frame);
+    const PFrame task{static_cast<int>(model_.frames[tf].parentJoint) - 1,
+                      model_.frames[tf].placement.translation().head<2>()};
+    w.q = q;
+    p_place(w, w.q);
+    p_build_G(w);
+    p_task_jacobian(w, task, task_rows, s.J);
+    s.J.topRows(nu_) = w.G;
+    for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
+    const double r = threshold * (1.0 + kScreenMargin);
+    const bool pa = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
+    const bool se = threshold > 0.0 && near_anchor(s.J, r, s.ser);
+    if (!pa || !se) gram_matrices(s);
+    par = pa ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
+    ser = se ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+  }
+  bool margins_apply(int task_frame, const std::vector<int>& task_rows) const {
+    if (!planar_ || task_frame < 0 || task_frame >= static_cast<int>(model_.nframes)) return false;
+    if (nu_ + static_cast<int>(task_rows.size()) != model_.nv) return false;
+    for (int r : task_rows)
+      if (r != 0 && r != 1 && r != 5) return false;
+    return true;
+  }
+
   // Where plant_acc's time goes, stage by stage (benchmarks/bench_closed_loop.py prints
   // it): the median over `reps` runs of each, in nanoseconds, named.
   std::vector<std::tuple<std::string, double>> plant_profile(RefVec q_in, RefVec v_in, RefVec tau_a, double kp,
@@ -2919,7 +2952,8 @@ class PlantStepper {
     pin::initConstraintDynamics(model_, data_, models_, datas_);
     tau_ = Vec::Zero(model_.nv);
     load_ = Vec::Zero(static_cast<int>(active_.size()));
-    for (Vec* x : {&q0_, &qs_, &qr_}) x->resize(model_.nq);
+    for (Vec* x : {&q0_, &qs_, &qr_, &qp_}) x->resize(model_.nq);
+    vp_.resize(model_.nv);
     for (Vec* x : {&v0_, &v2_, &v3_, &v4_, &k1_, &k2_, &k3_, &k4_}) x->resize(model_.nv);
   }
 
@@ -2978,6 +3012,55 @@ class PlantStepper {
     return status;
   }
   bool planar() const { return chain_ != nullptr; }
+
+  // The singularity margins after each period of step_plants (the vector environment):
+  // the task frame and rows of the plant's robot and the screen's threshold. False
+  // (margins stay NaN) without a planar chain that computes them.
+  bool set_margins(int task_frame, const std::vector<int>& task_rows, double threshold) {
+    if (chain_ == nullptr || !chain_->margins_apply(task_frame, task_rows)) return false;
+    task_frame_ = task_frame;
+    task_rows_ = task_rows;
+    threshold_ = threshold;
+    return true;
+  }
+
+  // One control period of step_plants: `sub` RK4 steps of h from (q, v) at t with tau_a
+  // held, each followed by the residual check of Plant.step (above project_tol the
+  // projection on the chain; above residual_tol stop). Returns the status (0 done, 1 a
+  // non-finite state (not taken), 2 the residual above residual_tol, 3 a projection the
+  // chain does not make or that fails (Plant._project's, in Python: the step is taken,
+  // `done` steps in all)), updating q, v, t, res, projections and done in place.
+  template <class Q, class V, class T>
+  int period(Q&& q, V&& v, const T& tau_a, double& t, double h, int sub, double project_tol, double residual_tol,
+             double& res, int& projections, int& done) {
+    Vec& qn = qp_;
+    Vec& vn = vp_;
+    for (done = 0; done < sub;) {
+      step_into(q, v, tau_a, t, h, qn, vn);
+      if (!std::isfinite(qn.sum()) || !std::isfinite(vn.sum())) return 1;
+      q = qn;
+      v = vn;
+      t = t + h;
+      ++done;
+      res = residual(qn);
+      if (res > project_tol) {
+        if (!(chain_ && c_project_) || chain_->plant_project(qn, vn, fk_tol_, 50) != kOk) return 3;
+        q = qn;
+        v = vn;
+        ++projections;
+        res = residual(qn);
+      }
+      if (res > residual_tol) return 2;
+    }
+    return 0;
+  }
+  void margins(const Vec& q, double& par, double& ser) {
+    if (task_frame_ < 0) {
+      par = ser = std::numeric_limits<double>::quiet_NaN();
+      return;
+    }
+    chain_->plant_margins(q, task_frame_, task_rows_, threshold_, par, ser);
+  }
   int n_active() const { return static_cast<int>(active_.size()); }
   int nq() const { return model_.nq; }
   int nv() const { return model_.nv; }
@@ -3109,6 +3192,10 @@ class PlantStepper {
   };
   PINOCCHIO_STD_VECTOR_WITH_EIGEN_ALLOCATOR(PlantLoop) loops_;
   std::vector<int> active_;
+  Vec qp_, vp_;
+  int task_frame_ = -1;
+  std::vector<int> task_rows_;
+  double threshold_ = 0.0;
   std::vector<std::tuple<double, double, double>> friction_;
   int disturbance_;
   double t0_;
@@ -3124,6 +3211,66 @@ class PlantStepper {
 
 
 }  // namespace
+
+// One control period of N plants at once (planar_pm.envs' vector environment): plant i
+// takes PlantStepper::period from (Q[i], V[i]) at T[i] with TAU[i] held, in place, then,
+// where set_margins was given, its two singularity margins (MARGINS[i], else NaN). STATUS
+// (PlantStepper::period's), RES (the residual at the end), PROJ (projections made) and
+// DONE (steps taken) per plant. Plants shared among `threads` threads (0: every core),
+// the GIL released; each stepper must appear once (its work data is its own).
+inline void step_plants(const std::vector<PlantStepper*>& plants, nb::DRef<RowMat> Q, nb::DRef<RowMat> V,
+                        nb::DRef<const RowMat> TAU, OutVec T, double h, int sub, double project_tol,
+                        double residual_tol, nb::DRef<Eigen::VectorXi> STATUS, OutVec RES,
+                        nb::DRef<Eigen::VectorXi> PROJ, nb::DRef<Eigen::VectorXi> DONE,
+                        nb::DRef<RowMat> MARGINS, int threads) {
+  const int n = static_cast<int>(plants.size());
+  if (Q.rows() != n || V.rows() != n || TAU.rows() != n || T.size() != n || STATUS.size() != n ||
+      RES.size() != n || PROJ.size() != n || DONE.size() != n || MARGINS.rows() != n || MARGINS.cols() != 2)
+    throw std::invalid_argument("step_plants: one row per plant");
+  for (int i = 0; i < n; ++i) {
+    const PlantStepper* p = plants[i];
+    if (p == nullptr) throw std::invalid_argument("step_plants: a plant is None");
+    if (Q.cols() != p->nq() || V.cols() != p->nv() || TAU.cols() != p->n_active())
+      throw std::invalid_argument("step_plants: the plants' sizes differ from the arrays'");
+    for (int j = 0; j < i; ++j)
+      if (plants[j] == p) throw std::invalid_argument("step_plants: a plant appears twice");
+  }
+  if (!(h > 0.0) || sub < 1) throw std::invalid_argument("step_plants: h > 0 and sub >= 1");
+  auto one = [&](int i) {
+    PlantStepper& p = *plants[i];
+    Vec q = Q.row(i).transpose(), v = V.row(i).transpose(), tau = TAU.row(i).transpose();
+    double t = T[i], res = 0.0;
+    int projections = 0, done = 0;
+    const int status = p.period(q, v, tau, t, h, sub, project_tol, residual_tol, res, projections, done);
+    if (status != 1) {  // a non-finite state is not taken
+      Q.row(i) = q.transpose();
+      V.row(i) = v.transpose();
+      T[i] = t;
+    }
+    STATUS[i] = status;
+    RES[i] = res;
+    PROJ[i] = projections;
+    DONE[i] = done;
+    double par = std::numeric_limits<double>::quiet_NaN(), ser = par;
+    if (status == 0) p.margins(q, par, ser);
+    MARGINS(i, 0) = par;
+    MARGINS(i, 1) = ser;
+  };
+  int nt = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  nt = std::max(1, std::min(nt, n));
+  nb::gil_scoped_release release;
+  if (nt == 1) {
+    for (int i = 0; i < n; ++i) one(i);
+    return;
+  }
+  std::atomic<int> next{0};
+  std::vector<std::thread> ts;
+  for (int k = 0; k < nt; ++k)
+    ts.emplace_back([&]() {
+      for (int i; (i = next.fetch_add(1)) < n;) one(i);
+    });
+  for (auto& th : ts) th.join();
+}
 
 NB_MODULE(_compiled, m) {
   m.doc() = "planar_pm's compiled closed-chain core (Pinocchio C++ API); see planar_pm.core.compiled";
@@ -3192,6 +3339,8 @@ NB_MODULE(_compiled, m) {
            nb::keep_alive<1, 2>())
       .def_prop_ro("planar", &PlantStepper::planar)
       .def("project", &PlantStepper::project_arrays, nb::arg("q"), nb::arg("v"))
+      .def("set_margins", &PlantStepper::set_margins, nb::arg("task_frame"), nb::arg("task_rows"),
+           nb::arg("threshold"))
       .def("run", &PlantStepper::run, nb::arg("period"), nb::arg("project"), nb::arg("n"), nb::arg("sub"),
            nb::arg("h"), nb::arg("q"), nb::arg("v"), nb::arg("progress"), nb::arg("Q"), nb::arg("QA"),
            nb::arg("QDA"), nb::arg("TAU"), nb::arg("TAUAP"), nb::arg("RES"), nb::arg("limit"),
@@ -3214,4 +3363,7 @@ NB_MODULE(_compiled, m) {
       .def("run", &ClosedLoop::run)
       .def("release", &ClosedLoop::release_objects);
   m.def("run_many", &run_many, nb::arg("loops"), nb::arg("threads"));
+  m.def("step_plants", &step_plants, nb::arg("plants"), nb::arg("Q"), nb::arg("V"), nb::arg("TAU"), nb::arg("T"),
+        nb::arg("h"), nb::arg("sub"), nb::arg("project_tol"), nb::arg("residual_tol"), nb::arg("STATUS"),
+        nb::arg("RES"), nb::arg("PROJ"), nb::arg("DONE"), nb::arg("MARGINS"), nb::arg("threads"));
 }

@@ -26,6 +26,7 @@ BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
         ("bench_study.py", ["--runs", "4", "--seconds", "0.05", "--paper-runs", "1"], "study.json"),
         ("bench_analysis.py", ["--resolution", "24", "--calls", "4"], "analysis.json"),
         ("bench_derivatives.py", ["--states", "2"], "derivatives.json"),
+        ("bench_envs.py", ["--envs", "2", "--steps", "5", "--repeat", "1"], "envs.json"),
         (
             "bench_closed_loop.py",
             ["--seconds", "0.05", "--repeat", "1", "--runs", "2", "--batch-seconds", "0.05"],

@@ -356,3 +356,71 @@ def run_many(loops: list, threads: int) -> None:
         threads: Threads to share them among.
     """
     _module.run_many(loops, int(threads))
+
+
+def step_plants(
+    steppers: list,
+    Q: np.ndarray,
+    V: np.ndarray,
+    TAU: np.ndarray,
+    T: np.ndarray,
+    h: float,
+    sub: int,
+    tolerances: tuple[float, float],
+    threads: int,
+    out: tuple[np.ndarray, ...] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """One control period of N plants at once, the GIL released (``planar_pm.envs``).
+
+    Plant ``i`` takes ``sub`` RK4 steps of ``h`` from ``(Q[i], V[i])`` at
+    ``T[i]`` with ``TAU[i]`` held, each followed by the residual check of
+    :meth:`planar_pm.Plant.step` (a projection on the plant's chain above
+    ``project_tol``), in place; then its two singularity margins where its
+    stepper has ``set_margins``.
+
+    Args:
+        steppers: The plants' compiled steps, each once.
+        Q: Configurations (N, nq), C order, updated in place.
+        V: Velocities (N, nv), C order, updated in place.
+        TAU: Efforts (N, n_a), after the limits.
+        T: Times (N,) [s], updated in place.
+        h: RK4 step [s].
+        sub: Steps per period.
+        tolerances: ``(project_tol, residual_tol)`` [m].
+        threads: Threads to share the plants among (0: every core).
+        out: The five result arrays to fill (as returned), or ``None``: new ones.
+
+    Returns:
+        ``(status, residual, projections, done, margins)`` per plant: status 0
+        done, 1 a non-finite state (not taken), 2 the residual above
+        ``residual_tol``, 3 a projection the chain does not make (the caller's,
+        after ``done`` steps); margins (N, 2), NaN where none were computed.
+    """
+    n = len(steppers)
+    if out is None:
+        out = (
+            np.zeros(n, dtype=np.int32),
+            np.zeros(n),
+            np.zeros(n, dtype=np.int32),
+            np.zeros(n, dtype=np.int32),
+            np.full((n, 2), np.nan),
+        )
+    status, res, proj, done, margins = out
+    _module.step_plants(
+        steppers,
+        Q,
+        V,
+        TAU,
+        T,
+        float(h),
+        int(sub),
+        float(tolerances[0]),
+        float(tolerances[1]),
+        status,
+        res,
+        proj,
+        done,
+        margins,
+        int(threads),
+    )
+    return out

@@ -1,0 +1,610 @@
+"""What the tracking environments share: the task, the reward, the episodes, the batch step.
+
+:class:`Task` is the fixed part (the robot, the tabulated reference, the
+spaces' sizes, the reward); :class:`Episode` one plant's run (its state, its
+period, its record); :func:`step_episodes` advances any number of them by one
+control period: in one call of the compiled core (``step_plants``) where
+every plant has its compiled step, else one :meth:`planar_pm.Plant.step` at
+a time (the reference). The single environment steps a list of one, the
+vector environment a list of N, so that both compute the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planar_pm._checks import as_number, positive_parameter
+from planar_pm.core import compiled
+from planar_pm.core.numerics import SINGULAR_THRESHOLD
+from planar_pm.core.robot import ParallelRobot
+from planar_pm.errors import (
+    InvalidInputError,
+    InvalidParametersError,
+    PlanarPMError,
+    SimulationError,
+)
+from planar_pm.robots import DEFAULT_KIND, load_robot
+from planar_pm.sim.friction import Friction
+from planar_pm.sim.plant import Plant
+from planar_pm.sim.simulation import SimResult
+from planar_pm.sim.trajectory import JointReference, ReferenceTable
+
+#: The most tries at a randomised start before the episode starts at the reference's own.
+START_TRIES = 50
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    r"""The weights of the tracking reward, per control period ``dt``.
+
+    .. math::
+
+        r_k = -\,dt \Big( w_e \sum_i \big(\tfrac{e_i}{s_e}\big)^2
+              + w_{\dot e} \sum_i \big(\tfrac{\dot e_i}{s_{\dot e}}\big)^2
+              + w_u \sum_i u_i^2 \Big) - w_T\,[\text{terminated}]
+
+    with ``e = q_ref - q_a`` and ``ed = qd_ref - qd_a`` after the period (the
+    library's tracking error, eq. 31) and ``u`` the normalised action in
+    ``[-1, 1]`` (the effort over its limit). The factor ``dt`` makes an
+    episode's return the integral over its duration, whatever the period:
+    a run that tracks within ``s_e`` at every joint for ``T`` seconds
+    returns about ``-n_a T w_e``.
+
+    Attributes:
+        tracking: ``w_e``, weight of the tracking error, >= 0.
+        rate: ``w_ed``, weight of its rate, >= 0.
+        effort: ``w_u``, weight of the normalised effort, >= 0.
+        scale: ``s_e``, the error that costs 1 per second [rad or m], > 0.
+        rate_scale: ``s_ed``, the same for the rate [rad/s or m/s], > 0.
+        termination: ``w_T``, the penalty when an episode terminates early
+            (a singularity margin, the chain came apart), >= 0.
+    """
+
+    tracking: float = 1.0
+    rate: float = 0.0
+    effort: float = 0.01
+    scale: float = 0.01
+    rate_scale: float = 0.1
+    termination: float = 10.0
+
+    def __post_init__(self) -> None:
+        """Validate the weights."""
+        for name in ("tracking", "rate", "effort", "termination"):
+            v = positive_parameter(name, getattr(self, name), allow_zero=True)
+            object.__setattr__(self, name, v)
+        for name in ("scale", "rate_scale"):
+            object.__setattr__(self, name, positive_parameter(name, getattr(self, name)))
+
+
+def _robot(robot: object, loops: object) -> ParallelRobot:
+    """A robot object, or a shipped kind or URDF loaded."""
+    if isinstance(robot, ParallelRobot):
+        if loops is not None:
+            raise InvalidInputError("loops", loops, "only with a URDF path for robot")
+        return robot
+    if isinstance(robot, (str, Path)):
+        return load_robot(robot, loops)  # type: ignore[arg-type]
+    raise InvalidInputError("robot", robot, "expected a robot, a kind's name or a URDF path")
+
+
+def _friction(value: object, robot: ParallelRobot) -> Friction | tuple[Friction, ...]:
+    """The plant's friction: the kind's (``"kind"``), none (``None``), or the laws given."""
+    if isinstance(value, str) and value == "kind":
+        return Friction(*robot.defaults.friction)
+    if value is None:
+        return Friction.none()
+    if isinstance(value, Friction):
+        return value
+    if (
+        isinstance(value, Sequence)
+        and len(value) == robot.n_active
+        and all(isinstance(f, Friction) for f in value)
+    ):
+        return tuple(value)
+    raise InvalidInputError(
+        "friction", value, 'expected "kind", None, a planar_pm.Friction or one per actuated joint'
+    )
+
+
+class Task:
+    """The fixed part of a tracking environment: the robot, the reference, the spaces, the reward.
+
+    Args:
+        robot: A robot, a kind's name or a URDF path.
+        loops: The loop file of a URDF path.
+        reference: The task path; default the kind's demo path.
+        duration: Episode length [s].
+        dt: Control period [s].
+        sim_dt: The plant's RK4 step [s], dividing ``dt`` (default ``dt``).
+        lookahead: Periods ahead whose reference the observation shows.
+        weights: The reward's weights.
+        torque_limit: The efforts at ``|u| = 1`` [N m or N]; default the
+            URDF's effort limits.
+        friction: ``"kind"``, ``None`` or :class:`planar_pm.Friction` laws.
+        disturbance: The plant's disturbance ``d_a(t)``, or ``None``.
+        model_error: Relative spread of the plant's inertias, in ``[0, 1)``.
+        start_noise: Spread of the start pose per task coordinate [m, rad].
+        margin: Singularity margin below which an episode terminates.
+        modes: Working mode of the reference.
+        plant_options: Further :class:`planar_pm.Plant` arguments.
+
+    :class:`planar_pm.envs.tracking.TrackingEnv` says more of each.
+    """
+
+    def __init__(
+        self,
+        robot: object = DEFAULT_KIND,
+        *,
+        loops: object = None,
+        reference: object = None,
+        duration: float = 2.0,
+        dt: float = 1e-3,
+        sim_dt: float | None = None,
+        lookahead: Sequence[int] = (1, 10, 100),
+        weights: RewardWeights | None = None,
+        torque_limit: object = None,
+        friction: object = "kind",
+        disturbance: Any = None,
+        model_error: float = 0.0,
+        start_noise: object = 0.0,
+        margin: float = SINGULAR_THRESHOLD,
+        modes: object = None,
+        plant_options: dict[str, Any] | None = None,
+    ) -> None:
+        nominal = _robot(robot, loops)
+        if not nominal.has_task:
+            raise InvalidInputError("robot", nominal, "a tracking task needs a robot with a task")
+        self.robot = nominal
+        traj = reference if reference is not None else nominal.defaults.demo
+        if traj is None:
+            raise InvalidInputError(
+                "reference", reference, f"{nominal.name} has no demo path: give a reference"
+            )
+        self.dt = positive_parameter("dt", dt, what="control period")
+        self.h = self.dt if sim_dt is None else positive_parameter("sim_dt", sim_dt)
+        self.sub = int(round(self.dt / self.h))
+        if self.sub < 1 or abs(self.sub * self.h - self.dt) > 1e-9 * self.dt:
+            raise InvalidParametersError("sim_dt", sim_dt, f"must divide the period {self.dt}")
+        duration = positive_parameter("duration", duration, what="the episode's duration [s]")
+        n = duration / self.dt
+        if not math.isfinite(n) or n > 10_000_000:
+            raise InvalidParametersError("duration", duration, "too many periods for an episode")
+        self.n = int(round(n))
+        if self.n < 1:
+            raise InvalidParametersError("duration", duration, "shorter than one period")
+        self.duration = self.n * self.dt
+        ahead = tuple(int(j) for j in lookahead)
+        if any(j < 0 for j in ahead) or len(ahead) != len(lookahead):
+            raise InvalidInputError("lookahead", lookahead, "expected periods ahead, each >= 0")
+        self.lookahead = ahead
+        self.weights = weights if weights is not None else RewardWeights()
+        if not isinstance(self.weights, RewardWeights):
+            raise InvalidInputError("weights", weights, "expected a planar_pm.envs.RewardWeights")
+        na = nominal.n_active
+        self.n_active = na
+        ia = nominal.active_index
+        if torque_limit is None:
+            lim = np.asarray(nominal.model.effortLimit, dtype=float)[ia]
+        else:
+            try:
+                lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (na,)).copy()
+            except (TypeError, ValueError):
+                raise InvalidParametersError(
+                    "torque_limit", torque_limit, f"expected a number or {na}"
+                ) from None
+        if not (np.isfinite(lim).all() and (lim > 0).all()):
+            raise InvalidParametersError(
+                "torque_limit", lim, "must be > 0 and finite (the URDF's effort limits if None)"
+            )
+        self.torque_limit = lim
+        self.friction = _friction(friction, nominal)
+        if disturbance is not None and not callable(disturbance):
+            raise InvalidInputError("disturbance", disturbance, "expected a callable t -> d_a")
+        self.disturbance = disturbance
+        self.model_error = positive_parameter("model_error", model_error, allow_zero=True)
+        if self.model_error >= 1.0:
+            raise InvalidParametersError("model_error", model_error, "a relative spread below 1")
+        m = nominal.task_dim
+        noise = np.broadcast_to(np.asarray(start_noise, dtype=float), (m,)).copy()
+        if not (np.isfinite(noise).all() and (noise >= 0).all()):
+            raise InvalidParametersError("start_noise", start_noise, "spreads >= 0 [m, rad]")
+        self.start_noise = noise
+        self.margin = as_number(margin, "margin", minimum=0.0)
+        self.plant_options = dict(plant_options or {})
+        for key in ("friction", "disturbance", "torque_limit"):
+            if key in self.plant_options:
+                raise InvalidInputError(
+                    "plant_options", plant_options, f"give {key} to the environment itself"
+                )
+        times = self.dt * np.arange(self.n + 1)
+        self.reference = JointReference(nominal, traj, modes)
+        #: The reference on the periods' grid, checked (reachable, clear of singularities).
+        self.table: ReferenceTable = self.reference.tabulate(times, check=True)
+        self.modes = self.reference.modes
+        self.X0 = self.table.X[0].copy()
+        self.q0 = nominal.start_configuration(self.X0, self.modes)
+        # the observation: q_a, qd_a, e, ed, then (q_ref, qd_ref) at each lookahead
+        names = ["q_a", "qd_a", "e", "ed"]
+        for j in ahead:
+            names += [f"q_ref[+{j}]", f"qd_ref[+{j}]"]
+        #: The observation's parts by name, slices of the vector (n_a entries each).
+        self.layout = {name: slice(i * na, (i + 1) * na) for i, name in enumerate(names)}
+        self.obs_dim = len(names) * na
+        tb = self.table
+        rows = [np.minimum(np.arange(self.n + 1) + j, self.n) for j in ahead]
+        #: Per period: its reference and the reference ahead, (n + 1, (2 + 2 L) n_a).
+        self._ref = np.concatenate(
+            [tb.q, tb.qd] + [a for r in rows for a in (tb.q[r], tb.qd[r])], axis=1
+        )
+        self._ia = nominal.active_index.copy()
+        self._buffers: dict[int, tuple[np.ndarray, ...]] = {}
+
+    # -- the plant of an episode -----------------------------------------------------------
+
+    def plant_robot(self, rng: np.random.Generator) -> ParallelRobot:
+        """The plant's robot of an episode: the nominal one, or its inertias scaled at random.
+
+        Args:
+            rng: The episode's random generator.
+
+        With ``model_error = r > 0`` every body's ten inertial parameters are
+        multiplied by one factor drawn uniformly in ``[1 - r, 1 + r]`` (its
+        density scaled: the parameters stay physical); the geometry is kept.
+        """
+        if self.model_error == 0.0:
+            return self.robot
+        theta = self.robot.inertial_parameters().reshape(-1, 10)
+        s = rng.uniform(1.0 - self.model_error, 1.0 + self.model_error, theta.shape[0])
+        return self.robot.with_inertial_parameters((theta * s[:, None]).reshape(-1))
+
+    def make_plant(self, robot: ParallelRobot) -> Plant:
+        """A plant of ``robot`` with the task's friction and disturbance, its margins in C++."""
+        plant = Plant(
+            robot, friction=self.friction, disturbance=self.disturbance, **self.plant_options
+        )
+        stepper = plant._fast_stepper()
+        if stepper is not None and robot._task_id is not None:
+            stepper.set_margins(
+                int(robot._task_id), [int(r) for r in robot._task_rows], self.margin
+            )
+        return plant
+
+    def start(self, rng: np.random.Generator) -> np.ndarray:
+        """An episode's start configuration: the reference's, or its pose moved at random.
+
+        With ``start_noise`` the task pose is ``X_0 + U(-s, s)`` per
+        coordinate, redrawn until it assembles clear of singularities in the
+        reference's working mode (at most :data:`START_TRIES` tries, then the
+        reference's own start).
+
+        Args:
+            rng: The episode's random generator.
+        """
+        if not self.start_noise.any():
+            return self.q0
+        for _ in range(START_TRIES):
+            X = self.X0 + rng.uniform(-self.start_noise, self.start_noise)
+            try:
+                return self.robot.start_configuration(X, self.modes)
+            except PlanarPMError:
+                continue
+        return self.q0
+
+    # -- observations and rewards ----------------------------------------------------------
+
+    def observe(self, Q: np.ndarray, V: np.ndarray, K: np.ndarray) -> np.ndarray:
+        """Observations (N, obs_dim) of states at periods ``K``.
+
+        Args:
+            Q: Configurations (N, nq), Pinocchio order.
+            V: Velocities (N, nv).
+            K: The periods (N,), integers.
+        """
+        na, ia = self.n_active, self._ia
+        ref = self._ref[K]
+        obs = np.empty((len(K), self.obs_dim))
+        qa, qda = Q[:, ia], V[:, ia]
+        obs[:, :na] = qa
+        obs[:, na : 2 * na] = qda
+        obs[:, 2 * na : 3 * na] = ref[:, :na] - qa
+        obs[:, 3 * na : 4 * na] = ref[:, na : 2 * na] - qda
+        obs[:, 4 * na :] = ref[:, 2 * na :]
+        return obs
+
+    def reward(self, obs: np.ndarray, U: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+        """Rewards (N,) by the weights (:class:`RewardWeights`).
+
+        Args:
+            obs: Observations after the period (N, obs_dim).
+            U: The normalised actions of the period (N, n_a).
+            terminated: Whether each episode terminated in it (N,).
+        """
+        w, na = self.weights, self.n_active
+        e = obs[:, 2 * na : 3 * na] / w.scale
+        cost = w.tracking * np.einsum("ij,ij->i", e, e)
+        if w.rate:
+            ed = obs[:, 3 * na : 4 * na] / w.rate_scale
+            cost = cost + w.rate * np.einsum("ij,ij->i", ed, ed)
+        if w.effort:
+            cost = cost + w.effort * np.einsum("ij,ij->i", U, U)
+        return -self.dt * cost - w.termination * terminated
+
+
+class Episode:
+    """One plant's episode: its state, its period, why it ended, its record.
+
+    Args:
+        task: The task it runs.
+        record: Keep its record (:meth:`result`).
+    """
+
+    def __init__(self, task: Task, record: bool = False) -> None:
+        self.task = task
+        self.record = record
+        self.plant: Plant | None = None
+        self.k = 0
+        self.done = True
+        self.why = ""
+        self.margin = math.nan
+        self.rec: dict[str, np.ndarray] = {}
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """A new episode: the plant's robot (model error), its start, the record.
+
+        Args:
+            rng: The episode's random generator.
+        """
+        task = self.task
+        robot = task.plant_robot(rng)
+        if self.plant is None or self.plant.robot is not robot:
+            self.plant = task.make_plant(robot)
+        q0 = task.start(rng)
+        self.plant.reset(q0=q0)
+        self.k = 0
+        self.done = False
+        self.why = ""
+        self.margin = math.nan
+        if self.record:
+            n, na, m = task.n + 1, task.n_active, robot.task_dim
+            self.rec = {
+                "t": task.table.t.copy(),
+                "q_a": np.full((n, na), np.nan),
+                "qd_a": np.full((n, na), np.nan),
+                "X": np.full((n, m), np.nan),
+                "tau": np.full((n, na), np.nan),
+                "residual": np.full(n, np.nan),
+            }
+            self._record_state()
+
+    def _record_state(self) -> None:
+        plant, k = self.plant, self.k
+        assert plant is not None
+        q_a, qd_a = plant.measure()
+        self.rec["q_a"][k] = q_a
+        self.rec["qd_a"][k] = qd_a
+        self.rec["X"][k] = plant.pose()
+        self.rec["residual"][k] = plant.last_residual
+
+    def result(self, name: str = "policy") -> SimResult:
+        """The episode so far as a :class:`planar_pm.SimResult` (rows ``0..k``).
+
+        The last row's effort is the one held over the last period (no
+        action is taken at an episode's end); the rest is as
+        :func:`planar_pm.simulate` records it, so that its figures, metrics
+        and replays apply.
+
+        Args:
+            name: The controller's name in the record.
+        """
+        if not self.rec:
+            raise InvalidInputError("record", self.record, "this environment records no episode")
+        task, plant, k = self.task, self.plant, self.k
+        assert plant is not None
+        rows = slice(0, k + 1)
+        tau = self.rec["tau"][rows].copy()
+        if k > 0:
+            tau[k] = tau[k - 1]
+        else:
+            tau[k] = 0.0
+        tb = task.table
+        robot = plant.robot
+        meta = {
+            "controller": name,
+            "dt": task.dt,
+            "sim_dt": task.h,
+            "duration": k * task.dt,
+            "X0": [float(x) for x in self.rec["X"][0]],
+            "robot": robot.spec(),
+            "robot_kind": robot.kind,
+            "task_coordinates": list(robot.task_coordinates),
+            "actuated_joints": list(robot.active_joints),
+            "actuated_units": list(robot.actuated_units),
+            "effort_units": list(robot.effort_units),
+            "loop": "environment",
+            "projections": plant.projections,
+            "termination": self.why,
+        }
+        return SimResult(
+            t=self.rec["t"][rows].copy(),
+            q_a=self.rec["q_a"][rows].copy(),
+            qd_a=self.rec["qd_a"][rows].copy(),
+            X=self.rec["X"][rows].copy(),
+            tau=tau,
+            tau_applied=tau.copy(),
+            q_ref=tb.q[rows].copy(),
+            qd_ref=tb.qd[rows].copy(),
+            qdd_ref=tb.qdd[rows].copy(),
+            X_ref=tb.X[rows].copy(),
+            residual=self.rec["residual"][rows].copy(),
+            meta=meta,
+            status="failed" if self.why else "completed",
+            message=self.why,
+        )
+
+
+def _python_period(ep: Episode, tau: np.ndarray, start: int) -> str:
+    """The rest of ``ep``'s period by :meth:`planar_pm.Plant.step`, from step ``start``.
+
+    Returns:
+        Why the plant failed, or "".
+    """
+    task, plant = ep.task, ep.plant
+    assert plant is not None
+    try:
+        for _ in range(start, task.sub):
+            plant.step(tau, task.h)
+    except SimulationError as exc:
+        return str(exc)
+    return ""
+
+
+def _python_margin(ep: Episode) -> float:
+    """The smaller singularity margin of ``ep``'s plant, on the Python path."""
+    plant = ep.plant
+    assert plant is not None
+    m = plant.robot.singularity_margins(plant.q, data=plant._rdata)
+    return float(m.parallel if m.serial is None else min(m.parallel, m.serial))
+
+
+def step_episodes(
+    episodes: Sequence[Episode], TAU: np.ndarray, threads: int = 1
+) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
+    """One control period of every episode with its effort held.
+
+    In one call of the compiled core when every plant has its compiled
+    step; else each plant's :meth:`planar_pm.Plant.step`. An episode
+    terminates when its plant fails (a non-finite state, the chain came
+    apart) or its smaller singularity margin falls below the task's
+    ``margin``.
+
+    Args:
+        episodes: The episodes (their tasks the same), N.
+        TAU: Efforts (N, n_a) [N m or N], after the limits.
+        threads: Threads of the compiled step (0: every core).
+
+    Returns:
+        ``terminated`` (N,), per episode why it terminated ("" if not), and
+        the plants' configurations and velocities after the period (N, nq),
+        (N, nv) (each plant's ``q`` and ``v`` are their rows).
+    """
+    n = len(episodes)
+    task = episodes[0].task
+    plants = [ep.plant for ep in episodes]
+    steppers = [p._fast_stepper() if p is not None else None for p in plants]
+    why = [""] * n
+    margins = np.full(n, np.nan)
+    if all(s is not None for s in steppers):
+        out = task._buffers.get(n)
+        if out is None:
+            out = task._buffers[n] = (
+                np.zeros(n, dtype=np.int32),
+                np.zeros(n),
+                np.zeros(n, dtype=np.int32),
+                np.zeros(n, dtype=np.int32),
+                np.zeros((n, 2)),
+            )
+        Q = np.array([p.q for p in plants])  # type: ignore[union-attr]
+        V = np.array([p.v for p in plants])  # type: ignore[union-attr]
+        T = np.array([p.t for p in plants])  # type: ignore[union-attr]
+        TAU = np.ascontiguousarray(TAU, dtype=float)
+        p0 = plants[0]
+        assert p0 is not None
+        status, res, proj, done, marg = compiled.step_plants(
+            steppers,
+            Q,
+            V,
+            TAU,
+            T,
+            task.h,
+            task.sub,
+            (p0.project_tol, p0.residual_tol),
+            threads,
+            out,
+        )
+        margins = marg.min(axis=1)
+        for i, code in enumerate(status.tolist()):
+            p = plants[i]
+            assert p is not None
+            p.q, p.v, p.t = Q[i], V[i], float(T[i])  # rows of arrays of their own: no copy
+            p.last_applied = TAU[i]
+            p.last_residual = float(res[i])
+            if proj[i]:
+                p.projections += int(proj[i])
+            if code == 0:
+                continue
+            if code == 1:
+                why[i] = f"non-finite plant state at t = {p.t + task.h:.6g} s"
+            elif code == 2:
+                why[i] = (
+                    f"loop-closure residual {res[i]:.3g} m exceeds {p.residual_tol:.3g} m "
+                    f"at t = {p.t:.6g} s"
+                )
+            else:  # 3: the plant's own projection (Python), then the rest of the period
+                try:
+                    p.q, p.v = p.q.copy(), p.v.copy()
+                    p._project()
+                    p.projections += 1
+                    p.last_residual = r = p.residual()
+                    if r > p.residual_tol:
+                        raise SimulationError(
+                            f"loop-closure residual {r:.3g} m exceeds {p.residual_tol:.3g} m "
+                            f"at t = {p.t:.6g} s",
+                            t=p.t,
+                        )
+                    why[i] = _python_period(episodes[i], TAU[i], int(done[i]))
+                except SimulationError as exc:
+                    why[i] = str(exc)
+                margins[i] = np.nan
+                Q[i], V[i] = p.q, p.v
+                p.q, p.v = Q[i], V[i]
+    else:
+        for i, ep in enumerate(episodes):
+            why[i] = _python_period(ep, np.asarray(TAU[i], dtype=float), 0)
+        Q = np.array([p.q for p in plants])  # type: ignore[union-attr]
+        V = np.array([p.v for p in plants])  # type: ignore[union-attr]
+    terminated = np.zeros(n, dtype=bool)
+    for i, ep in enumerate(episodes):
+        m = margins[i]
+        if not why[i] and m != m:  # NaN: no compiled margins for this plant
+            m = margins[i] = _python_margin(ep)
+        if not why[i] and m < task.margin:
+            why[i] = f"singularity margin {m:.3g} below {task.margin:.3g}"
+        ep.margin = float(m)
+        ep.k += 1
+        if why[i]:
+            ep.why = why[i]
+            terminated[i] = True
+        ep.done = terminated[i] or ep.k >= task.n
+        if ep.record:
+            ep.rec["tau"][ep.k - 1] = TAU[i]
+            ep._record_state()
+    return terminated, why, Q, V
+
+
+def actions_to_efforts(task: Task, actions: object, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised actions (N, n_a) clipped to ``[-1, 1]``, and their efforts [N m or N].
+
+    Args:
+        task: The task (its torque limits).
+        actions: The actions, N x n_a numbers.
+        n: N.
+
+    Raises:
+        InvalidInputError: Another shape, or values that are not finite.
+    """
+    try:
+        U = np.array(actions, dtype=float).reshape(n, task.n_active)
+    except (TypeError, ValueError):
+        raise InvalidInputError(
+            "action", actions, f"expected {n} x {task.n_active} numbers in [-1, 1]"
+        ) from None
+    if not np.isfinite(U).all():
+        raise InvalidInputError("action", actions, "not finite")
+    U = np.clip(U, -1.0, 1.0)
+    return U, U * task.torque_limit

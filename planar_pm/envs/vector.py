@@ -1,0 +1,201 @@
+"""N tracking plants stepped at once in the compiled core: a ``gymnasium.vector.VectorEnv``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from planar_pm.envs.task import Episode, Task, actions_to_efforts, step_episodes
+from planar_pm.errors import InvalidInputError, SimulationError
+from planar_pm.robots import DEFAULT_KIND
+
+__all__ = ["TrackingVectorEnv"]
+
+
+class TrackingVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`planar_pm.envs.tracking.TrackingEnv`, one C++ call per step.
+
+    Every plant advances by one control period in one call of the compiled
+    core (``step_plants``: the plants' RK4 steps, projections and
+    singularity margins on ``threads`` threads, the GIL released), without
+    Python per plant; the observations and rewards are numpy over the
+    batch. Env ``i`` computes exactly what a :class:`planar_pm.envs.tracking.TrackingEnv`
+    with the same arguments computes after ``reset(seed=seed + i)``
+    (gymnasium's seeding of vector environments), and the tests hold them
+    equal. Without the compiled core (or with a plant it does not take) each
+    plant steps on its own, the same numbers.
+
+    Autoreset is gymnasium's ``NEXT_STEP`` mode: the step after an env's
+    episode ended resets that env (its action ignored, reward 0).
+
+    Args:
+        num_envs: How many plants.
+        robot: As :class:`planar_pm.envs.tracking.TrackingEnv`.
+        threads: Threads for the plants' steps (0: every core; 1 by default,
+            since a period of a few plants costs less than starting threads).
+        render_mode: ``None`` or ``"rgb_array"`` (a tuple of frames).
+        options: Every other argument of :class:`planar_pm.envs.tracking.TrackingEnv`,
+            the same for every env.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 8,
+        robot: object = DEFAULT_KIND,
+        *,
+        threads: int = 1,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise InvalidInputError("num_envs", num_envs, "expected a whole number >= 1")
+        if num_envs < 1:
+            raise InvalidInputError("num_envs", num_envs, "expected a whole number >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidInputError("render_mode", render_mode, 'expected None or "rgb_array"')
+        self.render_mode = render_mode
+        self.num_envs = int(num_envs)
+        self.threads = int(threads)
+        self.task = Task(robot, **options)
+        task = self.task
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (task.obs_dim,), np.float64)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (task.n_active,), np.float64)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._episodes = [Episode(task) for _ in range(self.num_envs)]
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+
+    @property
+    def plants(self) -> list[Any]:
+        """The current episodes' :class:`planar_pm.Plant` objects, one per env."""
+        return [ep.plant for ep in self._episodes]
+
+    def _observe(self) -> np.ndarray:
+        eps = self._episodes
+        Q = np.array([ep.plant.q for ep in eps])  # type: ignore[union-attr]
+        V = np.array([ep.plant.v for ep in eps])  # type: ignore[union-attr]
+        K = np.array([ep.k for ep in eps])
+        return self.task.observe(Q, V, K)
+
+    def _infos(self, why: list[str] | None = None) -> dict[str, Any]:
+        eps = self._episodes
+        n = self.num_envs
+        everywhere = np.ones(n, dtype=bool)
+        k = np.array([ep.k for ep in eps])
+        infos: dict[str, Any] = {
+            "t": k * self.task.dt,
+            "_t": everywhere,
+            "k": k,
+            "_k": everywhere.copy(),
+            "margin": np.array([ep.margin for ep in eps]),
+            "_margin": everywhere.copy(),
+            "residual": np.array([ep.plant.last_residual for ep in eps]),  # type: ignore[union-attr]
+            "_residual": everywhere.copy(),
+        }
+        if why is not None and any(why):
+            infos["termination"] = np.array(why, dtype=object)
+            infos["_termination"] = np.array([bool(w) for w in why])
+        return infos
+
+    def _reset_env(self, i: int) -> None:
+        rng = self._rngs[i]
+        if rng is None:
+            rng, _ = seeding.np_random(None)
+            self._rngs[i] = rng
+        self._episodes[i].reset(rng)
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every env.
+
+        Args:
+            seed: An int (env ``i`` gets ``seed + i``), one per env, or ``None``.
+            options: None taken (anything else raises).
+        """
+        if options:
+            raise InvalidInputError("options", options, "this environment takes no reset options")
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        elif isinstance(seed, (list, tuple)) and len(seed) == n:
+            seeds = list(seed)
+        else:
+            raise InvalidInputError("seed", seed, f"expected an int, None or {n} of them")
+        for i, s in enumerate(seeds):
+            if s is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(s)
+            self._episodes[i].reset(self._rngs[i])  # type: ignore[arg-type]
+        self._autoreset[:] = False
+        return self._observe(), self._infos()
+
+    def step(
+        self, actions: object
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """One control period of every env (autoreset ``NEXT_STEP``).
+
+        Args:
+            actions: Normalised efforts (num_envs, n_a), clipped to ``[-1, 1]``.
+
+        Raises:
+            InvalidInputError: Actions of another shape, or not finite.
+            SimulationError: A step before the first reset.
+        """
+        eps = self._episodes
+        if any(ep.plant is None for ep in eps):
+            raise SimulationError("call reset() before step()")
+        n = self.num_envs
+        U, tau = actions_to_efforts(self.task, actions, n)
+        resetting = self._autoreset.copy()
+        for i in np.flatnonzero(resetting):
+            self._reset_env(int(i))
+        live = np.flatnonzero(~resetting)
+        terminated = np.zeros(n, dtype=bool)
+        why = [""] * n
+        if live.size == n:  # the common case: every env steps
+            terminated, why, Q, V = step_episodes(eps, tau, self.threads)
+            obs = self.task.observe(Q, V, np.array([ep.k for ep in eps]))
+        else:
+            if live.size:
+                term, reasons, _, _ = step_episodes([eps[i] for i in live], tau[live], self.threads)
+                terminated[live] = term
+                for j, i in enumerate(live):
+                    why[int(i)] = reasons[j]
+            obs = self._observe()
+        rewards = self.task.reward(obs, U, terminated)
+        rewards[resetting] = 0.0
+        K = np.array([ep.k for ep in eps])
+        truncated = ~terminated & ~resetting & (K >= self.task.n)
+        self._autoreset = terminated | truncated
+        return obs, rewards, terminated, truncated, self._infos(why)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Every env's frame (``"rgb_array"``).
+
+        As :meth:`planar_pm.envs.tracking.TrackingEnv.render`.
+
+        Returns:
+            One image per env, or ``None`` without a render mode.
+        """
+        if self.render_mode is None:
+            return None
+        from planar_pm.viz.sketch import robot_image
+
+        tb = self.task.table
+        frames = []
+        for ep in self._episodes:
+            if ep.plant is None:
+                raise SimulationError("nothing to render before reset()")
+            k = min(ep.k, self.task.n)
+            frames.append(robot_image(ep.plant.robot, ep.plant.q, path=tb.X, target=tb.X[k]))
+        return tuple(frames)

@@ -138,15 +138,54 @@ def test_the_vector_environment_without_the_compiled_step_agrees():
 
 
 def test_an_episode_terminates_at_the_singularity_margin_with_the_penalty():
-    """A margin no pose clears ends the first step; the reward carries the penalty."""
-    env = E.TrackingEnv("3-RRR", duration=0.1, margin=0.99)
-    env.reset(seed=0)
-    obs, r, term, trunc, info = env.step(np.zeros(3))
-    assert term and not trunc
+    """Full effort one way drives the five-bar into a singularity: terminated, penalised."""
+    env = E.TrackingEnv("five-bar", duration=1.0)
+    _, info = env.reset(seed=0)
+    assert info["margin"] > env.unwrapped.task.margin  # known at the start already
+    for _ in range(1000):
+        obs, r, term, trunc, info = env.step(np.ones(2))
+        if term or trunc:
+            break
+    assert term and not trunc and info["k"] < 1000
     assert "singularity margin" in info["termination"]
+    assert info["margin"] < env.unwrapped.task.margin
     assert r <= -E.RewardWeights().termination
+    assert env.unwrapped.result().status == "failed"
     with pytest.raises(pp.SimulationError, match="reset"):
-        env.step(np.zeros(3))
+        env.step(np.zeros(2))
+
+
+def test_an_episode_terminates_where_a_joint_leaves_its_urdf_range():
+    """The 3-RPR's sliders stop at 0.2 and 1 m in the URDF (and in MuJoCo): so do episodes."""
+    env = E.TrackingEnv("3-RPR", duration=1.0, torque_limit=200.0)
+    env.reset(seed=0)
+    for _ in range(1000):
+        obs, r, term, trunc, info = env.step(np.array([-1.0, 0.0, 0.0]))
+        if term or trunc:
+            break
+    assert term and "leg1_slider" in info["termination"] and "range [0.2, 1]" in info["termination"]
+
+
+def test_a_margin_the_start_does_not_clear_is_refused():
+    """Every episode would end at once: refused when the environment is made."""
+    with pytest.raises(pp.InvalidParametersError, match="margin"):
+        E.TrackingEnv("3-RRR", duration=0.1, margin=0.99)
+
+
+def test_the_default_torque_limit_fits_the_reference():
+    """Three times the largest effort the reference needs (inverse dynamics plus friction)."""
+    env = E.TrackingEnv("3-RRR", duration=1.0)
+    task = env.unwrapped.task
+    robot = task.robot
+    tb = task.table
+    rows = np.arange(0, 1001, 10)  # every tenth period (EFFORT_STRIDE)
+    Q = np.array([robot.full_configuration(tb.q[k], q_guess=task.q0) for k in rows])
+    tau = robot.inverse_dynamics_batch(Q, tb.qd[rows], tb.qdd[rows])
+    need = np.abs(tau + np.vstack([task.friction.torque(r) for r in tb.qd[rows]])).max(axis=0)
+    expect = np.maximum(3.0 * need, 0.3 * need.max())
+    np.testing.assert_allclose(task.torque_limit, expect, rtol=1e-9)
+    urdf = E.TrackingEnv("3-RRR", duration=0.1, torque_limit="urdf").unwrapped.task
+    np.testing.assert_array_equal(urdf.torque_limit, robot.model.effortLimit[robot.active_index])
 
 
 def test_an_episode_truncates_at_its_duration():
@@ -218,6 +257,13 @@ def test_gymnasium_make_vec_builds_the_compiled_vector_environment():
         (lambda: E.TrackingEnv("3-RRR", plant_options={"friction": None}), "plant_options"),
         (lambda: E.TrackingEnv("3-RRR", sim_dt=3e-4), "sim_dt"),
         (lambda: E.TrackingVectorEnv(0), "num_envs"),
+        (lambda: E.TrackingVectorEnv(2, threads=-1), "threads"),
+        (lambda: E.TrackingEnv("3-RRR", foo=1), "unknown environment option 'foo'"),
+        (lambda: E.TrackingEnv("3-RRR", plant_options={"foo": 1}), "unknown Plant option"),
+        (lambda: E.TrackingEnv("3-RRR", lookahead=(1, 1)), "lookahead"),
+        (lambda: E.TrackingEnv("3-RRR", lookahead=(1.5,)), "lookahead"),
+        (lambda: E.TrackingEnv("3-RRR", start_noise=(0.1, 0.1)), "start_noise"),
+        (lambda: E.TrackingEnv("3-RRR", record="yes"), "record"),
         (lambda: E.RewardWeights(scale=0.0), "scale"),
     ],
 )
@@ -234,7 +280,7 @@ def test_bad_actions_and_calls_out_of_order_raise():
         env.step(np.zeros(3))
     env.reset(seed=0)
     q = env.plant.q.copy()
-    for bad in (np.zeros(2), [np.nan, 0.0, 0.0], "x"):
+    for bad in (np.zeros(2), [np.nan, 0.0, 0.0], "x", np.zeros((1, 3)), np.zeros((3, 1))):
         with pytest.raises(pp.InvalidInputError, match="action"):
             env.step(bad)
     np.testing.assert_array_equal(env.plant.q, q)
@@ -244,11 +290,32 @@ def test_bad_actions_and_calls_out_of_order_raise():
     with pytest.raises(pp.SimulationError):
         ven.step(np.zeros((2, 3)))
     ven.reset(seed=0)
-    with pytest.raises(pp.InvalidInputError, match="action"):
-        ven.step(np.zeros(3))
+    for bad in (np.zeros(3), np.zeros(6)):
+        with pytest.raises(pp.InvalidInputError, match="action"):
+            ven.step(bad)
     with pytest.raises(pp.InvalidInputError, match="seed"):
         ven.reset(seed=[1])
+    with pytest.raises(pp.InvalidInputError, match="reset"):
+        E.TrackingEnv("3-RRR", duration=0.01).result()
+    with pytest.raises(pp.InvalidParametersError, match="start_noise"):
+        E.TrackingEnv("3-RRR", duration=0.01, start_noise=10.0).reset(seed=0)
     record_free = E.TrackingEnv("3-RRR", duration=0.01, record=False)
     record_free.reset(seed=0)
     with pytest.raises(pp.InvalidInputError, match="record"):
         record_free.result()
+
+
+def test_a_single_lookahead_and_the_vector_envs_records():
+    """``lookahead=10`` is one period ahead; the vector env's layout, reference and records."""
+    env = E.TrackingEnv("3-RRR", duration=0.01, lookahead=10)
+    assert list(env.layout) == ["q_a", "qd_a", "e", "ed", "q_ref[+10]", "qd_ref[+10]"]
+    assert env.metadata["render_fps"] == 1000  # a frame per 1 ms step plays in real time
+    ven = E.TrackingVectorEnv(2, "3-RRR", duration=0.01, record=True, lookahead=10)
+    assert ven.layout == env.layout and ven.reference is ven.task.table
+    ven.reset(seed=0)
+    for _ in range(5):
+        ven.step(np.zeros((2, 3)))
+    res = ven.result(1)
+    assert len(res) == 6 and np.array_equal(ven.periods, [5, 5])
+    with pytest.raises(pp.InvalidInputError, match="env index"):
+        ven.result(2)

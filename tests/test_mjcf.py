@@ -421,3 +421,33 @@ def test_cli_writes_a_file_mujoco_loads(tmp_path, capsys):
     m = mujoco.MjModel.from_xml_path(str(out))
     assert m.nq == 9 and not m.dof_damping.any() and m.ngeom == 0 and m.opt.timestep == 0.002
     assert cli.main(["mjcf", "--robot", "3-RRR", "--out", str(tmp_path), "--no-friction"]) == 2
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_home_keyframe_is_assembled_and_steps_closed(name):
+    """``mj_resetDataKeyframe(m, d, 0)`` starts assembled: 0.2 s unforced keeps the loops shut."""
+    robot = ROBOTS[name]
+    m = mujoco.MjModel.from_xml_string(robot.mjcf_text(friction=None))
+    assert m.nkey == 1 and mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, 0) == "home"
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    residual, _ = robot._residual_and_pose(d.qpos.copy(), robot.create_data())
+    assert residual < 1e-9
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+    eq = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert np.isfinite(d.qpos).all() and np.abs(d.efc_pos[eq]).max() < 1e-6
+    assert "<keyframe" not in robot.mjcf_text(keyframe=False)
+
+
+def test_write_mjcf_refuses_a_folder(tmp_path):
+    """A folder for the file: the library's error, nothing written."""
+    with pytest.raises(pp.InvalidInputError, match="folder"):
+        ROBOTS["3-RRR"].write_mjcf(tmp_path)
+
+
+def test_cli_without_out_prints_the_mjcf(capsys):
+    """No ``--out``: the MJCF on standard output (as ``planar-pm urdf``), which MuJoCo loads."""
+    assert cli.main(["mjcf", "--robot", "five-bar"]) == 0
+    text = capsys.readouterr().out
+    assert mujoco.MjModel.from_xml_string(text).nkey == 1

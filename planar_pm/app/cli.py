@@ -404,7 +404,10 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 
 def cmd_mjcf(args: argparse.Namespace) -> int:
-    """Write the robot as MJCF (:meth:`planar_pm.ParallelRobot.write_mjcf`) to ``--out``."""
+    """Write the robot as MJCF (:meth:`planar_pm.ParallelRobot.write_mjcf`) to ``--out``.
+
+    Without ``--out`` the MJCF goes to standard output, as ``planar-pm urdf``'s URDF.
+    """
     from planar_pm.core.mjcf import MjcfOptions
 
     robot = _robot(args.robot, args.loops)
@@ -414,6 +417,9 @@ def cmd_mjcf(args: argparse.Namespace) -> int:
         "timestep": args.timestep,
         "integrator": args.integrator,
     }
+    if args.out is None:
+        sys.stdout.write(robot.mjcf_text(**options))
+        return 0
     written = robot.write_mjcf(args.out, **options)
     opts = MjcfOptions.of(options)
     loops = ", ".join(lp.type for lp in robot.declaration.loops)
@@ -967,7 +973,9 @@ def build_parser() -> argparse.ArgumentParser:
         "the gravity.",
     )
     _robot_options(p, "default: the paper's 3-RRR")
-    p.add_argument("--out", type=MJCF_OUT, required=True, help="output MJCF file (.xml)")
+    p.add_argument(
+        "--out", type=MJCF_OUT, help="output MJCF file (.xml); default: standard output"
+    )
     p.add_argument("--no-friction", action="store_true", help="no joint damping nor frictionloss")
     p.add_argument("--no-visuals", action="store_true", help="no visual geoms (nor meshes)")
     p.add_argument(

@@ -88,7 +88,7 @@ import numpy as np
 import pinocchio as pin
 
 from planar_pm._io import write_text
-from planar_pm.errors import InvalidInputError
+from planar_pm.errors import InvalidInputError, PlanarPMError
 
 if TYPE_CHECKING:
     from planar_pm.core.robot import ParallelRobot
@@ -130,6 +130,10 @@ class MjcfOptions:
         solimp: ``(dmin, dmax, width[, midpoint, power])`` of the loop
             equalities, ``0 < dmin, dmax < 1``.
         limits: Write the joint ranges and the motors' control and force ranges.
+        keyframe: Write a ``<keyframe>`` ``home`` at an assembled configuration
+            (the kind's start pose, else the robot's home ``q_a`` assembled):
+            MuJoCo's own ``qpos0`` (every joint at zero) leaves the loops
+            open, so start from ``mujoco.mj_resetDataKeyframe(m, d, 0)``.
         bound_mass: MuJoCo's ``compiler/boundmass`` [kg], >= 0 (0: none).
         bound_inertia: MuJoCo's ``compiler/boundinertia`` [kg m^2], >= 0.
         name: The model's name (default: the robot's name).
@@ -146,13 +150,14 @@ class MjcfOptions:
     solref: tuple[float, float] | None = None
     solimp: tuple[float, ...] = SOLIMP
     limits: bool = True
+    keyframe: bool = True
     bound_mass: float = 0.0
     bound_inertia: float = 0.0
     name: str | None = None
 
     def __post_init__(self) -> None:
         """Validate every setting (friction against the robot, later)."""
-        for key in ("visuals", "limits"):
+        for key in ("visuals", "limits", "keyframe"):
             if not isinstance(getattr(self, key), bool):
                 raise InvalidInputError(key, getattr(self, key), "expected True or False")
         group = self.visual_group
@@ -579,6 +584,11 @@ def mjcf_text(robot: ParallelRobot, **options: Any) -> str:
             solref=_fmt(opts.equality_solref),
             solimp=_fmt(opts.solimp),
         )
+    if opts.keyframe:
+        q_home = _assembled_home(robot)
+        if q_home is not None:
+            keys = ET.SubElement(root, "keyframe")
+            ET.SubElement(keys, "key", name="home", qpos=_fmt(q_home))
     actuator = ET.SubElement(root, "actuator")
     for jn in robot.active_joints:
         el = ET.SubElement(actuator, "motor", name=jn, joint=jn, gear="1")
@@ -594,6 +604,27 @@ def mjcf_text(robot: ParallelRobot, **options: Any) -> str:
         "qvel in Pinocchio's order, ctrl in the order of q_a. -->\n"
     )
     return comment + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _assembled_home(robot: ParallelRobot) -> np.ndarray | None:
+    """An assembled configuration for the keyframe (``None``: none found).
+
+    The kind's start pose's, else the home configuration's ``q_a`` with the
+    loops closed from there.
+    """
+    start = robot.defaults.start
+    if start is not None and robot.has_task:
+        try:
+            return np.asarray(robot.start_configuration(start), dtype=float)
+        except PlanarPMError:
+            pass
+    home = np.asarray(robot.home_configuration, dtype=float)
+    try:  # the home configuration's actuated coordinates, the loops closed from there
+        return np.asarray(
+            robot.full_configuration(home[robot.active_index], q_guess=home), dtype=float
+        )
+    except PlanarPMError:
+        return None
 
 
 def write_mjcf(robot: ParallelRobot, path: str | Path, **options: Any) -> Path:
@@ -614,5 +645,7 @@ def write_mjcf(robot: ParallelRobot, path: str | Path, **options: Any) -> Path:
     """
     if not isinstance(path, (str, Path)) or not str(path):
         raise InvalidInputError("path", path, "expected the path of the MJCF file to write")
+    if Path(path).is_dir():
+        raise InvalidInputError("path", str(path), "is a folder: give a file name")
     text = mjcf_text(robot, **options)
     return write_text(path, text)

@@ -11,6 +11,7 @@ vector environment a list of N, so that both compute the same numbers.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -35,8 +36,14 @@ from planar_pm.sim.plant import Plant
 from planar_pm.sim.simulation import SimResult
 from planar_pm.sim.trajectory import JointReference, ReferenceTable
 
-#: The most tries at a randomised start before the episode starts at the reference's own.
+#: The most draws of a randomised start (then :meth:`Task.start` raises).
 START_TRIES = 50
+#: The default torque limit is this many times the reference's largest effort per joint.
+TORQUE_MARGIN = 3.0
+#: Every so many periods of the reference enter that largest effort.
+EFFORT_STRIDE = 10
+#: The :class:`planar_pm.Plant` arguments ``plant_options`` may hold.
+PLANT_OPTIONS = ("baumgarte", "project_tol", "residual_tol", "engine")
 
 
 @dataclass(frozen=True)
@@ -93,6 +100,27 @@ def _robot(robot: object, loops: object) -> ParallelRobot:
     raise InvalidInputError("robot", robot, "expected a robot, a kind's name or a URDF path")
 
 
+def _lookahead(value: object) -> tuple[int, ...]:
+    """Periods ahead: whole numbers >= 0, each once (an int alone is one)."""
+    items = (value,) if isinstance(value, (int, np.integer)) else value
+    try:
+        ahead: tuple[Any, ...] = tuple(items)  # type: ignore[arg-type]
+    except TypeError:
+        raise InvalidInputError("lookahead", value, "expected whole periods ahead") from None
+    ok = all(isinstance(j, (int, np.integer)) and not isinstance(j, bool) and j >= 0 for j in ahead)
+    if not ok or len(set(ahead)) != len(ahead):
+        raise InvalidInputError(
+            "lookahead", value, "expected whole periods ahead, each >= 0 and given once"
+        )
+    return tuple(int(j) for j in ahead)
+
+
+def _margin(robot: ParallelRobot, q: np.ndarray, data: Any = None) -> float:
+    """The smaller singularity margin at ``q`` (parallel, and serial where there is a task)."""
+    m = robot.singularity_margins(q, data=data)
+    return float(m.parallel if m.serial is None else min(m.parallel, m.serial))
+
+
 def _friction(value: object, robot: ParallelRobot) -> Friction | tuple[Friction, ...]:
     """The plant's friction: the kind's (``"kind"``), none (``None``), or the laws given."""
     if isinstance(value, str) and value == "kind":
@@ -102,13 +130,22 @@ def _friction(value: object, robot: ParallelRobot) -> Friction | tuple[Friction,
     if isinstance(value, Friction):
         return value
     if (
+        isinstance(value, tuple)
+        and 2 <= len(value) <= 3
+        and all(isinstance(x, (int, float, np.floating, np.integer)) for x in value)
+    ):
+        return Friction(*(float(x) for x in value))  # (coulomb, viscous[, smoothing])
+    if (
         isinstance(value, Sequence)
         and len(value) == robot.n_active
         and all(isinstance(f, Friction) for f in value)
     ):
         return tuple(value)
     raise InvalidInputError(
-        "friction", value, 'expected "kind", None, a planar_pm.Friction or one per actuated joint'
+        "friction",
+        value,
+        'expected "kind", None, a planar_pm.Friction, (coulomb, viscous[, smoothing]) '
+        "or one Friction per actuated joint",
     )
 
 
@@ -179,30 +216,12 @@ class Task:
         if self.n < 1:
             raise InvalidParametersError("duration", duration, "shorter than one period")
         self.duration = self.n * self.dt
-        ahead = tuple(int(j) for j in lookahead)
-        if any(j < 0 for j in ahead) or len(ahead) != len(lookahead):
-            raise InvalidInputError("lookahead", lookahead, "expected periods ahead, each >= 0")
-        self.lookahead = ahead
+        self.lookahead = ahead = _lookahead(lookahead)
         self.weights = weights if weights is not None else RewardWeights()
         if not isinstance(self.weights, RewardWeights):
             raise InvalidInputError("weights", weights, "expected a planar_pm.envs.RewardWeights")
         na = nominal.n_active
         self.n_active = na
-        ia = nominal.active_index
-        if torque_limit is None:
-            lim = np.asarray(nominal.model.effortLimit, dtype=float)[ia]
-        else:
-            try:
-                lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (na,)).copy()
-            except (TypeError, ValueError):
-                raise InvalidParametersError(
-                    "torque_limit", torque_limit, f"expected a number or {na}"
-                ) from None
-        if not (np.isfinite(lim).all() and (lim > 0).all()):
-            raise InvalidParametersError(
-                "torque_limit", lim, "must be > 0 and finite (the URDF's effort limits if None)"
-            )
-        self.torque_limit = lim
         self.friction = _friction(friction, nominal)
         if disturbance is not None and not callable(disturbance):
             raise InvalidInputError("disturbance", disturbance, "expected a callable t -> d_a")
@@ -211,16 +230,29 @@ class Task:
         if self.model_error >= 1.0:
             raise InvalidParametersError("model_error", model_error, "a relative spread below 1")
         m = nominal.task_dim
-        noise = np.broadcast_to(np.asarray(start_noise, dtype=float), (m,)).copy()
+        try:
+            noise = np.broadcast_to(np.asarray(start_noise, dtype=float), (m,)).copy()
+        except (TypeError, ValueError):
+            raise InvalidParametersError(
+                "start_noise", start_noise, f"expected a number or {m} (one per task coordinate)"
+            ) from None
         if not (np.isfinite(noise).all() and (noise >= 0).all()):
             raise InvalidParametersError("start_noise", start_noise, "spreads >= 0 [m, rad]")
         self.start_noise = noise
         self.margin = as_number(margin, "margin", minimum=0.0)
+        if plant_options is not None and not isinstance(plant_options, dict):
+            raise InvalidInputError("plant_options", plant_options, "expected a dict")
         self.plant_options = dict(plant_options or {})
-        for key in ("friction", "disturbance", "torque_limit"):
-            if key in self.plant_options:
+        for key in self.plant_options:
+            if key in ("friction", "disturbance", "torque_limit"):
                 raise InvalidInputError(
                     "plant_options", plant_options, f"give {key} to the environment itself"
+                )
+            if key not in PLANT_OPTIONS:
+                raise InvalidInputError(
+                    "plant_options",
+                    plant_options,
+                    f"unknown Plant option {key!r}. Available: {', '.join(PLANT_OPTIONS)}",
                 )
         times = self.dt * np.arange(self.n + 1)
         self.reference = JointReference(nominal, traj, modes)
@@ -229,6 +261,27 @@ class Task:
         self.modes = self.reference.modes
         self.X0 = self.table.X[0].copy()
         self.q0 = nominal.start_configuration(self.X0, self.modes)
+        start = _margin(nominal, self.q0)
+        if start < self.margin:
+            raise InvalidParametersError(
+                "margin",
+                margin,
+                f"the reference starts with a singularity margin of {start:.3g}: every episode "
+                "would end at once",
+            )
+        lim = self._torque_limit(torque_limit)
+        #: The efforts at ``|u| = 1`` (n_a,) [N m or N].
+        self.torque_limit = lim
+        model = nominal.model
+        lo = np.asarray(model.lowerPositionLimit, dtype=float)
+        hi = np.asarray(model.upperPositionLimit, dtype=float)
+        limited = np.isfinite(lo) & np.isfinite(hi) & (lo < hi)
+        #: The coordinates with a URDF position range, and the range (an episode ends outside).
+        self.limited = np.flatnonzero(limited)
+        self._lo, self._hi = lo[self.limited], hi[self.limited]
+        self._coordinate = [
+            str(model.names[j]) for j in range(1, model.njoints) for _ in range(model.nqs[j])
+        ]
         # the observation: q_a, qd_a, e, ed, then (q_ref, qd_ref) at each lookahead
         names = ["q_a", "qd_a", "e", "ed"]
         for j in ahead:
@@ -244,6 +297,65 @@ class Task:
         )
         self._ia = nominal.active_index.copy()
         self._buffers: dict[int, tuple[np.ndarray, ...]] = {}
+
+    def _torque_limit(self, value: object) -> np.ndarray:
+        """The efforts at ``|u| = 1``: given, the URDF's, or the reference's need (default)."""
+        robot, na = self.robot, self.n_active
+        if isinstance(value, str) and value == "urdf":
+            lim = np.asarray(robot.model.effortLimit, dtype=float)[robot.active_index]
+        elif value is None:
+            lim = TORQUE_MARGIN * self._reference_effort()
+            if lim.max() <= 0.0:  # nothing to do on the path: the URDF's limits
+                lim = np.asarray(robot.model.effortLimit, dtype=float)[robot.active_index]
+            lim = np.maximum(lim, 0.1 * lim.max())
+        else:
+            try:
+                lim = np.broadcast_to(np.asarray(value, dtype=float), (na,)).copy()
+            except (TypeError, ValueError):
+                raise InvalidParametersError(
+                    "torque_limit", value, f'expected None, "urdf", a number or {na} of them'
+                ) from None
+        if not (np.isfinite(lim).all() and (lim > 0).all()):
+            raise InvalidParametersError("torque_limit", value, f"efforts {lim} must be > 0")
+        return lim
+
+    def _reference_effort(self) -> np.ndarray:
+        """The largest effort per actuated joint the reference needs on the nominal model.
+
+        Inverse dynamics along the tabulated reference (every
+        :data:`EFFORT_STRIDE`-th period, the configurations by Newton from the
+        previous one) plus the plant's friction at the reference's rates.
+        """
+        robot, tb = self.robot, self.table
+        rows = np.unique(np.r_[np.arange(0, self.n + 1, EFFORT_STRIDE), self.n])
+        Q = np.empty((len(rows), robot.nq))
+        q = self.q0
+        for i, k in enumerate(rows):
+            q = Q[i] = robot.full_configuration(tb.q[k], q_guess=q)
+        tau = robot.inverse_dynamics_batch(Q, tb.qd[rows], tb.qdd[rows], tol=None)
+        laws = (
+            self.friction if isinstance(self.friction, tuple) else (self.friction,) * self.n_active
+        )
+        fr = np.column_stack(
+            [law.torque(tb.qd[rows][:, [j]]).ravel() for j, law in enumerate(laws)]
+        )
+        return np.abs(tau + fr).max(axis=0)
+
+    def outside_limits(self, Q: np.ndarray) -> list[str]:
+        """Per row of ``Q`` (N, nq): its first coordinate out of its URDF range, in words, or ""."""
+        if not self.limited.size:
+            return [""] * len(Q)
+        x = Q[:, self.limited]
+        bad = (x < self._lo) | (x > self._hi)
+        out = [""] * len(Q)
+        for i in np.flatnonzero(bad.any(axis=1)):
+            j = int(np.flatnonzero(bad[i])[0])
+            c = int(self.limited[j])
+            out[int(i)] = (
+                f"joint {self._coordinate[c]} at {x[i, j]:.6g} left its range "
+                f"[{self._lo[j]:.6g}, {self._hi[j]:.6g}]"
+            )
+        return out
 
     # -- the plant of an episode -----------------------------------------------------------
 
@@ -279,9 +391,12 @@ class Task:
         """An episode's start configuration: the reference's, or its pose moved at random.
 
         With ``start_noise`` the task pose is ``X_0 + U(-s, s)`` per
-        coordinate, redrawn until it assembles clear of singularities in the
-        reference's working mode (at most :data:`START_TRIES` tries, then the
-        reference's own start).
+        coordinate, redrawn until it assembles in the reference's working
+        mode with both singularity margins at least ``margin`` and every
+        coordinate in its range.
+
+        Raises:
+            InvalidParametersError: No such start in :data:`START_TRIES` draws.
 
         Args:
             rng: The episode's random generator.
@@ -291,10 +406,17 @@ class Task:
         for _ in range(START_TRIES):
             X = self.X0 + rng.uniform(-self.start_noise, self.start_noise)
             try:
-                return self.robot.start_configuration(X, self.modes)
+                q = self.robot.start_configuration(X, self.modes)
             except PlanarPMError:
                 continue
-        return self.q0
+            if _margin(self.robot, q) >= self.margin and not self.outside_limits(q[None])[0]:
+                return q
+        raise InvalidParametersError(
+            "start_noise",
+            self.start_noise,
+            f"no start within it assembled clear of singularities in {START_TRIES} draws: "
+            "give a smaller spread",
+        )
 
     # -- observations and rewards ----------------------------------------------------------
 
@@ -336,6 +458,37 @@ class Task:
         return -self.dt * cost - w.termination * terminated
 
 
+def make_task(robot: object, options: dict[str, Any]) -> Task:
+    """A :class:`Task` of ``robot`` and the environment's keywords, unknown ones refused.
+
+    Args:
+        robot: As :class:`Task`.
+        options: The environment's other keywords.
+
+    Raises:
+        InvalidInputError: An unknown keyword (the message lists the known ones).
+    """
+    known = [p for p in inspect.signature(Task.__init__).parameters if p not in ("self", "robot")]
+    for key in options:
+        if key not in known:
+            raise InvalidInputError(
+                "option", key, f"unknown environment option {key!r}. Available: {', '.join(known)}"
+            )
+    return Task(robot, **options)
+
+
+def check_flag(name: str, value: object) -> bool:
+    """``value`` if it is True or False, else the library's error.
+
+    Args:
+        name: The argument's name (for the error).
+        value: Its value.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(name, value, "expected True or False")
+    return bool(value)
+
+
 class Episode:
     """One plant's episode: its state, its period, why it ended, its record.
 
@@ -369,7 +522,7 @@ class Episode:
         self.k = 0
         self.done = False
         self.why = ""
-        self.margin = math.nan
+        self.margin = _python_margin(self)
         if self.record:
             n, na, m = task.n + 1, task.n_active, robot.task_dim
             self.rec = {
@@ -402,8 +555,10 @@ class Episode:
         Args:
             name: The controller's name in the record.
         """
-        if not self.rec:
+        if not self.record:
             raise InvalidInputError("record", self.record, "this environment records no episode")
+        if not self.rec:
+            raise InvalidInputError("record", self.record, "no episode yet: call reset() first")
         task, plant, k = self.task, self.plant, self.k
         assert plant is not None
         rows = slice(0, k + 1)
@@ -468,8 +623,7 @@ def _python_margin(ep: Episode) -> float:
     """The smaller singularity margin of ``ep``'s plant, on the Python path."""
     plant = ep.plant
     assert plant is not None
-    m = plant.robot.singularity_margins(plant.q, data=plant._rdata)
-    return float(m.parallel if m.serial is None else min(m.parallel, m.serial))
+    return _margin(plant.robot, plant.q, plant._rdata)
 
 
 def step_episodes(
@@ -569,6 +723,9 @@ def step_episodes(
         Q = np.array([p.q for p in plants])  # type: ignore[union-attr]
         V = np.array([p.v for p in plants])  # type: ignore[union-attr]
     terminated = np.zeros(n, dtype=bool)
+    for i, w in enumerate(task.outside_limits(Q)):
+        if w and not why[i]:
+            why[i] = w
     for i, ep in enumerate(episodes):
         m = margins[i]
         if not why[i] and m != m:  # NaN: no compiled margins for this plant
@@ -587,23 +744,28 @@ def step_episodes(
     return terminated, why, Q, V
 
 
-def actions_to_efforts(task: Task, actions: object, n: int) -> tuple[np.ndarray, np.ndarray]:
+def actions_to_efforts(
+    task: Task, actions: object, n: int, single: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Normalised actions (N, n_a) clipped to ``[-1, 1]``, and their efforts [N m or N].
 
     Args:
         task: The task (its torque limits).
-        actions: The actions, N x n_a numbers.
+        actions: The actions, (N, n_a), or (n_a,) with ``single``.
         n: N.
+        single: One environment's action, shape (n_a,) (then N = 1).
 
     Raises:
         InvalidInputError: Another shape, or values that are not finite.
     """
+    shape = (task.n_active,) if single else (n, task.n_active)
     try:
-        U = np.array(actions, dtype=float).reshape(n, task.n_active)
+        U = np.array(actions, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidInputError(
-            "action", actions, f"expected {n} x {task.n_active} numbers in [-1, 1]"
-        ) from None
+        U = None
+    if U is None or U.shape != shape:
+        raise InvalidInputError("action", actions, f"expected shape {shape}, values in [-1, 1]")
+    U = U.reshape(n, task.n_active)
     if not np.isfinite(U).all():
         raise InvalidInputError("action", actions, "not finite")
     U = np.clip(U, -1.0, 1.0)

@@ -8,7 +8,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from planar_pm.envs.task import Episode, RewardWeights, Task, actions_to_efforts, step_episodes
+from planar_pm.envs.task import (
+    Episode,
+    RewardWeights,
+    actions_to_efforts,
+    check_flag,
+    make_task,
+    step_episodes,
+)
 from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import DEFAULT_KIND
 from planar_pm.sim.simulation import SimResult
@@ -34,8 +41,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
       :class:`planar_pm.envs.task.RewardWeights`.
     * **Termination**: the smaller singularity margin (parallel ``G_u``, serial
       ``[G; J_X]``, :meth:`planar_pm.ParallelRobot.singularity_margins`)
-      below ``margin``, or the plant failed (a non-finite state, the chain came
-      apart); **truncation** at ``duration``.
+      below ``margin``, a coordinate outside its URDF position range, or the
+      plant failed (a non-finite state, the chain came apart);
+      **truncation** at ``duration`` (``round(duration / dt)`` periods).
     * **Reset**: ``seed`` seeds the episode's randomness: the plant's model error
       (``model_error``: each body's inertias scaled by a factor in ``[1 - r, 1 +
       r]``) and its start (``start_noise``: the reference's start pose moved
@@ -52,15 +60,20 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         sim_dt: The plant's RK4 step [s], dividing ``dt`` (default ``dt``).
         lookahead: Periods ahead whose reference the observation shows.
         weights: The reward's weights.
-        torque_limit: The efforts at ``|u| = 1``, a number or one per actuated
-            joint [N m or N]; default the URDF's effort limits.
+        torque_limit: The efforts at ``|u| = 1`` [N m or N]: a number or one
+            per actuated joint, ``"urdf"`` for the URDF's effort limits, or
+            ``None`` (default) for three times the largest effort the
+            reference needs per joint (the nominal model's inverse dynamics
+            along it plus the friction; at least a tenth of the largest).
         friction: The plant's friction: ``"kind"`` (the kind's defaults),
-            ``None``, or :class:`planar_pm.Friction` laws.
+            ``None``, ``(coulomb, viscous[, smoothing])``, or
+            :class:`planar_pm.Friction` laws (one, or one per actuated joint).
         disturbance: The plant's disturbance ``d_a(t)``, or ``None``.
         model_error: Relative spread of the plant's inertias per episode, in
             ``[0, 1)``.
         start_noise: Spread of the start pose per task coordinate [m, rad].
-        margin: Singularity margin below which an episode terminates.
+        margin: Singularity margin below which an episode terminates (the
+            reference's start must clear it).
         modes: Working mode of the reference (the plant starts in it).
         plant_options: Further :class:`planar_pm.Plant` arguments
             (``baumgarte``, ``project_tol``, ``residual_tol``, ``engine``).
@@ -69,7 +82,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Raises:
         ReferencePathError: The reference leaves the workspace.
-        InvalidInputError: A bad argument.
+        InvalidInputError: A bad or unknown argument.
+        InvalidParametersError: A bad value (a margin the start does not
+            clear, a torque limit <= 0).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -85,11 +100,13 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidInputError("render_mode", render_mode, 'expected None or "rgb_array"')
         self.render_mode = render_mode
-        self.task = Task(robot, **options)
+        self.task = make_task(robot, options)
         task = self.task
+        # a frame per step plays in real time (gymnasium's RecordVideo reads this)
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / task.dt))}
         self.observation_space = spaces.Box(-np.inf, np.inf, (task.obs_dim,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (task.n_active,), np.float64)
-        self._episode = Episode(task, record=record)
+        self._episode = Episode(task, record=check_flag("record", record))
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -162,7 +179,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         ep = self._episode
         if ep.done:
             raise SimulationError("the episode has ended (or not started): call reset()")
-        U, tau = actions_to_efforts(self.task, action, 1)
+        U, tau = actions_to_efforts(self.task, action, 1, single=True)
         terminated, _, Q, V = step_episodes([ep], tau)
         obs = self.task.observe(Q, V, np.array([ep.k]))[0]
         reward = float(self.task.reward(obs[None, :], U, terminated)[0])

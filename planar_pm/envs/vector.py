@@ -10,7 +10,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from planar_pm.envs.task import Episode, Task, actions_to_efforts, step_episodes
+from planar_pm.envs.task import (
+    Episode,
+    actions_to_efforts,
+    check_flag,
+    make_task,
+    step_episodes,
+)
 from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import DEFAULT_KIND
 
@@ -39,6 +45,7 @@ class TrackingVectorEnv(VectorEnv):
         threads: Threads for the plants' steps (0: every core; 1 by default,
             since a period of a few plants costs less than starting threads).
         render_mode: ``None`` or ``"rgb_array"`` (a tuple of frames).
+        record: Keep each env's episode record (:meth:`result`).
         options: Every other argument of :class:`planar_pm.envs.tracking.TrackingEnv`,
             the same for every env.
     """
@@ -52,6 +59,7 @@ class TrackingVectorEnv(VectorEnv):
         *,
         threads: int = 1,
         render_mode: str | None = None,
+        record: bool = False,
         **options: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
@@ -60,18 +68,62 @@ class TrackingVectorEnv(VectorEnv):
             raise InvalidInputError("num_envs", num_envs, "expected a whole number >= 1")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidInputError("render_mode", render_mode, 'expected None or "rgb_array"')
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+            raise InvalidInputError(
+                "threads", threads, "expected a whole number >= 0 (0: every core)"
+            )
         self.render_mode = render_mode
         self.num_envs = int(num_envs)
         self.threads = int(threads)
-        self.task = Task(robot, **options)
+        self.task = make_task(robot, options)
         task = self.task
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / task.dt))}
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (task.obs_dim,), np.float64)
         self.single_action_space = spaces.Box(-1.0, 1.0, (task.n_active,), np.float64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._episodes = [Episode(task) for _ in range(self.num_envs)]
+        record = check_flag("record", record)
+        self._episodes = [Episode(task, record=record) for _ in range(self.num_envs)]
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+
+    @property
+    def layout(self) -> dict[str, slice]:
+        """The observation's parts by name, as the single env's (slices)."""
+        return dict(self.task.layout)
+
+    @property
+    def robot(self) -> Any:
+        """The nominal robot (the reference's, a controller's model)."""
+        return self.task.robot
+
+    @property
+    def reference(self) -> Any:
+        """The reference on the periods' grid, a :class:`planar_pm.ReferenceTable`."""
+        return self.task.table
+
+    @property
+    def periods(self) -> np.ndarray:
+        """Each env's current period ``k`` (num_envs,)."""
+        return np.array([ep.k for ep in self._episodes])
+
+    def result(self, i: int, name: str = "policy") -> Any:
+        """Env ``i``'s episode so far as a :class:`planar_pm.SimResult` (with ``record=True``).
+
+        After an episode ends, its record stays until the env's autoreset
+        (the next step).
+
+        Args:
+            i: The env's index.
+            name: The controller's name in the record.
+        """
+        if (
+            isinstance(i, bool)
+            or not isinstance(i, (int, np.integer))
+            or not 0 <= i < self.num_envs
+        ):
+            raise InvalidInputError("i", i, f"expected an env index in [0, {self.num_envs})")
+        return self._episodes[int(i)].result(name)
 
     @property
     def plants(self) -> list[Any]:
@@ -197,5 +249,8 @@ class TrackingVectorEnv(VectorEnv):
             if ep.plant is None:
                 raise SimulationError("nothing to render before reset()")
             k = min(ep.k, self.task.n)
-            frames.append(robot_image(ep.plant.robot, ep.plant.q, path=tb.X, target=tb.X[k]))
+            title = f"{ep.plant.robot.name}  t = {k * self.task.dt:.3f} s"
+            frames.append(
+                robot_image(ep.plant.robot, ep.plant.q, path=tb.X, target=tb.X[k], title=title)
+            )
         return tuple(frames)

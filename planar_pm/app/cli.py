@@ -973,9 +973,7 @@ def build_parser() -> argparse.ArgumentParser:
         "the gravity.",
     )
     _robot_options(p, "default: the paper's 3-RRR")
-    p.add_argument(
-        "--out", type=MJCF_OUT, help="output MJCF file (.xml); default: standard output"
-    )
+    p.add_argument("--out", type=MJCF_OUT, help="output MJCF file (.xml); default: standard output")
     p.add_argument("--no-friction", action="store_true", help="no joint damping nor frictionloss")
     p.add_argument("--no-visuals", action="store_true", help="no visual geoms (nor meshes)")
     p.add_argument(

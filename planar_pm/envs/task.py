@@ -1,12 +1,13 @@
 """What the tracking environments share: the task, the reward, the episodes, the batch step.
 
 :class:`Task` is the fixed part (the robot, the tabulated reference, the
-spaces' sizes, the reward); :class:`Episode` one plant's run (its state, its
-period, its record); :func:`step_episodes` advances any number of them by one
-control period: in one call of the compiled core (``step_plants``) where
-every plant has its compiled step, else one :meth:`planar_pm.Plant.step` at
-a time (the reference). The single environment steps a list of one, the
-vector environment a list of N, so that both compute the same numbers.
+spaces' sizes, the reward); :class:`Episode` one plant's run (its plant,
+why it ended, its record); :class:`Batch` holds N episodes' state in arrays
+and advances them by one control period: in one call of the compiled core
+(``step_plants``) where every plant has its compiled step, else one
+:meth:`planar_pm.Plant.step` at a time (the reference). The single
+environment is a batch of one, the vector environment a batch of N, so that
+both compute the same numbers.
 """
 
 from __future__ import annotations
@@ -341,13 +342,19 @@ class Task:
         )
         return np.abs(tau + fr).max(axis=0)
 
-    def outside_limits(self, Q: np.ndarray) -> list[str]:
-        """Per row of ``Q`` (N, nq): its first coordinate out of its URDF range, in words, or ""."""
+    def outside_limits(self, Q: np.ndarray) -> dict[int, str]:
+        """The rows of ``Q`` (N, nq) with a coordinate out of its URDF range: the first, in words.
+
+        Args:
+            Q: Configurations (N, nq), Pinocchio order.
+        """
+        out: dict[int, str] = {}
         if not self.limited.size:
-            return [""] * len(Q)
+            return out
         x = Q[:, self.limited]
         bad = (x < self._lo) | (x > self._hi)
-        out = [""] * len(Q)
+        if not bad.any():
+            return out
         for i in np.flatnonzero(bad.any(axis=1)):
             j = int(np.flatnonzero(bad[i])[0])
             c = int(self.limited[j])
@@ -409,7 +416,7 @@ class Task:
                 q = self.robot.start_configuration(X, self.modes)
             except PlanarPMError:
                 continue
-            if _margin(self.robot, q) >= self.margin and not self.outside_limits(q[None])[0]:
+            if _margin(self.robot, q) >= self.margin and not self.outside_limits(q[None]):
                 return q
         raise InvalidParametersError(
             "start_noise",
@@ -490,7 +497,7 @@ def check_flag(name: str, value: object) -> bool:
 
 
 class Episode:
-    """One plant's episode: its state, its period, why it ended, its record.
+    """One plant's episode: its plant, why it ended, its record (its state is its batch's).
 
     Args:
         task: The task it runs.
@@ -501,10 +508,7 @@ class Episode:
         self.task = task
         self.record = record
         self.plant: Plant | None = None
-        self.k = 0
-        self.done = True
         self.why = ""
-        self.margin = math.nan
         self.rec: dict[str, np.ndarray] = {}
 
     def reset(self, rng: np.random.Generator) -> None:
@@ -519,10 +523,7 @@ class Episode:
             self.plant = task.make_plant(robot)
         q0 = task.start(rng)
         self.plant.reset(q0=q0)
-        self.k = 0
-        self.done = False
         self.why = ""
-        self.margin = _python_margin(self)
         if self.record:
             n, na, m = task.n + 1, task.n_active, robot.task_dim
             self.rec = {
@@ -533,19 +534,25 @@ class Episode:
                 "tau": np.full((n, na), np.nan),
                 "residual": np.full(n, np.nan),
             }
-            self._record_state()
+            self.record_state(0)
 
-    def _record_state(self) -> None:
-        plant, k = self.plant, self.k
+    def record_state(self, k: int) -> None:
+        """Row ``k`` of the record: the plant's state now.
+
+        Args:
+            k: The period.
+        """
+        plant = self.plant
         assert plant is not None
+        plant._pose_of = None  # its q may have changed in place (a batch's row)
         q_a, qd_a = plant.measure()
         self.rec["q_a"][k] = q_a
         self.rec["qd_a"][k] = qd_a
         self.rec["X"][k] = plant.pose()
         self.rec["residual"][k] = plant.last_residual
 
-    def result(self, name: str = "policy") -> SimResult:
-        """The episode so far as a :class:`planar_pm.SimResult` (rows ``0..k``).
+    def result(self, k: int, name: str = "policy") -> SimResult:
+        """The episode up to period ``k`` as a :class:`planar_pm.SimResult` (rows ``0..k``).
 
         The last row's effort is the one held over the last period (no
         action is taken at an episode's end); the rest is as
@@ -553,13 +560,14 @@ class Episode:
         and replays apply.
 
         Args:
+            k: The current period.
             name: The controller's name in the record.
         """
         if not self.record:
             raise InvalidInputError("record", self.record, "this environment records no episode")
         if not self.rec:
             raise InvalidInputError("record", self.record, "no episode yet: call reset() first")
-        task, plant, k = self.task, self.plant, self.k
+        task, plant = self.task, self.plant
         assert plant is not None
         rows = slice(0, k + 1)
         tau = self.rec["tau"][rows].copy()
@@ -603,14 +611,12 @@ class Episode:
         )
 
 
-def _python_period(ep: Episode, tau: np.ndarray, start: int) -> str:
-    """The rest of ``ep``'s period by :meth:`planar_pm.Plant.step`, from step ``start``.
+def _python_period(plant: Plant, tau: np.ndarray, start: int, task: Task) -> str:
+    """The rest of a period by :meth:`planar_pm.Plant.step`, from step ``start``.
 
     Returns:
         Why the plant failed, or "".
     """
-    task, plant = ep.task, ep.plant
-    assert plant is not None
     try:
         for _ in range(start, task.sub):
             plant.step(tau, task.h)
@@ -619,129 +625,236 @@ def _python_period(ep: Episode, tau: np.ndarray, start: int) -> str:
     return ""
 
 
-def _python_margin(ep: Episode) -> float:
-    """The smaller singularity margin of ``ep``'s plant, on the Python path."""
-    plant = ep.plant
-    assert plant is not None
-    return _margin(plant.robot, plant.q, plant._rdata)
+class Batch:
+    """N episodes stepped together: the vector environment's, or the single one's (N = 1).
 
-
-def step_episodes(
-    episodes: Sequence[Episode], TAU: np.ndarray, threads: int = 1
-) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
-    """One control period of every episode with its effort held.
-
-    In one call of the compiled core when every plant has its compiled
-    step; else each plant's :meth:`planar_pm.Plant.step`. An episode
-    terminates when its plant fails (a non-finite state, the chain came
-    apart) or its smaller singularity margin falls below the task's
-    ``margin``.
+    Their state lives in arrays (:attr:`Q`, :attr:`V`, :attr:`T`, :attr:`K`,
+    the margins and residuals) that the compiled step writes in place; each
+    plant's ``q`` and ``v`` are rows of :attr:`Q` and :attr:`V` (views), its
+    other fields are brought up to date by :meth:`sync`. A period of all of
+    them is one call of the compiled core (``step_plants``) and numpy over
+    the batch: Python touches a plant only where the compiled step does not
+    do the work (a plant that failed, a projection of the robot's own, a
+    plant without the compiled step: a disturbance of one's own, the Python
+    path), and for the records.
 
     Args:
-        episodes: The episodes (their tasks the same), N.
-        TAU: Efforts (N, n_a) [N m or N], after the limits.
-        threads: Threads of the compiled step (0: every core).
-
-    Returns:
-        ``terminated`` (N,), per episode why it terminated ("" if not), and
-        the plants' configurations and velocities after the period (N, nq),
-        (N, nv) (each plant's ``q`` and ``v`` are their rows).
+        task: The task every episode runs.
+        n: How many episodes.
+        record: Keep each episode's record.
     """
-    n = len(episodes)
-    task = episodes[0].task
-    plants = [ep.plant for ep in episodes]
-    steppers = [p._fast_stepper() if p is not None else None for p in plants]
-    why = [""] * n
-    margins = np.full(n, np.nan)
-    if all(s is not None for s in steppers):
-        out = task._buffers.get(n)
-        if out is None:
-            out = task._buffers[n] = (
-                np.zeros(n, dtype=np.int32),
-                np.zeros(n),
-                np.zeros(n, dtype=np.int32),
-                np.zeros(n, dtype=np.int32),
-                np.zeros((n, 2)),
-            )
-        Q = np.array([p.q for p in plants])  # type: ignore[union-attr]
-        V = np.array([p.v for p in plants])  # type: ignore[union-attr]
-        T = np.array([p.t for p in plants])  # type: ignore[union-attr]
+
+    def __init__(self, task: Task, n: int, record: bool = False) -> None:
+        self.task = task
+        self.n = n
+        self.episodes = [Episode(task, record) for _ in range(n)]
+        self.record = record
+        robot = task.robot
+        #: Configurations (n, nq), Pinocchio order; row i is plant i's ``q``.
+        self.Q = np.zeros((n, robot.nq))
+        #: Velocities (n, nv); row i is plant i's ``v``.
+        self.V = np.zeros((n, robot.nv))
+        #: Times (n,) [s].
+        self.T = np.zeros(n)
+        #: Periods (n,).
+        self.K = np.zeros(n, dtype=np.int64)
+        #: The smaller singularity margin after the last period (n,).
+        self.margin = np.full(n, np.nan)
+        #: The loop-closure residual after the last period (n,) [m].
+        self.residual = np.zeros(n)
+        self.projections = np.zeros(n, dtype=np.int64)
+        #: Whether each episode is over (or has not started).
+        self.ended = np.ones(n, dtype=bool)
+        self.tau = np.zeros((n, task.n_active))
+        #: Threads of the compiled step, 0 for every core.
+        self.threads = 1
+        self._steppers: list[Any] | None | bool = None  # None: not looked up; False: not all
+        self._out: dict[int, tuple[np.ndarray, ...]] = {}
+        self._all = np.arange(n)
+
+    def _own(self, i: int) -> Plant:
+        """Plant ``i`` with its ``q`` and ``v`` made rows of the batch's arrays again."""
+        p = self.episodes[i].plant
+        assert p is not None
+        self.Q[i], self.V[i] = p.q, p.v
+        p.q, p.v = self.Q[i], self.V[i]
+        self.T[i] = p.t
+        self.residual[i] = p.last_residual
+        self.projections[i] = p.projections
+        return p
+
+    def reset(self, i: int, rng: np.random.Generator) -> None:
+        """A new episode of env ``i`` (:meth:`Episode.reset`).
+
+        Args:
+            i: The env.
+            rng: Its random generator.
+        """
+        ep = self.episodes[i]
+        old = ep.plant
+        ep.reset(rng)
+        if ep.plant is not old:
+            self._steppers = None
+        p = self._own(i)
+        self.K[i] = 0
+        self.margin[i] = _margin(p.robot, p.q, p._rdata)
+        self.ended[i] = False
+        self.tau[i] = 0.0
+
+    def sync(self, i: int) -> Plant:
+        """Plant ``i`` with every field up to date (its time, residual, projections).
+
+        Args:
+            i: The env.
+        """
+        p = self.episodes[i].plant
+        if p is None:
+            raise SimulationError("call reset() first")
+        p.t = float(self.T[i])
+        p.last_residual = float(self.residual[i])
+        p.projections = int(self.projections[i])
+        p.last_applied = self.tau[i].copy()
+        p._pose_of = None
+        return p
+
+    def _compiled_steps(self) -> list[Any] | None:
+        if self._steppers is None:
+            found = [ep.plant._fast_stepper() for ep in self.episodes]  # type: ignore[union-attr]
+            self._steppers = found if all(s is not None for s in found) else False
+        return self._steppers if isinstance(self._steppers, list) else None
+
+    def step(self, TAU: np.ndarray, rows: np.ndarray | None = None) -> dict[int, str]:
+        """One control period of every episode (or of ``rows``) with ``TAU`` held.
+
+        An episode terminates when its plant fails (a non-finite state, the
+        chain came apart), a coordinate leaves its URDF range, or its smaller
+        singularity margin falls below the task's ``margin``.
+
+        Args:
+            TAU: Efforts (len(rows), n_a) [N m or N], after the limits.
+            rows: The episodes to step (default: all).
+
+        Returns:
+            Why each episode that terminated did, by its index.
+        """
+        task = self.task
+        full = rows is None
+        idx = self._all if rows is None else np.asarray(rows, dtype=np.int64)
+        m = len(idx)
+        why: dict[int, str] = {}
         TAU = np.ascontiguousarray(TAU, dtype=float)
-        p0 = plants[0]
-        assert p0 is not None
-        status, res, proj, done, marg = compiled.step_plants(
-            steppers,
-            Q,
-            V,
-            TAU,
-            T,
-            task.h,
-            task.sub,
-            (p0.project_tol, p0.residual_tol),
-            threads,
-            out,
-        )
-        margins = marg.min(axis=1)
-        for i, code in enumerate(status.tolist()):
-            p = plants[i]
-            assert p is not None
-            p.q, p.v, p.t = Q[i], V[i], float(T[i])  # rows of arrays of their own: no copy
-            p.last_applied = TAU[i]
-            p.last_residual = float(res[i])
-            if proj[i]:
-                p.projections += int(proj[i])
-            if code == 0:
-                continue
-            if code == 1:
-                why[i] = f"non-finite plant state at t = {p.t + task.h:.6g} s"
-            elif code == 2:
-                why[i] = (
-                    f"loop-closure residual {res[i]:.3g} m exceeds {p.residual_tol:.3g} m "
-                    f"at t = {p.t:.6g} s"
+        steppers = self._compiled_steps()
+        if steppers is not None:
+            if full:
+                Q, V, T, chosen = self.Q, self.V, self.T, steppers
+            else:
+                Q, V, T = self.Q[idx], self.V[idx], self.T[idx]
+                chosen = [steppers[i] for i in idx]
+            out = self._out.get(m)
+            if out is None:
+                out = self._out[m] = (
+                    np.zeros(m, dtype=np.int32),
+                    np.zeros(m),
+                    np.zeros(m, dtype=np.int32),
+                    np.zeros(m, dtype=np.int32),
+                    np.zeros((m, 2)),
                 )
-            else:  # 3: the plant's own projection (Python), then the rest of the period
-                try:
-                    p.q, p.v = p.q.copy(), p.v.copy()
-                    p._project()
-                    p.projections += 1
-                    p.last_residual = r = p.residual()
-                    if r > p.residual_tol:
-                        raise SimulationError(
-                            f"loop-closure residual {r:.3g} m exceeds {p.residual_tol:.3g} m "
-                            f"at t = {p.t:.6g} s",
-                            t=p.t,
-                        )
-                    why[i] = _python_period(episodes[i], TAU[i], int(done[i]))
-                except SimulationError as exc:
-                    why[i] = str(exc)
-                margins[i] = np.nan
-                Q[i], V[i] = p.q, p.v
-                p.q, p.v = Q[i], V[i]
-    else:
-        for i, ep in enumerate(episodes):
-            why[i] = _python_period(ep, np.asarray(TAU[i], dtype=float), 0)
-        Q = np.array([p.q for p in plants])  # type: ignore[union-attr]
-        V = np.array([p.v for p in plants])  # type: ignore[union-attr]
-    terminated = np.zeros(n, dtype=bool)
-    for i, w in enumerate(task.outside_limits(Q)):
-        if w and not why[i]:
-            why[i] = w
-    for i, ep in enumerate(episodes):
-        m = margins[i]
-        if not why[i] and m != m:  # NaN: no compiled margins for this plant
-            m = margins[i] = _python_margin(ep)
-        if not why[i] and m < task.margin:
-            why[i] = f"singularity margin {m:.3g} below {task.margin:.3g}"
-        ep.margin = float(m)
-        ep.k += 1
-        if why[i]:
-            ep.why = why[i]
-            terminated[i] = True
-        ep.done = terminated[i] or ep.k >= task.n
-        if ep.record:
-            ep.rec["tau"][ep.k - 1] = TAU[i]
-            ep._record_state()
-    return terminated, why, Q, V
+            p0 = self.episodes[0].plant
+            assert p0 is not None
+            status, res, proj, done, marg = compiled.step_plants(
+                chosen,
+                Q,
+                V,
+                TAU,
+                T,
+                task.h,
+                task.sub,
+                (p0.project_tol, p0.residual_tol),
+                self.threads,
+                out,
+            )
+            if full:
+                self.residual[:] = res
+                self.projections += proj
+            else:
+                self.Q[idx], self.V[idx], self.T[idx] = Q, V, T
+                self.residual[idx] = res
+                self.projections[idx] += proj
+            margins = marg.min(axis=1)
+            for jj in (
+                np.flatnonzero(status).tolist() if status.any() else ()
+            ):  # the plants the compiled step left
+                j, i, code = jj, int(idx[jj]), int(status[jj])
+                p = self.sync(i)
+                if code == 1:
+                    why[i] = f"non-finite plant state at t = {p.t + task.h:.6g} s"
+                elif code == 2:
+                    why[i] = (
+                        f"loop-closure residual {res[j]:.3g} m exceeds {p.residual_tol:.3g} m "
+                        f"at t = {p.t:.6g} s"
+                    )
+                else:  # 3: the plant's own projection (Python), then the rest of the period
+                    try:
+                        p._project()
+                        p.projections += 1
+                        p.last_residual = r = p.residual()
+                        if r > p.residual_tol:
+                            raise SimulationError(
+                                f"loop-closure residual {r:.3g} m exceeds {p.residual_tol:.3g} m "
+                                f"at t = {p.t:.6g} s",
+                                t=p.t,
+                            )
+                        text = _python_period(p, TAU[j], int(done[j]), task)
+                    except SimulationError as exc:
+                        text = str(exc)
+                    if text:
+                        why[i] = text
+                    margins[j] = np.nan
+                    self._own(i)
+        else:  # each plant's own step (the reference)
+            margins = np.full(m, np.nan)
+            for j, i in enumerate(idx.tolist()):
+                p = self.sync(i)
+                text = _python_period(p, TAU[j], 0, task)
+                if text:
+                    why[i] = text
+                self._own(i)
+        missing = np.isnan(margins)
+        for j in np.flatnonzero(missing).tolist() if missing.any() else ():  # none compiled
+            i = int(idx[j])
+            if i not in why:
+                pl = self.episodes[i].plant
+                assert pl is not None
+                margins[j] = _margin(pl.robot, self.Q[i], pl._rdata)
+        if full:
+            self.tau[:] = TAU
+            self.margin[:] = margins
+            self.K += 1
+        else:
+            self.tau[idx] = TAU
+            self.margin[idx] = margins
+            self.K[idx] += 1
+        for j, text in task.outside_limits(self.Q if full else self.Q[idx]).items():
+            why.setdefault(int(idx[j]), text)
+        low = margins < task.margin
+        for j in np.flatnonzero(low).tolist() if low.any() else ():
+            why.setdefault(
+                int(idx[j]), f"singularity margin {margins[j]:.3g} below {task.margin:.3g}"
+            )
+        ended = (self.K if full else self.K[idx]) >= task.n
+        for i, text in why.items():
+            self.episodes[i].why = text
+        if why:
+            ended[np.isin(idx, list(why))] = True
+        self.ended[idx] = ended
+        if self.record:
+            for j, i in enumerate(idx.tolist()):
+                ep = self.episodes[i]
+                k = int(self.K[i])
+                ep.rec["tau"][k - 1] = TAU[j]
+                self.sync(i)
+                ep.record_state(k)
+        return why
 
 
 def actions_to_efforts(

@@ -9,12 +9,11 @@ import numpy as np
 from gymnasium import spaces
 
 from planar_pm.envs.task import (
-    Episode,
+    Batch,
     RewardWeights,
     actions_to_efforts,
     check_flag,
     make_task,
-    step_episodes,
 )
 from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import DEFAULT_KIND
@@ -106,7 +105,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / task.dt))}
         self.observation_space = spaces.Box(-np.inf, np.inf, (task.obs_dim,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (task.n_active,), np.float64)
-        self._episode = Episode(task, record=check_flag("record", record))
+        self._batch = Batch(task, 1, record=check_flag("record", record))
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -121,7 +120,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     @property
     def plant(self) -> Any:
         """The current episode's :class:`planar_pm.Plant` (``None`` before the first reset)."""
-        return self._episode.plant
+        if self._batch.episodes[0].plant is None:
+            return None
+        return self._batch.sync(0)
 
     @property
     def reference(self) -> Any:
@@ -131,24 +132,20 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     @property
     def period(self) -> int:
         """The current period ``k`` (the observation is at ``t = k dt``)."""
-        return self._episode.k
-
-    def _obs(self) -> np.ndarray:
-        p = self._episode.plant
-        assert p is not None
-        return self.task.observe(p.q[None, :], p.v[None, :], np.array([self._episode.k]))[0]
+        return int(self._batch.K[0])
 
     def _info(self) -> dict[str, Any]:
-        ep = self._episode
-        assert ep.plant is not None
+        b = self._batch
+        k = int(b.K[0])
         info: dict[str, Any] = {
-            "t": ep.k * self.task.dt,
-            "k": ep.k,
-            "margin": ep.margin,
-            "residual": ep.plant.last_residual,
+            "t": k * self.task.dt,
+            "k": k,
+            "margin": float(b.margin[0]),
+            "residual": float(b.residual[0]),
         }
-        if ep.why:
-            info["termination"] = ep.why
+        why = b.episodes[0].why
+        if why:
+            info["termination"] = why
         return info
 
     def reset(
@@ -163,8 +160,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         if options:
             raise InvalidInputError("options", options, "this environment takes no reset options")
-        self._episode.reset(self.np_random)
-        return self._obs(), self._info()
+        b = self._batch
+        b.reset(0, self.np_random)
+        return self.task.observe(b.Q, b.V, b.K)[0], self._info()
 
     def step(self, action: object) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """One control period with ``action`` held (see the class docstring).
@@ -176,15 +174,16 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             InvalidInputError: A bad action.
             SimulationError: A step after the episode ended (reset first).
         """
-        ep = self._episode
-        if ep.done:
+        b = self._batch
+        if b.ended[0]:
             raise SimulationError("the episode has ended (or not started): call reset()")
         U, tau = actions_to_efforts(self.task, action, 1, single=True)
-        terminated, _, Q, V = step_episodes([ep], tau)
-        obs = self.task.observe(Q, V, np.array([ep.k]))[0]
+        why = b.step(tau)
+        terminated = np.array([bool(why)])
+        obs = self.task.observe(b.Q, b.V, b.K)[0]
         reward = float(self.task.reward(obs[None, :], U, terminated)[0])
-        truncated = not terminated[0] and ep.k >= self.task.n
-        return obs, reward, bool(terminated[0]), bool(truncated), self._info()
+        truncated = not why and int(b.K[0]) >= self.task.n
+        return obs, reward, bool(why), bool(truncated), self._info()
 
     def result(self, name: str = "policy") -> SimResult:
         """The episode so far as a :class:`planar_pm.SimResult` (figures, metrics, replays).
@@ -192,7 +191,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         Args:
             name: The controller's name in the record.
         """
-        return self._episode.result(name)
+        return self._batch.episodes[0].result(int(self._batch.K[0]), name)
 
     def render(self) -> np.ndarray | None:
         """The plant drawn in its plane with the path and the target (``"rgb_array"``)."""
@@ -200,17 +199,17 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         from planar_pm.viz.sketch import robot_image
 
-        ep = self._episode
-        if ep.plant is None:
+        plant = self.plant
+        if plant is None:
             raise SimulationError("nothing to render before reset()")
         tb = self.task.table
-        k = min(ep.k, self.task.n)
+        k = min(self.period, self.task.n)
         return robot_image(
-            ep.plant.robot,
-            ep.plant.q,
+            plant.robot,
+            plant.q,
             path=tb.X,
             target=tb.X[k],
-            title=f"{ep.plant.robot.name}  t = {k * self.task.dt:.3f} s",
+            title=f"{plant.robot.name}  t = {k * self.task.dt:.3f} s",
         )
 
 

@@ -10,13 +10,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from planar_pm.envs.task import (
-    Episode,
-    actions_to_efforts,
-    check_flag,
-    make_task,
-    step_episodes,
-)
+from planar_pm.envs.task import Batch, actions_to_efforts, check_flag, make_task
 from planar_pm.errors import InvalidInputError, SimulationError
 from planar_pm.robots import DEFAULT_KIND
 
@@ -33,8 +27,9 @@ class TrackingVectorEnv(VectorEnv):
     batch. Env ``i`` computes exactly what a :class:`planar_pm.envs.tracking.TrackingEnv`
     with the same arguments computes after ``reset(seed=seed + i)``
     (gymnasium's seeding of vector environments), and the tests hold them
-    equal. Without the compiled core (or with a plant it does not take) each
-    plant steps on its own, the same numbers.
+    equal. Without the compiled core (or with a plant it does not take: a
+    disturbance of one's own) each plant takes its own
+    :meth:`planar_pm.Plant.step`, the same run to rounding (1e-10 tested).
 
     Autoreset is gymnasium's ``NEXT_STEP`` mode: the step after an env's
     episode ended resets that env (its action ignored, reward 0).
@@ -82,8 +77,8 @@ class TrackingVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, (task.n_active,), np.float64)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        record = check_flag("record", record)
-        self._episodes = [Episode(task, record=record) for _ in range(self.num_envs)]
+        self._batch = Batch(task, self.num_envs, record=check_flag("record", record))
+        self._batch.threads = self.threads
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
 
@@ -105,7 +100,7 @@ class TrackingVectorEnv(VectorEnv):
     @property
     def periods(self) -> np.ndarray:
         """Each env's current period ``k`` (num_envs,)."""
-        return np.array([ep.k for ep in self._episodes])
+        return self._batch.K.copy()
 
     def result(self, i: int, name: str = "policy") -> Any:
         """Env ``i``'s episode so far as a :class:`planar_pm.SimResult` (with ``record=True``).
@@ -123,38 +118,33 @@ class TrackingVectorEnv(VectorEnv):
             or not 0 <= i < self.num_envs
         ):
             raise InvalidInputError("i", i, f"expected an env index in [0, {self.num_envs})")
-        return self._episodes[int(i)].result(name)
+        return self._batch.episodes[int(i)].result(int(self._batch.K[i]), name)
 
     @property
     def plants(self) -> list[Any]:
-        """The current episodes' :class:`planar_pm.Plant` objects, one per env."""
-        return [ep.plant for ep in self._episodes]
+        """The current episodes' :class:`planar_pm.Plant` objects, one per env (up to date)."""
+        b = self._batch
+        return [b.sync(i) if ep.plant is not None else None for i, ep in enumerate(b.episodes)]
 
-    def _observe(self) -> np.ndarray:
-        eps = self._episodes
-        Q = np.array([ep.plant.q for ep in eps])  # type: ignore[union-attr]
-        V = np.array([ep.plant.v for ep in eps])  # type: ignore[union-attr]
-        K = np.array([ep.k for ep in eps])
-        return self.task.observe(Q, V, K)
-
-    def _infos(self, why: list[str] | None = None) -> dict[str, Any]:
-        eps = self._episodes
-        n = self.num_envs
-        everywhere = np.ones(n, dtype=bool)
-        k = np.array([ep.k for ep in eps])
+    def _infos(self, why: dict[int, str] | None = None) -> dict[str, Any]:
+        b = self._batch
+        everywhere = np.ones(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {
-            "t": k * self.task.dt,
+            "t": b.K * self.task.dt,
             "_t": everywhere,
-            "k": k,
+            "k": b.K.copy(),
             "_k": everywhere.copy(),
-            "margin": np.array([ep.margin for ep in eps]),
+            "margin": b.margin.copy(),
             "_margin": everywhere.copy(),
-            "residual": np.array([ep.plant.last_residual for ep in eps]),  # type: ignore[union-attr]
+            "residual": b.residual.copy(),
             "_residual": everywhere.copy(),
         }
-        if why is not None and any(why):
-            infos["termination"] = np.array(why, dtype=object)
-            infos["_termination"] = np.array([bool(w) for w in why])
+        if why:
+            text = np.full(self.num_envs, "", dtype=object)
+            for i, w in why.items():
+                text[i] = w
+            infos["termination"] = text
+            infos["_termination"] = text != ""
         return infos
 
     def _reset_env(self, i: int) -> None:
@@ -162,7 +152,7 @@ class TrackingVectorEnv(VectorEnv):
         if rng is None:
             rng, _ = seeding.np_random(None)
             self._rngs[i] = rng
-        self._episodes[i].reset(rng)
+        self._batch.reset(i, rng)
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
@@ -187,9 +177,10 @@ class TrackingVectorEnv(VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(s)
-            self._episodes[i].reset(self._rngs[i])  # type: ignore[arg-type]
+            self._batch.reset(i, self._rngs[i])  # type: ignore[arg-type]
         self._autoreset[:] = False
-        return self._observe(), self._infos()
+        b = self._batch
+        return self.task.observe(b.Q, b.V, b.K), self._infos()
 
     def step(
         self, actions: object
@@ -203,31 +194,26 @@ class TrackingVectorEnv(VectorEnv):
             InvalidInputError: Actions of another shape, or not finite.
             SimulationError: A step before the first reset.
         """
-        eps = self._episodes
-        if any(ep.plant is None for ep in eps):
+        b = self._batch
+        if b.episodes[0].plant is None:
             raise SimulationError("call reset() before step()")
         n = self.num_envs
         U, tau = actions_to_efforts(self.task, actions, n)
-        resetting = self._autoreset.copy()
-        for i in np.flatnonzero(resetting):
-            self._reset_env(int(i))
-        live = np.flatnonzero(~resetting)
-        terminated = np.zeros(n, dtype=bool)
-        why = [""] * n
-        if live.size == n:  # the common case: every env steps
-            terminated, why, Q, V = step_episodes(eps, tau, self.threads)
-            obs = self.task.observe(Q, V, np.array([ep.k for ep in eps]))
+        resetting = self._autoreset
+        if resetting.any():
+            live = np.flatnonzero(~resetting)
+            for i in np.flatnonzero(resetting):
+                self._reset_env(int(i))
+            why = b.step(tau[live], live) if live.size else {}
         else:
-            if live.size:
-                term, reasons, _, _ = step_episodes([eps[i] for i in live], tau[live], self.threads)
-                terminated[live] = term
-                for j, i in enumerate(live):
-                    why[int(i)] = reasons[j]
-            obs = self._observe()
+            why = b.step(tau)
+        terminated = np.zeros(n, dtype=bool)
+        if why:
+            terminated[list(why)] = True
+        obs = self.task.observe(b.Q, b.V, b.K)
         rewards = self.task.reward(obs, U, terminated)
         rewards[resetting] = 0.0
-        K = np.array([ep.k for ep in eps])
-        truncated = ~terminated & ~resetting & (K >= self.task.n)
+        truncated = ~terminated & ~resetting & (b.K >= self.task.n)
         self._autoreset = terminated | truncated
         return obs, rewards, terminated, truncated, self._infos(why)
 
@@ -245,12 +231,10 @@ class TrackingVectorEnv(VectorEnv):
 
         tb = self.task.table
         frames = []
-        for ep in self._episodes:
-            if ep.plant is None:
+        for i, plant in enumerate(self.plants):
+            if plant is None:
                 raise SimulationError("nothing to render before reset()")
-            k = min(ep.k, self.task.n)
-            title = f"{ep.plant.robot.name}  t = {k * self.task.dt:.3f} s"
-            frames.append(
-                robot_image(ep.plant.robot, ep.plant.q, path=tb.X, target=tb.X[k], title=title)
-            )
+            k = min(int(self._batch.K[i]), self.task.n)
+            title = f"{plant.robot.name}  t = {k * self.task.dt:.3f} s"
+            frames.append(robot_image(plant.robot, plant.q, path=tb.X, target=tb.X[k], title=title))
         return tuple(frames)

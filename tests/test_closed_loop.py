@@ -178,6 +178,26 @@ def test_simulate_many_equals_single_runs(threads):
     same_record(many[-1], alone, tol=0.0)
 
 
+def test_simulate_many_tabulates_a_shared_reference_once(monkeypatch):
+    """Runs on one robot object and one path share its table (and path check); others not."""
+    calls = []
+    tabulate = pp.JointReference.tabulate
+
+    def counted(self, times, *, check=False):
+        calls.append(len(times))
+        return tabulate(self, times, check=check)
+
+    monkeypatch.setattr(pp.JointReference, "tabulate", counted)
+    specs = run_specs(names=("ctc", "sctc", "asctc"), duration=0.1)
+    other = pp.load_robot("3-RRR")  # the same kind, another robot object: its own table
+    specs.append({**run_specs(names=("ctc",), duration=0.1)[0], "controller": pp.CTC(other)})
+    specs.append({**run_specs(names=("ctc",), duration=0.2)[0]})  # another grid
+    many = pp.simulate_many(specs, threads=1)
+    assert calls == [101, 101, 201]
+    assert many[0].meta["path_check"] == many[1].meta["path_check"]
+    assert many[0].meta["path_check"] is not many[1].meta["path_check"]
+
+
 def test_simulate_many_keeps_each_runs_failure_to_itself():
     specs = run_specs(names=("ctc", "sctc"))
     r = pp.load_robot("3-RRR")

@@ -9,6 +9,8 @@ paper's error signals and saves to ``.npz``.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import math
 import os
@@ -373,8 +375,15 @@ def _prepare(
     sim_dt: float | None,
     progress: bool | None,
     meta: dict[str, Any] | None,
+    memo: dict[Any, Any] | None = None,
 ) -> _Run:
-    """:func:`simulate`'s checks and set-up: the reference table, the start, the record's header."""
+    """:func:`simulate`'s checks and set-up: the reference table, the start, the record's header.
+
+    ``memo`` (:func:`simulate_many`'s): the reference tables and path checks
+    already made in this batch, by :func:`_table_key`; a run whose reference
+    is one of them takes it (the same numbers: the same robot object, the
+    same path, the same grid).
+    """
     if not isinstance(plant, Plant):
         raise InvalidInputError("plant", plant, "expected a planar_pm.Plant")
     if not isinstance(controller, Controller):
@@ -410,8 +419,15 @@ def _prepare(
             ref_robot = getattr(controller, "robot", robot)
             reference = JointReference(ref_robot, reference)
         modes = reference.modes
-        table = reference.tabulate(times, check=True)
-        path_check = _path_check(reference.robot, times, table.X, modes)
+        key = _table_key(reference, n, dt) if memo is not None else None
+        if key is not None and key in memo:  # type: ignore[operator]
+            table, path_check = memo[key]  # type: ignore[index]
+            path_check = copy.deepcopy(path_check)
+        else:
+            table = reference.tabulate(times, check=True)
+            path_check = _path_check(reference.robot, times, table.X, modes)
+            if key is not None:
+                memo[key] = (table, copy.deepcopy(path_check))  # type: ignore[index]
         if X0 is None:
             X0 = table.X[0]
     elif getattr(controller, "needs_reference", False):
@@ -463,6 +479,30 @@ def _prepare(
     info.update(meta or {})
 
     return _Run(plant, controller, table, info, n, sub, h, dt, times, progress)
+
+
+def _table_key(reference: JointReference, n: int, dt: float) -> Any:
+    """What a reference table depends on, or ``None`` where a path is not known to be the same.
+
+    The robot object itself (its kinematics), the working mode, the grid,
+    and the trajectory: the same object, or an equal one of a frozen
+    dataclass (the shipped trajectories; value equality is what defines
+    them).
+    """
+    tr = reference.trajectory
+    if dataclasses.is_dataclass(tr) and getattr(type(tr), "__dataclass_params__").frozen:
+        try:
+            hash(tr)
+        except TypeError:
+            return None
+        path: Any = (type(tr), tr)
+    else:
+        path = ("object", id(tr))
+    try:
+        modes = repr(reference.modes)
+    except Exception:  # pragma: no cover - a kind's mode object without a repr
+        return None
+    return (id(reference.robot), path, modes, n, float(dt))
 
 
 def _execute(run: _Run) -> SimResult:
@@ -575,6 +615,7 @@ def simulate_many(runs: Sequence[Mapping[str, Any]], *, threads: int = 0) -> lis
     threads = _threads(threads)
     seen: dict[int, int] = {}
     prepared = []
+    memo: dict[Any, Any] = {}  # the batch's reference tables: runs on one path share one
     for i, spec in enumerate(runs):
         if not isinstance(spec, Mapping):
             raise InvalidInputError(
@@ -602,6 +643,7 @@ def simulate_many(runs: Sequence[Mapping[str, Any]], *, threads: int = 0) -> lis
                 spec.get("sim_dt"),
                 False,
                 spec.get("meta"),
+                memo,
             )
         )
     return _execute_many(prepared, threads)

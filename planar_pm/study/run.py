@@ -79,7 +79,8 @@ def simulate_batch(
     """Simulate several runs at once and reduce each to its row (never raises a run's fault).
 
     The rows equal :func:`simulate`'s, wall times aside: the same runs, set up
-    one after another (robots built once for the runs that share them), then
+    one after another (robots built once for the runs that share them, and
+    a reference tabulated once for the runs on the same path), then
     run together by :func:`planar_pm.simulate_many`'s machinery, the built-in
     controllers' in C++ on ``threads`` threads, any other in turn.
 
@@ -99,6 +100,7 @@ def simulate_batch(
     rows: list[Row | None] = [None] * len(runs)
     prepared, owners = [], []
     cache: dict[Any, Any] = {}
+    memo: dict[Any, Any] = {}  # reference tables: the runs on one path share one
     for i, run in enumerate(runs):
         t0 = time.perf_counter()
         try:
@@ -107,7 +109,7 @@ def simulate_batch(
             prepared.append(
                 _prepare(
                     a["plant"], a["controller"], a["reference"], a["duration"], a["X0"], None,
-                    a["sim_dt"], False, a["meta"],
+                    a["sim_dt"], False, a["meta"], memo,
                 )
             )  # fmt: skip
             owners.append((i, p, time.perf_counter() - t0))

@@ -3232,9 +3232,11 @@ inline void step_plants(const std::vector<PlantStepper*>& plants, nb::DRef<RowMa
     if (p == nullptr) throw std::invalid_argument("step_plants: a plant is None");
     if (Q.cols() != p->nq() || V.cols() != p->nv() || TAU.cols() != p->n_active())
       throw std::invalid_argument("step_plants: the plants' sizes differ from the arrays'");
-    for (int j = 0; j < i; ++j)
-      if (plants[j] == p) throw std::invalid_argument("step_plants: a plant appears twice");
   }
+  std::vector<const PlantStepper*> sorted(plants.begin(), plants.end());
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+    throw std::invalid_argument("step_plants: a plant appears twice");
   if (!(h > 0.0) || sub < 1) throw std::invalid_argument("step_plants: h > 0 and sub >= 1");
   auto one = [&](int i) {
     PlantStepper& p = *plants[i];

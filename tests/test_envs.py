@@ -319,3 +319,20 @@ def test_a_single_lookahead_and_the_vector_envs_records():
     assert len(res) == 6 and np.array_equal(ven.periods, [5, 5])
     with pytest.raises(pp.InvalidInputError, match="env index"):
         ven.result(2)
+
+
+@pytest.mark.skipif(compiled.BACKEND != "compiled", reason="the compiled core is not built")
+def test_step_plants_checks_its_arguments():
+    """One row per plant, each plant once: else the compiled call refuses, nothing stepped."""
+    ven = E.TrackingVectorEnv(2, "3-RRR", duration=0.01)
+    ven.reset(seed=0)
+    st = [p._fast_stepper() for p in ven.plants]
+    Q = np.array([p.q for p in ven.plants])
+    V = np.array([p.v for p in ven.plants])
+    q0 = Q.copy()
+    for steppers, tau in (([st[0], st[0]], np.zeros((2, 3))), (st, np.zeros((1, 3)))):
+        with pytest.raises(ValueError, match="step_plants"):
+            compiled.step_plants(steppers, Q, V, tau, np.zeros(2), 1e-3, 1, (1e-11, 1e-6), 1)
+    np.testing.assert_array_equal(Q, q0)
+    out = compiled.step_plants(st, Q, V, np.zeros((2, 3)), np.zeros(2), 1e-3, 1, (1e-11, 1e-6), 2)
+    assert list(out[0]) == [0, 0] and np.all(out[4] > 0)  # stepped, margins on both plants

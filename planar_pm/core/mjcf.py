@@ -443,7 +443,7 @@ def mjcf_text(robot: ParallelRobot, **options: Any) -> str:
         robot: Any robot of the core (:class:`planar_pm.ParallelRobot`).
         **options: The settings of :class:`MjcfOptions` (friction, visuals,
             timestep, integrator, solver, iterations, tolerance, solref,
-            solimp, limits, bound_mass, bound_inertia, name).
+            solimp, limits, keyframe, bound_mass, bound_inertia, name).
 
     Raises:
         InvalidInputError: An unknown option or a bad value; a joint with no

@@ -490,7 +490,9 @@ class ParallelRobot:
                 ``friction`` (default ``"kind"``: :attr:`defaults`' friction;
                 ``None``: none), ``visuals``, ``visual_group``, ``timestep``
                 [s], ``integrator``, ``solver``, ``iterations``, ``tolerance``,
-                ``solref``, ``solimp``, ``limits``, ``bound_mass`` [kg],
+                ``solref``, ``solimp``, ``limits``, ``keyframe`` (a ``home``
+                key at an assembled configuration, default on: MuJoCo's
+                ``qpos0`` leaves the loops open), ``bound_mass`` [kg],
                 ``bound_inertia`` [kg m^2], ``name``.
 
         Raises:

@@ -61,8 +61,8 @@ class RewardWeights:
     library's tracking error, eq. 31) and ``u`` the normalised action in
     ``[-1, 1]`` (the effort over its limit). The factor ``dt`` makes an
     episode's return the integral over its duration, whatever the period:
-    a run that tracks within ``s_e`` at every joint for ``T`` seconds
-    returns about ``-n_a T w_e``.
+    a run ``s_e`` off at every joint for ``T`` seconds returns ``-n_a T
+    w_e`` (and the effort's share).
 
     Attributes:
         tracking: ``w_e``, weight of the tracking error, >= 0.

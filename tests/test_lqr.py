@@ -102,6 +102,44 @@ def test_the_schedule_really_updates_the_gain():
     assert c._knot == 2 and not np.allclose(c.K, k_early, rtol=1e-6)
 
 
+@pytest.mark.parametrize("kind", ["3-RRR", "five-bar"])
+def test_the_warm_started_riccati_gains_are_dlqrs(kind, monkeypatch):
+    """Every knot after the first: Newton-Kleinman from the previous knot gives dlqr's gain."""
+    from planar_pm.control import lqr
+
+    worst, calls = [0.0], []
+    step = lqr.riccati_step
+
+    def checked(A, B, Q, R, P0):
+        out = step(A, B, Q, R, P0)
+        assert out is not None  # a knot away is near enough: no fallback
+        K, P, _ = control.dlqr(A, B, Q, R)
+        worst[0] = max(worst[0], float(np.abs(out[0] - K).max() / np.abs(K).max()))
+        assert np.abs(out[1] - P).max() <= 1e-10 * np.abs(P).max()
+        calls.append(1)
+        return out
+
+    monkeypatch.setattr(lqr, "riccati_step", checked)
+    r = pp.load_robot(kind)
+    d = r.defaults
+    res = pp.simulate(pp.Plant(r), pp.LQR(r), d.demo, 0.2, X0=d.start)
+    assert res.status == "completed" and len(calls) == 20  # 21 knots (0..200 ms), the first dlqr
+    assert worst[0] < 1e-10
+    # the Stein solve is scipy's direct one
+    from scipy.linalg import solve_discrete_lyapunov
+
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(6, 6))
+    M /= 1.2 * np.abs(np.linalg.eigvals(M)).max()
+    W = rng.normal(size=(6, 6))
+    W = W @ W.T
+    np.testing.assert_allclose(lqr._stein(M, W), solve_discrete_lyapunov(M.T, W), atol=1e-11)
+    # a far-off start (another pose's solution) that does not stabilise: dlqr instead
+    A = np.array([[2.0, 0.0], [0.0, 0.5]])
+    B = np.array([[1.0], [0.0]])
+    assert step(A, B, np.eye(2), np.eye(1), np.zeros((2, 2))) is None
+
+
 def test_a_tracking_lqr_needs_a_reference_and_bad_weights_are_clear(five_bar):
     with pytest.raises(pp.InvalidInputError, match="tracks a reference"):
         pp.simulate(pp.Plant(five_bar), pp.LQR(five_bar), None, 0.1, X0=five_bar.home_pose)

@@ -1,8 +1,10 @@
 r"""Linear-quadratic regulation of the closed chain, on its exact linear model.
 
 The gains come from python-control (``control.dlqr`` on the zero-order-hold
-model of the controller's period, or ``control.lqr`` on the continuous one)
-applied to :meth:`planar_pm.ParallelRobot.linearize`: exact ``A``, ``B`` of
+model of the controller's period, or ``control.lqr`` on the continuous one;
+along a tracking schedule, the discrete Riccati equation of each knot after
+the first by Newton-Kleinman from the previous knot's solution, see
+:func:`riccati_step`) applied to :meth:`planar_pm.ParallelRobot.linearize`: exact ``A``, ``B`` of
 ``x = (q_a, qd_a)``, ``u = tau_a``, along the loops (not the paper's; the
 paper has no LQR). Two uses:
 
@@ -65,6 +67,83 @@ def _weight(name: str, value: object, n: int) -> np.ndarray | None:
     if np.linalg.eigvalsh(arr).min() < -1e-12 * max(1.0, np.abs(arr).max()):
         raise InvalidParametersError(name, value, "must be positive semidefinite")
     return arr
+
+
+#: Newton-Kleinman iterations at most before :func:`riccati_step` gives up (then ``dlqr``).
+NK_MAX_ITER = 12
+#: The iteration stops when the largest change of ``P`` is below this much of ``P``'s
+#: largest entry, after one step more (the convergence is quadratic, so that step reaches
+#: the rounding floor, which the Stein solves leave at 1e-15 to 1e-13 of ``P``).
+NK_TOL = 1e-10
+
+
+def riccati_step(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P0: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""The discrete Riccati equation's solution from a nearby one: ``(K, P)``, or ``None``.
+
+    Newton-Kleinman: with ``K_i = (R + B^T P_i B)^{-1} B^T P_i A`` and
+    ``A_i = A - B K_i``, ``P_{i+1}`` solves the Stein equation
+
+    .. math::
+
+        P_{i+1} = A_i^T P_{i+1} A_i + Q + K_i^T R K_i
+
+    (solved as ``(I - A_i^T \otimes A_i^T) vec P = vec W``, :func:`_stein`:
+    ``scipy.linalg.solve_discrete_lyapunov``'s direct method without its
+    checks, for these few states). From a stabilising ``K_0``
+    the iterates fall monotonically to the stabilising solution ``P`` of
+    ``P = A^T P A - A^T P B (R + B^T P B)^{-1} B^T P A + Q`` (Hewer 1971), and
+    near it quadratically: from the previous knot of a schedule (a few ms of
+    reference away) three steps reach :data:`NK_TOL` and one more the
+    rounding floor, a fraction of the cost of ``control.dlqr``'s QZ-based
+    solver, to the same ``K`` (tests/test_lqr.py holds them equal to 1e-10
+    at every knot of a run; measured about 2e-13, as far as ``dlqr``'s own
+    rounding).
+
+    Args:
+        A: State matrix (n, n) of the sampled system.
+        B: Input matrix (n, m).
+        Q: State weight (n, n), positive semidefinite.
+        R: Effort weight (m, m), positive definite.
+        P0: A nearby solution (n, n), e.g. the previous knot's.
+
+    Returns:
+        The gain ``K`` (m, n) and ``P``; ``None`` when ``K_0`` does not
+        stabilise ``A`` or the iteration does not settle in
+        :data:`NK_MAX_ITER` steps (the caller then solves from scratch).
+    """
+
+    def gain_of(P: np.ndarray) -> np.ndarray:
+        BtP = B.T @ P
+        return np.linalg.solve(R + BtP @ B, BtP @ A)
+
+    P = P0
+    K = gain_of(P)
+    if np.abs(np.linalg.eigvals(A - B @ K)).max() >= 1.0:
+        return None
+    for _ in range(NK_MAX_ITER):
+        Ac = A - B @ K
+        Pn = _stein(Ac, Q + K.T @ R @ K)
+        if not np.isfinite(Pn).all():
+            return None
+        close = np.abs(Pn - P).max() <= NK_TOL * np.abs(Pn).max()
+        P = Pn
+        K = gain_of(P)
+        if close:  # one step more: quadratic convergence, to the rounding floor
+            Ac = A - B @ K
+            P = _stein(Ac, Q + K.T @ R @ K)
+            return (gain_of(P), P) if np.isfinite(P).all() else None
+    return None
+
+
+def _stein(A: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``P = A^T P A + W`` for a stable ``A`` (n, n): one (n^2, n^2) solve, symmetrised."""
+    n = A.shape[0]
+    At = A.T
+    M = np.eye(n * n) - np.multiply.outer(At, At).transpose(0, 2, 1, 3).reshape(n * n, n * n)
+    P = np.linalg.solve(M, W.reshape(-1)).reshape(n, n)
+    return 0.5 * (P + P.T)
 
 
 class LQR(Controller):
@@ -155,6 +234,7 @@ class LQR(Controller):
         self._x_set: np.ndarray | None = None
         self._u_set: np.ndarray | None = None
         self._knot = -1
+        self._P: np.ndarray | None = None  # the last knot's Riccati solution (tracking)
         self._e = np.zeros(n)
         if self.pose is not None:
             q = robot.pose_configuration(self.pose, data=self._data)
@@ -190,13 +270,21 @@ class LQR(Controller):
         lm = linear_model(fdd, q_a, qd_a, u, self.friction, self.dt if self.discrete else None)
         Q, R = self._weights(fdd.dqdd_dtau)
         ct = _control()
-        K = (ct.dlqr if self.discrete else ct.lqr)(lm.A, lm.B, Q, R)[0]
-        return np.asarray(K, dtype=float), lm
+        if not self.discrete:
+            return np.asarray(ct.lqr(lm.A, lm.B, Q, R)[0], dtype=float), lm
+        near = None
+        if self.pose is None and self._P is not None and self._P.shape == Q.shape:
+            near = riccati_step(lm.A, lm.B, Q, R, self._P)  # from the previous knot's
+        if near is None:
+            K, P, _ = ct.dlqr(lm.A, lm.B, Q, R)
+            near = (np.asarray(K, dtype=float), np.asarray(P, dtype=float))
+        self._P = near[1]
+        return near[0], lm
 
     def reset(self) -> None:
         """Forget the schedule (a tracking LQR computes its gains again)."""
         if self.pose is None:
-            self.K = self.model = self._q = None
+            self.K = self.model = self._q = self._P = None
             self._knot = -1
 
     def initialize(self, q0: np.ndarray) -> None:
@@ -299,7 +387,9 @@ class LQR(Controller):
         gains: list[np.ndarray] = []
         rows: list[tuple[np.ndarray, int, int]] = []  # per row: the configuration, gain, knot
         q, K, knot_now = self._q, self.K, self._knot
+        P_start = self._P
         models: list[LinearModel | None] = []
+        riccati: list[np.ndarray | None] = []
         r = self.robot
         try:
             for k in range(len(table.t)):
@@ -315,10 +405,12 @@ class LQR(Controller):
                     knot_now = knot
                     gains.append(K)
                     models.append(model)
+                    riccati.append(self._P)
                 U[k] = u
                 knots[k] = len(gains) - 1
                 rows.append((q, len(gains) - 1, knot_now))
         except Exception:  # the Python steps reach the same error at its row, in the run
+            self._P = P_start
             return None
         params = law_arrays(
             dt=self.dt,
@@ -327,8 +419,14 @@ class LQR(Controller):
             K=np.array([g.reshape(-1) for g in gains]),
             knot=knots,
         )
+        self._P = P_start  # the run's steps (or _load_law_state) take it from here
         return CompiledLaw(
-            3, None, params, self._law_state(), (("e", (n,)),), rows=(rows, gains, models)
+            3,
+            None,
+            params,
+            self._law_state(),
+            (("e", (n,)),),
+            rows=(rows, gains, models, riccati),
         )
 
     def _law_state(self) -> dict[str, np.ndarray]:
@@ -339,6 +437,7 @@ class LQR(Controller):
         """``e``, and a tracking LQR's schedule as :meth:`step` leaves it after ``row``."""
         self._e = state["e"].reshape(-1).copy()
         if law.rows is not None and row >= 0:
-            rows, gains, models = law.rows
+            rows, gains, models, riccati = law.rows
             q, g, knot = rows[row]
             self._q, self.K, self.model, self._knot = q, gains[g], models[g], knot
+            self._P = riccati[g]

@@ -154,58 +154,98 @@ struct SmallLU {
     inv.assign(m, 0.0);
     piv.assign(m, 0);
   }
-  // Factor a (filled by the caller); false below the pivot ratio.
+  // Factor a (filled by the caller); false below the pivot ratio. The kernels below are
+  // templates on the size (N > 0: fixed, unrolled by the compiler; 0: n), dispatched for
+  // the sizes of the shipped chains (n_u = 2..6).
   bool factor(double ratio) {
+    switch (n) {
+      case 2: return factor_n<2>(ratio);
+      case 3: return factor_n<3>(ratio);
+      case 4: return factor_n<4>(ratio);
+      case 6: return factor_n<6>(ratio);
+      default: return factor_n<0>(ratio);
+    }
+  }
+  // x = A^-1 x in place.
+  void solve(double* x) const {
+    switch (n) {
+      case 2: return solve_n<2>(x);
+      case 3: return solve_n<3>(x);
+      case 4: return solve_n<4>(x);
+      case 6: return solve_n<6>(x);
+      default: return solve_n<0>(x);
+    }
+  }
+  // x = A^-T x in place.
+  void solve_t(double* x) const {
+    switch (n) {
+      case 2: return solve_t_n<2>(x);
+      case 3: return solve_t_n<3>(x);
+      case 4: return solve_t_n<4>(x);
+      case 6: return solve_t_n<6>(x);
+      default: return solve_t_n<0>(x);
+    }
+  }
+
+ private:
+  template <int N>
+  bool factor_n(double ratio) {
+    const int n = N > 0 ? N : this->n;
+    double* A = a.data();
     double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
     for (int k = 0; k < n; ++k) {
       int p = k;
-      double best = std::abs(a[k * n + k]);
+      double best = std::abs(A[k * n + k]);
       for (int i = k + 1; i < n; ++i)
-        if (const double m = std::abs(a[i * n + k]); m > best) {
+        if (const double m = std::abs(A[i * n + k]); m > best) {
           best = m;
           p = i;
         }
       piv[k] = p;
       if (p != k)
-        for (int j = 0; j < n; ++j) std::swap(a[k * n + j], a[p * n + j]);
-      const double d = a[k * n + k];
+        for (int j = 0; j < n; ++j) std::swap(A[k * n + j], A[p * n + j]);
+      const double d = A[k * n + k];
       lo = std::min(lo, best);
       hi = std::max(hi, best);
       if (d == 0.0) return false;
       inv[k] = 1.0 / d;
       for (int i = k + 1; i < n; ++i) {
-        const double f = (a[i * n + k] *= inv[k]);
+        const double f = (A[i * n + k] *= inv[k]);
         if (f != 0.0)
-          for (int j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
+          for (int j = k + 1; j < n; ++j) A[i * n + j] -= f * A[k * n + j];
       }
     }
     return n == 0 || (hi > 0.0 && lo / hi >= ratio);
   }
-  // x = A^-1 x in place.
-  void solve(double* x) const {
+  template <int N>
+  void solve_n(double* x) const {
+    const int n = N > 0 ? N : this->n;
+    const double* A = a.data();
     for (int k = 0; k < n; ++k)
       if (piv[k] != k) std::swap(x[k], x[piv[k]]);
     for (int i = 1; i < n; ++i) {
       double s = x[i];
-      for (int j = 0; j < i; ++j) s -= a[i * n + j] * x[j];
+      for (int j = 0; j < i; ++j) s -= A[i * n + j] * x[j];
       x[i] = s;
     }
     for (int i = n - 1; i >= 0; --i) {
       double s = x[i];
-      for (int j = i + 1; j < n; ++j) s -= a[i * n + j] * x[j];
+      for (int j = i + 1; j < n; ++j) s -= A[i * n + j] * x[j];
       x[i] = s * inv[i];
     }
   }
-  // x = A^-T x in place.
-  void solve_t(double* x) const {
+  template <int N>
+  void solve_t_n(double* x) const {
+    const int n = N > 0 ? N : this->n;
+    const double* A = a.data();
     for (int i = 0; i < n; ++i) {
       double s = x[i];
-      for (int j = 0; j < i; ++j) s -= a[j * n + i] * x[j];
+      for (int j = 0; j < i; ++j) s -= A[j * n + i] * x[j];
       x[i] = s * inv[i];
     }
     for (int i = n - 1; i >= 0; --i) {
       double s = x[i];
-      for (int j = i + 1; j < n; ++j) s -= a[j * n + i] * x[j];
+      for (int j = i + 1; j < n; ++j) s -= A[j * n + i] * x[j];
       x[i] = s;
     }
     for (int k = n - 1; k >= 0; --k)
@@ -282,8 +322,10 @@ struct Work {
   std::unique_ptr<Deriv> deriv;  // the derivatives' scratch, on first use
   SmallLU slu;                    // the plant's G_u (plant_acc)
   std::vector<double> ma;         // the plant's M_a and its Cholesky factor (row-major)
-  std::vector<Eigen::Vector2d> pc;  // the plant's bodies' velocities per actuated rate
-  std::vector<double> pw;
+  Vec placed;                       // the q of the placements in R, t, u, wz (p_place)
+  bool placed_ok = false;
+  std::vector<double> pwr;          // the plant's W, row-major by v index
+  std::vector<double> pjc;          // the plant's J_c W (x, y rows) and J_w W of one body
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
         vu(nu), au(nu), drift(nu), tau_u(nu), lam(nu), tau_a(na), bias(na), dqa(na), zero_a(Vec::Zero(na)), tau(m.nv), du(m.nv), vp(m.nv), zero_v(Vec::Zero(m.nv)), dplus(nu), dminus(nu), G(Mat::Zero(nu, m.nv)), Gu(nu, nu),
@@ -354,6 +396,8 @@ class ClosedChain {
     g2_ = gravity;
     dz_ = dz;
     planar_ = true;
+    work_->placed_ok = false;  // placements of the old joints
+    for (auto& w : pool_) w->placed_ok = false;
   }
 
   bool planar() const { return planar_; }
@@ -954,8 +998,9 @@ class ClosedChain {
   // p_b) - Kd (pdot_a - pdot_b) in world axes), on the kept x, y rows. By the null space
   // of G: qdd = p + W qdd_a with p = [0; G_u^-1 gamma], gamma = -Gdot v - Kd G v - Kp phi,
   // and W^T (M_o (p + W qdd_a) + h) = tau_a (W^T G^T = 0, W^T S^T = I): one 2-D forward
-  // pass for Gdot v, one Newton-Euler pass RNEA(q, v, p), n_a passes at rest for M_o W,
-  // the LU of G_u and the Cholesky of M_a = W^T M_o W. At an assembled state with a
+  // pass at a = 0 (Gdot v and the bodies' velocity accelerations), the LU of G_u, then
+  // per body its centre-of-mass Jacobian along W for M_a = W^T M_o W and W^T RNEA(q, v,
+  // p), and the Cholesky of M_a. At an assembled state with a
   // consistent velocity (phi = 0, G v = 0) this is the projected forward dynamics
   // (forward) with the drift; off the manifold the same Baumgarte pull as Pinocchio's.
   // Status kOk, kSingular (G_u), kSingularMass (M_a), kBadInput (sizes).
@@ -989,6 +1034,10 @@ class ClosedChain {
       lu.resize(nu);
       w.ma.assign(static_cast<size_t>(na) * na, 0.0);
     }
+    if (w.pwr.size() != static_cast<size_t>(nv) * na) {
+      w.pwr.assign(static_cast<size_t>(nv) * na, 0.0);
+      w.pjc.assign(3 * static_cast<size_t>(na), 0.0);
+    }
     p_evaluate(w, q, w.r);  // placements and phi (the kept rows)
     lap();
     p_build_G(w);
@@ -1010,52 +1059,21 @@ class ClosedChain {
     }
     lu.solve(w.au.data());  // p_u = G_u^-1 gamma
     lap();
-    for (int i = 0; i < na; ++i) w.a[active_[i]] = 0.0;
-    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
-    p_rnea(w, v, w.a, true, w.tau);  // RNEA(q, v, p)
-    for (int j = 0; j < nu; ++j) w.lam[j] = w.tau[dependent_[j]];
-    lu.solve_t(w.lam.data());
-    for (int i = 0; i < na; ++i) {  // W^T RNEA(q, v, p) = tau_oa - G_a^T G_u^-T tau_ou
-      double b = w.tau[active_[i]];
-      for (int r = 0; r < nu; ++r) b -= w.G(r, active_[i]) * w.lam[r];
-      w.bias[i] = b;
-    }
-    lap();
-    w.W.setZero();  // W = [I; -G_u^-1 G_a], w.Wu = G_u^-1 G_a
+    // W = [I; -G_u^-1 G_a] row-major by v index (w.pwr), w.Wu = G_u^-1 G_a
+    double* Wr = w.pwr.data();
     for (int i = 0; i < na; ++i) {
       double* x = w.Wu.col(i).data();
       for (int r = 0; r < nu; ++r) x[r] = w.G(r, active_[i]);
       lu.solve(x);
-      w.W(active_[i], i) = 1.0;
-      for (int j = 0; j < nu; ++j) w.W(dependent_[j], i) = -x[j];
+      for (int c = 0; c < na; ++c) Wr[active_[i] * na + c] = c == i ? 1.0 : 0.0;
+      for (int j = 0; j < nu; ++j) Wr[dependent_[j] * na + i] = -x[j];
     }
-    lap();
-    // M_a = W^T M_o W from the kinetic energy: per actuated rate e_j the bodies' centre-of-
-    // mass velocities c_bj and angular rates w_bj (a velocity pass at v = W e_j), then
-    // M_a,ij = sum_b m_b c_bi . c_bj + I_b w_bi w_bj (I_b about the centre of mass)
-    const int nb = static_cast<int>(pj_.size());
-    w.pc.resize(static_cast<size_t>(nb) * na);
-    w.pw.resize(static_cast<size_t>(nb) * na);
-    for (int j = 0; j < na; ++j) {
-      p_velocities(w, w.W.col(j));
-      for (int b = 0; b < nb; ++b) {
-        const PJoint& B = pj_[b];
-        w.pc[b * na + j] = w.td[b] + w.om[b] * perp(w.R[b] * B.lever);
-        w.pw[b * na + j] = w.om[b];
-      }
-    }
+    for (int i = 0; i < na; ++i) w.a[active_[i]] = 0.0;  // p = [0; p_u]
+    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
     lap();
     double* M = w.ma.data();
-    for (int i = 0; i < na; ++i)
-      for (int j = 0; j <= i; ++j) {
-        double m = 0.0;
-        for (int b = 0; b < nb; ++b) {
-          const PJoint& B = pj_[b];
-          if (B.mass == 0.0 && B.izz == 0.0) continue;
-          m += B.mass * w.pc[b * na + i].dot(w.pc[b * na + j]) + B.izz * (w.pw[b * na + i] * w.pw[b * na + j]);
-        }
-        M[i * na + j] = m;
-      }
+    p_body_forces(w, Wr, w.a.data(), w.bias.data(), M);
+    lap();
     if (!small_cholesky(M, na)) return kSingularMass;
     for (int i = 0; i < na; ++i) w.dqa[i] = tau_a[i] - w.bias[i];
     small_cholesky_solve(M, na, w.dqa.data());  // qdd_a
@@ -1139,16 +1157,17 @@ class ClosedChain {
       throw std::invalid_argument("plant_profile: a planar chain and (nq, nv, n_a) inputs");
     Work& w = *work_;
     using clock = std::chrono::steady_clock;
-    // the 8 stages between plant_acc's 9 laps, then the whole call
+    // the 7 stages between plant_acc's 8 laps, then the whole call
     const std::vector<std::string> names = {
         "placements and closure rows", "closure Jacobian G", "LU of G_u", "forward pass, gamma, p_u",
-        "RNEA(q, v, p) and W^T of it", "W = [I; -G_u^-1 G_a]", "bodies' velocities along W (n_a passes)",
-        "M_a = W^T M_o W, Cholesky, qdd", "the whole plant_acc"};
+        "W = [I; -G_u^-1 G_a]", "bodies: J_c W, J_w W, M_a and W^T tau", "Cholesky of M_a, qdd",
+        "the whole plant_acc"};
     std::vector<std::vector<double>> t(names.size());
     const Vec q = q_in, v = v_in, ta = tau_a;
     Vec qdd(model_.nv);
     std::vector<clock::time_point> laps(names.size());
     for (int n = 0; n < reps; ++n) {
+      w.placed_ok = false;  // every evaluation places (a plant step's first may not)
       const auto t0 = clock::now();
       plant_acc(q, v, ta, kp, kd, qdd, laps.data());
       const auto t1 = clock::now();
@@ -1283,37 +1302,111 @@ class ClosedChain {
     return kOk;
   }
 
-  // p_projected_id with the solves of w.slu (small_newton's factor).
+  // Per body b, from its centre-of-mass Jacobian (columns over its supporting joints k:
+  // revolute w_k e_z x (c - t_k) and rate w_k, prismatic u_k): J_c W and J_w W, its
+  // accelerations at qdd = a (c_dd = c_dd(a = 0) + J_c a, alpha = J_w a, the first from
+  // the forward pass at (v, a = 0) in w: p_forward), and with them
+  //     out = W^T RNEA(q, v, a) = sum_b (J_c W)^T m (c_dd - g) + (J_w W)^T I_zz alpha,
+  //     M = W^T M_o W = sum_b m (J_c W)^T (J_c W) + I_zz (J_w W)^T (J_w W)  (lower part),
+  // eq. 27's projection of the Newton-Euler forces without a backward pass (a planar
+  // body's moment about its centre of mass is I_zz alpha) and without G_u^-T. W is
+  // row-major by v index (nv, n_a); M may be null.
+  void p_body_forces(Work& w, const double* Wr, const double* a, double* out, double* M) const {
+    switch (na_) {  // fixed sizes unrolled (SmallLU's dispatch)
+      case 2: return p_body_forces_n<2>(w, Wr, a, out, M);
+      case 3: return p_body_forces_n<3>(w, Wr, a, out, M);
+      default: return p_body_forces_n<0>(w, Wr, a, out, M);
+    }
+  }
+  template <int NA>
+  void p_body_forces_n(Work& w, const double* Wr, const double* a, double* out, double* M) const {
+    const int na = NA > 0 ? NA : na_;
+    if (M)
+      for (int i = 0; i < na * na; ++i) M[i] = 0.0;
+    for (int i = 0; i < na; ++i) out[i] = 0.0;
+    double buf[NA > 0 ? 3 * NA : 1];
+    if (NA == 0 && w.pjc.size() != 3 * static_cast<size_t>(na)) w.pjc.assign(3 * static_cast<size_t>(na), 0.0);
+    double* jx = NA > 0 ? buf : w.pjc.data();
+    double* jy = jx + na;
+    double* jw = jy + na;
+    const int nb = static_cast<int>(pj_.size());
+    for (int b = 0; b < nb; ++b) {
+      const PJoint& B = pj_[b];
+      if (B.mass == 0.0 && B.izz == 0.0) continue;
+      const Eigen::Vector2d rho = w.R[b] * B.lever, c = w.t[b] + rho;
+      Eigen::Vector2d cdd = w.tdd[b] + w.al[b] * perp(rho) - (w.om[b] * w.om[b]) * rho;
+      double alpha = w.al[b];
+      for (int i = 0; i < na; ++i) jx[i] = jy[i] = jw[i] = 0.0;
+      for (int k = b; k >= 0; k = pj_[k].parent) {
+        const PJoint& K = pj_[k];
+        const double* Wk = Wr + K.idx * na;
+        const double ak = a[K.idx];
+        if (K.revolute) {
+          const double s = w.wz[k];
+          const double cx = -s * (c.y() - w.t[k].y()), cy = s * (c.x() - w.t[k].x());
+          for (int i = 0; i < na; ++i) {
+            jx[i] += cx * Wk[i];
+            jy[i] += cy * Wk[i];
+            jw[i] += s * Wk[i];
+          }
+          cdd.x() += cx * ak;
+          cdd.y() += cy * ak;
+          alpha += s * ak;
+        } else {
+          const double cx = w.u[k].x(), cy = w.u[k].y();
+          for (int i = 0; i < na; ++i) {
+            jx[i] += cx * Wk[i];
+            jy[i] += cy * Wk[i];
+          }
+          cdd.x() += cx * ak;
+          cdd.y() += cy * ak;
+        }
+      }
+      const double fx = B.mass * (cdd.x() - g2_.x()), fy = B.mass * (cdd.y() - g2_.y()), nz = B.izz * alpha;
+      for (int i = 0; i < na; ++i) {
+        out[i] += (jx[i] * fx + jy[i] * fy) + jw[i] * nz;
+        if (!M) continue;
+        const double mx = B.mass * jx[i], my = B.mass * jy[i], iw = B.izz * jw[i];
+        for (int j = 0; j <= i; ++j) M[i * na + j] += (mx * jx[j] + my * jy[j]) + iw * jw[j];
+      }
+    }
+  }
+
+  // p_projected_id with the solves of w.slu (small_newton's factor) and its W (last_Wu_ =
+  // G_u^-1 G_a): v = W qd_a, one forward pass at (v, a = 0) for the drift, a_u = -G_u^-1
+  // drift - G_u^-1 G_a qdd_a (the loops closed: G a + Gdot v = 0), tau_a = W^T RNEA(q,
+  // v, a) by p_body_forces.
   template <class A, class B>
   void small_projected_id(Work& w, const A& qd_a, const B& qdd_a, Vec& tau_a) const {
-    const int nu = nu_, na = na_;
+    const int nu = nu_, na = na_, nv = model_.nv;
     const SmallLU& lu = w.slu;
-    for (int i = 0; i < na; ++i) w.v[active_[i]] = qd_a[i];
-    for (int r = 0; r < nu; ++r) {  // v_u = -G_u^-1 G_a qd_a
-      double s = 0.0;
-      for (int i = 0; i < na; ++i) s += w.Ga(r, i) * qd_a[i];
-      w.vu[r] = -s;
+    if (w.pwr.size() != static_cast<size_t>(nv) * na) w.pwr.assign(static_cast<size_t>(nv) * na, 0.0);
+    double* Wr = w.pwr.data();
+    for (int i = 0; i < na; ++i) {
+      for (int c = 0; c < na; ++c) Wr[active_[i] * na + c] = c == i ? 1.0 : 0.0;
+      w.v[active_[i]] = qd_a[i];
+      w.a[active_[i]] = qdd_a[i];
     }
-    lu.solve(w.vu.data());
-    for (int j = 0; j < nu; ++j) w.v[dependent_[j]] = w.vu[j];
-    for (int i = 0; i < na; ++i) w.a[active_[i]] = qdd_a[i];
-    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = 0.0;
-    p_rnea(w, w.v, w.a, true, w.tau);
+    for (int j = 0; j < nu; ++j) {
+      double sv = 0.0, sa = 0.0;
+      for (int i = 0; i < na; ++i) {
+        const double x = last_Wu_(j, i);
+        Wr[dependent_[j] * na + i] = -x;
+        sv += x * qd_a[i];
+        sa += x * qdd_a[i];
+      }
+      w.v[dependent_[j]] = -sv;
+      w.du[j] = sa;
+    }
+    p_forward(w, w.v);
     for (std::size_t l = 0; l < loops_.size(); ++l) {
       const Loop& lp = loops_[l];
       const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
       for (size_t r = 0; r < lp.rows.size(); ++r) w.au[lp.first + static_cast<int>(r)] = -d[lp.rows[r]];
     }
     lu.solve(w.au.data());
-    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
-    p_rnea(w, w.v, w.a, true, w.tau);
-    for (int j = 0; j < nu; ++j) w.lam[j] = w.tau[dependent_[j]];
-    lu.solve_t(w.lam.data());
-    for (int i = 0; i < na; ++i) {
-      double s = w.tau[active_[i]];
-      for (int r = 0; r < nu; ++r) s -= w.Ga(r, i) * w.lam[r];
-      tau_a[i] = s;
-    }
+    for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j] - w.du[j];
+    p_body_forces(w, Wr, w.a.data(), tau_a.data(), nullptr);
   }
 
   // Slotine-Li's regressor (planar_pm.core.regressor.slotine_li_regressor) at the
@@ -1752,8 +1845,12 @@ class ClosedChain {
 
   // ---- the planar kernel (set_planar) ----------------------------------------
 
-  // Joint placements at q: T_j = T_parent P_j M_j(q_j) in 2-D.
+  // Joint placements at q: T_j = T_parent P_j M_j(q_j) in 2-D. The placements of the
+  // last q are kept (w.placed): the plant's residual check after a step and the next
+  // step's first evaluation are at the same q (the same numbers, computed once).
   void p_place(Work& w, const Vec& q) const {
+    if (w.placed_ok && q.size() == w.placed.size() && q == w.placed) return;
+    w.placed_ok = false;
     for (std::size_t j = 0; j < pj_.size(); ++j) {
       const PJoint& J = pj_[j];
       Eigen::Matrix2d Rp;
@@ -1778,6 +1875,8 @@ class ClosedChain {
         w.t[j] = tp + w.u[j] * x;
       }
     }
+    w.placed = q;
+    w.placed_ok = true;
   }
 
   Eigen::Vector2d p_point(const Work& w, const PFrame& f) const {

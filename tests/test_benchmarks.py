@@ -52,5 +52,5 @@ def test_benchmark_runs(tmp_path, script, args, result):
         assert sorted(data["kinds"]) == sorted(["3-RRR", "3-RPR", "five-bar"])
         for k in data["kinds"].values():
             assert set(k["period_us"]) >= {"ctc_before", "ctc_after", "slotine_li_after"}
-            assert len(k["plant_profile_ns"]) == 9
+            assert len(k["plant_profile_ns"]) == 8
         assert len(data["batch"]["runs_per_minute"]) == 4

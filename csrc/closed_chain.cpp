@@ -176,6 +176,16 @@ struct SmallLU {
       default: return solve_n<0>(x);
     }
   }
+  // X = A^-1 X in place for X (n, m) row-major: m right-hand sides in one pass.
+  void solve_many(double* X, int m) const {
+    switch (n) {
+      case 2: return solve_many_n<2>(X, m);
+      case 3: return solve_many_n<3>(X, m);
+      case 4: return solve_many_n<4>(X, m);
+      case 6: return solve_many_n<6>(X, m);
+      default: return solve_many_n<0>(X, m);
+    }
+  }
   // x = A^-T x in place.
   void solve_t(double* x) const {
     switch (n) {
@@ -232,6 +242,26 @@ struct SmallLU {
       double s = x[i];
       for (int j = i + 1; j < n; ++j) s -= A[i * n + j] * x[j];
       x[i] = s * inv[i];
+    }
+  }
+  template <int N>
+  void solve_many_n(double* X, int m) const {
+    const int n = N > 0 ? N : this->n;
+    const double* A = a.data();
+    for (int k = 0; k < n; ++k)
+      if (piv[k] != k)
+        for (int c = 0; c < m; ++c) std::swap(X[k * m + c], X[piv[k] * m + c]);
+    for (int i = 1; i < n; ++i)
+      for (int j = 0; j < i; ++j) {
+        const double f = A[i * n + j];
+        for (int c = 0; c < m; ++c) X[i * m + c] -= f * X[j * m + c];
+      }
+    for (int i = n - 1; i >= 0; --i) {
+      for (int j = i + 1; j < n; ++j) {
+        const double f = A[i * n + j];
+        for (int c = 0; c < m; ++c) X[i * m + c] -= f * X[j * m + c];
+      }
+      for (int c = 0; c < m; ++c) X[i * m + c] *= inv[i];
     }
   }
   template <int N>
@@ -325,6 +355,7 @@ struct Work {
   Vec placed;                       // the q of the placements in R, t, u, wz (p_place)
   bool placed_ok = false;
   std::vector<double> pwr;          // the plant's W, row-major by v index
+  std::vector<double> psol;         // the plant's [p_u, G_u^-1 G_a], row-major
   std::vector<double> pjc;          // the plant's J_c W (x, y rows) and J_w W of one body
   Work(const pin::Model& m, int na, int nu)
       : data(m), q(m.nq), qn(m.nq), v(Vec::Zero(m.nv)), a(Vec::Zero(m.nv)), r(nu), rn(nu), step(nu), rhs(nu),
@@ -1038,6 +1069,7 @@ class ClosedChain {
       w.pwr.assign(static_cast<size_t>(nv) * na, 0.0);
       w.pjc.assign(3 * static_cast<size_t>(na), 0.0);
     }
+    if (w.psol.size() < static_cast<size_t>(nu) * (1 + na)) w.psol.assign(static_cast<size_t>(nu) * (1 + na), 0.0);
     p_evaluate(w, q, w.r);  // placements and phi (the kept rows)
     lap();
     p_build_G(w);
@@ -1057,20 +1089,26 @@ class ClosedChain {
       for (int j = 0; j < nv; ++j) gv += w.G(r, j) * v[j];
       w.au[r] = -w.drift[r] + (-(kp * w.r[r]) - kd * gv);
     }
-    lu.solve(w.au.data());  // p_u = G_u^-1 gamma
     lap();
-    // W = [I; -G_u^-1 G_a] row-major by v index (w.pwr), w.Wu = G_u^-1 G_a
+    // [p_u, G_u^-1 G_a] = G_u^-1 [gamma, G_a] in one solve (w.psol, (n_u, 1 + n_a) row-major),
+    // then W = [I; -G_u^-1 G_a] row-major by v index (w.pwr)
+    const int m = 1 + na;
+    double* X = w.psol.data();
+    for (int r = 0; r < nu; ++r) {
+      X[r * m] = w.au[r];
+      for (int i = 0; i < na; ++i) X[r * m + 1 + i] = w.G(r, active_[i]);
+    }
+    lu.solve_many(X, m);
+    lap();
     double* Wr = w.pwr.data();
-    for (int i = 0; i < na; ++i) {
-      double* x = w.Wu.col(i).data();
-      for (int r = 0; r < nu; ++r) x[r] = w.G(r, active_[i]);
-      lu.solve(x);
+    for (int i = 0; i < na; ++i)
       for (int c = 0; c < na; ++c) Wr[active_[i] * na + c] = c == i ? 1.0 : 0.0;
-      for (int j = 0; j < nu; ++j) Wr[dependent_[j] * na + i] = -x[j];
+    for (int j = 0; j < nu; ++j) {
+      w.au[j] = X[j * m];
+      for (int i = 0; i < na; ++i) Wr[dependent_[j] * na + i] = -X[j * m + 1 + i];
     }
     for (int i = 0; i < na; ++i) w.a[active_[i]] = 0.0;  // p = [0; p_u]
     for (int j = 0; j < nu; ++j) w.a[dependent_[j]] = w.au[j];
-    lap();
     double* M = w.ma.data();
     p_body_forces(w, Wr, w.a.data(), w.bias.data(), M);
     lap();
@@ -1080,7 +1118,7 @@ class ClosedChain {
     for (int i = 0; i < na; ++i) qdd[active_[i]] = w.dqa[i];
     for (int j = 0; j < nu; ++j) {
       double s = w.au[j];
-      for (int i = 0; i < na; ++i) s -= w.Wu(j, i) * w.dqa[i];
+      for (int i = 0; i < na; ++i) s -= X[j * m + 1 + i] * w.dqa[i];
       qdd[dependent_[j]] = s;
     }
     lap();
@@ -1159,8 +1197,8 @@ class ClosedChain {
     using clock = std::chrono::steady_clock;
     // the 7 stages between plant_acc's 8 laps, then the whole call
     const std::vector<std::string> names = {
-        "placements and closure rows", "closure Jacobian G", "LU of G_u", "forward pass, gamma, p_u",
-        "W = [I; -G_u^-1 G_a]", "bodies: J_c W, J_w W, M_a and W^T tau", "Cholesky of M_a, qdd",
+        "placements and closure rows", "closure Jacobian G", "LU of G_u", "forward pass, gamma",
+        "p_u and G_u^-1 G_a (one solve)", "W, bodies: J_c W, J_w W, M_a and W^T tau", "Cholesky of M_a, qdd",
         "the whole plant_acc"};
     std::vector<std::vector<double>> t(names.size());
     const Vec q = q_in, v = v_in, ta = tau_a;
@@ -1292,12 +1330,15 @@ class ClosedChain {
       for (int j = 0; j < nu; ++j) lu.a[i * nu + j] = w.G(i, dependent_[j]);
     for (int j = 0; j < na_; ++j) w.Ga.col(j) = w.G.col(active_[j]);
     if (!lu.factor(kPivotRatio)) return kSingular;
-    last_q_ = w.q;  // remember(): the predictor's G_u^-1 G_a
-    for (int i = 0; i < na_; ++i) {
-      double* x = last_Wu_.col(i).data();
-      for (int r = 0; r < nu; ++r) x[r] = w.Ga(r, i);
-      lu.solve(x);
-    }
+    last_q_ = w.q;  // remember(): the predictor's G_u^-1 G_a, in one solve
+    const int na = na_;
+    if (w.psol.size() < static_cast<size_t>(nu) * (1 + na)) w.psol.assign(static_cast<size_t>(nu) * (1 + na), 0.0);
+    double* X = w.psol.data();
+    for (int r = 0; r < nu; ++r)
+      for (int i = 0; i < na; ++i) X[r * na + i] = w.Ga(r, i);
+    lu.solve_many(X, na);
+    for (int r = 0; r < nu; ++r)
+      for (int i = 0; i < na; ++i) last_Wu_(r, i) = X[r * na + i];
     has_last_ = true;
     return kOk;
   }

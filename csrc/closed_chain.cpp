@@ -148,11 +148,13 @@ struct SmallLU {
   int n = 0;
   std::vector<double> a, inv;  // the factors, row-major; 1 / U_ii (the solves multiply)
   std::vector<int> piv;
+  mutable std::vector<double> tmp;  // one column of solve_many (sizes without a fixed kernel)
   void resize(int m) {
     n = m;
     a.assign(static_cast<size_t>(m) * m, 0.0);
     inv.assign(m, 0.0);
     piv.assign(m, 0);
+    tmp.assign(m, 0.0);
   }
   // Factor a (filled by the caller); false below the pivot ratio. The kernels below are
   // templates on the size (N > 0: fixed, unrolled by the compiler; 0: n), dispatched for
@@ -246,22 +248,15 @@ struct SmallLU {
   }
   template <int N>
   void solve_many_n(double* X, int m) const {
+    // column by column through the unrolled solve (a loop over the m columns inside each
+    // row operation costs twice as many instructions at these sizes: callgrind)
     const int n = N > 0 ? N : this->n;
-    const double* A = a.data();
-    for (int k = 0; k < n; ++k)
-      if (piv[k] != k)
-        for (int c = 0; c < m; ++c) std::swap(X[k * m + c], X[piv[k] * m + c]);
-    for (int i = 1; i < n; ++i)
-      for (int j = 0; j < i; ++j) {
-        const double f = A[i * n + j];
-        for (int c = 0; c < m; ++c) X[i * m + c] -= f * X[j * m + c];
-      }
-    for (int i = n - 1; i >= 0; --i) {
-      for (int j = i + 1; j < n; ++j) {
-        const double f = A[i * n + j];
-        for (int c = 0; c < m; ++c) X[i * m + c] -= f * X[j * m + c];
-      }
-      for (int c = 0; c < m; ++c) X[i * m + c] *= inv[i];
+    double col[N > 0 ? N : 1];
+    double* x = N > 0 ? col : tmp.data();
+    for (int c = 0; c < m; ++c) {
+      for (int i = 0; i < n; ++i) x[i] = X[i * m + c];
+      solve_n<N>(x);
+      for (int i = 0; i < n; ++i) X[i * m + c] = x[i];
     }
   }
   template <int N>
@@ -1084,11 +1079,12 @@ class ClosedChain {
       const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
       for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
     }
-    for (int r = 0; r < nu; ++r) {
-      double gv = 0.0;  // (G v)_r
-      for (int j = 0; j < nv; ++j) gv += w.G(r, j) * v[j];
-      w.au[r] = -w.drift[r] + (-(kp * w.r[r]) - kd * gv);
+    for (std::size_t l = 0; l < loops_.size(); ++l) {  // G v: the frames' points' velocities
+      const Loop& lp = loops_[l];
+      const Eigen::Vector2d d = p_point_vel(w, pf_[2 * l]) - p_point_vel(w, pf_[2 * l + 1]);
+      for (size_t r = 0; r < lp.rows.size(); ++r) w.tau_u[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
     }
+    for (int r = 0; r < nu; ++r) w.au[r] = -w.drift[r] + (-(kp * w.r[r]) - kd * w.tau_u[r]);
     lap();
     // [p_u, G_u^-1 G_a] = G_u^-1 [gamma, G_a] in one solve (w.psol, (n_u, 1 + n_a) row-major),
     // then W = [I; -G_u^-1 G_a] row-major by v index (w.pwr)
@@ -2088,6 +2084,12 @@ class ClosedChain {
     ga.noalias() = w.W.transpose() * w.g;
   }
 
+  // The velocity of a frame's point from the last forward pass (p_forward, p_velocities).
+  Eigen::Vector2d p_point_vel(const Work& w, const PFrame& f) const {
+    if (f.joint < 0) return Eigen::Vector2d::Zero();
+    return w.td[f.joint] + w.om[f.joint] * perp(w.R[f.joint] * f.t);
+  }
+
   // The acceleration of a frame's point from the last p_rnea's forward pass.
   Eigen::Vector2d p_point_acc(const Work& w, const PFrame& f) const {
     if (f.joint < 0) return Eigen::Vector2d::Zero();
@@ -2122,10 +2124,18 @@ class ClosedChain {
         const PFrame& fr = pf_[2 * l + side];
         const Eigen::Vector2d p = p_point(w, fr);
         const double sgn = side == 0 ? 1.0 : -1.0;
+        const bool xy = lp.rows.size() == 2 && lp.rows[0] == 0 && lp.rows[1] == 1;  // both rows kept
+        double* G = w.G.data();
+        const Eigen::Index ld = w.G.rows();
         for (int k = fr.joint; k >= 0; k = pj_[k].parent) {
           const Eigen::Vector2d col = pj_[k].revolute ? Eigen::Vector2d(w.wz[k] * perp(p - w.t[k])) : w.u[k];
-          for (size_t r = 0; r < lp.rows.size(); ++r)
-            w.G(lp.first + static_cast<int>(r), pj_[k].idx) += sgn * col[lp.rows[r]];
+          double* g = G + pj_[k].idx * ld + lp.first;  // column idx, from row `first` (col-major)
+          if (xy) {
+            g[0] += sgn * col.x();
+            g[1] += sgn * col.y();
+          } else {
+            for (size_t r = 0; r < lp.rows.size(); ++r) g[r] += sgn * col[lp.rows[r]];
+          }
         }
       }
     }

@@ -5,20 +5,22 @@ Run: ``python benchmarks/bench_setup.py [--duration T] [--repeat R] [--no-loop]
 Per kind, on its demo path sampled every 1 ms for ``T`` seconds (20 s: 20,001
 samples), what :func:`planar_pm.simulate` does before its loop:
 
-* ``JointReference.tabulate(times, check=True)``: per sample the inverse
-  kinematics, ``qd_a``, ``qdd_a`` and the singularity margins
-  (:meth:`planar_pm.ParallelRobot.joint_motion`), on the Python path (the
-  per-sample reference loop, ``data.compiled = False``) and on the compiled
-  one (``motion_batch``) in the same process. The 3-RRR has its own
-  vectorised formulas on both: its reference is the code before the
-  screen (the parallel measure's SVD on every sample, its Jacobians twice);
-  the row "3-RRR, generic core" runs the generic path on its Pinocchio model;
-* the path check of :func:`planar_pm.simulate` (``robot.check_path`` on at
-  most 501 samples), against the same with the full
-  :func:`planar_pm.core.maps.measures` it called before;
-* with the loop: the wall time of a CTC run of ``T`` seconds on the kind's
-  plant (set-up included), for the ratio the issue asks for (set-up below a
-  tenth of the loop).
+* the run's reference table (``JointReference.tabulate(times, check=True,
+  path_stride=...)``): per sample the inverse kinematics, ``qd_a``, ``qdd_a``
+  and the singularity margins, on the Python path (the per-sample reference
+  loop, ``data.compiled = False``; the 3-RRR's own vectorised formulas) and on
+  the compiled one (the reference pass, ``ClosedChain.reference_batch``) in
+  the same process; the row "3-RRR, generic core" runs the generic path on
+  its Pinocchio model;
+* the path check of :func:`planar_pm.simulate` on at most 501 samples: from
+  the samples the pass kept (their margins exact) against
+  ``robot.check_path`` on the same samples (its own inverse kinematics and
+  SVDs);
+* the whole set-up (``simulation._prepare``: the checks, the table, the path
+  check, the plant's start and the record's header) and, with the loop, the
+  rest of a CTC run of ``T`` seconds on the kind's plant (the loop in C++ and
+  the record), for the ratio the issue asks for (set-up below a tenth of the
+  loop).
 
 Medians over ``R`` rounds after one warm-up (the compiled chain made before);
 prints a markdown table, writes ``results/setup.json`` and the table into
@@ -28,6 +30,7 @@ prints a markdown table, writes ``results/setup.json`` and the table into
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -39,7 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, markdown_table, print_hot_path, write_json  # noqa: E402
 
 import planar_pm as pp  # noqa: E402
-from planar_pm.core import maps, motion  # noqa: E402
+from planar_pm.core import motion  # noqa: E402
+from planar_pm.sim import simulation  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 DT = 1e-3
@@ -56,61 +60,37 @@ def _median_s(fn, repeat: int) -> float:
     return statistics.median(out)
 
 
-def _rrr3_before(robot, times, X, Xd, Xdd) -> None:
-    """The 3-RRR's joint_motion(check=True) as it was: unscreened, its Jacobians twice."""
-    an = robot.analytic
-    q = an.configurations(X, np.ones(3))
-    with np.errstate(invalid="ignore"):
-        an.parallel_measure(q)  # every sample's SVD
-    an.joint_motion(q, Xd, Xdd)
-
-
-def _path_check(robot, times, X, modes, *, full_measures: bool) -> None:
-    """:func:`planar_pm.simulate`'s path check; ``full_measures``: through ``maps.measures``."""
-    stride = max(1, -(-len(times) // 501))
-    if not full_measures:
-        robot.check_path(X[::stride], times[::stride], modes)
-        return
-    own = maps._path_margins
-
-    def before(r, Q):
-        vals = maps.measures(r, Q, margins=True)
-        return vals["parallel"], vals["parallel_margin"], vals["serial_margin"]
-
-    maps._path_margins = before
-    try:
-        robot.check_path(X[::stride], times[::stride], modes)
-    finally:
-        maps._path_margins = own
-
-
 def bench_kind(kind: str, duration: float, repeat: int, loop: bool, generic: bool) -> dict:
     """One row: the set-up of ``kind``'s demo run on both paths [s]."""
     times = DT * np.arange(int(round(duration / DT)) + 1)
+    stride = simulation._path_stride(len(times))
     fast, slow = pp.load_robot(kind), pp.load_robot(kind)
     slow._data.compiled = False
     fast._compiled_chain(fast._data)
     demo = fast.defaults.demo
     ref_fast, ref_slow = pp.JointReference(fast, demo), pp.JointReference(slow, demo)
-    tab = ref_fast.tabulate(times, check=True)
+    tab = ref_fast.tabulate(times, check=True, path_stride=stride)
     X, Xd, Xdd = tab.X, tab.Xd, tab.Xdd
+    modes = ref_fast.modes
     if generic:  # the generic core on the 3-RRR's model (its own formulas set aside)
-        after = _median_s(lambda: motion.joint_motion(fast, times, X, Xd, Xdd, check=True), repeat)
+        after = _median_s(
+            lambda: motion.checked_motion(fast, times, X, Xd, Xdd, modes, stride), repeat
+        )
         before = _median_s(
             lambda: motion.joint_motion(slow, times, X, Xd, Xdd, check=True), max(1, repeat // 2)
         )
-    elif kind == "3-RRR":
-        after = _median_s(lambda: ref_fast.tabulate(times, check=True), repeat)
-        trajectory = _median_s(
-            lambda: [demo.position(times), demo.velocity(times), demo.acceleration(times)], repeat
-        )
-        before = trajectory + _median_s(lambda: _rrr3_before(slow, times, X, Xd, Xdd), repeat)
+        samples = motion.checked_motion(fast, times, X, Xd, Xdd, modes, stride)[3]
     else:
-        after = _median_s(lambda: ref_fast.tabulate(times, check=True), repeat)
-        before = _median_s(lambda: ref_slow.tabulate(times, check=True), max(1, repeat // 2))
-    modes = ref_fast.modes
-    check_after = _median_s(lambda: _path_check(fast, times, X, modes, full_measures=False), repeat)
-    check_before = _median_s(lambda: _path_check(fast, times, X, modes, full_measures=True), repeat)
+        after = _median_s(lambda: ref_fast.tabulate(times, check=True, path_stride=stride), repeat)
+        slow_repeat = repeat if kind == "3-RRR" else max(1, repeat // 2)
+        before = _median_s(lambda: ref_slow.tabulate(times, check=True), slow_repeat)
+        samples = tab.path_samples
+    table = ref_fast.tabulate(times, check=True)
+    with_samples = dataclasses.replace(table, path_samples=samples)
+    check_after = _median_s(
+        lambda: simulation._path_check(fast, times, with_samples, modes), repeat
+    )
+    check_before = _median_s(lambda: simulation._path_check(fast, times, table, modes), repeat)
     row = {
         "kind": kind + (", generic core" if generic else ""),
         "samples": len(times),
@@ -118,14 +98,28 @@ def bench_kind(kind: str, duration: float, repeat: int, loop: bool, generic: boo
         "tabulate_after_s": after,
         "path_check_before_s": check_before,
         "path_check_after_s": check_after,
-        "setup_after_s": after + check_after,
+        "pass": samples is not None,
     }
     if loop and not generic:
         d = fast.defaults
         plant = pp.Plant(fast, friction=pp.Friction(*d.friction))
-        t0 = time.perf_counter()
-        pp.simulate(plant, pp.CTC(fast), demo, duration=duration, X0=d.start)
-        row["ctc_run_s"] = time.perf_counter() - t0
+        ctc = pp.CTC(fast)
+
+        def prepare():
+            return simulation._prepare(plant, ctc, demo, duration, d.start, None, None, False, None)
+
+        setup, rest = [], []
+        simulation._execute(prepare())  # warm-up
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            run = prepare()
+            t1 = time.perf_counter()
+            simulation._execute(run)
+            t2 = time.perf_counter()
+            setup.append(t1 - t0)
+            rest.append(t2 - t1)
+        row["setup_s"] = statistics.median(setup)
+        row["loop_s"] = statistics.median(rest)
     return row
 
 
@@ -156,21 +150,23 @@ def main() -> None:
             f"{r['tabulate_before_s'] / r['tabulate_after_s']:.1f}x",
             ms(r["path_check_before_s"]),
             ms(r["path_check_after_s"]),
-            ms(r["setup_after_s"]),
-            ms(r["ctc_run_s"]) if "ctc_run_s" in r else "-",
+            ms(r["setup_s"]) if "setup_s" in r else "-",
+            ms(r["loop_s"]) if "loop_s" in r else "-",
+            f"{r['setup_s'] / r['loop_s']:.3f}" if "loop_s" in r else "-",
         ]
         for r in rows
     ]
     header = [
         "kind",
         "samples",
-        "tabulate, Python path [ms]",
-        "tabulate, compiled [ms]",
+        "table, Python path [ms]",
+        "table, compiled [ms]",
         "speed-up",
-        "path check before [ms]",
-        "path check [ms]",
+        "path check by check_path [ms]",
+        "path check from the pass [ms]",
         "set-up [ms]",
-        "CTC run incl. set-up [ms]",
+        "loop and record [ms]",
+        "set-up / loop",
     ]
     table_text = markdown_table(header, table)
     print(table_text)

@@ -66,6 +66,7 @@
 #include <pinocchio/serialization/model.hpp>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <algorithm>
 #include <atomic>
@@ -467,22 +468,10 @@ class ClosedChain {
       throw std::invalid_argument("set_pose_start: bad task frame, rows, program or home");
     if (program.rows() == 0 && model_.nq != model_.nv)
       throw std::invalid_argument("set_pose_start: Levenberg-Marquardt needs nq == nv");
-    ix_ = iy_ = iphi_ = -1;
-    for (size_t k = 0; k < task_rows.size(); ++k) {
-      const int r = task_rows[k];
-      if (r != 0 && r != 1 && r != 5) throw std::invalid_argument("set_pose_start: task rows are 0, 1 or 5");
-      (r == 0 ? ix_ : r == 1 ? iy_ : iphi_) = static_cast<int>(k);
-    }
-    if (program.rows() > 0 && (ix_ < 0 || iy_ < 0)) throw std::invalid_argument("set_pose_start: a program needs x and y");
-    for (int k = 0; k < program.rows(); ++k) {
-      const double type = program(k, 0);
-      if (type != 0.0 && type != 1.0 && type != 2.0) throw std::invalid_argument("set_pose_start: a row type is 0, 1 or 2");
-      for (int c : {9, 10, 11}) {
-        const double lo = (c == 11) ? -1.0 : 0.0;  // column 11: phi's index of a type-0 row, optional
-        if (program(k, c) >= model_.nq || program(k, c) < lo || program(k, c) != std::floor(program(k, c)))
-          throw std::invalid_argument("set_pose_start: a program index out of range");
-      }
-    }
+    const PoseIndex pi = check_program(program, task_rows, "set_pose_start");
+    ix_ = pi.ix;
+    iy_ = pi.iy;
+    iphi_ = pi.iphi;
     task_id_ = static_cast<pin::FrameIndex>(task_frame);
     task_rows_ = task_rows;
     program_ = program;
@@ -572,8 +561,9 @@ class ClosedChain {
   // task frame's LOCAL_WORLD_ALIGNED Jacobian; v from J v = [0; Xdot]; at a = 0 one
   // forward pass at (q, v) gives the drift G a + Gdot v of the kept rows and the task
   // frame's classical acceleration Jdot_X v; then J a = [-drift; Xddot - Jdot_X v]. On
-  // the planar kernel where it runs (task rows 0, 1, 5), Pinocchio's algorithms
-  // otherwise (6d loops, chains out of the plane). Returns qd_a and qdd_a (N, n_a), the
+  // the planar kernel where it runs (task rows 0, 1, 5), with J solved block by block in
+  // its block lower-triangular form (motion_plan), Pinocchio's algorithms otherwise (6d
+  // loops, chains out of the plane). Returns qd_a and qdd_a (N, n_a), the
   // two singularity margins (N, 2) of check_margins: numerics.inverse_condition (unit
   // columns, s_min / s_max) of G_u and of J, and a status per row: 0; 2 J has an exactly
   // zero pivot (numpy's LinAlgError); 5 a row not finite; 8 qdd_a not finite. The
@@ -590,89 +580,96 @@ class ClosedChain {
     if (Q.cols() != model_.nq || XD.rows() != n || XDD.rows() != n || XD.cols() != m || XDD.cols() != m ||
         nu_ + m != nv)
       throw std::invalid_argument("motion batch shapes: (N, nq), (N, m), (N, m) with n_u + m = nv");
-    if (task_frame < 0 || task_frame >= static_cast<int>(model_.nframes))
-      throw std::invalid_argument("motion batch: no such task frame");
-    bool planar_rows = planar_;
-    for (int r : task_rows) {
-      if (r < 0 || r > 5) throw std::invalid_argument("motion batch: task rows are 0..5");
-      if (r != 0 && r != 1 && r != 5) planar_rows = false;
-    }
-    const pin::FrameIndex tf = static_cast<pin::FrameIndex>(task_frame);
-    const PFrame task{static_cast<int>(model_.frames[tf].parentJoint) - 1,
-                      model_.frames[tf].placement.translation().head<2>()};
+    const MotionPlan plan = motion_plan(task_frame, task_rows, "motion batch");
     RowMat qd = RowMat::Zero(n, na_), qdd = RowMat::Zero(n, na_);
     RowMat margins = RowMat::Constant(n, 2, std::numeric_limits<double>::quiet_NaN());
     Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
     std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
     if (!lock.owns_lock()) return {qd, qdd, margins, Eigen::VectorXi::Constant(n, kBusy)};
     run_rows(n, threads, [&](Work& w, int k) {
-      MotionWork& s = motion_work(nv, m);
+      MotionWork& s = motion_work(nv, m, &plan);
       if (!Q.row(k).allFinite() || !XD.row(k).allFinite() || !XDD.row(k).allFinite()) {
         status[k] = kBadInput;
         return;
       }
       w.q = Q.row(k).transpose();
-      if (planar_rows) {
-        p_place(w, w.q);
-        p_build_G(w);
-        p_task_jacobian(w, task, task_rows, s.J);
-      } else {
-        pin_evaluate(w, w.q, w.r);
-        pin_build_G(w);
-        s.J6.setZero();
-        pin::getFrameJacobian(model_, w.data, tf, pin::LOCAL_WORLD_ALIGNED, s.J6);
-        for (int i = 0; i < m; ++i) s.J.row(nu_ + i) = s.J6.row(task_rows[i]);
-      }
-      s.J.topRows(nu_) = w.G;
-      s.lu = s.J;
-      if (!small_lu(s.lu.data(), nv, s.piv.data(), s.dinv.data())) {
-        status[k] = kSingular;
-        return;
-      }
-      s.rhs.head(nu_).setZero();
-      s.rhs.tail(m) = XD.row(k).transpose();
-      small_solve(s.lu.data(), s.piv.data(), s.dinv.data(), nv, s.rhs.data());
-      w.v = s.rhs;
-      if (planar_rows) {  // the forward pass at (q, v, a = 0): point accelerations
-        p_accelerations(w, w.v);
-        for (std::size_t l = 0; l < loops_.size(); ++l) {
-          const Loop& lp = loops_[l];
-          const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
-          for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
-        }
-        const Eigen::Vector2d pa = p_point_acc(w, task);
-        const double alpha = task.joint < 0 ? 0.0 : w.al[task.joint];
-        for (int i = 0; i < m; ++i) s.jd[i] = task_rows[i] == 5 ? alpha : pa[task_rows[i]];
-      } else {
-        pin::forwardKinematics(model_, w.data, w.q, w.v, w.zero_v);
-        loop_drift(w, false, w.drift);
-        const pin::JointIndex j = model_.frames[tf].parentJoint;
-        const Eigen::Vector3d lin = classical(w, tf, false);
-        const Eigen::Vector3d ang = w.data.oMi[j].rotation() * w.data.a[j].angular();
-        for (int i = 0; i < m; ++i) s.jd[i] = task_rows[i] < 3 ? lin[task_rows[i]] : ang[task_rows[i] - 3];
-      }
-      s.rhs.head(nu_) = -w.drift;
-      s.rhs.tail(m) = XDD.row(k).transpose() - s.jd;
-      small_solve(s.lu.data(), s.piv.data(), s.dinv.data(), nv, s.rhs.data());
-      if (!s.rhs.allFinite()) {
-        status[k] = kOverflow;
-        return;
-      }
-      for (int i = 0; i < na_; ++i) {
-        qd(k, i) = w.v[active_[i]];
-        qdd(k, i) = s.rhs[active_[i]];
-      }
-      if (threshold >= 0.0) {
-        for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
-        const double r = threshold * (1.0 + kScreenMargin);
-        const bool par = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
-        const bool ser = threshold > 0.0 && near_anchor(s.J, r, s.ser);
-        if (!par || !ser) gram_matrices(s);
-        margins(k, 0) = par ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
-        margins(k, 1) = ser ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
-      }
+      status[k] = motion_row(w, s, plan, XD.data() + k * XD.rowStride(), XD.colStride(), XDD.data() + k * XDD.rowStride(), XDD.colStride(), threshold,
+                             &qd(k, 0), &qdd(k, 0), &margins(k, 0), nullptr);
     });
     return {qd, qdd, margins, status};
+  }
+
+  // The reference of a task motion in one pass (planar_pm.core.motion.joint_motion's
+  // compiled path, on the planar kernel): per sample the configuration by `program` (a
+  // kind's closed form in one working mode, set_pose_start's rows), then motion_batch's
+  // row at it. With `unwrap` the coordinates `revolute` of each sample are shifted by
+  // whole turns next to the previous sample's as shifted (planar_pm.core.motion.unwrap:
+  // q + 2 pi round((prev - q) / 2 pi), rounding half to even; the first sample as the
+  // program gives it). Margins as motion_batch's with `threshold`, but exact (threshold
+  // 0) at every `stride`-th sample (0, stride, ...), where also the determinant of G_u
+  // with unit columns (analysis._unit_det; NaN elsewhere); exact there by the
+  // eigenvalues of the scaled Gram matrices (gram_inverse_condition: within about
+  // 1e-16 / margin^2 of the SVD's, 1e-13 relative at the refused margin 0.02, where
+  // the samples below it are decided on the Python path anyway). Returns Q (N, nq), qd_a,
+  // qdd_a (N, n_a), the margins (N, 2), the determinants (N,) and a status per row:
+  // motion_batch's, or 9 where the program finds no configuration (out of reach). Rows
+  // shared among `threads` threads (0: every core), the GIL released.
+  std::tuple<RowMat, RowMat, RowMat, RowMat, Vec, Eigen::VectorXi> reference_batch(
+      nb::DRef<const RowMat> X, nb::DRef<const RowMat> XD, nb::DRef<const RowMat> XDD,
+      nb::DRef<const Mat> program, int task_frame, const std::vector<int>& task_rows, bool unwrap,
+      const std::vector<int>& revolute, double threshold, int stride, int threads) {
+    const int n = static_cast<int>(X.rows()), m = static_cast<int>(task_rows.size()), nv = model_.nv;
+    if (X.cols() != m || XD.rows() != n || XDD.rows() != n || XD.cols() != m || XDD.cols() != m || nu_ + m != nv)
+      throw std::invalid_argument("reference batch shapes: (N, m) three times with n_u + m = nv");
+    const MotionPlan plan = motion_plan(task_frame, task_rows, "reference batch");
+    if (!plan.planar) throw std::invalid_argument("reference batch: a planar chain and task (rows 0, 1, 5)");
+    const PoseIndex pi = check_program(program, task_rows, "reference batch");
+    for (int i : revolute)
+      if (i < 0 || i >= model_.nq) throw std::invalid_argument("reference batch: a revolute index out of range");
+    if (stride < 1) throw std::invalid_argument("reference batch: stride >= 1");
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    RowMat Q = RowMat::Constant(n, model_.nq, nan), qd = RowMat::Zero(n, na_), qdd = RowMat::Zero(n, na_);
+    RowMat margins = RowMat::Constant(n, 2, nan);
+    Vec det = Vec::Constant(n, nan);
+    Eigen::VectorXi status = Eigen::VectorXi::Zero(n);
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) return {Q, qd, qdd, margins, det, Eigen::VectorXi::Constant(n, kBusy)};
+    run_rows(n, threads, [&](Work& w, int k) {
+      MotionWork& s = motion_work(nv, m, &plan);
+      if (!X.row(k).allFinite() || !XD.row(k).allFinite() || !XDD.row(k).allFinite()) {
+        status[k] = kBadInput;
+        return;
+      }
+      for (int i = 0; i < m; ++i) s.x[i] = X(k, i);
+      if (!run_program(program, pi, s.x, w.q)) {
+        status[k] = kNoPoseStart;
+        return;
+      }
+      for (int i = 0; i < model_.nq; ++i) Q(k, i) = w.q[i];
+      const bool exact = k % stride == 0;
+      status[k] = motion_row(w, s, plan, XD.data() + k * XD.rowStride(), XD.colStride(), XDD.data() + k * XDD.rowStride(), XDD.colStride(),
+                             exact ? kGramExact : threshold, &qd(k, 0), &qdd(k, 0), &margins(k, 0), exact ? &det[k] : nullptr);
+    });
+    if (unwrap) {
+      nb::gil_scoped_release release;
+      constexpr double kTwoPi = 2.0 * M_PI;
+      for (int k = 1; k < n; ++k)
+        for (int i : revolute) {
+          const double q = Q(k, i);
+          Q(k, i) = q + kTwoPi * std::nearbyint((Q(k - 1, i) - q) / kTwoPi);
+        }
+    }
+    return {Q, qd, qdd, margins, det, status};
+  }
+
+  // motion_plan's blocks of J on task frame `task_frame` and rows `task_rows`, in their
+  // order: (rows, columns, coupled columns) each (the tests' view of the plan).
+  std::vector<std::tuple<std::vector<int>, std::vector<int>, std::vector<int>>> motion_blocks(
+      int task_frame, const std::vector<int>& task_rows) const {
+    std::vector<std::tuple<std::vector<int>, std::vector<int>, std::vector<int>>> out;
+    for (const MotionBlock& b : motion_plan(task_frame, task_rows, "motion blocks").blocks)
+      out.emplace_back(b.rows, b.cols, b.coupled);
+    return out;
   }
 
   // numerics.inverse_condition of square matrices (N, n * n, each row-major) through
@@ -1524,10 +1521,13 @@ class ClosedChain {
     return kOk;
   }
 
-  // Angles into (-pi, pi] (numpy's pi - mod(pi - a, 2 pi), five_bar._wrap).
+  // Angles into (-pi, pi] (numpy's pi - mod(pi - a, 2 pi), five_bar._wrap; the same
+  // bits without fmod where pi - a lies in [0, 2 pi), fmod's identity there).
   static double wrap_upper(double a) {
     constexpr double kTwoPi = 2.0 * M_PI;
-    double m = std::fmod(M_PI - a, kTwoPi);
+    const double d = M_PI - a;
+    if (d >= 0.0 && d < kTwoPi) return M_PI - d;
+    double m = std::fmod(d, kTwoPi);
     if (m != 0.0 && m < 0.0) m += kTwoPi;
     return M_PI - m;
   }
@@ -1550,11 +1550,42 @@ class ClosedChain {
     if (!levenberg_marquardt(w, X)) w.q = home_;
   }
 
-  bool run_program(const RefVec& X, Vec& q) const {
-    const double x = X[ix_], y = X[iy_], phi = iphi_ >= 0 ? X[iphi_] : 0.0;
+  bool run_program(const RefVec& X, Vec& q) const { return run_program(program_, PoseIndex{ix_, iy_, iphi_}, X, q); }
+
+  // The task coordinates' places in a pose (x, y, phi; -1: none), from the task rows.
+  struct PoseIndex {
+    int ix = -1, iy = -1, iphi = -1;
+  };
+
+  // A program's rows checked (set_pose_start's form) against the task rows.
+  PoseIndex check_program(const Eigen::Ref<const Mat>& program, const std::vector<int>& task_rows, const char* who) const {
+    const std::string w(who);
+    if (program.rows() > 0 && program.cols() != 12) throw std::invalid_argument(w + ": a program row has 12 numbers");
+    PoseIndex pi;
+    for (size_t k = 0; k < task_rows.size(); ++k) {
+      const int r = task_rows[k];
+      if (r != 0 && r != 1 && r != 5) throw std::invalid_argument(w + ": task rows are 0, 1 or 5");
+      (r == 0 ? pi.ix : r == 1 ? pi.iy : pi.iphi) = static_cast<int>(k);
+    }
+    if (program.rows() > 0 && (pi.ix < 0 || pi.iy < 0)) throw std::invalid_argument(w + ": a program needs x and y");
+    for (int k = 0; k < program.rows(); ++k) {
+      const double type = program(k, 0);
+      if (type != 0.0 && type != 1.0 && type != 2.0) throw std::invalid_argument(w + ": a row type is 0, 1 or 2");
+      for (int c : {9, 10, 11}) {
+        const double lo = (c == 11) ? -1.0 : 0.0;  // column 11: phi's index of a type-0 row, optional
+        if (program(k, c) >= model_.nq || program(k, c) < lo || program(k, c) != std::floor(program(k, c)))
+          throw std::invalid_argument(w + ": a program index out of range");
+      }
+    }
+    return pi;
+  }
+
+  template <class P, class XV>
+  static bool run_program(const P& program, const PoseIndex& pi, const XV& X, Vec& q) {
+    const double x = X[pi.ix], y = X[pi.iy], phi = pi.iphi >= 0 ? X[pi.iphi] : 0.0;
     q.setZero();
-    for (int k = 0; k < program_.rows(); ++k) {
-      const auto p = program_.row(k);
+    for (int k = 0; k < program.rows(); ++k) {
+      const auto p = program.row(k);
       const int type = static_cast<int>(p[0]);
       const int i1 = static_cast<int>(p[9]), i2 = static_cast<int>(p[10]), i3 = static_cast<int>(p[11]);
       if (type == 0) {
@@ -1563,8 +1594,13 @@ class ClosedChain {
         if (i3 >= 0) q[i3] = phi;
         continue;
       }
-      const double a = phi + p[4];
-      const double dx = x + p[3] * std::cos(a) - p[1], dy = y + p[3] * std::sin(a) - p[2];
+      double dx = x - p[1], dy = y - p[2];  // a leg on the task point itself (rad 0): T - A
+      if (p[3] != 0.0) {
+        double sa, ca;
+        ::sincos(phi + p[4], &sa, &ca);
+        dx = x + p[3] * ca - p[1];
+        dy = y + p[3] * sa - p[2];
+      }
       if (type == 2) {
         const double rho = std::hypot(dx, dy);
         if (!(rho >= p[5] && rho <= p[6])) return false;
@@ -2768,32 +2804,296 @@ class ClosedChain {
     std::vector<double> Sa;  // the anchor: a scaled matrix the screen cleared (near_anchor)
     double lo = 0.0, hi = 0.0;  // proved bounds: s_min(S_a) >= lo, s_max(S_a) <= hi
   };
-  // One thread's scratch of motion_batch (the batch's threads are its own: thread_local),
-  // sized on use: J = [G; J_X], its LU and pivots, the right-hand side, Jdot_X v, the task
-  // frame's 6 x nv Jacobian, and the two margins' (G_u, J).
+  // A block of J = [G; J_X] in its block lower-triangular form: its rows, its own
+  // columns (v indices, as many), and the earlier blocks' columns its rows touch.
+  struct MotionBlock {
+    std::vector<int> rows, cols, coupled;
+  };
+  // What motion_row needs of a call: the task frame (Pinocchio's and the kernel's), its
+  // rows, whether the planar kernel runs, and there the blocks of J in their order.
+  struct MotionPlan {
+    pin::FrameIndex tf = 0;
+    PFrame task;
+    std::vector<int> rows;
+    bool planar = false;
+    std::vector<MotionBlock> blocks;
+  };
+
+  // The plan of a call on task frame `task_frame` with task rows `task_rows`. On the
+  // planar kernel J's rows come in groups, each loop's kept rows and the task's, each
+  // touching the columns of the joints that support its frames. A group whose columns
+  // not yet taken are as many as its rows is the next block (the shipped chains: the
+  // task's rows on the platform's or the first leg's joints, then one block per loop on
+  // its leg's); where none is, the groups left form one block, and where that is not
+  // square the whole J is one (structurally singular: its LU says so).
+  MotionPlan motion_plan(int task_frame, const std::vector<int>& task_rows, const char* who) const {
+    const std::string name(who);
+    if (task_frame < 0 || task_frame >= static_cast<int>(model_.nframes))
+      throw std::invalid_argument(name + ": no such task frame");
+    MotionPlan plan;
+    plan.tf = static_cast<pin::FrameIndex>(task_frame);
+    plan.rows = task_rows;
+    plan.planar = planar_;
+    for (int r : task_rows) {
+      if (r < 0 || r > 5) throw std::invalid_argument(name + ": task rows are 0..5");
+      if (r != 0 && r != 1 && r != 5) plan.planar = false;
+    }
+    plan.task = PFrame{static_cast<int>(model_.frames[plan.tf].parentJoint) - 1,
+                       model_.frames[plan.tf].placement.translation().head<2>()};
+    const int nv = model_.nv, m = static_cast<int>(task_rows.size());
+    MotionBlock whole;
+    for (int i = 0; i < nv; ++i) {
+      whole.rows.push_back(i);
+      whole.cols.push_back(i);
+    }
+    if (!plan.planar || nu_ + m != nv) {
+      plan.blocks.push_back(whole);
+      return plan;
+    }
+    std::vector<std::vector<int>> g_rows, g_cols;  // the groups: rows, touched columns
+    auto support = [&](const PFrame& f, std::vector<char>& on) {
+      for (int k = f.joint; k >= 0; k = pj_[k].parent) on[pj_[k].idx] = 1;
+    };
+    auto add_group = [&](std::vector<int> rows, const std::vector<char>& on) {
+      std::vector<int> cols;
+      for (int c = 0; c < nv; ++c)
+        if (on[c]) cols.push_back(c);
+      g_rows.push_back(std::move(rows));
+      g_cols.push_back(std::move(cols));
+    };
+    {
+      std::vector<char> on(nv, 0);
+      support(plan.task, on);
+      std::vector<int> rows;
+      for (int i = 0; i < m; ++i) rows.push_back(nu_ + i);
+      add_group(rows, on);
+    }
+    for (std::size_t l = 0; l < loops_.size(); ++l) {
+      std::vector<char> on(nv, 0);
+      support(pf_[2 * l], on);
+      support(pf_[2 * l + 1], on);
+      std::vector<int> rows;
+      for (size_t r = 0; r < loops_[l].rows.size(); ++r) rows.push_back(loops_[l].first + static_cast<int>(r));
+      if (!rows.empty()) add_group(rows, on);
+    }
+    std::vector<char> taken(nv, 0), used(g_rows.size(), 0);
+    std::size_t left = g_rows.size();
+    while (left > 0) {
+      bool found = false;
+      for (std::size_t g = 0; g < g_rows.size() && !found; ++g) {
+        if (used[g]) continue;
+        MotionBlock b;
+        for (int c : g_cols[g]) (taken[c] ? b.coupled : b.cols).push_back(c);
+        if (b.cols.size() != g_rows[g].size()) continue;
+        b.rows = g_rows[g];
+        for (int c : b.cols) taken[c] = 1;
+        used[g] = 1;
+        --left;
+        plan.blocks.push_back(std::move(b));
+        found = true;
+      }
+      if (found) continue;
+      MotionBlock b;  // the rest as one block
+      std::vector<char> on(nv, 0);
+      for (std::size_t g = 0; g < g_rows.size(); ++g) {
+        if (used[g]) continue;
+        b.rows.insert(b.rows.end(), g_rows[g].begin(), g_rows[g].end());
+        for (int c : g_cols[g]) on[c] = 1;
+      }
+      for (int c = 0; c < nv; ++c)
+        if (!taken[c]) b.cols.push_back(c);
+        else if (on[c]) b.coupled.push_back(c);
+      if (b.cols.size() != b.rows.size()) {
+        plan.blocks.assign(1, whole);
+        return plan;
+      }
+      std::sort(b.rows.begin(), b.rows.end());
+      plan.blocks.push_back(std::move(b));
+      left = 0;
+    }
+    std::size_t cols = 0;
+    for (const MotionBlock& b : plan.blocks) cols += b.cols.size();
+    if (cols != static_cast<std::size_t>(nv)) plan.blocks.assign(1, whole);  // a column no row touches
+    return plan;
+  }
+
+  // One thread's scratch of motion_batch and reference_batch (the batch's threads are its
+  // own: thread_local), sized on use: J = [G; J_X], per block its LU, pivots and pivot
+  // reciprocals, the right-hand side and solution, Jdot_X v, the task frame's 6 x nv
+  // Jacobian, a task pose, and the two margins' (G_u, J).
   struct MotionWork {
-    RowMat J, lu;
-    std::vector<int> piv;
-    std::vector<double> dinv;
-    Vec rhs, jd;
+    RowMat J;
+    std::vector<SmallLU> lu;  // per block (unrolled for the blocks' sizes: 2, 3)
+    std::vector<double> t;
+    Vec rhs, sol, jd, x;
     pin::Data::Matrix6x J6;
     Screen par, ser;
   };
 
-  MotionWork& motion_work(int nv, int m) const {
+  MotionWork& motion_work(int nv, int m, const MotionPlan* plan = nullptr) const {
     static thread_local MotionWork s;
     if (s.J.rows() != nv || s.jd.size() != m || static_cast<int>(s.par.K.size()) != nu_ * nu_) {
       s.J = RowMat::Zero(nv, nv);
-      s.lu = RowMat::Zero(nv, nv);
-      s.piv.assign(nv, 0);
-      s.dinv.assign(nv, 0.0);
       s.rhs = Vec::Zero(nv);
+      s.sol = Vec::Zero(nv);
       s.jd = Vec::Zero(m);
+      s.x = Vec::Zero(m);
+      s.t.assign(nv, 0.0);
       s.J6 = pin::Data::Matrix6x::Zero(6, nv);
       s.par.K.assign(static_cast<std::size_t>(nu_) * nu_, 0.0);
       s.ser.K.assign(static_cast<std::size_t>(nv) * nv, 0.0);
     }
+    if (plan == nullptr) return s;
+    const std::size_t nb = plan->blocks.size();
+    if (s.lu.size() != nb) s.lu.resize(nb);
+    for (std::size_t b = 0; b < nb; ++b) {
+      const int k = static_cast<int>(plan->blocks[b].rows.size());
+      if (s.lu[b].n != k || s.lu[b].a.size() != static_cast<std::size_t>(k) * k) s.lu[b].resize(k);
+    }
     return s;
+  }
+
+  // J's blocks factorised (SmallLU, partial pivoting); false at an exactly zero pivot,
+  // where numpy's solve of the whole J raises LinAlgError (a block singular: J singular).
+  static bool factor_blocks(MotionWork& s, const MotionPlan& plan) {
+    for (std::size_t b = 0; b < plan.blocks.size(); ++b) {
+      const MotionBlock& B = plan.blocks[b];
+      const int k = static_cast<int>(B.rows.size());
+      double* a = s.lu[b].a.data();
+      for (int i = 0; i < k; ++i) {
+        const double* row = s.J.data() + static_cast<Eigen::Index>(B.rows[i]) * s.J.cols();
+        for (int j = 0; j < k; ++j) a[i * k + j] = row[B.cols[j]];
+      }
+      if (!s.lu[b].factor(0.0)) return false;
+    }
+    return true;
+  }
+
+  // s.sol := J^-1 s.rhs, block after block (forward substitution over the blocks).
+  static void solve_blocks(MotionWork& s, const MotionPlan& plan) {
+    for (std::size_t b = 0; b < plan.blocks.size(); ++b) {
+      const MotionBlock& B = plan.blocks[b];
+      const int k = static_cast<int>(B.rows.size());
+      double* t = s.t.data();
+      for (int i = 0; i < k; ++i) {
+        const int r = B.rows[i];
+        const double* row = s.J.data() + static_cast<Eigen::Index>(r) * s.J.cols();
+        double v = s.rhs[r];
+        for (int c : B.coupled) v -= row[c] * s.sol[c];
+        t[i] = v;
+      }
+      s.lu[b].solve(t);
+      for (int i = 0; i < k; ++i) s.sol[B.cols[i]] = t[i];
+    }
+  }
+
+  // One sample of motion_batch at w.q (assembled) with task velocity and acceleration xd,
+  // xdd (m each, strides given): qd_a, qdd_a into qd, qdd (n_a each), the two margins
+  // into margins[0], margins[1] (threshold as motion_batch's) and, where det is given,
+  // the determinant of G_u with unit columns. Returns motion_batch's status.
+  int motion_row(Work& w, MotionWork& s, const MotionPlan& plan, const double* xd, Eigen::Index xd_step,
+                 const double* xdd, Eigen::Index xdd_step, double threshold, double* qd, double* qdd,
+                 double* margins, double* det) const {
+    const int m = static_cast<int>(plan.rows.size());
+    if (plan.planar) {
+      p_place(w, w.q);
+      p_build_G(w);
+      p_task_jacobian(w, plan.task, plan.rows, s.J);
+    } else {
+      pin_evaluate(w, w.q, w.r);
+      pin_build_G(w);
+      s.J6.setZero();
+      pin::getFrameJacobian(model_, w.data, plan.tf, pin::LOCAL_WORLD_ALIGNED, s.J6);
+      for (int i = 0; i < m; ++i) s.J.row(nu_ + i) = s.J6.row(plan.rows[i]);
+    }
+    s.J.topRows(nu_) = w.G;
+    if (!factor_blocks(s, plan)) return kSingular;
+    s.rhs.head(nu_).setZero();
+    for (int i = 0; i < m; ++i) s.rhs[nu_ + i] = xd[i * xd_step];
+    solve_blocks(s, plan);
+    w.v = s.sol;
+    if (plan.planar) {  // the forward pass at (q, v, a = 0): point accelerations
+      p_accelerations(w, w.v);
+      for (std::size_t l = 0; l < loops_.size(); ++l) {
+        const Loop& lp = loops_[l];
+        const Eigen::Vector2d d = p_point_acc(w, pf_[2 * l]) - p_point_acc(w, pf_[2 * l + 1]);
+        for (size_t r = 0; r < lp.rows.size(); ++r) w.drift[lp.first + static_cast<int>(r)] = d[lp.rows[r]];
+      }
+      const Eigen::Vector2d pa = p_point_acc(w, plan.task);
+      const double alpha = plan.task.joint < 0 ? 0.0 : w.al[plan.task.joint];
+      for (int i = 0; i < m; ++i) s.jd[i] = plan.rows[i] == 5 ? alpha : pa[plan.rows[i]];
+    } else {
+      pin::forwardKinematics(model_, w.data, w.q, w.v, w.zero_v);
+      loop_drift(w, false, w.drift);
+      const pin::JointIndex j = model_.frames[plan.tf].parentJoint;
+      const Eigen::Vector3d lin = classical(w, plan.tf, false);
+      const Eigen::Vector3d ang = w.data.oMi[j].rotation() * w.data.a[j].angular();
+      for (int i = 0; i < m; ++i) s.jd[i] = plan.rows[i] < 3 ? lin[plan.rows[i]] : ang[plan.rows[i] - 3];
+    }
+    s.rhs.head(nu_) = -w.drift;
+    for (int i = 0; i < m; ++i) s.rhs[nu_ + i] = xdd[i * xdd_step] - s.jd[i];
+    solve_blocks(s, plan);
+    if (!s.sol.allFinite()) return kOverflow;
+    for (int i = 0; i < na_; ++i) {
+      qd[i] = w.v[active_[i]];
+      qdd[i] = s.sol[active_[i]];
+    }
+    if (threshold >= 0.0 || threshold == kGramExact || det != nullptr) {
+      for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
+    }
+    if (threshold == kGramExact) {
+      gram_matrices(s);
+      margins[0] = gram_inverse_condition(s.par.K.data(), nu_, s.par);
+      margins[1] = gram_inverse_condition(s.ser.K.data(), model_.nv, s.ser);
+    } else if (threshold >= 0.0) {
+      const double r = threshold * (1.0 + kScreenMargin);
+      const bool par = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
+      const bool ser = threshold > 0.0 && near_anchor(s.J, r, s.ser);
+      if (!par || !ser) gram_matrices(s);
+      margins[0] = par ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
+      margins[1] = ser ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+    }
+    if (det != nullptr) *det = unit_determinant(w.Gu);
+    return kOk;
+  }
+
+  // motion_row's threshold for the exact margins by gram_inverse_condition.
+  static constexpr double kGramExact = -2.0;
+
+  // numerics.inverse_condition of a square A from its Gram matrix K = A^T A (n x n,
+  // row-major): with S = A's columns scaled to unit norm, sqrt(lambda_min / lambda_max) of
+  // B = S^T S (Eigen's symmetric eigensolver), 0 with a zero column, 1 when empty. The
+  // eigenvalues carry an error of about eps lambda_max, so the margin m one of about
+  // eps / (2 m^2) relative.
+  static double gram_inverse_condition(const double* K, int n, Screen& s) {
+    if (n == 0) return 1.0;
+    s.c.resize(n);
+    for (int i = 0; i < n; ++i) {
+      if (!(K[i * n + i] > 0.0)) return 0.0;
+      s.c[i] = 1.0 / std::sqrt(K[i * n + i]);
+    }
+    Mat B(n, n);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) B(i, j) = K[i * n + j] * s.c[i] * s.c[j];
+    const Eigen::SelfAdjointEigenSolver<Mat> es(B, Eigen::EigenvaluesOnly);
+    const Vec& ev = es.eigenvalues();
+    const double top = ev[n - 1];
+    return top > 0.0 ? std::sqrt(std::max(ev[0], 0.0) / top) : 0.0;
+  }
+
+  // det of A (square) with every column scaled to unit norm (analysis._unit_det): 0 with a
+  // zero column, 1 when empty; by LU with partial pivoting.
+  template <class M>
+  static double unit_determinant(const M& A) {
+    const int n = static_cast<int>(A.cols());
+    if (n == 0) return 1.0;
+    Mat S(n, n);
+    for (int j = 0; j < n; ++j) {
+      const double c = A.col(j).norm();
+      if (!(c > 0.0)) return 0.0;
+      S.col(j) = A.col(j) / c;
+    }
+    return Eigen::PartialPivLU<Mat>(S).determinant();
   }
 
   // Rows `rows` (0 x, 1 y, 5 phi) of the task frame's LOCAL_WORLD_ALIGNED Jacobian on the
@@ -3008,8 +3308,12 @@ class ClosedChain {
     const int n = static_cast<int>(A.cols());
     for (int j = 0; j < 3 && definite(s.B.data(), n, 1.0, -4.0 * t, s.L.data()); ++j) t *= 4.0;
     s.Sa.resize(static_cast<std::size_t>(n) * n);
+    const double* a = A.data();  // S_a in A's storage order (near_anchor reads both so)
     for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) s.Sa[i * n + j] = A(i, j) * s.c[j];
+      for (int j = 0; j < n; ++j) {
+        const int at = M::IsRowMajor ? i * n + j : j * n + i;
+        s.Sa[at] = a[at] * s.c[j];
+      }
     s.lo = std::sqrt(std::max(0.0, t - 1e-12 * U));
     s.hi = std::sqrt(U * (1.0 + 1e-12));
   }
@@ -3018,20 +3322,42 @@ class ClosedChain {
   // with unit columns differ from S_a's by at most ||S - S_a||_2 <= d = ||S - S_a||_F, so
   // s_min(S) / s_max(S) >= (lo - d) / (hi + d) > r proves the margin above r (d rounded up
   // by 1e-12 relative and absolute). A smooth path's samples stay near their anchor for
-  // tens to hundreds of samples; 3 n^2 flops instead of the Gram matrix and a Cholesky.
+  // tens to hundreds of samples; 3 n^2 flops instead of the Gram matrix and a Cholesky,
+  // in A's storage order (contiguous: the compiler vectorises both passes).
   template <class M>
   static bool near_anchor(const M& A, double r, Screen& s) {
     const int n = static_cast<int>(A.cols());
     if (!(s.lo > 0.0) || static_cast<int>(s.Sa.size()) != n * n) return false;
+    const double* a = A.data();
+    const double* sa = s.Sa.data();
     double d2 = 0.0;
-    for (int j = 0; j < n; ++j) {
-      double c2 = 0.0;
-      for (int i = 0; i < n; ++i) c2 += A(i, j) * A(i, j);
-      if (!(c2 > 0.0)) return false;
-      const double inv = 1.0 / std::sqrt(c2);
-      for (int i = 0; i < n; ++i) {
-        const double e = A(i, j) * inv - s.Sa[i * n + j];
-        d2 += e * e;
+    if constexpr (M::IsRowMajor) {
+      if (static_cast<int>(s.y.size()) < n) s.y.resize(n);
+      double* inv = s.y.data();  // the columns' squared norms, then their reciprocal norms
+      std::fill(inv, inv + n, 0.0);
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) inv[j] += a[i * n + j] * a[i * n + j];
+      for (int j = 0; j < n; ++j) {
+        if (!(inv[j] > 0.0)) return false;
+        inv[j] = 1.0 / std::sqrt(inv[j]);
+      }
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          const double e = a[i * n + j] * inv[j] - sa[i * n + j];
+          d2 += e * e;
+        }
+    } else {
+      for (int j = 0; j < n; ++j) {
+        const double* col = a + j * n;
+        const double* ref = sa + j * n;
+        double c2 = 0.0;
+        for (int i = 0; i < n; ++i) c2 += col[i] * col[i];
+        if (!(c2 > 0.0)) return false;
+        const double inv = 1.0 / std::sqrt(c2);
+        for (int i = 0; i < n; ++i) {
+          const double e = col[i] * inv - ref[i];
+          d2 += e * e;
+        }
       }
     }
     const double d = std::sqrt(d2) * (1.0 + 1e-12) + 1e-12;
@@ -3449,6 +3775,10 @@ NB_MODULE(_compiled, m) {
            nb::arg("THIRD"), nb::arg("Q_guess"), nb::arg("tol"), nb::arg("max_iter"), nb::arg("threads"))
       .def("motion_batch", &ClosedChain::motion_batch, nb::arg("Q"), nb::arg("XD"), nb::arg("XDD"),
            nb::arg("task_frame"), nb::arg("task_rows"), nb::arg("threshold"), nb::arg("threads"))
+      .def("reference_batch", &ClosedChain::reference_batch, nb::arg("X"), nb::arg("XD"), nb::arg("XDD"),
+           nb::arg("program"), nb::arg("task_frame"), nb::arg("task_rows"), nb::arg("unwrap"), nb::arg("revolute"),
+           nb::arg("threshold"), nb::arg("stride"), nb::arg("threads"))
+      .def("motion_blocks", &ClosedChain::motion_blocks, nb::arg("task_frame"), nb::arg("task_rows"))
       .def("inverse_condition_batch", &ClosedChain::inverse_condition_batch, nb::arg("A"), nb::arg("n"),
            nb::arg("threshold"))
       .def("set_pose_start", &ClosedChain::set_pose_start, nb::arg("task_frame"), nb::arg("task_rows"),

@@ -20,6 +20,7 @@ EXTRA = [
     "planar_pm.core.hooks",
     "planar_pm.core.mechanism",
     "planar_pm.core.mjcf",
+    "planar_pm.core.motion",
     "planar_pm.core.numerics",
     "planar_pm.core.planar",
     "planar_pm.core.regressor",

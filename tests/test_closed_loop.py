@@ -183,9 +183,9 @@ def test_simulate_many_tabulates_a_shared_reference_once(monkeypatch):
     calls = []
     tabulate = pp.JointReference.tabulate
 
-    def counted(self, times, *, check=False):
+    def counted(self, times, *, check=False, path_stride=None):
         calls.append(len(times))
-        return tabulate(self, times, check=check)
+        return tabulate(self, times, check=check, path_stride=path_stride)
 
     monkeypatch.setattr(pp.JointReference, "tabulate", counted)
     specs = run_specs(names=("ctc", "sctc", "asctc"), duration=0.1)

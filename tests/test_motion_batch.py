@@ -1,4 +1,4 @@
-"""The reference motion batched: the compiled ``motion_batch`` against the Python path.
+"""The reference motion batched: the compiled core against the Python path.
 
 :func:`planar_pm.core.motion.joint_motion` on the compiled core (configurations
 unwrapped at once, the per-sample part and the margins' screen in C++) equals
@@ -91,7 +91,9 @@ def test_compiled_motion_equals_the_python_path(label, factory, monkeypatch):
     for a, b in zip(got, want, strict=True):
         assert np.isfinite(a).all() and a.shape == (n, robot.n_active)
         assert _rel(a, b) <= TOL
-    np.testing.assert_array_equal(got[0], want[0])  # the same configurations, to the bit
+    # the configurations by the kind's program in C++ (the compiled reference pass) against
+    # its batched closed form in numpy: to rounding, not to the bit (libm's atan2 and acos)
+    assert _rel(got[0], want[0]) <= 4e-16 * robot.nq
 
 
 @needs_compiled

@@ -14,7 +14,7 @@ Who calls what:
 
 * assembly and kinematics (:mod:`planar_pm.core.robot`): ``_assemble``,
   ``_fk_closed_form``, ``_ik_closed_form``, ``_pose_program`` (the compiled
-  core's start from a task pose), ``_residual_and_pose``, ``_task_poses``
+  core's start from a task pose and its reference pass), ``_residual_and_pose``, ``_task_poses``
   (the plant's and the recorder's pose), ``home_configuration``,
   ``home_pose``;
 * every solution, modes and maps (:mod:`planar_pm.core.analysis`,
@@ -23,7 +23,7 @@ Who calls what:
   ``_assembly_labels``, ``_ik_batch``, ``characteristic_length``,
   ``singularity_margins`` (a kind adds its own measures to the record);
 * the reference motion (:mod:`planar_pm.sim.trajectory`): ``joint_motion``,
-  ``_modes``;
+  ``_checked_motion`` (a run's table and its path check's samples), ``_modes``;
 * the plant and the views (:mod:`planar_pm.sim.plant`,
   :mod:`planar_pm.viz.visualization`, :mod:`planar_pm.core.constrained`):
   ``start_configuration``, ``to_pinocchio``, ``from_pinocchio``,
@@ -57,8 +57,8 @@ class Hooks(Protocol):
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray | None:
         """A closed-form inverse kinematics in working mode ``modes``, or None."""
 
-    def _pose_program(self) -> np.ndarray | None:
-        """``_ik_closed_form`` for the compiled core (a program of legs), or None."""
+    def _pose_program(self, modes: object = None) -> np.ndarray | None:
+        """``_ik_closed_form`` in working mode ``modes`` for the compiled core, or None."""
 
     def _residual_and_pose(self, q: np.ndarray, data: Any) -> tuple[float, np.ndarray]:
         """The closure residual's max-norm and the task pose at ``q``."""
@@ -109,6 +109,9 @@ class Hooks(Protocol):
 
     def joint_motion(self, *args: Any, **kwargs: Any) -> Any:
         """The reference in the joints of a task trajectory, vectorised."""
+
+    def _checked_motion(self, *args: Any) -> Any:
+        """``joint_motion`` with ``check``, and the compiled pass's path samples or None."""
 
     def _modes(self, modes: object) -> object:
         """A working mode in the kind's own form, checked."""

@@ -844,18 +844,53 @@ def check_path(
     ok = np.isfinite(Q).all(axis=1)
     par = np.full(len(Xa), np.nan)
     ser = np.full(len(Xa), np.nan)
-    asm = np.zeros(len(Xa), dtype=int)
+    det = np.full(len(Xa), np.nan)
+    if ok.any():
+        det[ok], par[ok], ser[ok] = _path_margins(robot, Q[ok])
+    return path_check_of(robot, t, Xa, Q, par, ser, det, thr)
+
+
+def path_check_of(
+    robot: ParallelRobot,
+    t: np.ndarray,
+    X: np.ndarray,
+    Q: np.ndarray,
+    par: np.ndarray,
+    ser: np.ndarray,
+    det: np.ndarray,
+    threshold: float = SINGULAR_THRESHOLD,
+) -> PathCheck:
+    """The :class:`planar_pm.PathCheck` of samples whose configurations and margins are known.
+
+    :func:`check_path` after its configurations and margins; a run's path
+    check (:func:`planar_pm.simulate`) gives the compiled reference pass's
+    (:class:`planar_pm.core.motion.PathSamples`): the assembly labels, and
+    every assembly mode at the first sample in reach.
+
+    Args:
+        robot: The robot (with a task frame).
+        t: Sample times (N,) [s].
+        X: Task poses (N, task_dim).
+        Q: Configurations (N, nq), NaN rows out of reach.
+        par: Parallel margins (N,) (``G_u``'s inverse condition).
+        ser: Serial margins (N,) (``[G; J_X]``'s).
+        det: ``det G_u`` with unit columns (N,).
+        threshold: Margin below which a sample is too near a singularity.
+    """
+    ok = np.isfinite(Q).all(axis=1)
+    par = np.where(ok, par, np.nan)
+    ser = np.where(ok, ser, np.nan)
+    asm = np.zeros(len(X), dtype=int)
     start, count = -1, 0
     if ok.any():
-        det, par[ok], ser[ok] = _path_margins(robot, Q[ok])
-        asm[ok] = robot._assembly_labels(Q[ok], det)
+        asm[ok] = robot._assembly_labels(Q[ok], det[ok])
         k0 = int(np.flatnonzero(ok)[0])
         sols = robot.assembly_modes(Q[k0][robot.active_index])
         count = len(sols)
         for k, s in enumerate(sols):
             if analysis._wrapped_gap(robot, s.q, Q[k0]) <= 1e-6:
                 start = k
-    return PathCheck(t, Xa, ok, par, ser, asm, start, count, thr)
+    return PathCheck(t, X, ok, par, ser, asm, start, count, threshold)
 
 
 def _float_array(name: str, value: object) -> np.ndarray:

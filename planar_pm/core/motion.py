@@ -5,9 +5,15 @@ closed form (or Newton from the previous sample) for the configuration,
 then ``[G; J_X] v = [0; Xdot]`` and ``[G; J_X] a = [-Gdot v; Xddot - Jdot_X
 v]``, and with the path check the singularity margins of every sample.
 
-Where the compiled core runs (:mod:`planar_pm.core.compiled`), the
-configurations come first, each revolute coordinate unwrapped along the
-path by whole turns at once (:func:`path_configurations`), then the
+Where the compiled core runs (:mod:`planar_pm.core.compiled`) on the planar
+kernel and the kind has a closed form for it (its ``_pose_program``), one
+compiled pass does it all (:func:`program_pass`): every sample's
+configuration by the closed form, its motion with ``[G; J_X]`` solved block
+by block, the screened margins, the revolute coordinates unwrapped; a run
+keeps every few samples' exact margins for its path check
+(:func:`checked_motion`, :class:`PathSamples`). Otherwise, or where the pass
+refuses a sample, the configurations come first, each revolute coordinate
+unwrapped along the path by whole turns at once (:func:`path_configurations`), then the
 per-sample part of every sample in one call of the compiled
 ``motion_batch``, which also screens the margins: a sample whose margins it
 proves above the threshold needs no singular value decomposition, the others
@@ -23,7 +29,7 @@ loop, :func:`reference_motion`.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -72,6 +78,31 @@ def joint_motion(
         ``(q_a, qd_a, qdd_a)``, each (N, n_a); NaN rows where a sample is out of
         reach (without ``check``) or ``[G; J_X]`` is singular.
     """
+    times, X, Xd, Xdd = checked_inputs(robot, times, X, Xd, Xdd)
+    cc = robot._compiled_chain(robot._data)
+    if cc is None:
+        return reference_motion(robot, times, X, Xd, Xdd, modes, check=check)
+    return _compiled_motion(robot, cc, times, X, Xd, Xdd, modes, check)[:3]
+
+
+def checked_inputs(
+    robot: Any, times: object, X: object, Xd: object, Xdd: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`joint_motion`'s arguments as float arrays, checked.
+
+    Args:
+        robot: The robot (with a task frame).
+        times: Sample times (N,) [s].
+        X: Task poses (N, task_dim).
+        Xd: Task velocities (N, task_dim).
+        Xdd: Task accelerations (N, task_dim).
+
+    Returns:
+        ``(times, X, Xd, Xdd)`` as float arrays.
+
+    Raises:
+        InvalidInputError: ``X``, ``Xd`` or ``Xdd`` not finite numbers (N, task_dim).
+    """
     robot._need_task()
     times = np.asarray(times, dtype=float).reshape(-1)
     n = len(times)
@@ -85,11 +116,122 @@ def joint_motion(
         if a_.shape != (n, m) or not np.isfinite(a_).all():
             raise InvalidInputError(name, arr, f"expected finite ({n}, {m}), got {a_.shape}")
         arrays.append(a_)
-    X, Xd, Xdd = arrays
+    return times, arrays[0], arrays[1], arrays[2]
+
+
+def checked_motion(
+    robot: Any,
+    times: np.ndarray,
+    X: np.ndarray,
+    Xd: np.ndarray,
+    Xdd: np.ndarray,
+    modes: object,
+    stride: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, PathSamples | None]:
+    """:func:`joint_motion` with ``check``, and the pass's every ``stride``-th sample.
+
+    What :func:`planar_pm.simulate` tabulates: the motion as
+    :func:`joint_motion` gives it, and where the compiled reference pass ran
+    (:func:`program_pass`) its samples ``0, stride, 2 stride, ...`` with their
+    exact margins, for the run's path check (:func:`planar_pm.core.maps.path_check_of`);
+    ``None`` elsewhere (the path check computes its own).
+
+    Args:
+        robot: The robot (with a task frame).
+        times: Sample times (N,) [s].
+        X: Task poses (N, task_dim), finite.
+        Xd: Task velocities (N, task_dim), finite.
+        Xdd: Task accelerations (N, task_dim), finite.
+        modes: Working mode, as :func:`joint_motion`.
+        stride: Every how many samples the path check looks (>= 1).
+
+    Returns:
+        ``(q_a, qd_a, qdd_a, samples)``.
+    """
+    times, X, Xd, Xdd = checked_inputs(robot, times, X, Xd, Xdd)
     cc = robot._compiled_chain(robot._data)
     if cc is None:
-        return reference_motion(robot, times, X, Xd, Xdd, modes, check=check)
-    return _compiled_motion(robot, cc, times, X, Xd, Xdd, modes, check)
+        return (*reference_motion(robot, times, X, Xd, Xdd, modes, check=True), None)
+    return _compiled_motion(robot, cc, times, X, Xd, Xdd, modes, True, stride)
+
+
+class PathSamples(NamedTuple):
+    """Every ``stride``-th sample of a compiled reference pass (:func:`program_pass`)."""
+
+    #: The samples' indices (K,), ``0, stride, ...``.
+    rows: np.ndarray
+    #: Their configurations (K, nq), unwrapped as the pass's.
+    Q: np.ndarray
+    #: Their exact parallel margins (K,) (``G_u``'s inverse condition).
+    parallel: np.ndarray
+    #: Their exact serial margins (K,) (``[G; J_X]``'s).
+    serial: np.ndarray
+    #: ``det G_u`` with unit columns (K,) (the assembly labels' sign).
+    det: np.ndarray
+
+
+def program_pass(
+    robot: Any,
+    cc: Any,
+    X: np.ndarray,
+    Xd: np.ndarray,
+    Xdd: np.ndarray,
+    modes: object,
+    *,
+    unwrap: bool,
+    threshold: float,
+    stride: int,
+) -> tuple[np.ndarray, ...] | None:
+    """The compiled reference pass: per sample the kind's closed form, then its motion.
+
+    ``cc.reference_batch`` with the kind's program in ``modes`` (the robot's
+    ``_pose_program`` hook): every sample's
+    configuration, with ``unwrap`` each revolute coordinate next to the
+    previous sample's (:func:`unwrap`, the reference loop's rule), its motion
+    as ``motion_batch``'s and its margins screened against ``threshold`` (< 0:
+    none), exact at every ``stride``-th sample. ``None`` where it does not run
+    (no program, a chain or task off the planar kernel) or where it refuses a
+    sample (out of reach, singular, not finite): the caller's path then
+    decides, with its errors.
+
+    Args:
+        robot: The robot (with a task frame).
+        cc: Its compiled chain.
+        X: Task poses (N, task_dim), finite.
+        Xd: Task velocities (N, task_dim), finite.
+        Xdd: Task accelerations (N, task_dim), finite.
+        modes: Working mode, the kind's own form.
+        unwrap: Unwrap the revolute coordinates along the path.
+        threshold: The margins' screen (``SINGULAR_THRESHOLD``; < 0: no margins).
+        stride: Exact margins and ``det G_u`` at every ``stride``-th sample.
+
+    Returns:
+        ``(Q, qd_a, qdd_a, margins, det)`` as ``reference_batch`` gives them, or ``None``.
+    """
+    rows = [int(r) for r in robot._task_rows]
+    if not cc.planar or any(r not in (0, 1, 5) for r in rows) or not len(X):
+        return None
+    program = robot._pose_program(modes)
+    if program is None or not len(program):
+        return None
+    Q, qd, qdd, margins, det, status = cc.reference_batch(
+        X,
+        Xd,
+        Xdd,
+        np.asarray(program, dtype=float).reshape(-1, 12),
+        int(robot._task_id),
+        rows,
+        unwrap,
+        [int(i) for i in robot._revolute_indices],
+        threshold,
+        stride,
+        _threads(),
+    )
+    if (status == compiled.BUSY).any():
+        raise compiled.busy(robot._data)
+    if status.any():
+        return None
+    return Q, qd, qdd, margins, det
 
 
 def reference_motion(
@@ -396,12 +538,32 @@ def _compiled_motion(
     Xdd: np.ndarray,
     modes: object,
     check: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`reference_motion`'s results and errors through the compiled ``motion_batch``."""
+    stride: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, PathSamples | None]:
+    """:func:`reference_motion`'s results and errors through the compiled core.
+
+    The kind's program first (:func:`program_pass`, every sample in one call);
+    where it does not run or refuses a sample, the configurations here
+    (:func:`path_configurations`) and ``motion_batch``. With ``stride`` the
+    fourth result is the pass's :class:`PathSamples` (``None`` without the pass).
+    """
     n = len(times)
     data = robot._data
     d = data.pin
     ia = robot.active_index
+    threshold = SINGULAR_THRESHOLD if check else -1.0
+    done_pass = program_pass(
+        robot, cc, X, Xd, Xdd, modes, unwrap=True, threshold=threshold, stride=stride or n
+    )
+    if done_pass is not None:
+        Q, qd, qdd, margins, det = done_pass
+        if check:
+            decide_margins(robot, d, times, X, Q, margins[:, 0], margins[:, 1], {})
+        samples = None
+        if stride:
+            k = np.arange(0, n, stride)
+            samples = PathSamples(k, Q[k], margins[k, 0], margins[k, 1], det[k])
+        return Q[:, ia], qd, qdd, samples
     out = [np.full((n, robot.n_active), np.nan) for _ in range(3)]
     Q, failed, unreachable = path_configurations(robot, X, modes, check)
     stop = failed if check else n
@@ -433,19 +595,52 @@ def _compiled_motion(
         if v is not None and a is not None:
             out[0][k], out[1][k], out[2][k] = Q[k].take(ia), v.take(ia), a.take(ia)
     if check:
-        near = SINGULAR_THRESHOLD * (1.0 + SCREEN_SLACK)
-        for k in np.flatnonzero((par < near) | (ser < near)).tolist():  # the reference decides
-            if k not in matrices:
-                G_u, GJ = _sample_matrices(robot, d, Q[k])
-                matrices[k] = (G_u, GJ)
-            G_u, GJ = matrices[k]
-            p = float(inverse_condition_batch(G_u[None])[0])
-            s = float(inverse_condition_batch(GJ[None])[0])
-            if p < SINGULAR_THRESHOLD or s < SINGULAR_THRESHOLD:
-                _raise_singular(times, X, k, p, s)
+        decide_margins(robot, d, times, X, Q, par, ser, matrices)
         if unreachable is not None:
             raise ReferencePathError(float(times[failed]), X[failed], unreachable) from None
-    return out[0], out[1], out[2]
+    return out[0], out[1], out[2], None
+
+
+def decide_margins(
+    robot: Any,
+    d: pin.Data,
+    times: np.ndarray,
+    X: np.ndarray,
+    Q: np.ndarray,
+    par: np.ndarray,
+    ser: np.ndarray,
+    matrices: dict[int, tuple[np.ndarray, np.ndarray]],
+) -> None:
+    """Raise at the first sample whose compiled margins the Python path's matrices confirm low.
+
+    Every sample whose compiled margin ``par`` or ``ser`` (N,) lies below
+    ``SINGULAR_THRESHOLD (1 + SCREEN_SLACK)`` is decided again on ``G_u`` and
+    ``[G; J_X]`` as :func:`sample_motion` makes them at ``Q[k]`` (``matrices``:
+    those made already, by sample), so that the error, its sample and its
+    margin are the reference's.
+
+    Args:
+        robot: The robot (with a task frame).
+        d: The ``pin.Data`` to compute on.
+        times: Sample times (N,) [s] (for the error).
+        X: Task poses (N, task_dim) (for the error).
+        Q: The samples' configurations (N, nq).
+        par: Their compiled parallel margins (N,).
+        ser: Their compiled serial margins (N,).
+        matrices: ``(G_u, [G; J_X])`` by sample, those made already (filled here).
+
+    Raises:
+        ReferencePathError: At the first sample below the threshold.
+    """
+    near = SINGULAR_THRESHOLD * (1.0 + SCREEN_SLACK)
+    for k in np.flatnonzero((par < near) | (ser < near)).tolist():  # the reference decides
+        if k not in matrices:
+            matrices[k] = _sample_matrices(robot, d, Q[k])
+        G_u, GJ = matrices[k]
+        p = float(inverse_condition_batch(G_u[None])[0])
+        s = float(inverse_condition_batch(GJ[None])[0])
+        if p < SINGULAR_THRESHOLD or s < SINGULAR_THRESHOLD:
+            _raise_singular(times, X, k, p, s)
 
 
 def _sample_matrices(robot: Any, d: pin.Data, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1128,6 +1128,35 @@ class ParallelRobot:
         """
         return motion.joint_motion(self, times, X, Xd, Xdd, modes, check=check)
 
+    def _checked_motion(
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        Xd: np.ndarray,
+        Xdd: np.ndarray,
+        modes: object,
+        stride: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, motion.PathSamples | None]:
+        """:meth:`joint_motion` with ``check``, and the samples a run's path check reads.
+
+        :func:`planar_pm.core.motion.checked_motion`: where the compiled
+        reference pass runs, its samples ``0, stride, ...`` with their exact
+        margins (:class:`planar_pm.core.motion.PathSamples`), else ``None``.
+        A class with its own :meth:`joint_motion` and not this gets its
+        :meth:`joint_motion` and ``None``.
+
+        Args:
+            times: Sample times (N,) [s].
+            X: Task poses (N, task_dim).
+            Xd: Task velocities (N, task_dim).
+            Xdd: Task accelerations (N, task_dim).
+            modes: Working mode, as :meth:`joint_motion`.
+            stride: Every how many samples the path check looks (>= 1).
+        """
+        if type(self).joint_motion is not ParallelRobot.joint_motion:
+            return (*self.joint_motion(times, X, Xd, Xdd, modes, check=True), None)
+        return motion.checked_motion(self, times, X, Xd, Xdd, modes, stride)
+
     # -- singularities ----------------------------------------------------------------------
 
     def singularity_margins(
@@ -1515,8 +1544,8 @@ class ParallelRobot:
             return as_vector(g, self.task_dim, "guess")
         return as_vector(g, self.nq, "q_guess")
 
-    def _pose_program(self) -> np.ndarray | None:
-        """How the compiled core makes a task pose ``guess`` a start configuration.
+    def _pose_program(self, modes: object = None) -> np.ndarray | None:
+        """How the compiled core makes a task pose a configuration in working mode ``modes``.
 
         The Python path's :meth:`_start` takes :meth:`pose_configuration`
         (unchecked): a kind's closed form in its default working mode, or
@@ -1528,7 +1557,14 @@ class ParallelRobot:
         coordinates, an RR dyad, an RP leg); the generic robot an empty
         program (Levenberg-Marquardt). ``None``: no compiled pose start (no
         task frame, ``nq != nv``, or a kind's closed form without a
-        program), so a ``guess`` runs the Python path.
+        program), so a ``guess`` runs the Python path. A kind's program in
+        ``modes`` (its own form, :meth:`_modes`; ``None`` its default) is also
+        the configuration of every sample of the compiled reference pass
+        (:func:`planar_pm.core.motion.joint_motion`), which the tests hold
+        equal to :meth:`_ik_batch` in every mode.
+
+        Args:
+            modes: The working mode, as :meth:`_ik_closed_form` takes it.
         """
         if self._task_id is None or self.nq != self.nv:
             return None

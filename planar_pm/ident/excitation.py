@@ -435,12 +435,16 @@ class _ExcitationReference(JointReference):
         super().__init__(excitation.robot, excitation)
         self.excitation = excitation
 
-    def tabulate(self, times: np.ndarray, *, check: bool = False) -> ReferenceTable:
+    def tabulate(
+        self, times: np.ndarray, *, check: bool = False, path_stride: int | None = None
+    ) -> ReferenceTable:
         """The excitation on a grid of times (its bounds were checked when it was made).
 
         Args:
             times: (N,) [s].
             check: Check the bounds again on this grid.
+            path_stride: Unused (no reference pass: the joints are the excitation's;
+                the run's path check computes its own samples).
         """
         ex = self.excitation
         ts = np.asarray(times, dtype=float).reshape(-1)

@@ -791,18 +791,21 @@ class FiveBarRobot(KindRobot):
         q[i1], q[i2] = best[1], best[2]
         return q
 
-    def _pose_program(self) -> np.ndarray:
-        """The closed form for the compiled core: per leg an RR dyad, elbows out.
+    def _pose_program(self, modes: object = None) -> np.ndarray:
+        """The closed form for the compiled core: per leg an RR dyad in its mode.
 
-        Leg 1's elbow turns counter-clockwise from ``A_1 -> E``, leg 2's
-        clockwise (:func:`inverse_kinematics_batch`); both angles wrapped
-        into ``(-pi, pi]``, the elbow's from ``atan2(E - B_i)``.
+        For elbows out leg 1's elbow turns counter-clockwise from ``A_1 ->
+        E``, leg 2's clockwise (:func:`inverse_kinematics_batch`); both angles
+        wrapped into ``(-pi, pi]``, the elbow's from ``atan2(E - B_i)``.
+
+        Args:
+            modes: Two of +1 (elbow out) / -1 (elbow in); default elbows out.
         """
-        q, p = self._joint_q, self.params
+        q, p, modes_ = self._joint_q, self.params, _modes(modes)
         rows = []
         for i, ((ax, ay), side) in enumerate(zip(p.base, (1.0, -1.0))):
             rows.append(
-                [1.0, ax, ay, 0.0, 0.0, p.l1, p.l2, ELBOWS_OUT[i] * side, 3.0]
+                [1.0, ax, ay, 0.0, 0.0, p.l1, p.l2, float(modes_[i]) * side, 3.0]
                 + [q[ACTIVE_JOINTS[i]], q[PASSIVE_JOINTS[i]], 0.0]
             )
         return np.array(rows, dtype=float)

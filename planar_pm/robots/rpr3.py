@@ -758,8 +758,13 @@ class RPR3Robot(KindRobot):
             demo_duration=8.0,
         )
 
-    def _pose_program(self) -> np.ndarray:
-        """The closed form for the compiled core: per leg an RP leg within its stroke."""
+    def _pose_program(self, modes: object = None) -> np.ndarray:
+        """The closed form for the compiled core: per leg an RP leg within its stroke.
+
+        Args:
+            modes: ``None`` or ``(1, 1, 1)``: a 3-RPR leg has one branch only.
+        """
+        _check_modes(modes)
         q, p = self._joint_q, self.params
         rows = [[0.0] * 9 + [q[n] for n in PLATFORM_JOINTS]]
         for i, ((ax, ay), psi) in enumerate(zip(p.base, p.psi)):

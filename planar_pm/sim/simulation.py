@@ -27,6 +27,7 @@ import numpy as np
 from planar_pm._checks import as_vector, positive_parameter
 from planar_pm._io import atomic_path
 from planar_pm.control.base import Controller
+from planar_pm.core import maps
 from planar_pm.errors import (
     InvalidInputError,
     InvalidParametersError,
@@ -424,8 +425,8 @@ def _prepare(
             table, path_check = memo[key]  # type: ignore[index]
             path_check = copy.deepcopy(path_check)
         else:
-            table = reference.tabulate(times, check=True)
-            path_check = _path_check(reference.robot, times, table.X, modes)
+            table = reference.tabulate(times, check=True, path_stride=_path_stride(len(times)))
+            path_check = _path_check(reference.robot, times, table, modes)
             if key is not None:
                 memo[key] = (table, copy.deepcopy(path_check))  # type: ignore[index]
         if X0 is None:
@@ -1011,14 +1012,28 @@ def _progress(progress: bool | None, n: int) -> Any:
     return tqdm(total=n, unit="step", delay=1.0, leave=False, file=sys.stderr)
 
 
-def _path_check(robot: Any, times: np.ndarray, X: np.ndarray, modes: object) -> dict[str, Any]:
+def _path_stride(n: int) -> int:
+    """Every how many of ``n`` samples a run's path check looks (at most 501 samples)."""
+    return max(1, -(-n // 501))
+
+
+def _path_check(robot: Any, times: np.ndarray, table: Any, modes: object) -> dict[str, Any]:
     """The reference path's singularity margins and assembly mode (at most 501 samples).
 
-    :meth:`planar_pm.ParallelRobot.check_path`; the run refuses a path out of
-    reach or too near a singularity before this (the table's check).
+    :meth:`planar_pm.ParallelRobot.check_path` on every :func:`_path_stride`-th
+    sample; where the compiled reference pass made the table, on the samples
+    it kept (:attr:`planar_pm.ReferenceTable.path_samples`: the same
+    configurations, margins exact) without computing them again. The run
+    refuses a path out of reach or too near a singularity before this (the
+    table's check).
     """
-    stride = max(1, -(-len(times) // 501))
-    chk = robot.check_path(X[::stride], times[::stride], modes)
+    stride = _path_stride(len(times))
+    ps = table.path_samples
+    if ps is not None:
+        k = ps.rows
+        chk = maps.path_check_of(robot, times[k], table.X[k], ps.Q, ps.parallel, ps.serial, ps.det)
+    else:
+        chk = robot.check_path(table.X[::stride], times[::stride], modes)
     par, t_par = chk.worst("parallel")
     ser, t_ser = chk.worst("serial")
     return {

@@ -19,14 +19,17 @@ from its closure and task Jacobians.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import NamedTuple, Protocol, runtime_checkable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
 from planar_pm._checks import as_number, as_vector, finite_result, positive_parameter
 from planar_pm.core.robot import ParallelRobot
 from planar_pm.errors import InvalidInputError, InvalidParametersError
+
+if TYPE_CHECKING:
+    from planar_pm.core.motion import PathSamples
 
 
 @runtime_checkable
@@ -366,6 +369,9 @@ class ReferenceTable:
         X: Task poses (N, task_dim).
         Xd: Task velocities (N, task_dim).
         Xdd: Task accelerations (N, task_dim).
+        path_samples: What the compiled reference pass kept for the run's path
+            check (a :class:`planar_pm.core.motion.PathSamples`, with
+            ``tabulate(..., path_stride=...)``), else ``None``.
     """
 
     t: np.ndarray
@@ -375,6 +381,7 @@ class ReferenceTable:
     X: np.ndarray
     Xd: np.ndarray
     Xdd: np.ndarray
+    path_samples: PathSamples | None = field(default=None, repr=False, compare=False)
 
     def sample(self, k: int) -> ReferenceSample:
         """Row ``k`` as a :class:`ReferenceSample`.
@@ -563,13 +570,18 @@ class JointReference:
         """The reference at time ``t`` [s]."""
         return self.tabulate(np.array([float(t)])).sample(0)
 
-    def tabulate(self, times: np.ndarray, *, check: bool = False) -> ReferenceTable:
+    def tabulate(
+        self, times: np.ndarray, *, check: bool = False, path_stride: int | None = None
+    ) -> ReferenceTable:
         """The reference on a grid of times, vectorised where the robot's kind allows.
 
         Args:
             times: (N,) [s].
             check: Raise :class:`planar_pm.ReferencePathError` at the first time the
                 path is unreachable or too near a singularity.
+            path_stride: With ``check``, keep every ``path_stride``-th sample of the
+                compiled reference pass for the run's path check
+                (:attr:`ReferenceTable.path_samples`, where the pass ran).
         """
         times = np.asarray(times, dtype=float).reshape(-1)
         tr = self.trajectory
@@ -585,6 +597,11 @@ class JointReference:
                 raise InvalidInputError(
                     "trajectory", tr, f"{name}(t) is not finite at t = {times[k]:.6g} s: {arr[k]}"
                 )
+        if check and path_stride is not None:
+            q_a, qd_a, qdd_a, samples = self.robot._checked_motion(
+                times, X, Xd, Xdd, self.modes, path_stride
+            )
+            return ReferenceTable(times, q_a, qd_a, qdd_a, X, Xd, Xdd, samples)
         q_a, qd_a, qdd_a = self.robot.joint_motion(times, X, Xd, Xdd, self.modes, check=check)
         return ReferenceTable(times, q_a, qd_a, qdd_a, X, Xd, Xdd)
 

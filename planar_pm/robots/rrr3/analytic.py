@@ -192,6 +192,12 @@ class AnalyticModel:
             J_pz = J_z2 / d_p[..., None]
         return J_z1, d_o, J_oz, J_z2, d_p, J_pz
 
+    def _jz1(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`_jacobians`' ``J_z1`` (N, 3, 3) alone at ``q`` (N, 9), to the bit (eq. 11)."""
+        th = q[..., 0:3] + q[..., 3:6]
+        a_th = th - q[..., 8:9] - self.geometry.psi
+        return np.stack((np.cos(th), np.sin(th), self.geometry.l3 * np.sin(a_th)), axis=-1)
+
     def kinematic_jacobians(self, q: np.ndarray, *, printed: Printed = False) -> KinematicJacobians:
         """The Jacobians of eqs. 9-13 and 20-23 at ``q`` (9,), paper order.
 

@@ -502,17 +502,22 @@ class RRR3Robot(ParallelRobot):
         labels = tuple(0 if abs(v) <= LABEL_TOL else (1 if v < 0 else -1) for v in s.tolist())
         return labels, assembly
 
-    def _pose_program(self) -> np.ndarray:
-        """Eq. 5 (corrected) for the compiled core: per leg an RR dyad, paper mode.
+    def _pose_program(self, modes: object = None) -> np.ndarray:
+        """Eq. 5 (corrected) for the compiled core: per leg an RR dyad in its mode.
 
-        Each leg's first link at ``atan2(C_i - A_i) + acos(...)`` (not
+        Each leg's first link at ``atan2(C_i - A_i) + s_i acos(...)`` (not
         wrapped, as :func:`planar_pm.robots.rrr3.kinematics.inverse_kinematics`),
-        its elbow ``-(pi - acos(...))``; the platform coordinates the pose.
+        its elbow ``-s_i (pi - acos(...))``; the platform coordinates the pose.
+
+        Args:
+            modes: Elbow branch ``s_i`` per leg, three of +1 / -1 (default
+                the paper's, eq. 5).
         """
+        s = as_modes(modes)
         pin_of = self.pinocchio_index  # paper coordinate k at Pinocchio index pin_of[k]
         rows = [[0.0] * 9 + [pin_of[6], pin_of[7], pin_of[8]]]
         for i, (ax, ay, l1, l2, l3, psi) in enumerate(self.geometry.legs):
-            rows.append([1.0, ax, ay, l3, psi, l1, l2, 1.0, 0.0, pin_of[i], pin_of[3 + i], 0.0])
+            rows.append([1.0, ax, ay, l3, psi, l1, l2, s[i], 0.0, pin_of[i], pin_of[3 + i], 0.0])
         return np.array(rows, dtype=float)
 
     def _ik_closed_form(self, X: np.ndarray, modes: object) -> np.ndarray:
@@ -562,19 +567,86 @@ class RRR3Robot(ParallelRobot):
             finite_result(part[reached], "joint_motion", Xd=Xd, Xdd=Xdd)
         return out
 
+    def _checked_motion(
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        Xd: np.ndarray,
+        Xdd: np.ndarray,
+        modes: object,
+        stride: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+        """:meth:`joint_motion` with ``check`` through the compiled reference pass.
+
+        The configurations by eq. 5 (corrected) in C++ (:meth:`_pose_program`,
+        the same formula as :meth:`joint_motion`'s, not unwrapped), ``qd_da``
+        and ``qdd_da`` by the generic motion (equal to eqs. 12 and its
+        derivative to rounding), the path check of :meth:`joint_motion` on
+        the paper's measures of every sample (the parallel one screened by the
+        compiled ``inverse_condition_batch``, exact where it matters), and the
+        samples the run's path
+        check reads (:class:`planar_pm.core.motion.PathSamples`). Where the
+        pass does not run or refuses a sample, :meth:`joint_motion` itself
+        and ``None``.
+
+        Args:
+            times: Sample times (N,) [s].
+            X: Platform poses (N, 3) [m, m, rad].
+            Xd: Platform velocities (N, 3) [m/s, m/s, rad/s].
+            Xdd: Platform accelerations (N, 3) [m/s^2, m/s^2, rad/s^2].
+            modes: Elbow branch per leg, as :meth:`joint_motion`.
+            stride: Every how many samples the path check looks (>= 1).
+        """
+        from planar_pm.core import motion
+
+        times, X, Xd, Xdd = motion.checked_inputs(self, times, X, Xd, Xdd)
+        m = as_modes(modes)
+        cc = self._compiled_chain(self._data)
+        done = None
+        if cc is not None:
+            done = motion.program_pass(
+                self, cc, X, Xd, Xdd, m, unwrap=False, threshold=-1.0, stride=stride
+            )
+        if done is None:
+            return (*self.joint_motion(times, X, Xd, Xdd, modes, check=True), None)
+        Q, qd_a, qdd_a, margins, det = done
+        q = Q[:, self.pinocchio_index]  # paper order
+        # the parallel measure screened in C++ (its anchors), exact by numpy's SVD where
+        # it is not cleared and near or below the threshold: _parallel_screened's numbers
+        J = self.analytic._jz1(q)
+        J[..., 2] /= self.geometry.l3.mean()
+        par = cc.inverse_condition_batch(J.reshape(len(J), 9), 3, PARALLEL_THRESHOLD)
+        near = np.flatnonzero(par < PARALLEL_THRESHOLD * (1.0 + motion.SCREEN_SLACK))
+        if near.size:
+            s = np.linalg.svd(J[near], compute_uv=False)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                par[near] = s[:, -1] / s[:, 0]
+        self._check_path(times, X, q, m, None, parallel=par)
+        k = np.arange(0, len(times), stride)
+        samples = motion.PathSamples(k, Q[k], margins[k, 0], margins[k, 1], det[k])
+        return q[:, 0:3], qd_a, qdd_a, samples
+
     def _check_path(
-        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray, J_z1: np.ndarray
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        q: np.ndarray,
+        modes: np.ndarray,
+        J_z1: np.ndarray | None,
+        parallel: np.ndarray | None = None,
     ) -> None:
         """The first sample out of reach or below a threshold raises, as :meth:`check_pose`.
 
         The parallel measure screened (an SVD only where a certificate cannot
         clear the threshold, :meth:`planar_pm.AnalyticModel._parallel_screened`),
-        so that the first failing sample is the unscreened measure's.
+        so that the first failing sample is the unscreened measure's;
+        ``parallel``: those screened measures, made already.
         """
         bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
         serial = np.abs(np.sin(q[:, 3:6]))
         with np.errstate(invalid="ignore"):
-            parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
+            if parallel is None:
+                parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
             singular = np.flatnonzero(
                 (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
             )

@@ -246,3 +246,22 @@ def test_the_gram_margins_are_the_svds():
         ser = inverse_condition_batch(np.array([m[1] for m in mats]))
         assert np.abs(margins[:, 0] - par).max() <= TOL
         assert np.abs(margins[:, 1] - ser).max() <= TOL
+
+
+def test_a_reference_subclass_keeps_its_own_tabulation():
+    """A JointReference subclass with its own ``tabulate(times, *, check)``: a run calls it
+    as it is written (no path samples), and its path check is check_path's."""
+    robot = pp.load_robot(next(iter(KINDS)))
+    d = robot.defaults
+
+    class Mine(pp.JointReference):
+        calls = 0
+
+        def tabulate(self, times, *, check=False):
+            Mine.calls += 1
+            return super().tabulate(times, check=check)
+
+    res = pp.simulate(
+        pp.Plant(robot), pp.CTC(robot), Mine(robot, d.demo), duration=0.05, X0=d.start
+    )
+    assert Mine.calls == 1 and res.meta["path_check"]["ok"]

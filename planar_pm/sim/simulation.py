@@ -425,7 +425,10 @@ def _prepare(
             table, path_check = memo[key]  # type: ignore[index]
             path_check = copy.deepcopy(path_check)
         else:
-            table = reference.tabulate(times, check=True, path_stride=_path_stride(len(times)))
+            if type(reference).tabulate is JointReference.tabulate:  # the pass's samples too
+                table = reference.tabulate(times, check=True, path_stride=_path_stride(len(times)))
+            else:  # a subclass's own tabulation (its own signature)
+                table = reference.tabulate(times, check=True)
             path_check = _path_check(reference.robot, times, table, modes)
             if key is not None:
                 memo[key] = (table, copy.deepcopy(path_check))  # type: ignore[index]
@@ -1028,7 +1031,7 @@ def _path_check(robot: Any, times: np.ndarray, table: Any, modes: object) -> dic
     table's check).
     """
     stride = _path_stride(len(times))
-    ps = table.path_samples
+    ps = getattr(table, "path_samples", None)
     if ps is not None:
         k = ps.rows
         chk = maps.path_check_of(robot, times[k], table.X[k], ps.Q, ps.parallel, ps.serial, ps.det)

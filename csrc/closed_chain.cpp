@@ -594,7 +594,7 @@ class ClosedChain {
       }
       w.q = Q.row(k).transpose();
       status[k] = motion_row(w, s, plan, XD.data() + k * XD.rowStride(), XD.colStride(), XDD.data() + k * XDD.rowStride(), XDD.colStride(), threshold,
-                             &qd(k, 0), &qdd(k, 0), &margins(k, 0), nullptr);
+                             false, &qd(k, 0), &qdd(k, 0), &margins(k, 0), nullptr);
     });
     return {qd, qdd, margins, status};
   }
@@ -648,7 +648,7 @@ class ClosedChain {
       for (int i = 0; i < model_.nq; ++i) Q(k, i) = w.q[i];
       const bool exact = k % stride == 0;
       status[k] = motion_row(w, s, plan, XD.data() + k * XD.rowStride(), XD.colStride(), XDD.data() + k * XDD.rowStride(), XDD.colStride(),
-                             exact ? kGramExact : threshold, &qd(k, 0), &qdd(k, 0), &margins(k, 0), exact ? &det[k] : nullptr);
+                             threshold, exact, &qd(k, 0), &qdd(k, 0), &margins(k, 0), exact ? &det[k] : nullptr);
     });
     if (unwrap) {
       nb::gil_scoped_release release;
@@ -1163,12 +1163,10 @@ class ClosedChain {
     p_task_jacobian(w, task, task_rows, s.J);
     s.J.topRows(nu_) = w.G;
     for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
-    const double r = threshold * (1.0 + kScreenMargin);
-    const bool pa = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
-    const bool se = threshold > 0.0 && near_anchor(s.J, r, s.ser);
-    if (!pa || !se) gram_matrices(s);
-    par = pa ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
-    ser = se ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+    double margins[2];
+    screen_margins(w, s, threshold, margins);
+    par = margins[0];
+    ser = margins[1];
   }
   bool margins_apply(int task_frame, const std::vector<int>& task_rows) const {
     if (!planar_ || task_frame < 0 || task_frame >= static_cast<int>(model_.nframes)) return false;
@@ -2989,11 +2987,12 @@ class ClosedChain {
 
   // One sample of motion_batch at w.q (assembled) with task velocity and acceleration xd,
   // xdd (m each, strides given): qd_a, qdd_a into qd, qdd (n_a each), the two margins
-  // into margins[0], margins[1] (threshold as motion_batch's) and, where det is given,
-  // the determinant of G_u with unit columns. Returns motion_batch's status.
+  // into margins[0], margins[1] (threshold as motion_batch's; with `exact` instead by
+  // gram_inverse_condition) and, where det is given, the determinant of G_u with unit
+  // columns. Returns motion_batch's status.
   int motion_row(Work& w, MotionWork& s, const MotionPlan& plan, const double* xd, Eigen::Index xd_step,
-                 const double* xdd, Eigen::Index xdd_step, double threshold, double* qd, double* qdd,
-                 double* margins, double* det) const {
+                 const double* xdd, Eigen::Index xdd_step, double threshold, bool exact, double* qd,
+                 double* qdd, double* margins, double* det) const {
     const int m = static_cast<int>(plan.rows.size());
     if (plan.planar) {
       p_place(w, w.q);
@@ -3038,27 +3037,30 @@ class ClosedChain {
       qd[i] = w.v[active_[i]];
       qdd[i] = s.sol[active_[i]];
     }
-    if (threshold >= 0.0 || threshold == kGramExact || det != nullptr) {
+    if (threshold >= 0.0 || exact || det != nullptr) {
       for (int j = 0; j < nu_; ++j) w.Gu.col(j) = w.G.col(dependent_[j]);
     }
-    if (threshold == kGramExact) {
+    if (exact) {
       gram_matrices(s);
       margins[0] = gram_inverse_condition(s.par.K.data(), nu_, s.par);
       margins[1] = gram_inverse_condition(s.ser.K.data(), model_.nv, s.ser);
     } else if (threshold >= 0.0) {
-      const double r = threshold * (1.0 + kScreenMargin);
-      const bool par = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
-      const bool ser = threshold > 0.0 && near_anchor(s.J, r, s.ser);
-      if (!par || !ser) gram_matrices(s);
-      margins[0] = par ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
-      margins[1] = ser ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+      screen_margins(w, s, threshold, margins);
     }
     if (det != nullptr) *det = unit_determinant(w.Gu);
     return kOk;
   }
 
-  // motion_row's threshold for the exact margins by gram_inverse_condition.
-  static constexpr double kGramExact = -2.0;
+  // The two margins of G_u (in w.Gu) and J (in s.J), screened with threshold (motion_batch's
+  // margins: > 0 a certificate first, near the last anchor or by a Cholesky; 0 exact).
+  void screen_margins(Work& w, MotionWork& s, double threshold, double* margins) const {
+    const double r = threshold * (1.0 + kScreenMargin);
+    const bool par = threshold > 0.0 && near_anchor(w.Gu, r, s.par);
+    const bool ser = threshold > 0.0 && near_anchor(s.J, r, s.ser);
+    if (!par || !ser) gram_matrices(s);
+    margins[0] = par ? r : screened_inverse_condition(w.Gu, s.par.K.data(), threshold, s.par);
+    margins[1] = ser ? r : screened_inverse_condition(s.J, s.ser.K.data(), threshold, s.ser);
+  }
 
   // numerics.inverse_condition of a square A from its Gram matrix K = A^T A (n x n,
   // row-major): with S = A's columns scaled to unit norm, sqrt(lambda_min / lambda_max) of
@@ -3135,40 +3137,8 @@ class ClosedChain {
     }
   }
 
-  // LU with partial pivoting (the first largest |entry| of each column, as LAPACK's getrf)
-  // of the row-major n x n a, in place, with the pivots' reciprocals in dinv; false at an
-  // exactly zero pivot, where numpy's solve raises LinAlgError. Hand-written: Eigen's
-  // dynamic-size LU costs 2-3 times more at these orders.
-  static bool small_lu(double* a, int n, int* piv, double* dinv) {
-    for (int j = 0; j < n; ++j) {
-      int p = j;
-      double best = std::abs(a[j * n + j]);
-      for (int i = j + 1; i < n; ++i) {
-        const double v = std::abs(a[i * n + j]);
-        if (v > best) {
-          best = v;
-          p = i;
-        }
-      }
-      piv[j] = p;
-      if (best == 0.0) return false;
-      if (p != j)
-        for (int c = 0; c < n; ++c) std::swap(a[j * n + c], a[p * n + c]);
-      const double inv = dinv[j] = 1.0 / a[j * n + j];
-      const double* rj = a + j * n;
-      for (int i = j + 1; i < n; ++i) {
-        double* ri = a + i * n;
-        const double f = ri[j] * inv;
-        ri[j] = f;
-        if (f != 0.0)
-          for (int c = j + 1; c < n; ++c) ri[c] -= f * rj[c];
-      }
-    }
-    return true;
-  }
-
-  // sum_k x[k] y[k] for k < len, in two chains (the solves and factorisations here are
-  // bound by the latency of their dot products).
+  // sum_k x[k] y[k] for k < len, in two chains (the factorisations here are bound by the
+  // latency of their dot products).
   static double dot2(const double* x, const double* y, int len) {
     double s0 = 0.0, s1 = 0.0;
     int k = 0;
@@ -3178,14 +3148,6 @@ class ClosedChain {
     }
     if (k < len) s0 += x[k] * y[k];
     return s0 + s1;
-  }
-
-  // b := a^-1 b from small_lu's factors, pivots and pivot reciprocals.
-  static void small_solve(const double* a, const int* piv, const double* dinv, int n, double* b) {
-    for (int j = 0; j < n; ++j)
-      if (piv[j] != j) std::swap(b[j], b[piv[j]]);
-    for (int i = 1; i < n; ++i) b[i] -= dot2(a + i * n, b, i);
-    for (int i = n - 1; i >= 0; --i) b[i] = (b[i] - dot2(a + i * n + i + 1, b + i + 1, n - 1 - i)) * dinv[i];
   }
 
   // The Gram matrices of the two margins from s.J = [G; J_X]: G^T G over G's rows (its

@@ -140,16 +140,79 @@ struct PFrame {
 inline double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 inline Eigen::Vector2d perp(const Eigen::Vector2d& r) { return Eigen::Vector2d(-r.y(), r.x()); }  // e_z x r
 
+// LU with partial pivoting of a small dense n x n matrix A, row-major, in place
+// (N > 0: a fixed size, unrolled by the compiler; 0: n): the multipliers below the
+// diagonal, U on and above it, the row exchanges in piv, 1 / U_ii in inv (the solves
+// multiply); lo and hi take the smallest and the largest |U_ii|. False at a zero pivot.
+template <int N>
+inline bool lu_factor(double* A, int* piv, double* inv, int n_, double& lo, double& hi) {
+  const int n = N > 0 ? N : n_;
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double best = std::abs(A[k * n + k]);
+    for (int i = k + 1; i < n; ++i)
+      if (const double m = std::abs(A[i * n + k]); m > best) {
+        best = m;
+        p = i;
+      }
+    piv[k] = p;
+    if (p != k)
+      for (int j = 0; j < n; ++j) std::swap(A[k * n + j], A[p * n + j]);
+    const double d = A[k * n + k];
+    lo = std::min(lo, best);
+    hi = std::max(hi, best);
+    if (d == 0.0) return false;
+    inv[k] = 1.0 / d;
+    for (int i = k + 1; i < n; ++i) {
+      const double f = (A[i * n + k] *= inv[k]);
+      if (f != 0.0)
+        for (int j = k + 1; j < n; ++j) A[i * n + j] -= f * A[k * n + j];
+    }
+  }
+  return true;
+}
+
+// x = A^-1 x in place, A as lu_factor left it.
+template <int N>
+inline void lu_solve(const double* A, const int* piv, const double* inv, int n_, double* x) {
+  const int n = N > 0 ? N : n_;
+  for (int k = 0; k < n; ++k)
+    if (piv[k] != k) std::swap(x[k], x[piv[k]]);
+  for (int i = 1; i < n; ++i) {
+    double s = x[i];
+    for (int j = 0; j < i; ++j) s -= A[i * n + j] * x[j];
+    x[i] = s;
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    double s = x[i];
+    for (int j = i + 1; j < n; ++j) s -= A[i * n + j] * x[j];
+    x[i] = s * inv[i];
+  }
+}
+
 // LU with partial pivoting of a small dense matrix, row-major, by hand: for the
 // plant's n_u x n_u G_u and its n_a + 2 solves per evaluation Eigen's dynamic-size
 // PartialPivLU costs more in dispatch than in flops (benchmarks/bench_closed_loop.py's
 // profile). The same pivots as Eigen's (largest magnitude in the column), the same
 // singularity test as ClosedChain::factor (the smallest |U_ii| over the largest).
+//
+// The arrow form (set_arrow; ClosedChain::set_planar finds it): the 6 x 6 G_u of three
+// loops of two rows each (rows 2i, 2i + 1), each loop touching one column of its own
+// (pc[i], its leg's passive joint) and three columns every loop shares (sc, the
+// platform's), every other entry structurally zero: the 3-RRR's and the 3-RPR's. Its LU
+// with partial pivoting, the private columns taken first, eliminates one row per loop
+// (the other row of its two: |multiplier| <= 1) and leaves the 3 x 3 LU of the three
+// rows left on the shared columns (the Schur complement): 3 divisions, 9 multiply-adds
+// and a 3 x 3 LU instead of a 6 x 6 one. The same algorithm as the dense one on G_u's
+// columns in that order (the same stability); the pivots, and so the singularity test
+// (the smallest |pivot| over the largest), are those of that order, not of G_u's own.
 struct SmallLU {
   int n = 0;
   std::vector<double> a, inv;  // the factors, row-major; 1 / U_ii (the solves multiply)
   std::vector<int> piv;
   mutable std::vector<double> tmp;  // one column of solve_many (sizes without a fixed kernel)
+  bool arrow = false;
+  int pc[3] = {0, 0, 0}, sc[3] = {0, 0, 0};  // the arrow's private and shared columns
   void resize(int m) {
     n = m;
     a.assign(static_cast<size_t>(m) * m, 0.0);
@@ -157,97 +220,99 @@ struct SmallLU {
     piv.assign(m, 0);
     tmp.assign(m, 0.0);
   }
+  // The arrow form for a 6 x 6 (private columns pc, shared sc: a permutation of 0..5).
+  void set_arrow(const int* priv, const int* shared) {
+    arrow = true;
+    for (int i = 0; i < 3; ++i) {
+      pc[i] = priv[i];
+      sc[i] = shared[i];
+    }
+  }
   // Factor a (filled by the caller); false below the pivot ratio. The kernels below are
   // templates on the size (N > 0: fixed, unrolled by the compiler; 0: n), dispatched for
   // the sizes of the shipped chains (n_u = 2..6).
   bool factor(double ratio) {
+    if (arrow) return factor_arrow(ratio);
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    bool ok;
     switch (n) {
-      case 2: return factor_n<2>(ratio);
-      case 3: return factor_n<3>(ratio);
-      case 4: return factor_n<4>(ratio);
-      case 6: return factor_n<6>(ratio);
-      default: return factor_n<0>(ratio);
+      case 2: ok = lu_factor<2>(a.data(), piv.data(), inv.data(), n, lo, hi); break;
+      case 3: ok = lu_factor<3>(a.data(), piv.data(), inv.data(), n, lo, hi); break;
+      case 4: ok = lu_factor<4>(a.data(), piv.data(), inv.data(), n, lo, hi); break;
+      case 6: ok = lu_factor<6>(a.data(), piv.data(), inv.data(), n, lo, hi); break;
+      default: ok = lu_factor<0>(a.data(), piv.data(), inv.data(), n, lo, hi);
     }
+    return ok && (n == 0 || (hi > 0.0 && lo / hi >= ratio));
   }
   // x = A^-1 x in place.
   void solve(double* x) const {
+    if (arrow) return solve_arrow(x);
     switch (n) {
-      case 2: return solve_n<2>(x);
-      case 3: return solve_n<3>(x);
-      case 4: return solve_n<4>(x);
-      case 6: return solve_n<6>(x);
-      default: return solve_n<0>(x);
+      case 2: return lu_solve<2>(a.data(), piv.data(), inv.data(), n, x);
+      case 3: return lu_solve<3>(a.data(), piv.data(), inv.data(), n, x);
+      case 4: return lu_solve<4>(a.data(), piv.data(), inv.data(), n, x);
+      case 6: return lu_solve<6>(a.data(), piv.data(), inv.data(), n, x);
+      default: return lu_solve<0>(a.data(), piv.data(), inv.data(), n, x);
     }
   }
   // X = A^-1 X in place for X (n, m) row-major: m right-hand sides in one pass.
   void solve_many(double* X, int m) const {
+    if (arrow) return solve_many_n<6, true>(X, m);
     switch (n) {
-      case 2: return solve_many_n<2>(X, m);
-      case 3: return solve_many_n<3>(X, m);
-      case 4: return solve_many_n<4>(X, m);
-      case 6: return solve_many_n<6>(X, m);
-      default: return solve_many_n<0>(X, m);
-    }
-  }
-  // x = A^-T x in place.
-  void solve_t(double* x) const {
-    switch (n) {
-      case 2: return solve_t_n<2>(x);
-      case 3: return solve_t_n<3>(x);
-      case 4: return solve_t_n<4>(x);
-      case 6: return solve_t_n<6>(x);
-      default: return solve_t_n<0>(x);
+      case 2: return solve_many_n<2, false>(X, m);
+      case 3: return solve_many_n<3, false>(X, m);
+      case 4: return solve_many_n<4, false>(X, m);
+      case 6: return solve_many_n<6, false>(X, m);
+      default: return solve_many_n<0, false>(X, m);
     }
   }
 
  private:
-  template <int N>
-  bool factor_n(double ratio) {
-    const int n = N > 0 ? N : this->n;
-    double* A = a.data();
+  // the arrow's factors: per loop the pivot row (0: row 2i, 1: row 2i + 1), the
+  // multiplier of the other row, 1 / pivot and the pivot row's shared entries (R, 3 x 3),
+  // then the Schur rows' LU (S, 3 x 3, with its own exchanges and reciprocals)
+  int prow[3] = {0, 0, 0}, spiv[3] = {0, 0, 0};
+  double mult[3] = {0.0, 0.0, 0.0}, ipv[3] = {0.0, 0.0, 0.0}, sinv[3] = {0.0, 0.0, 0.0};
+  double R[9] = {}, S[9] = {};
+
+  bool factor_arrow(double ratio) {
+    const double* A = a.data();
     double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
-    for (int k = 0; k < n; ++k) {
-      int p = k;
-      double best = std::abs(A[k * n + k]);
-      for (int i = k + 1; i < n; ++i)
-        if (const double m = std::abs(A[i * n + k]); m > best) {
-          best = m;
-          p = i;
-        }
-      piv[k] = p;
-      if (p != k)
-        for (int j = 0; j < n; ++j) std::swap(A[k * n + j], A[p * n + j]);
-      const double d = A[k * n + k];
-      lo = std::min(lo, best);
-      hi = std::max(hi, best);
+    for (int i = 0; i < 3; ++i) {
+      const double* r0 = A + 12 * i;
+      const double* r1 = r0 + 6;
+      const int c = pc[i];
+      const bool second = std::abs(r1[c]) > std::abs(r0[c]);  // ties: the first row, as GEPP
+      const double* p = second ? r1 : r0;
+      const double* o = second ? r0 : r1;
+      const double d = p[c];
+      lo = std::min(lo, std::abs(d));
+      hi = std::max(hi, std::abs(d));
       if (d == 0.0) return false;
-      inv[k] = 1.0 / d;
-      for (int i = k + 1; i < n; ++i) {
-        const double f = (A[i * n + k] *= inv[k]);
-        if (f != 0.0)
-          for (int j = k + 1; j < n; ++j) A[i * n + j] -= f * A[k * n + j];
+      prow[i] = second;
+      ipv[i] = 1.0 / d;
+      const double f = mult[i] = o[c] * ipv[i];
+      for (int k = 0; k < 3; ++k) {
+        R[3 * i + k] = p[sc[k]];
+        S[3 * i + k] = o[sc[k]] - f * R[3 * i + k];
       }
     }
-    return n == 0 || (hi > 0.0 && lo / hi >= ratio);
+    if (!lu_factor<3>(S, spiv, sinv, 3, lo, hi)) return false;
+    return hi > 0.0 && lo / hi >= ratio;
   }
-  template <int N>
-  void solve_n(double* x) const {
-    const int n = N > 0 ? N : this->n;
-    const double* A = a.data();
-    for (int k = 0; k < n; ++k)
-      if (piv[k] != k) std::swap(x[k], x[piv[k]]);
-    for (int i = 1; i < n; ++i) {
-      double s = x[i];
-      for (int j = 0; j < i; ++j) s -= A[i * n + j] * x[j];
-      x[i] = s;
+  void solve_arrow(double* x) const {
+    double bp[3], y[3];
+    for (int i = 0; i < 3; ++i) {
+      const double b0 = x[2 * i], b1 = x[2 * i + 1];
+      bp[i] = prow[i] ? b1 : b0;
+      y[i] = (prow[i] ? b0 : b1) - mult[i] * bp[i];
     }
-    for (int i = n - 1; i >= 0; --i) {
-      double s = x[i];
-      for (int j = i + 1; j < n; ++j) s -= A[i * n + j] * x[j];
-      x[i] = s * inv[i];
-    }
+    lu_solve<3>(S, spiv, sinv, 3, y);
+    for (int k = 0; k < 3; ++k) x[sc[k]] = y[k];
+    for (int i = 0; i < 3; ++i)
+      x[pc[i]] = (bp[i] - (R[3 * i] * y[0] + R[3 * i + 1] * y[1] + R[3 * i + 2] * y[2])) * ipv[i];
   }
-  template <int N>
+  template <int N, bool Arrow>
   void solve_many_n(double* X, int m) const {
     // column by column through the unrolled solve (a loop over the m columns inside each
     // row operation costs twice as many instructions at these sizes: callgrind)
@@ -256,26 +321,10 @@ struct SmallLU {
     double* x = N > 0 ? col : tmp.data();
     for (int c = 0; c < m; ++c) {
       for (int i = 0; i < n; ++i) x[i] = X[i * m + c];
-      solve_n<N>(x);
+      if constexpr (Arrow) solve_arrow(x);
+      else lu_solve<N>(a.data(), piv.data(), inv.data(), n, x);
       for (int i = 0; i < n; ++i) X[i * m + c] = x[i];
     }
-  }
-  template <int N>
-  void solve_t_n(double* x) const {
-    const int n = N > 0 ? N : this->n;
-    const double* A = a.data();
-    for (int i = 0; i < n; ++i) {
-      double s = x[i];
-      for (int j = 0; j < i; ++j) s -= A[j * n + i] * x[j];
-      x[i] = s * inv[i];
-    }
-    for (int i = n - 1; i >= 0; --i) {
-      double s = x[i];
-      for (int j = i + 1; j < n; ++j) s -= A[j * n + i] * x[j];
-      x[i] = s;
-    }
-    for (int k = n - 1; k >= 0; --k)
-      if (piv[k] != k) std::swap(x[k], x[piv[k]]);
   }
 };
 
@@ -423,9 +472,68 @@ class ClosedChain {
     g2_ = gravity;
     dz_ = dz;
     planar_ = true;
+    find_arrow();
     work_->placed_ok = false;  // placements of the old joints
-    for (auto& w : pool_) w->placed_ok = false;
+    work_->slu.n = 0;          // G_u's form, on the next use (small_lu_ready)
+    for (auto& w : pool_) {
+      w->placed_ok = false;
+      w->slu.n = 0;
+    }
   }
+
+  // Whether G_u has SmallLU's arrow form (arrow_, its columns in arrow_pc_, arrow_sc_):
+  // three loops of two kept rows, each touching one dependent column no other loop
+  // touches, and all three the same three others. A loop's rows touch the columns of
+  // the joints supporting its two frames; G_u's entries outside them are exactly zero
+  // (p_build_G writes no others).
+  void find_arrow() {
+    arrow_ = false;
+    if (nu_ != 6 || loops_.size() != 3) return;
+    std::vector<int> dep_of(model_.nv, -1);
+    for (int j = 0; j < nu_; ++j) dep_of[dependent_[j]] = j;
+    std::vector<std::vector<char>> touch(3, std::vector<char>(nu_, 0));
+    for (int l = 0; l < 3; ++l) {
+      if (loops_[l].rows.size() != 2 || loops_[l].first != 2 * l) return;
+      for (int side = 0; side < 2; ++side)
+        for (int k = pf_[2 * l + side].joint; k >= 0; k = pj_[k].parent)
+          if (const int j = dep_of[pj_[k].idx]; j >= 0) touch[l][j] = 1;
+    }
+    int priv[3] = {-1, -1, -1}, shared[3] = {0, 0, 0}, ns = 0;
+    for (int j = 0; j < nu_; ++j) {
+      int count = 0, who = -1;
+      for (int l = 0; l < 3; ++l)
+        if (touch[l][j]) {
+          ++count;
+          who = l;
+        }
+      if (count == 1 && priv[who] < 0) {
+        priv[who] = j;
+      } else if (count == 3 && ns < 3) {
+        shared[ns++] = j;
+      } else {
+        return;  // untouched (G_u singular), shared by two, or a loop's second own column
+      }
+    }
+    if (ns != 3 || priv[0] < 0 || priv[1] < 0 || priv[2] < 0) return;
+    for (int i = 0; i < 3; ++i) {
+      arrow_pc_[i] = priv[i];
+      arrow_sc_[i] = shared[i];
+    }
+    arrow_ = true;
+  }
+
+  // w.slu sized for G_u, in its form (arrow or dense), and the plant's M_a scratch.
+  void small_lu_ready(Work& w) const {
+    SmallLU& lu = w.slu;
+    if (lu.n == nu_) return;
+    lu.resize(nu_);
+    lu.arrow = false;
+    if (arrow_) lu.set_arrow(arrow_pc_, arrow_sc_);
+    w.ma.assign(static_cast<size_t>(na_) * na_, 0.0);
+  }
+
+  // Whether the planar kernel factors G_u in SmallLU's arrow form (the tests' view).
+  bool gu_arrow() const { return planar_ && arrow_; }
 
   bool planar() const { return planar_; }
 
@@ -1052,11 +1160,8 @@ class ClosedChain {
     };
     lap();
     const int nu = nu_, na = na_, nv = model_.nv;
+    small_lu_ready(w);
     SmallLU& lu = w.slu;
-    if (lu.n != nu) {
-      lu.resize(nu);
-      w.ma.assign(static_cast<size_t>(na) * na, 0.0);
-    }
     if (w.pwr.size() != static_cast<size_t>(nv) * na) {
       w.pwr.assign(static_cast<size_t>(nv) * na, 0.0);
       w.pjc.assign(3 * static_cast<size_t>(na), 0.0);
@@ -1269,11 +1374,8 @@ class ClosedChain {
   // predictor. Leaves the placements of w.q.
   int small_newton(Work& w, double tol, int max_iter) {
     const int nu = nu_;
+    small_lu_ready(w);
     SmallLU& lu = w.slu;
-    if (lu.n != nu) {
-      lu.resize(nu);
-      w.ma.assign(static_cast<size_t>(na_) * na_, 0.0);
-    }
     double res = p_evaluate(w, w.q, w.r);
     if (res > far_) return kFar;
     int it = 0, status = kNoConvergence;
@@ -3335,6 +3437,8 @@ class ClosedChain {
   int na_ = 0, nu_ = 0;
   bool any_six_ = false;
   bool planar_ = false;
+  bool arrow_ = false;  // G_u in SmallLU's arrow form (find_arrow)
+  int arrow_pc_[3] = {0, 0, 0}, arrow_sc_[3] = {0, 0, 0};
   double far_ = std::numeric_limits<double>::infinity();
   std::mutex mu_;  // one user at a time: a batch releases the GIL
   std::vector<int> order_;
@@ -3724,6 +3828,7 @@ NB_MODULE(_compiled, m) {
       .def("set_planar", &ClosedChain::set_planar, nb::arg("joints"), nb::arg("frames"), nb::arg("gravity"),
            nb::arg("dz"))
       .def_prop_ro("planar", &ClosedChain::planar)
+      .def_prop_ro("gu_arrow", &ClosedChain::gu_arrow)
       .def("set_far", &ClosedChain::set_far, nb::arg("far"))
       .def_prop_ro("nq", &ClosedChain::nq)
       .def_prop_ro("nv", &ClosedChain::nv)

@@ -139,6 +139,37 @@ def test_the_engines_agree_at_every_state_of_a_run(kind):
     same_record(*runs, tol=1e-10)
 
 
+def test_G_u_in_the_arrow_form_solves_as_numpy_and_refuses_a_parallel_singularity():
+    """The 3-RRR's and 3-RPR's G_u are factored in the arrow form (three loops of two
+    rows, one column of their own each, three shared), the five-bar's densely. Near a
+    parallel singularity of the 3-RPR the compiled plant still equals constraintDynamics;
+    at it (det G_u changes sign there) it refuses, as the dense LU does."""
+    assert {k: compiled.closed_chain(pp.load_robot(k)).gu_arrow for k in KINDS} == {
+        "3-RRR": True,
+        "3-RPR": True,
+        "five-bar": False,
+    }
+    r = pp.load_robot("3-RPR")
+    cc = compiled.closed_chain(r)
+    ref = pp.Plant(r, friction=pp.Friction.none(), engine="pinocchio")
+    x, y, _ = r.params.home
+
+    def at(phi):  # phi = 0 at home: the platform's parallel singularity
+        return r.pose_configuration([x, y, phi], check=False)
+
+    dets = [np.linalg.det(r.closure_jacobian(at(p))[:, r.dependent_index]) for p in (-1e-3, 1e-3)]
+    assert dets[0] * dets[1] < 0
+    v = np.zeros(r.nv)
+    tau = np.array([1.0, -0.5, 0.2])
+    out = np.empty(r.nv)
+    for dphi, worst in ((1e-2, TOL), (1e-4, 1e3 * TOL)):  # the conditioning: about 1 / dphi
+        q = at(dphi)
+        assert cc.plant_acceleration(q, v, tau, 0.0, 0.0, out) == 0
+        a = ref.acceleration(q, v, tau, 0.0)
+        assert np.abs(out - a).max() <= worst * max(1.0, np.abs(a).max())
+    assert cc.plant_acceleration(at(0.0), v, tau, 0.0, 0.0, out) == compiled.Status.SINGULAR
+
+
 def test_an_engine_that_does_not_apply_is_refused():
     r = pp.load_robot("five-bar")
     with pytest.raises(pp.InvalidParametersError, match="engine"):

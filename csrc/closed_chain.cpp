@@ -2917,6 +2917,7 @@ class ClosedChain {
     std::vector<int> rows;
     bool planar = false;
     std::vector<MotionBlock> blocks;
+    std::uint64_t id = 0;  // unique per plan made (motion_work's readiness)
   };
 
   // The plan of a call on task frame `task_frame` with task rows `task_rows`. On the
@@ -2931,6 +2932,8 @@ class ClosedChain {
     if (task_frame < 0 || task_frame >= static_cast<int>(model_.nframes))
       throw std::invalid_argument(name + ": no such task frame");
     MotionPlan plan;
+    static std::atomic<std::uint64_t> made{0};
+    plan.id = ++made;
     plan.tf = static_cast<pin::FrameIndex>(task_frame);
     plan.rows = task_rows;
     plan.planar = planar_;
@@ -3028,10 +3031,12 @@ class ClosedChain {
     Vec rhs, sol, jd, x;
     pin::Data::Matrix6x J6;
     Screen par, ser;
+    std::uint64_t ready = 0;  // the plan this scratch is sized for (MotionPlan::id)
   };
 
   MotionWork& motion_work(int nv, int m, const MotionPlan* plan = nullptr) const {
     static thread_local MotionWork s;
+    if (plan != nullptr && s.ready == plan->id) return s;  // the rows after a batch's first
     if (s.J.rows() != nv || s.jd.size() != m || static_cast<int>(s.par.K.size()) != nu_ * nu_) {
       s.J = RowMat::Zero(nv, nv);
       s.rhs = Vec::Zero(nv);
@@ -3050,6 +3055,7 @@ class ClosedChain {
       const int k = static_cast<int>(plan->blocks[b].rows.size());
       if (s.lu[b].n != k || s.lu[b].a.size() != static_cast<std::size_t>(k) * k) s.lu[b].resize(k);
     }
+    s.ready = plan->id;
     return s;
   }
 
@@ -3176,28 +3182,41 @@ class ClosedChain {
       if (!(K[i * n + i] > 0.0)) return 0.0;
       s.c[i] = 1.0 / std::sqrt(K[i * n + i]);
     }
-    Mat B(n, n);
+    return n <= kSmall ? gram_ratio<SmallMat>(K, n, s.c.data()) : gram_ratio<Mat>(K, n, s.c.data());
+  }
+  // sqrt(lambda_min / lambda_max) of B = diag(c) K diag(c), in a matrix of type M (SmallMat
+  // up to kSmall: on the stack, no allocation in the solver either).
+  template <class M>
+  static double gram_ratio(const double* K, int n, const double* c) {
+    M B(n, n);
     for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) B(i, j) = K[i * n + j] * s.c[i] * s.c[j];
-    const Eigen::SelfAdjointEigenSolver<Mat> es(B, Eigen::EigenvaluesOnly);
-    const Vec& ev = es.eigenvalues();
+      for (int j = 0; j < n; ++j) B(i, j) = K[i * n + j] * c[i] * c[j];
+    const Eigen::SelfAdjointEigenSolver<M> es(B, Eigen::EigenvaluesOnly);
+    const auto& ev = es.eigenvalues();
     const double top = ev[n - 1];
     return top > 0.0 ? std::sqrt(std::max(ev[0], 0.0) / top) : 0.0;
   }
+  // The margins' and determinants' matrices up to this order live on the stack.
+  static constexpr int kSmall = 12;
+  using SmallMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, kSmall, kSmall>;
 
   // det of A (square) with every column scaled to unit norm (analysis._unit_det): 0 with a
   // zero column, 1 when empty; by LU with partial pivoting.
   template <class M>
   static double unit_determinant(const M& A) {
+    return A.cols() <= kSmall ? unit_det_in<SmallMat>(A) : unit_det_in<Mat>(A);
+  }
+  template <class S, class M>
+  static double unit_det_in(const M& A) {
     const int n = static_cast<int>(A.cols());
     if (n == 0) return 1.0;
-    Mat S(n, n);
+    S U(n, n);
     for (int j = 0; j < n; ++j) {
       const double c = A.col(j).norm();
       if (!(c > 0.0)) return 0.0;
-      S.col(j) = A.col(j) / c;
+      U.col(j) = A.col(j) / c;
     }
-    return Eigen::PartialPivLU<Mat>(S).determinant();
+    return Eigen::PartialPivLU<S>(U).determinant();
   }
 
   // Rows `rows` (0 x, 1 y, 5 phi) of the task frame's LOCAL_WORLD_ALIGNED Jacobian on the

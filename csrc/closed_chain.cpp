@@ -3038,6 +3038,7 @@ class ClosedChain {
     static thread_local MotionWork s;
     if (plan != nullptr && s.ready == plan->id) return s;  // the rows after a batch's first
     if (s.J.rows() != nv || s.jd.size() != m || static_cast<int>(s.par.K.size()) != nu_ * nu_) {
+      s.ready = 0;  // resized: ready for no plan (a call without one, another chain)
       s.J = RowMat::Zero(nv, nv);
       s.rhs = Vec::Zero(nv);
       s.sol = Vec::Zero(nv);

@@ -201,7 +201,7 @@ LABELS = [
     ("active_dynamics_pose", "active_dynamics from q_a, guess= the task pose 1 ms before"),
     ("inverse_dynamics_batch", "inverse_dynamics_batch, per state (assembled, every core)"),
     ("forward_dynamics_batch", "forward_dynamics_batch, per state (assembled, every core)"),
-    ("plant_step", "plant step: RK4 over constraintDynamics, 1 ms, friction"),
+    ("plant_step", "plant step from Python: RK4 on the planar engine, 1 ms, friction"),
     ("forward_kinematics", "forward kinematics alone"),
 ]
 

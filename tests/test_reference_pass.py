@@ -202,6 +202,7 @@ def test_a_runs_path_check_is_check_paths(kind):
         ("five-bar", ((0.125, 0.30), (0.125, 0.50)), r"serial singularity"),
         ("five-bar", ((0.125, 0.30), (0.125, 0.90)), r"reference path fails at t = 0\.\d+ s"),
         ("3-RRR", ((0.5, 0.3, 0.0), (2.0, 0.3, 0.0)), r"leg 2: serial"),
+        ("3-RRR", ((0.5, 0.3, -0.7), (0.5, 0.3, -0.45)), r"parallel singularity"),
     ],
 )
 def test_a_runs_table_fails_as_the_python_path(kind, line, match):

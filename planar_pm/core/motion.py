@@ -169,6 +169,19 @@ class PathSamples(NamedTuple):
     #: ``det G_u`` with unit columns (K,) (the assembly labels' sign).
     det: np.ndarray
 
+    @classmethod
+    def every(cls, stride: int, Q: np.ndarray, margins: np.ndarray, det: np.ndarray) -> PathSamples:
+        """Rows ``0, stride, ...`` of a pass's results (``reference_batch``'s).
+
+        Args:
+            stride: Every how many samples (>= 1).
+            Q: The pass's configurations (N, nq).
+            margins: Its margins (N, 2), exact at those rows.
+            det: Its ``det G_u`` (N,), at those rows.
+        """
+        k = np.arange(0, len(Q), stride)
+        return cls(k, Q[k], margins[k, 0], margins[k, 1], det[k])
+
 
 def program_pass(
     robot: Any,
@@ -559,10 +572,7 @@ def _compiled_motion(
         Q, qd, qdd, margins, det = done_pass
         if check:
             decide_margins(robot, d, times, X, Q, margins[:, 0], margins[:, 1], {})
-        samples = None
-        if stride:
-            k = np.arange(0, n, stride)
-            samples = PathSamples(k, Q[k], margins[k, 0], margins[k, 1], det[k])
+        samples = PathSamples.every(stride, Q, margins, det) if stride else None
         return Q[:, ia], qd, qdd, samples
     out = [np.full((n, robot.n_active), np.nan) for _ in range(3)]
     Q, failed, unreachable = path_configurations(robot, X, modes, check)

@@ -582,10 +582,9 @@ class RRR3Robot(ParallelRobot):
         the same formula as :meth:`joint_motion`'s, not unwrapped), ``qd_da``
         and ``qdd_da`` by the generic motion (equal to eqs. 12 and its
         derivative to rounding), the path check of :meth:`joint_motion` on
-        the paper's measures of every sample (the parallel one screened by the
-        compiled ``inverse_condition_batch``, exact where it matters), and the
-        samples the run's path
-        check reads (:class:`planar_pm.core.motion.PathSamples`). Where the
+        the paper's measures of every sample (the parallel one screened as
+        there, :meth:`planar_pm.AnalyticModel._parallel_screened`), and the
+        samples the run's path check reads (:class:`planar_pm.core.motion.PathSamples`). Where the
         pass does not run or refuses a sample, :meth:`joint_motion` itself
         and ``None``.
 
@@ -611,42 +610,22 @@ class RRR3Robot(ParallelRobot):
             return (*self.joint_motion(times, X, Xd, Xdd, modes, check=True), None)
         Q, qd_a, qdd_a, margins, det = done
         q = Q[:, self.pinocchio_index]  # paper order
-        # the parallel measure screened in C++ (its anchors), exact by numpy's SVD where
-        # it is not cleared and near or below the threshold: _parallel_screened's numbers
-        J = self.analytic._jz1(q)
-        J[..., 2] /= self.geometry.l3.mean()
-        par = cc.inverse_condition_batch(J.reshape(len(J), 9), 3, PARALLEL_THRESHOLD)
-        near = np.flatnonzero(par < PARALLEL_THRESHOLD * (1.0 + motion.SCREEN_SLACK))
-        if near.size:
-            s = np.linalg.svd(J[near], compute_uv=False)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                par[near] = s[:, -1] / s[:, 0]
-        self._check_path(times, X, q, m, None, parallel=par)
-        k = np.arange(0, len(times), stride)
-        samples = motion.PathSamples(k, Q[k], margins[k, 0], margins[k, 1], det[k])
-        return q[:, 0:3], qd_a, qdd_a, samples
+        self._check_path(times, X, q, m, self.analytic._jz1(q))
+        return q[:, 0:3], qd_a, qdd_a, motion.PathSamples.every(stride, Q, margins, det)
 
     def _check_path(
-        self,
-        times: np.ndarray,
-        X: np.ndarray,
-        q: np.ndarray,
-        modes: np.ndarray,
-        J_z1: np.ndarray | None,
-        parallel: np.ndarray | None = None,
+        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray, J_z1: np.ndarray
     ) -> None:
         """The first sample out of reach or below a threshold raises, as :meth:`check_pose`.
 
         The parallel measure screened (an SVD only where a certificate cannot
         clear the threshold, :meth:`planar_pm.AnalyticModel._parallel_screened`),
-        so that the first failing sample is the unscreened measure's;
-        ``parallel``: those screened measures, made already.
+        so that the first failing sample is the unscreened measure's.
         """
         bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
         serial = np.abs(np.sin(q[:, 3:6]))
         with np.errstate(invalid="ignore"):
-            if parallel is None:
-                parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
+            parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
             singular = np.flatnonzero(
                 (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
             )

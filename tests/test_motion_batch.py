@@ -314,10 +314,19 @@ def test_the_3rrr_path_check_screens_its_parallel_measure():
         (rng.uniform(0.2, 0.8, 3000), rng.uniform(0.1, 0.7, 3000), rng.uniform(-np.pi, np.pi, 3000))
     )
     q = an.configurations(X, np.ones(3))
-    exact = an.parallel_measure(q)
+    J = an._jacobians(q, frozenset())[0]
+    np.testing.assert_array_equal(np.moveaxis(an._jz1_stacked(q.T.copy()), -1, 0), J)
+    J = J.copy()
+    J[..., 2] /= an.geometry.l3.mean()
+    fin = np.isfinite(J).all(axis=(1, 2))
+    sv = np.linalg.svd(J[fin], compute_uv=False)
+    exact = an.parallel_measure(q)  # samples last: the measure of J_z1 (N, 3, 3) to the bit
+    np.testing.assert_array_equal(exact[fin], sv[:, -1] / sv[:, 0])
+    assert np.isnan(exact[~fin]).all()
     assert np.isnan(exact).any() and (exact < PARALLEL_THRESHOLD).any()
     for thr in (PARALLEL_THRESHOLD, 0.3):
         s = an._parallel_screened(q, thr)
+        np.testing.assert_array_equal(an._parallel_screened(q, thr, an._jz1(q)), s)
         fin = np.isfinite(exact)
         np.testing.assert_array_equal(np.isnan(s), ~fin)
         below = fin & (exact < thr * (1.0 + 1e-6))

@@ -112,6 +112,44 @@ def test_function_trajectory_derivatives_on_the_paper_circle():
         pp.FunctionTrajectory(lambda t: t, h=0.0)
 
 
+def test_a_table_evaluates_a_shipped_trajectory_once_with_the_same_numbers():
+    """JointReference.tabulate takes a shipped trajectory's three rows at once
+    (``_states``: one sine and cosine for the circle, five calls of ``f`` a time
+    instead of ten for a function): the three methods' numbers to the bit; a
+    subclass that overrides a method is evaluated by its methods."""
+    from planar_pm.sim import trajectory as trm
+
+    t = np.linspace(-0.5, 4.0, 451)
+    t[50] = -0.0
+    calls = []
+
+    def f(s):
+        calls.append(s)
+        return (0.5 + 0.01 * np.cos(s), 0.3 + 0.01 * np.sin(3 * s), np.copysign(1e-3, s))
+
+    cases = [(pp.Circle.paper(), 3), (pp.Circle((0.1, 0.3), 0.04, 2.0, None, 0.3), 2)]
+    cases.append((pp.FunctionTrajectory(f, h=1e-3), 3))
+    for tr, m in cases:
+        calls.clear()
+        got = trm._states(tr, t, m, ("x", "y", "phi")[:m])
+        n_calls = len(calls)
+        for name, a in zip(("position", "velocity", "acceleration"), got, strict=True):
+            np.testing.assert_array_equal(a, getattr(tr, name)(t), err_msg=name)
+        if calls:  # the function: 5 a time and the centre of -0.0 once more (signed zero)
+            assert n_calls == 5 * len(t) + 1 and len(calls) == n_calls + 10 * len(t)
+
+    class Faster(pp.Circle):
+        def velocity(self, t):
+            return 2.0 * super().velocity(t)
+
+    got = trm._states(Faster(), t, 3, ("x", "y", "phi"))
+    np.testing.assert_array_equal(got[1], 2.0 * pp.Circle().velocity(t))
+    with pytest.raises(pp.InvalidInputError, match=r"position\(t\) gives \(3,\)"):
+        trm._states(pp.Circle(), t, 2, ("x", "y"))
+    with pytest.raises(pp.InvalidInputError, match="is not a pose"):
+        trm._states(pp.FunctionTrajectory(lambda s: "x"), t, 3, ("x", "y", "phi"))
+
+
 def test_function_trajectory_is_recorded_by_the_function_s_name():
     """A result's ``meta["reference"]`` names the user's function, not an address."""
 

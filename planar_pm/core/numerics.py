@@ -106,9 +106,24 @@ def clears_inverse_condition(A: np.ndarray, threshold: float) -> np.ndarray:
         The rows proved above ``threshold (1 + SCREEN_MARGIN)``, (N,) bool.
     """
     A = np.asarray(A, dtype=float)
-    n = A.shape[-1]
+    return clears_inverse_condition_stacked(np.ascontiguousarray(np.moveaxis(A, 0, -1)), threshold)
+
+
+def clears_inverse_condition_stacked(At: np.ndarray, threshold: float) -> np.ndarray:
+    """:func:`clears_inverse_condition` of matrices stacked samples last: ``At[i, j] = A[:, i, j]``.
+
+    The same certificate on the same numbers, for a caller that builds its
+    matrices entry by entry as contiguous rows (no transposition).
+
+    Args:
+        At: Square matrices (n, n, N), each entry's samples contiguous.
+        threshold: The measure's threshold, > 0.
+
+    Returns:
+        The samples proved above ``threshold (1 + SCREEN_MARGIN)``, (N,) bool.
+    """
+    n = At.shape[0]
     r = threshold * (1.0 + SCREEN_MARGIN)
-    At = np.ascontiguousarray(np.moveaxis(A, 0, -1))  # (n, n, N): entries as contiguous rows
     with np.errstate(all="ignore"):
         B = [[np.zeros(0)] * n for _ in range(n)]
         for i in range(n):
@@ -117,7 +132,7 @@ def clears_inverse_condition(A: np.ndarray, threshold: float) -> np.ndarray:
                 for k in range(1, n):
                     b += At[k, i] * At[k, j]
                 B[i][j] = B[j][i] = b
-        bound = np.zeros(A.shape[0])  # Gershgorin's: the largest absolute row sum
+        bound = np.zeros(At.shape[-1])  # Gershgorin's: the largest absolute row sum
         for row in B:
             np.maximum(bound, sum(np.abs(b) for b in row), out=bound)
         shift = r * r * bound

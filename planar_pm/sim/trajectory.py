@@ -154,6 +154,19 @@ class Circle:
         cols = [-rw2 * np.cos(a), -rw2 * np.sin(a)]
         return _out(cols + ([np.zeros_like(ts)] if self.phi is not None else []), scalar)
 
+    def _states(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The three methods' rows at ``ts`` (N,) from one sine and cosine: the same numbers."""
+        a = self.omega * ts + self.phase
+        c, s = np.cos(a), np.sin(a)
+        rw, rw2 = self.radius * self.omega, self.radius * self.omega**2
+        X = [self.center[0] + self.radius * c, self.center[1] + self.radius * s]
+        Xd, Xdd = [-rw * s, rw * c], [-rw2 * c, -rw2 * s]
+        if self.phi is not None:
+            X.append(np.full_like(ts, self.phi))
+            Xd.append(np.zeros_like(ts))
+            Xdd.append(np.zeros_like(ts))
+        return np.stack(X, axis=-1), np.stack(Xd, axis=-1), np.stack(Xdd, axis=-1)
+
 
 def _pose_pair(start: object, end: object, duration: float) -> tuple[np.ndarray, np.ndarray]:
     n = int(np.size(np.asarray(start, dtype=object)))
@@ -479,6 +492,26 @@ class FunctionTrajectory:
         out = (-p2 + 16.0 * p1 - 30.0 * c + 16.0 * m1 - m2) / (12.0 * h * h)
         return out[0] if scalar else out
 
+    def _states(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The three methods' rows at times ``ts`` (N,), ``f`` five times a time, not ten.
+
+        The same numbers: the stencil's centre is the position's evaluation,
+        except at a time ``-0.0`` (``-0.0 + 0 h`` is ``+0.0``, which ``f`` may
+        tell apart), where the centre is evaluated once more, as the
+        acceleration's own.
+        """
+        h = self.h
+        X = self._eval(ts)
+        c = X
+        signed = np.flatnonzero((ts == 0.0) & np.signbit(ts))
+        if signed.size:
+            c = X.copy()
+            c[signed] = self._eval(ts[signed] + 0 * h)
+        p2, p1, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, -1, -2))
+        Xd = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h)
+        Xdd = (-p2 + 16.0 * p1 - 30.0 * c + 16.0 * m1 - m2) / (12.0 * h * h)
+        return X, Xd, Xdd
+
 
 def as_trajectory(trajectory: object) -> Trajectory:
     """``trajectory`` itself if it has the three methods, else a :class:`FunctionTrajectory`.
@@ -502,6 +535,30 @@ def as_trajectory(trajectory: object) -> Trajectory:
         "expected an object with position(t), velocity(t) and acceleration(t), or a "
         "callable t -> X",
     )
+
+
+def _states(
+    tr: object, times: np.ndarray, m: int, coords: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``tr``'s position, velocity and acceleration at ``times`` (N,), each (N, m).
+
+    A shipped trajectory's ``_states`` (all three at once: the same numbers
+    with less work) where its class's three methods are the ones beside it
+    and it gives (N, m) arrays; otherwise, or where it raises, each method by
+    :func:`_evaluate` (with its errors).
+    """
+    names = ("position", "velocity", "acceleration")
+    owner = next((c for c in type(tr).__mro__ if "_states" in vars(c)), None)
+    if owner is not None and all(getattr(type(tr), n) is getattr(owner, n) for n in names):
+        try:
+            with np.errstate(all="ignore"):
+                out = tuple(np.asarray(a, dtype=float) for a in tr._states(times))  # type: ignore[attr-defined]
+            if len(out) == 3 and all(a.shape == (len(times), m) for a in out):
+                return out  # type: ignore[return-value]
+        except Exception:  # the methods one by one below, with their errors
+            pass
+    X, Xd, Xdd = (_evaluate(tr, name, times, m, coords) for name in names)
+    return X, Xd, Xdd
 
 
 def _evaluate(
@@ -586,10 +643,7 @@ class JointReference:
         times = np.asarray(times, dtype=float).reshape(-1)
         tr = self.trajectory
         m = self.robot.task_dim
-        X, Xd, Xdd = (
-            _evaluate(tr, name, times, m, self.robot.task_coordinates)
-            for name in ("position", "velocity", "acceleration")
-        )
+        X, Xd, Xdd = _states(tr, times, m, self.robot.task_coordinates)
         for name, arr in (("position", X), ("velocity", Xd), ("acceleration", Xdd)):
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
             if bad.size:

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planar_pm.core.numerics import SCREEN_MARGIN, clears_inverse_condition
+from planar_pm.core.numerics import SCREEN_MARGIN, clears_inverse_condition_stacked
 from planar_pm.errors import InvalidInputError, SingularConfigurationError
 from planar_pm.robots.rrr3.kinematics import Geometry, inverse_kinematics_batch
 from planar_pm.robots.rrr3.params import RRR3Params
@@ -197,6 +197,13 @@ class AnalyticModel:
         th = q[..., 0:3] + q[..., 3:6]
         a_th = th - q[..., 8:9] - self.geometry.psi
         return np.stack((np.cos(th), np.sin(th), self.geometry.l3 * np.sin(a_th)), axis=-1)
+
+    def _jz1_stacked(self, qt: np.ndarray) -> np.ndarray:
+        """:meth:`_jz1` samples last, (3, 3, N), at ``qt`` (9, N) (rows contiguous), to the bit."""
+        g = self.geometry
+        th = qt[0:3] + qt[3:6]
+        a_th = th - qt[8] - g.psi[:, None]
+        return np.stack((np.cos(th), np.sin(th), g.l3[:, None] * np.sin(a_th)), axis=1)
 
     def kinematic_jacobians(self, q: np.ndarray, *, printed: Printed = False) -> KinematicJacobians:
         """The Jacobians of eqs. 9-13 and 20-23 at ``q`` (9,), paper order.
@@ -500,19 +507,28 @@ class AnalyticModel:
         (no SVD there); elsewhere the exact measure, to the bit. ``None``: exact
         everywhere. ``J_z1``: :meth:`_jacobians`' at ``q``, if computed already.
         """
-        J = (self._jacobians(q, frozenset())[0] if J_z1 is None else J_z1).copy()
-        J[..., 2] /= self.geometry.l3.mean()
-        bad = ~np.isfinite(J).all(axis=(1, 2))
-        J[bad] = 0.0
-        out = np.full(len(J), np.nan)
+        if J_z1 is None:
+            Jt = self._jz1_stacked(np.ascontiguousarray(q.T))
+        else:
+            Jt = np.ascontiguousarray(np.moveaxis(J_z1, 0, -1))
+        return self._screened_stacked(Jt, threshold)
+
+    def _screened_stacked(self, Jt: np.ndarray, threshold: float | None) -> np.ndarray:
+        """:meth:`_parallel_screened` of ``J_z1`` samples last (3, 3, N), scaled here in place."""
+        Jt[:, 2] /= self.geometry.l3.mean()
+        bad = ~np.isfinite(Jt).all(axis=(0, 1))
+        if bad.any():
+            Jt[:, :, bad] = 0.0
+        out = np.full(Jt.shape[-1], np.nan)
         exact = ~bad
         if threshold is not None:
-            clear = clears_inverse_condition(J, threshold)
+            clear = clears_inverse_condition_stacked(Jt, threshold)
             out[clear] = threshold * (1.0 + SCREEN_MARGIN)
             exact &= ~clear
-        s = np.linalg.svd(J[exact], compute_uv=False)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out[exact] = s[:, -1] / s[:, 0]
+        if exact.any():
+            s = np.linalg.svd(np.moveaxis(Jt[:, :, exact], -1, 0), compute_uv=False)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                out[exact] = s[:, -1] / s[:, 0]
         return out
 
     def configurations(self, X: np.ndarray, modes: np.ndarray | None = None) -> np.ndarray:

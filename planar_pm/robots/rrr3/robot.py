@@ -610,25 +610,33 @@ class RRR3Robot(ParallelRobot):
             return (*self.joint_motion(times, X, Xd, Xdd, modes, check=True), None)
         Q, qd_a, qdd_a, margins, det = done
         q = Q[:, self.pinocchio_index]  # paper order
-        self._check_path(times, X, q, m, self.analytic._jz1(q))
+        self._check_path(times, X, q, m)
         return q[:, 0:3], qd_a, qdd_a, motion.PathSamples.every(stride, Q, margins, det)
 
     def _check_path(
-        self, times: np.ndarray, X: np.ndarray, q: np.ndarray, modes: np.ndarray, J_z1: np.ndarray
+        self,
+        times: np.ndarray,
+        X: np.ndarray,
+        q: np.ndarray,
+        modes: np.ndarray,
+        J_z1: np.ndarray | None = None,
     ) -> None:
         """The first sample out of reach or below a threshold raises, as :meth:`check_pose`.
 
         The parallel measure screened (an SVD only where a certificate cannot
         clear the threshold, :meth:`planar_pm.AnalyticModel._parallel_screened`),
-        so that the first failing sample is the unscreened measure's.
+        so that the first failing sample is the unscreened measure's; the
+        measures with the samples last (contiguous rows); ``J_z1`` (N, 3, 3)
+        where computed already, else from ``q``.
         """
-        bad_rows = np.flatnonzero(np.isnan(q[:, :6]).any(axis=1))
-        serial = np.abs(np.sin(q[:, 3:6]))
+        qt = np.ascontiguousarray(q.T)
+        bad_rows = np.flatnonzero(np.isnan(qt[:6]).any(axis=0))
+        an = self.analytic
         with np.errstate(invalid="ignore"):
-            parallel = self.analytic._parallel_screened(q, PARALLEL_THRESHOLD, J_z1)
-            singular = np.flatnonzero(
-                (serial.min(axis=1) < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD)
-            )
+            serial = np.abs(np.sin(qt[3:6])).min(axis=0)
+            Jt = an._jz1_stacked(qt) if J_z1 is None else np.moveaxis(J_z1, 0, -1).copy()
+            parallel = an._screened_stacked(Jt, PARALLEL_THRESHOLD)
+            singular = np.flatnonzero((serial < SERIAL_THRESHOLD) | (parallel < PARALLEL_THRESHOLD))
         first = min(
             bad_rows[0] if bad_rows.size else len(times),
             singular[0] if singular.size else len(times),

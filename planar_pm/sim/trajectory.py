@@ -554,7 +554,7 @@ def _states(
             with np.errstate(all="ignore"):
                 out = tuple(np.asarray(a, dtype=float) for a in tr._states(times))  # type: ignore[attr-defined]
             if len(out) == 3 and all(a.shape == (len(times), m) for a in out):
-                return out  # type: ignore[return-value]
+                return out[0], out[1], out[2]
         except Exception:  # the methods one by one below, with their errors
             pass
     X, Xd, Xdd = (_evaluate(tr, name, times, m, coords) for name in names)

@@ -159,10 +159,12 @@ class UnreachablePoseError(PlanarPMError):
         self.legs = tuple(int(i) for i in legs)
         if reason is None and self.leg is not None:
             side = "too far" if distance > reach[1] else "too close"
+            others = [i + 1 for i in self.legs if i != self.leg]
             reason = (
-                f"leg {self.leg + 1} (of legs {[i + 1 for i in self.legs]}) has "
-                f"|A C| = {distance:.6g} m, {side} by {self.excess:.3g} m for its reach "
-                f"[{reach[0]:.6g}, {reach[1]:.6g}] m"
+                f"leg {self.leg + 1} has |A C| = {distance:.6g} m, {side} by "
+                f"{self.excess:.3g} m for its reach [{reach[0]:.6g}, {reach[1]:.6g}] m"
+                + (f" (out of reach too: leg{'s' * (len(others) > 1)} " if others else "")
+                + (", ".join(map(str, others)) + ")" if others else "")
             )
         self.reason = reason or "no inverse kinematic solution"
         super().__init__(f"pose {_fmt(self.pose)} is unreachable: {self.reason}")
@@ -315,10 +317,16 @@ class MechanismError(PlanarPMError, ValueError):
 class ReferencePathError(PlanarPMError):
     """A reference trajectory that leaves the workspace or nears a singularity.
 
+    The message names the pose where the cause does not (a singularity
+    without its configuration).
+
     Attributes:
         t: The first time [s] at which the path fails.
         pose: The platform pose there.
-        leg: The leg concerned (None for a parallel singularity).
+        leg: The leg concerned (0-based), or ``None``: a parallel singularity,
+            and a serial one where the kind's measure is the whole chain's
+            (``[G; J_X]``: every kind but the 3-RRR, whose legs are serial
+            chains with their own measure).
         cause: The underlying error (unreachable or singular).
     """
 
@@ -328,7 +336,9 @@ class ReferencePathError(PlanarPMError):
         self.leg = getattr(cause, "leg", None)
         self.cause = cause
         where = f", leg {self.leg + 1}" if self.leg is not None else ""
-        super().__init__(f"reference path fails at t = {self.t:.6g} s{where}: {cause}")
+        named = isinstance(cause, UnreachablePoseError) or getattr(cause, "q", None) is not None
+        at = "" if named else f" (pose {_fmt(self.pose)})"
+        super().__init__(f"reference path fails at t = {self.t:.6g} s{where}: {cause}{at}")
 
 
 class SimulationError(PlanarPMError):

@@ -29,6 +29,9 @@ def test_unreachable_pose_names_leg_and_excess(robot):
     err = info.value
     assert err.leg == 0
     assert err.legs == (0, 2)  # leg 3 cannot reach either
+    assert str(err).endswith("for its reach [0.2, 1] m (out of reach too: leg 3)"), str(err)
+    one = pp.UnreachablePoseError(X, 1, 1.2, (0.2, 1.0), [1])
+    assert str(one).endswith("too far by 0.2 m for its reach [0.2, 1] m"), str(one)
     r = np.hypot(1.5 + 0.2 * np.cos(7 * np.pi / 6), 0.2 * np.sin(7 * np.pi / 6))
     assert err.distance == pytest.approx(r)
     assert err.excess == pytest.approx(r - 1.0)
@@ -109,3 +112,22 @@ def test_parallel_singularity(robot):
     assert info.value.kind == "parallel"
     assert info.value.leg is None
     assert not robot.in_workspace(best[1][6:9])
+
+
+def test_a_path_error_names_the_pose_where_its_cause_does_not():
+    """A serial singularity of a kind whose measure is the whole chain's (the five-bar's
+    ``[G; J_X]``) names no leg and no configuration: the path's error names the pose; an
+    unreachable pose and the 3-RRR's singularities name theirs already."""
+    five = pp.load_robot("five-bar")
+    with pytest.raises(pp.ReferencePathError) as info:
+        pp.JointReference(five, pp.Line((0.125, 0.3), (0.125, 0.6), 1.0)).check(1.0)
+    err = info.value
+    assert err.leg is None and err.cause.q is None
+    assert str(err).endswith(f"(pose [0.125, {err.pose[1]:.4g}])"), str(err)
+    rrr = pp.load_robot("3-RRR")
+    with pytest.raises(pp.ReferencePathError) as info:
+        pp.JointReference(rrr, pp.Line((0.5, 0.3, 0.0), (2.0, 0.3, 0.0), 2.0)).check(3.0)
+    assert "(pose" not in str(info.value) and "(q = [" in str(info.value), str(info.value)
+    with pytest.raises(pp.ReferencePathError) as info:
+        pp.JointReference(five, pp.Line((0.125, 0.3), (0.125, 2.0), 0.01)).check(0.2)
+    assert "(pose" not in str(info.value) and "pose [0.125, " in str(info.value)

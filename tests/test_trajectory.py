@@ -135,8 +135,8 @@ def test_a_table_evaluates_a_shipped_trajectory_once_with_the_same_numbers():
         n_calls = len(calls)
         for name, a in zip(("position", "velocity", "acceleration"), got, strict=True):
             np.testing.assert_array_equal(a, getattr(tr, name)(t), err_msg=name)
-        if calls:  # the function: 5 a time and the centre of -0.0 once more (signed zero)
-            assert n_calls == 5 * len(t) + 1 and len(calls) == n_calls + 10 * len(t)
+        if calls:  # the function: 5 calls a time (its methods call the same)
+            assert n_calls == 5 * len(t) and len(calls) == n_calls + 11 * len(t)
 
     class Faster(pp.Circle):
         def velocity(self, t):
@@ -148,6 +148,54 @@ def test_a_table_evaluates_a_shipped_trajectory_once_with_the_same_numbers():
         trm._states(pp.Circle(), t, 2, ("x", "y"))
     with pytest.raises(pp.InvalidInputError, match="is not a pose"):
         trm._states(pp.FunctionTrajectory(lambda s: "x"), t, 3, ("x", "y", "phi"))
+
+
+def test_a_function_defined_from_t_0_on_is_differentiated_one_sided_there():
+    """Where f fails or is not finite on the central stencil (t +- 2h), the one-sided
+    differences of the same order on the side where it evaluates: a path from t = 0
+    on works in a table and a run; the errors name f's own failure."""
+    import math
+
+    c = pp.Circle.paper()
+
+    def from_zero(t):  # math's way: raises before t = 0
+        if t < 0.0:
+            raise ValueError("math domain error")
+        return c.position(t)
+
+    def nan_before(t):  # numpy's way: NaN before t = 0
+        return c.position(t) + (np.sqrt(t) - np.sqrt(abs(t)))
+
+    t = np.linspace(0.0, 0.05, 26)
+    for f in (from_zero, nan_before):
+        tr = pp.FunctionTrajectory(f)
+        X, Xd, Xdd = tr._states(t)
+        np.testing.assert_array_equal(X, c.position(t))
+        assert np.abs(Xd - c.velocity(t)).max() < 2e-12  # forward at t < 2h: 4e-13 measured
+        assert np.abs(Xdd - c.acceleration(t)).max() < 3e-9  # 7e-10 measured
+        np.testing.assert_array_equal(tr.velocity(t), Xd)
+        np.testing.assert_array_equal(tr.acceleration(0.0), Xdd[0])
+    robot = pp.load_robot("3-RRR")
+    table = pp.JointReference(robot, from_zero).tabulate(t)
+    np.testing.assert_array_equal(table.Xd[5:], pp.FunctionTrajectory(c.position).velocity(t)[5:])
+    r = pp.simulate(pp.Plant(robot), pp.CTC(robot), from_zero, duration=0.05)
+    assert r.status == "completed" and math.isfinite(r.e.max())
+    end = pp.FunctionTrajectory(lambda s: c.position(s) if s <= 0.05 else np.full(3, np.nan))
+    assert np.abs(end.velocity(0.05) - c.velocity(0.05)).max() < 1e-11  # backward
+    island = pp.FunctionTrajectory(lambda s: c.position(s) if abs(s - 1.0) < 3e-3 else 1 / 0)
+    with pytest.raises(
+        pp.InvalidInputError,
+        match=r"derivatives at t = 1 s need f .*"
+        r"f\(t\) fails at t = 1.004 s: ZeroDivisionError",
+    ):
+        island.velocity(1.0)
+    boom = pp.FunctionTrajectory(lambda s: c.position(s) if s < 1.0 else {}["boom"])
+    with pytest.raises(pp.InvalidInputError) as info:
+        pp.JointReference(robot, boom).tabulate(np.linspace(0.9, 1.1, 201))
+    text = str(info.value)
+    assert "f(t) fails at t = 1 s: KeyError: 'boom'" in text, text
+    assert text.count("invalid trajectory") == 1 and "InvalidInputError" not in text, text
+    assert isinstance(info.value.__cause__, KeyError)
 
 
 def test_function_trajectory_is_recorded_by_the_function_s_name():

@@ -422,9 +422,23 @@ class FunctionTrajectory:
     rounding errors about ``eps |X| / h`` and ``eps |X| / h^2``: with the
     default ``h = 2e-3`` s, on the paper's circle (eq. 62), 6e-14 m/s in the
     velocity and 7e-11 m/s^2 in the acceleration
-    (``tests/test_trajectory.py`` measures it). A
-    trajectory with exact derivatives should subclass :class:`Trajectory`'s
-    protocol instead.
+    (``tests/test_trajectory.py`` measures it).
+
+    Where ``f`` cannot be evaluated at a point of that stencil (it raises,
+    or gives a pose that is not finite: a path defined from ``t = 0`` on,
+    at its first times), the one-sided differences of the same order on the
+    side where it can, ``X_0 ... X_{+5}`` (or ``X_0 ... X_{-5}``):
+
+    .. math::
+
+        \dot X \approx \pm\frac{-25 X_0 + 48 X_{\pm1} - 36 X_{\pm2} + 16 X_{\pm3}
+        - 3 X_{\pm4}}{12 h},\qquad
+        \ddot X \approx \frac{45 X_0 - 154 X_{\pm1} + 214 X_{\pm2} - 156 X_{\pm3}
+        + 61 X_{\pm4} - 10 X_{\pm5}}{12 h^2},
+
+    with errors about ten times the central ones (4e-13 m/s and 7e-10 m/s^2
+    on the paper's circle). A trajectory with exact derivatives
+    should subclass :class:`Trajectory`'s protocol instead.
 
     Args:
         f: ``t -> X`` for a float ``t`` [s], returning the task pose.
@@ -444,19 +458,91 @@ class FunctionTrajectory:
         module = getattr(f, "__module__", None) or type(f).__module__
         return f"FunctionTrajectory({module}.{name}, h={self.h:g})"
 
-    def _eval(self, ts: np.ndarray) -> np.ndarray:
-        rows = []
+    def _call(self, t: float) -> np.ndarray:
+        """``f(t)`` as a flat float array; its errors as :class:`InvalidInputError`."""
+        try:
+            out = self.f(t)  # type: ignore[operator]
+        except Exception as exc:
+            raise InvalidInputError(
+                "trajectory", self.f, f"f(t) fails at t = {t:.9g} s: {type(exc).__name__}: {exc}"
+            ) from exc
+        try:
+            return np.asarray(out, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                "trajectory", self.f, f"f(t) at t = {t:.9g} s is not a pose: {out!r}"
+            ) from exc
+
+    def _eval(self, ts: np.ndarray, m: int | None = None) -> np.ndarray:
+        """``f`` at every time (N, m); given the pose size ``m``, a failing time's row is NaN."""
+        rows: list[np.ndarray | None] = []
         for t in ts.tolist():
             try:
-                x = np.asarray(self.f(t), dtype=float).reshape(-1)
-            except (TypeError, ValueError) as exc:
-                raise InvalidInputError(
-                    "trajectory", self.f, f"f({t!r}) is not a pose: {exc}"
-                ) from exc
-            rows.append(x)
-        if len({r.shape for r in rows}) > 1:
+                rows.append(self._call(t))
+            except InvalidInputError:
+                if m is None:
+                    raise
+                rows.append(None)
+        sizes = {r.shape for r in rows if r is not None} | ({(m,)} if m is not None else set())
+        if len(sizes) > 1:
             raise InvalidInputError("trajectory", self.f, "f(t) returns poses of varying size")
-        return np.array(rows)
+        if not sizes:  # no times
+            return np.zeros((0, 0))
+        k = sizes.pop()[0]
+        nan = np.full(k, np.nan)
+        return np.array([nan if r is None else r for r in rows]).reshape(len(rows), k)
+
+    def _states(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at times ``ts`` (N,): ``f`` five times a time.
+
+        What the three methods return (each of them calls this). Central
+        differences where the stencil evaluates, one-sided (forward first)
+        at the times where it does not.
+        """
+        h = self.h
+        X = self._eval(ts)
+        m = X.shape[1] if X.size else None
+        with np.errstate(all="ignore"):  # f at times not asked for: its warnings there are ours
+            p2, p1, m1, m2 = (self._eval(ts + k * h, m) for k in (2, 1, -1, -2))
+        with np.errstate(all="ignore"):  # NaN rows where f fails: replaced below
+            Xd = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h)
+            Xdd = (-p2 + 16.0 * p1 - 30.0 * X + 16.0 * m1 - m2) / (12.0 * h * h)
+        off = ~np.isfinite(np.stack((p2, p1, m1, m2))).all(axis=(0, 2))
+        for i in np.flatnonzero(off & np.isfinite(X).all(axis=1)):
+            Xd[i], Xdd[i] = self._one_sided(float(ts[i]), X[i])
+        return X, Xd, Xdd
+
+    def _one_sided(self, t: float, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The one-sided differences at ``t`` (class docstring), forward else backward."""
+        h = self.h
+        for side in (1.0, -1.0):
+            with np.errstate(all="ignore"):
+                P = self._eval(np.array([t + side * k * h for k in range(1, 6)]), x0.size)
+            if np.isfinite(P).all():
+                d = (-25.0 * x0 + 48.0 * P[0] - 36.0 * P[1] + 16.0 * P[2] - 3.0 * P[3]) / (12.0 * h)
+                dd = (
+                    45.0 * x0
+                    - 154.0 * P[0]
+                    + 214.0 * P[1]
+                    - 156.0 * P[2]
+                    + 61.0 * P[3]
+                    - 10.0 * P[4]
+                ) / (12.0 * h * h)
+                return side * d, dd
+        cause = None
+        for k in (2, 1, -1, -2):  # neither side: the central stencil's first failure
+            try:
+                self._call(t + k * h)
+            except InvalidInputError as exc:
+                cause = exc
+                break
+        raise InvalidInputError(
+            "trajectory",
+            self.f,
+            f"its derivatives at t = {t:.9g} s need f on t +- 2h or on one side to t +- 5h "
+            f"(h = {h:g} s), and it fails or is not finite on both sides"
+            + (f" ({cause.args[0].removeprefix('invalid trajectory: ')})" if cause else ""),
+        ) from cause
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
         """``X(t)``.
@@ -469,48 +555,24 @@ class FunctionTrajectory:
         return out[0] if scalar else out
 
     def velocity(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xdot(t)`` by the five-point central difference.
+        """``Xdot(t)`` by the five-point differences (central where ``f`` allows).
 
         Args:
             t: Time [s], a number or an array (N,) (then one row per time).
         """
         ts, scalar = _times(t)
-        h = self.h
-        p2, p1, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, -1, -2))
-        out = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h)
+        out = self._states(ts)[1]
         return out[0] if scalar else out
 
     def acceleration(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xddot(t)`` by the five-point central difference.
+        """``Xddot(t)`` by the five-point differences (central where ``f`` allows).
 
         Args:
             t: Time [s], a number or an array (N,) (then one row per time).
         """
         ts, scalar = _times(t)
-        h = self.h
-        p2, p1, c, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, 0, -1, -2))
-        out = (-p2 + 16.0 * p1 - 30.0 * c + 16.0 * m1 - m2) / (12.0 * h * h)
+        out = self._states(ts)[2]
         return out[0] if scalar else out
-
-    def _states(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The three methods' rows at times ``ts`` (N,), ``f`` five times a time, not ten.
-
-        The same numbers: the stencil's centre is the position's evaluation,
-        except at a time ``-0.0`` (``-0.0 + 0 h`` is ``+0.0``, which ``f`` may
-        tell apart), where the centre is evaluated once more, as the
-        acceleration's own.
-        """
-        h = self.h
-        X = self._eval(ts)
-        c = X
-        signed = np.flatnonzero((ts == 0.0) & np.signbit(ts))
-        if signed.size:
-            c = X.copy()
-            c[signed] = self._eval(ts[signed] + 0 * h)
-        p2, p1, m1, m2 = (self._eval(ts + k * h) for k in (2, 1, -1, -2))
-        Xd = (-p2 + 8.0 * p1 - 8.0 * m1 + m2) / (12.0 * h)
-        Xdd = (-p2 + 16.0 * p1 - 30.0 * c + 16.0 * m1 - m2) / (12.0 * h * h)
-        return X, Xd, Xdd
 
 
 def as_trajectory(trajectory: object) -> Trajectory:
@@ -581,9 +643,11 @@ def _evaluate(
     for t in times.tolist():
         try:
             row = np.asarray(fn(t), dtype=float).reshape(-1)
+        except InvalidInputError:  # the trajectory's own error (a FunctionTrajectory's f)
+            raise
         except Exception as exc:
             raise InvalidInputError(
-                "trajectory", tr, f"{name}({t!r}) fails: {type(exc).__name__}: {exc}"
+                "trajectory", tr, f"{name}(t) fails at t = {t:.9g} s: {type(exc).__name__}: {exc}"
             ) from exc
         if row.shape != (m,):
             raise InvalidInputError(

@@ -461,7 +461,7 @@ class FunctionTrajectory:
     def _call(self, t: float) -> np.ndarray:
         """``f(t)`` as a flat float array; its errors as :class:`InvalidInputError`."""
         try:
-            out = self.f(t)  # type: ignore[operator]
+            out = self.f(t)
         except Exception as exc:
             raise InvalidInputError(
                 "trajectory", self.f, f"f(t) fails at t = {t:.9g} s: {type(exc).__name__}: {exc}"

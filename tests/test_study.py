@@ -178,6 +178,11 @@ def test_cli_study_run_report_and_interrupt(tmp_path, capsys, monkeypatch):
     assert "Paired, on the same samples" in out and "/ SCTC's" in out
     assert cli.main(["study", "report", str(tmp_path / "o"), "--metric", "xy_rms"]) == 0
     assert "median xy_rms" in capsys.readouterr().out
+    summary = (tmp_path / "o" / "summary.md").read_text()  # a misspelt metric writes nothing
+    assert cli.main(["study", "report", str(tmp_path / "o"), "--metric", "xy_rsm"]) == 2
+    err = capsys.readouterr().err
+    assert "key 'metric': no run has the metric 'xy_rsm'; theirs: " in err and "xy_rms" in err
+    assert (tmp_path / "o" / "summary.md").read_text() == summary
     # the random draws (mu, the inertia seed) are not axes: one grid key, one line plot
     names = [f.name for f in st.plots(tmp_path / "o")]
     assert names == ["box_late_joint_rms.png", "vs_plant.payload_mass_late_joint_rms.png"]

@@ -389,7 +389,11 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     params = cls.params_type.default()
     if args.payload:
         if not hasattr(params, "with_payload"):
-            raise ConfigError("--payload", "command line", f"{kind} has no platform")
+            raise ConfigError(
+                "--payload",
+                "command line",
+                f"{kind} has no platform (a run's plant.payload_mass loads its task frame)",
+            )
         params = params.with_payload(args.payload)
     if args.out is None:
         sys.stdout.write(cls.module.generate_urdf_text(params))

@@ -310,7 +310,7 @@ class Identification:
                 "standard",
                 None,
                 f"the inertias of {', '.join(bad)} are not physical (a {self.method} estimate): "
-                "identify with method='physical'",
+                "identify with method='physical' (planar-pm identify --method physical)",
             )
         return r.with_inertial_parameters(theta, name=f"{r.name} (identified)")
 

@@ -44,7 +44,7 @@ def plots(out: str | Path, metric: str = "late_joint_rms") -> list[Path]:
     out = Path(out)
     rows = [r for r in read_rows(out) if r.value(metric) is not None]
     if not rows:
-        raise ConfigError("out", str(out), f"no finished run has the metric {metric!r}")
+        raise ConfigError("metric", str(out), f"no finished run has the metric {metric!r}")
     controllers = list(dict.fromkeys(r.controller for r in rows))
     definition = read_definition(out)
     unit = metric_unit(metric, None if definition is None else definition.get("base"))

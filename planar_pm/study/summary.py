@@ -69,7 +69,9 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
         The markdown summary.
 
     Raises:
-        ConfigError: The folder holds no finished run.
+        ConfigError: The folder holds no finished run, or no run has
+            ``metric`` while some have metrics (a misspelt one: nothing is
+            written then).
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -78,6 +80,11 @@ def report(out: str | Path, metric: str = "late_joint_rms") -> str:
     rows = read_rows(out)
     if not rows:
         raise ConfigError("out", str(out), "no finished runs in this folder")
+    known = sorted({k for r in rows for k in r.metrics})
+    if known and all(r.value(metric) is None for r in rows):
+        raise ConfigError(
+            "metric", str(out), f"no run has the metric {metric!r}; theirs: {', '.join(known)}"
+        )
     columns = [r.to_dict() for r in rows]
     with atomic_path(out / "results.parquet", suffix=".parquet") as tmp:
         # every column of every row (from_pylist alone takes the first row's)

@@ -40,7 +40,12 @@ import numpy as np
 
 from planar_pm._checks import as_number, as_vector, positive_parameter
 from planar_pm.core.robot import ParallelRobot
-from planar_pm.errors import InvalidInputError, InvalidParametersError, PlanningError
+from planar_pm.errors import (
+    InvalidInputError,
+    InvalidParametersError,
+    PlanarPMError,
+    PlanningError,
+)
 
 
 def _crocoddyl() -> Any:
@@ -300,12 +305,8 @@ def action_model(
         def __init__(self) -> None:
             croc.DifferentialActionModelAbstract.__init__(self, croc.StateVector(2 * n), n, 0)
             self.robot, self.costs, self.friction = robot, list(costs), friction
-            if torque_limit is not None:
-                lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
-                if not (np.isfinite(lim).all() and (lim > 0).all()):
-                    raise InvalidParametersError(
-                        "torque_limit", torque_limit, "limits must be > 0 and finite"
-                    )
+            lim = _torque_limits(torque_limit, n)
+            if lim is not None:
                 self.u_lb, self.u_ub = -lim, lim
 
         def createData(self) -> Any:  # noqa: N802 - Crocoddyl's name
@@ -499,6 +500,28 @@ class PlannedTrajectory:
         return a
 
 
+def _torque_limits(torque_limit: object, n: int) -> np.ndarray | None:
+    """``torque_limit`` as ``n`` limits (a number: the same for every joint), or ``None``.
+
+    Raises:
+        InvalidParametersError: Not a number or ``n`` numbers, each > 0 and finite.
+    """
+    if torque_limit is None:
+        return None
+    try:
+        lim = np.asarray(torque_limit, dtype=float)
+    except (TypeError, ValueError):
+        lim = np.full(1, np.nan)
+    if lim.ndim > 1 or lim.size not in (1, n):
+        raise InvalidParametersError(
+            "torque_limit", torque_limit, f"expected a number or {n} (one per actuated joint)"
+        )
+    lim = np.broadcast_to(lim.reshape(-1), (n,)).copy()
+    if not (np.isfinite(lim).all() and (lim > 0).all()):
+        raise InvalidParametersError("torque_limit", torque_limit, "limits must be > 0 and finite")
+    return lim
+
+
 def plan_motion(
     robot: ParallelRobot,
     X_start: object,
@@ -554,8 +577,12 @@ def plan_motion(
     Raises:
         InvalidInputError: Bad arguments, or Crocoddyl missing.
         ReferencePathError: The warm start's quintic path leaves the workspace.
-        PlanningError: The solver did not converge in ``max_iter`` (its
-            ``plan`` is the last iterate).
+        InvalidParametersError: A bad weight, ``dt``, ``integrator`` or
+            ``torque_limit`` (a number or one per actuated joint, > 0).
+        PlanningError: The solver did not converge in ``max_iter``, or a step
+            of it failed (a trial state where the chain does not assemble):
+            its ``plan`` is the last iterate (``None`` where that does not
+            assemble either), the step's error the ``__cause__``.
     """
     croc = _crocoddyl()
     from planar_pm.sim.trajectory import JointReference, Quintic
@@ -575,6 +602,7 @@ def plan_motion(
         raise InvalidParametersError("integrator", integrator, "expected 'rk4' or 'euler'")
     max_iter = int(as_number(max_iter, "max_iter", minimum=1.0))
     n = robot.n_active
+    lim = _torque_limits(torque_limit, n)
     weights = {
         "torque_weight": torque_weight,
         "rate_weight": rate_weight,
@@ -617,51 +645,63 @@ def plan_motion(
 
     x0 = np.concatenate((table.q[0], np.zeros(n)))
     problem = croc.ShootingProblem(x0, [integrated(dam, dt)] * N, integrated(dam_T, 0.0))
-    boxed = torque_limit is not None
+    boxed = lim is not None
     solver = croc.SolverBoxFDDP(problem) if boxed else croc.SolverFDDP(problem)
     xs = [np.concatenate((table.q[k], table.qd[k])) for k in range(N + 1)]
     us = [np.asarray(tau0[k], dtype=float) for k in range(N)]
-    if boxed:
-        lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,))
+    if lim is not None:
         us = [np.clip(u, -lim, lim) for u in us]
-    converged = bool(solver.solve(xs, us, max_iter, False))
-
-    XS, US = np.array(solver.xs), np.array(solver.us)
-    q = np.empty((N + 1, robot.nq))
-    X = np.empty((N + 1, m))
-    Xd = np.empty((N + 1, m))
-    q_prev = robot.pose_configuration(Xs, modes)
-    for k in range(N + 1):
-        q_prev = q[k] = robot.full_configuration(XS[k, :n], q_guess=q_prev)
-        X[k] = robot.task_pose(q[k])
-        Xd[k] = robot.actuated_task_jacobian(q[k]) @ XS[k, n:]
     settings: dict[str, Any] = {
         **{key: float(value) for key, value in weights.items()},
         "margin": margin,
-        "torque_limit": None
-        if torque_limit is None
-        else np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).tolist(),
+        "torque_limit": None if lim is None else lim.tolist(),
         "X_start": Xs.tolist(),
         "X_goal": Xg.tolist(),
         "duration": duration,
         "dt": dt,
         "max_iter": max_iter,
     }
-    plan = MotionPlan(
-        t=t,
-        q_a=XS[:, :n],
-        qd_a=XS[:, n:],
-        tau=US,
-        X=X,
-        Xd=Xd,
-        q=q,
-        cost=float(solver.cost),
-        iterations=int(solver.iter),
-        converged=converged,
-        solver="BoxFDDP" if boxed else "FDDP",
-        integrator=integrator,
-        settings=settings,
-    )
+
+    def iterate(converged: bool) -> MotionPlan:
+        """The solver's current iterate as a plan."""
+        XS, US = np.array(solver.xs), np.array(solver.us)
+        q = np.empty((N + 1, robot.nq))
+        X = np.empty((N + 1, m))
+        Xd = np.empty((N + 1, m))
+        q_prev = robot.pose_configuration(Xs, modes)
+        for k in range(N + 1):
+            q_prev = q[k] = robot.full_configuration(XS[k, :n], q_guess=q_prev)
+            X[k] = robot.task_pose(q[k])
+            Xd[k] = robot.actuated_task_jacobian(q[k]) @ XS[k, n:]
+        return MotionPlan(
+            t=t,
+            q_a=XS[:, :n],
+            qd_a=XS[:, n:],
+            tau=US,
+            X=X,
+            Xd=Xd,
+            q=q,
+            cost=float(solver.cost),
+            iterations=int(solver.iter),
+            converged=converged,
+            solver="BoxFDDP" if boxed else "FDDP",
+            integrator=integrator,
+            settings=settings,
+        )
+
+    try:
+        converged = bool(solver.solve(xs, us, max_iter, False))
+    except PlanarPMError as exc:  # a trial step the chain does not assemble in, say
+        try:
+            last: MotionPlan | None = iterate(False)
+        except PlanarPMError:
+            last = None
+        raise PlanningError(
+            f"the solver's step at iteration {solver.iter} failed ({type(exc).__name__}: "
+            f"{exc}): a looser torque_limit, a longer duration or a smaller dt",
+            last,
+        ) from exc
+    plan = iterate(converged)
     if not converged:
         raise PlanningError(
             f"the solver did not converge in {max_iter} iterations (cost {solver.cost:.6g}, "

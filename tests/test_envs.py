@@ -142,10 +142,16 @@ def test_an_episode_terminates_at_the_singularity_margin_with_the_penalty():
     env = E.TrackingEnv("five-bar", duration=1.0)
     _, info = env.reset(seed=0)
     assert info["margin"] > env.unwrapped.task.margin  # known at the start already
+    bound = env.unwrapped.task.margin * (1 + 1e-6)
     for _ in range(1000):
         obs, r, term, trunc, info = env.step(np.ones(2))
         if term or trunc:
             break
+        # the screen's (guide): exact up to the bound, the bound above it
+        m = env.unwrapped.robot.singularity_margins(env.unwrapped.plant.q)
+        exact = min(m.parallel, m.serial)
+        assert info["margin"] == bound or abs(info["margin"] - exact) < 1e-12, (info, exact)
+        assert info["margin"] <= exact + 1e-12
     assert term and not trunc and info["k"] < 1000
     assert "singularity margin" in info["termination"]
     assert info["margin"] < env.unwrapped.task.margin

@@ -145,10 +145,26 @@ def test_euler_and_clear_errors(rrr, move):
         ({"dt": 0.4}, "two intervals"),
         ({"goal_weight": -1.0}, "goal_weight"),
         ({"torque_limit": 0.0}, "torque_limit"),
+        ({"torque_limit": [1.0, 2.0]}, r"torque_limit.*a number or 3 \(one per actuated"),
+        ({"torque_limit": [[1.0, 2.0, 3.0]]}, "a number or 3"),
     ):
-        with pytest.raises(pp.PlanarPMError, match=pattern):
+        with pytest.raises(pp.InvalidParametersError, match=pattern):
             ocp.plan_motion(rrr, X0, X1, 0.5, **kwargs)
     with pytest.raises(pp.InvalidInputError, match="X_goal"):
         ocp.plan_motion(rrr, X0, X1[:2], 0.5)
     with pytest.raises(pp.InvalidInputError, match="cost terms"):
         ocp.action_model(rrr, ["torque"])
+
+
+def test_a_solver_step_where_the_chain_does_not_assemble_is_a_planning_error():
+    """A tight torque limit sends Box-FDDP's trial step on the five-bar to a state whose
+    elbows cannot meet: a PlanningError with the last iterate and the step's error as
+    its cause, not the AssemblyError from inside Crocoddyl's calc."""
+    five = pp.load_robot("five-bar")
+    X0 = five.home_pose
+    with pytest.raises(pp.PlanningError, match=r"step at iteration \d+ failed \(Assembly") as info:
+        ocp.plan_motion(five, X0, X0 + [0.03, -0.02], 0.3, dt=0.02, torque_limit=0.81)
+    assert isinstance(info.value.__cause__, pp.AssemblyError)
+    plan = info.value.plan
+    assert isinstance(plan, ocp.MotionPlan) and not plan.converged
+    assert np.abs(plan.tau).max() <= 0.81 + 1e-9

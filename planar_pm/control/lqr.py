@@ -60,7 +60,7 @@ def _weight(name: str, value: object, n: int) -> np.ndarray | None:
         arr = np.diag(np.broadcast_to(arr, (n,)))
     if arr.shape != (n, n) or not np.isfinite(arr).all():
         raise InvalidParametersError(
-            name, value, f"expected a finite number, {n} numbers or an ({n}, {n}) matrix"
+            name, value, f"expected a finite number, {n} numbers or a ({n}, {n}) matrix"
         )
     if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
         raise InvalidParametersError(name, value, "must be symmetric")

@@ -43,6 +43,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
       below ``margin``, a coordinate outside its URDF position range, or the
       plant failed (a non-finite state, the chain came apart);
       **truncation** at ``duration`` (``round(duration / dt)`` periods).
+      ``info["margin"]`` after a step is the compiled screen's: exact up to
+      ``margin (1 + 1e-6)``, that bound above it.
     * **Reset**: ``seed`` seeds the episode's randomness: the plant's model error
       (``model_error``: each body's inertias scaled by a factor in ``[1 - r, 1 +
       r]``) and its start (``start_noise``: the reference's start pose moved

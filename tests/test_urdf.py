@@ -206,3 +206,81 @@ def test_paper_robot_without_the_checked_in_file(monkeypatch, tmp_path):
     np.testing.assert_allclose(
         robot.loop_closure_residual(q), ref.loop_closure_residual(q), atol=1e-15
     )
+
+
+DATA = Path(__file__).resolve().parent.parent / "examples" / "data"
+
+
+def _two_rpr(tmp_path, old="", new="", loops_old="", loops_new=""):
+    """examples/data/two_rpr with one text replaced in its URDF or its loop file."""
+    text = (DATA / "two_rpr.urdf").read_text()
+    loops = (DATA / "two_rpr.yaml").read_text()
+    assert old in text and loops_old in loops, (old, loops_old)
+    (tmp_path / "r.urdf").write_text(text.replace(old, new, 1) if old else text)
+    (tmp_path / "r.yaml").write_text(loops.replace(loops_old, loops_new, 1) if loops_old else loops)
+    return tmp_path / "r.urdf", tmp_path / "r.yaml"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "pattern"),
+    [  # what urdfdom prints and builds a model without (a link of no inertia): refused
+        ('<mass value="0.5"/>', '<mass value="0.5x"/>', r"mass \[0.5x\] is not a float"),
+        ('<mass value="0.5"/>', '<mass value="-0.5"/>', r"link leg1_rod: mass -0.5 is not >= 0"),
+        ('ixx="0.0035" ixy="0"', 'ixx="0.0035" ixy="0.01"', "not positive semi-definite"),
+        # what it cannot build: its own words, not only Pinocchio's "not a valid URDF model"
+        ('type="prismatic">', 'type="prismatc">', r"no known type \[prismatc\]"),
+    ],
+)
+def test_a_urdf_the_parser_reads_in_part_is_refused_with_its_words(
+    tmp_path, capfd, old, new, pattern
+):
+    """urdfdom reports a malformed element on stderr, and builds a model without it:
+    the loader reads what it prints, and refuses the file with those words."""
+    urdf_path, loops = _two_rpr(tmp_path, old, new)
+    with pytest.raises(pp.UrdfError, match=pattern):
+        pp.load_robot(urdf_path, loops=loops)
+    capfd.readouterr()
+    robot = pp.load_robot(DATA / "two_rpr.urdf", loops=DATA / "two_rpr.yaml")  # quietly
+    assert robot.nq == 4 and capfd.readouterr().err == ""
+
+
+def test_a_loop_file_names_its_mistake(tmp_path):
+    """Two frames of one body in a loop, a loop file without closed_loop, a chain out of
+    the plane: each refused with what is wrong, not only the mobility count."""
+    with pytest.raises(pp.MechanismError, match=r"closed_loop 1 \(effector, leg1_rod\): both "):
+        pp.load_robot(
+            *_two_rpr(
+                tmp_path, loops_old="[[effector, leg2_tip]]", loops_new="[[effector, leg1_rod]]"
+            )
+        )
+    with pytest.raises(pp.MechanismError, match="closed_loop: missing"):
+        pp.load_robot(
+            *_two_rpr(tmp_path, loops_old="closed_loop: [[effector, leg2_tip]]", loops_new="")
+        )
+    pivot = '<axis xyz="0 0 1"/>'
+    urdf_text = (DATA / "two_rpr.urdf").read_text()
+    assert urdf_text.count(pivot) >= 1
+    (tmp_path / "r.urdf").write_text(urdf_text.replace(pivot, '<axis xyz="1 0 0"/>', 1))
+    (tmp_path / "r.yaml").write_text((DATA / "two_rpr.yaml").read_text())
+    with pytest.raises(
+        pp.MechanismError, match=r"not planar: revolute joint \w+'s axis \(1, 0, 0\)"
+    ):
+        pp.load_robot(tmp_path / "r.urdf", loops=tmp_path / "r.yaml")
+
+
+def test_newtons_inverse_kinematics_keeps_the_strokes(tmp_path):
+    """A robot from files solves its poses by Newton, which knows no joint limits: a
+    solution beyond a prismatic stroke is out of reach there, as the maps and the
+    shipped 3-RPR's closed form say (in_workspace, pose_configuration, check_path)."""
+    robot = pp.load_robot(DATA / "two_rpr.urdf", loops=DATA / "two_rpr.yaml")
+    far = [0.9, 0.9]  # |A1 E| = 1.27 m > the 0.9 m stroke; Newton assembles it anyway
+    assert robot.within_limits(robot.pose_configuration(robot.home_pose))[0]
+    with pytest.raises(
+        pp.UnreachablePoseError,
+        match=r"puts joint leg\d_slider at 1\.\d+, "
+        r"outside its range \[0\.25, 0\.9\]",
+    ):
+        robot.pose_configuration(far, check=False)
+    assert robot.in_workspace(robot.home_pose) and not robot.in_workspace(far)
+    assert not robot.check_path([robot.home_pose, far]).ok
+    assert robot.check_path([robot.home_pose]).ok

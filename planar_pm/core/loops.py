@@ -190,6 +190,10 @@ class LoopDeclaration:
             MechanismError: A key of the wrong shape, an unknown
                 ``planar_pm`` key, or a declaration that does not validate.
         """
+        if "closed_loop" not in data:
+            raise MechanismError(
+                source, "closed_loop: missing (one pair of frame names per cut; [] for none)"
+            )
         pairs = data.get("closed_loop", [])
         if pairs is None:
             pairs = []

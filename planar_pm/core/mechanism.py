@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from planar_pm.core.closure import Closure, LoopFrames, dependent_rank, independent_rows
 from planar_pm.core.loops import LoopDeclaration
+from planar_pm.core.planar import PlanarChain
 from planar_pm.errors import MechanismError
 
 #: The row of each task coordinate in a frame's LOCAL_WORLD_ALIGNED Jacobian.
@@ -110,6 +111,22 @@ class Mechanism:
             LoopFrames(model.getFrameId(lp.frame_a), model.getFrameId(lp.frame_b), lp.type, ())
             for lp in loops.loops
         ]
+        for i, (lp, lf) in enumerate(zip(loops.loops, loop_frames), start=1):
+            body = model.frames[lf.a].parentJoint
+            if body == model.frames[lf.b].parentJoint:
+                raise MechanismError(
+                    src,
+                    f"closed_loop {i} ({lp.frame_a}, {lp.frame_b}): both frames are on one "
+                    f"body (joint {model.names[body]}'s, fixed joints merged): a cut joins "
+                    "two bodies",
+                )
+        off = PlanarChain.not_planar(model)
+        hint = (
+            f" (and the URDF's chain is not planar: {off}; the core expects revolute axes "
+            "along z and prismatic axes in the xy plane)"
+            if off
+            else ""
+        )
         rows, rank = independent_rows(model, loop_frames)
         mobility = model.nv - rank
         if mobility != n_active:
@@ -123,7 +140,8 @@ class Mechanism:
                     "declare more actuated joints or close more loops"
                     if mobility > n_active
                     else "declare fewer actuated joints, or check the loops (one too many?)"
-                ),
+                )
+                + hint,
                 mobility=mobility,
                 n_actuated=n_active,
             )
@@ -136,7 +154,8 @@ class Mechanism:
                 why = "the actuated joints do not determine the others (G_u is singular everywhere)"
             raise MechanismError(
                 src,
-                f"the actuated joints ({', '.join(loops.actuated)}) cannot drive this chain: {why}",
+                f"the actuated joints ({', '.join(loops.actuated)}) cannot drive this chain: "
+                f"{why}{hint}",
             )
         loop_frames_kept = [LoopFrames(lf.a, lf.b, lf.type, r) for lf, r in zip(loop_frames, rows)]
         closure = Closure(model, loop_frames_kept, active_index, dependent_index)

@@ -172,12 +172,28 @@ def within_limits(
     lo = np.asarray(lower, dtype=float)
     hi = np.asarray(upper, dtype=float)
     ok = np.ones(Q.shape[0], dtype=bool)
-    rev = set(revolute)
     with np.errstate(invalid="ignore"):
-        for i in range(len(lo)):
-            if not (np.isfinite(lo[i]) and np.isfinite(hi[i])) or hi[i] <= lo[i]:
-                continue
-            if i in rev and hi[i] - lo[i] >= TWO_PI:
-                continue
+        for i in limited_coordinates(lo, hi, revolute):
             ok &= (Q[:, i] >= lo[i] - LIMIT_TOL) & (Q[:, i] <= hi[i] + LIMIT_TOL)
     return ok
+
+
+def limited_coordinates(lower: np.ndarray, upper: np.ndarray, revolute: Iterable[int]) -> list[int]:
+    """The coordinates that :func:`within_limits` holds to their ranges.
+
+    Args:
+        lower: Lower position limits (nq,) [rad or m].
+        upper: Upper position limits (nq,) [rad or m].
+        revolute: Indices of the revolute coordinates.
+    """
+    lo = [float(x) for x in np.asarray(lower, dtype=float)]  # Python floats: a span of
+    hi = [float(x) for x in np.asarray(upper, dtype=float)]  # +-1.8e308 is inf, silently
+    rev = set(revolute)
+    return [
+        i
+        for i in range(len(lo))
+        if math.isfinite(lo[i])
+        and math.isfinite(hi[i])
+        and hi[i] > lo[i]
+        and not (i in rev and hi[i] - lo[i] >= TWO_PI)
+    ]

@@ -80,35 +80,53 @@ class PlanarChain:
                 has one coordinate (revolute about the normal, or prismatic in
                 the plane) and every joint and frame placement keeps the plane.
         """
+        joints, _ = cls._planar_joints(model)
+        return None if joints is None else cls(model, joints)
+
+    @staticmethod
+    def not_planar(model: pin.Model) -> str | None:
+        """Why ``model`` is not a planar chain, in words (the first joint or frame), else ``None``.
+
+        Args:
+            model: Pinocchio model of the open chain.
+        """
+        return PlanarChain._planar_joints(model)[1]
+
+    @staticmethod
+    def _planar_joints(model: pin.Model) -> tuple[list[_Joint] | None, str | None]:
+        """:meth:`of`'s joints, or ``None`` and the first reason the chain is not planar."""
         joints = []
         q0 = np.zeros(model.nq)
         for j in range(1, model.njoints):
-            jm = model.joints[j]
+            jm, name = model.joints[j], model.names[j]
             if jm.nq != 1 or jm.nv != 1:
-                return None
+                return None, f"joint {name} has {jm.nq} coordinates"
             R0, t0 = _planar_placement(model.jointPlacements[j])
             if R0 is None:
-                return None
+                return None, f"joint {name}'s placement tilts the plane (its origin's rpy)"
             jd = jm.createData()
             jm.calc(jd, q0)
             S = np.asarray(jd.S).reshape(6)
             lin, ang = S[:3], S[3:]
+            axis = "(" + ", ".join(f"{x:.3g}" for x in (ang if np.any(ang) else lin)) + ")"
             if np.allclose(lin, 0.0, atol=_TOL) and np.allclose(ang[:2], 0.0, atol=_TOL):
                 if abs(abs(ang[2]) - 1.0) > _TOL:
-                    return None
+                    return None, f"revolute joint {name}'s axis {axis} is not a unit z"
                 joints.append(
                     _Joint(model.parents[j] - 1, R0, t0, True, float(np.sign(ang[2])), np.zeros(2))
                 )
             elif np.allclose(ang, 0.0, atol=_TOL) and abs(lin[2]) <= _TOL:
                 if abs(np.hypot(lin[0], lin[1]) - 1.0) > 1e-9:
-                    return None
+                    return None, f"prismatic joint {name}'s axis {axis} is not a unit vector"
                 joints.append(_Joint(model.parents[j] - 1, R0, t0, False, 0.0, lin[:2].copy()))
+            elif np.allclose(lin, 0.0, atol=_TOL):
+                return None, f"revolute joint {name}'s axis {axis} is not along z"
             else:
-                return None
+                return None, f"prismatic joint {name}'s axis {axis} leaves the xy plane"
         for f in model.frames:
             if _planar_placement(f.placement)[0] is None:
-                return None
-        return cls(model, joints)
+                return None, f"frame {f.name}'s placement tilts the plane"
+        return joints, None
 
     # -- batched forward kinematics -------------------------------------------------
 

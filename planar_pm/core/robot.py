@@ -47,8 +47,10 @@ the 60 methods users call.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -83,9 +85,11 @@ from planar_pm.core.loops import LoopDeclaration
 from planar_pm.core.mechanism import Mechanism
 from planar_pm.core.numerics import (
     FK_TOL,
+    LIMIT_TOL,
     MAX_TOL,
     SINGULAR_THRESHOLD,
     inverse_condition,
+    limited_coordinates,
     within_limits,
 )
 from planar_pm.core.regressor import BaseParameters
@@ -209,10 +213,7 @@ class ParallelRobot:
             )
         text = read_text(path, lambda why: UrdfError(str(path), why))
         _check_urdf_xml(text, str(path))
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
-            raise UrdfError(str(path), f"Pinocchio cannot build a model: {exc}") from exc
+        model = build_model(lambda: pin.buildModelFromUrdf(str(path)), str(path))
         return cls(model, decl, urdf_text=text, urdf_path=path)
 
     @classmethod
@@ -243,10 +244,7 @@ class ParallelRobot:
         if not isinstance(text, str):
             raise InvalidInputError("text", text, "expected the URDF's text")
         _check_urdf_xml(text, "<text>")
-        try:
-            model = pin.buildModelFromXML(text)
-        except Exception as exc:
-            raise UrdfError("<text>", f"Pinocchio cannot build a model: {exc}") from exc
+        model = build_model(lambda: pin.buildModelFromXML(text), "<text>")
         return cls(model, decl, name=name, urdf_text=text)
 
     def __repr__(self) -> str:
@@ -810,9 +808,31 @@ class ParallelRobot:
                 else as_vector(q_guess, self.nq, "q_guess")
             )
             q = kinematics.newton_ik(self, Xv, q0, tol, max_iter, self._d(data))
+            self._inside_limits(Xv, q)
         if check:
             self.check_singularity_margins(q, data=data)
         return q
+
+    def _inside_limits(self, X: np.ndarray, q: np.ndarray) -> None:
+        """Newton's solution ``q`` inside the URDF's position limits, as :meth:`within_limits`.
+
+        Raises:
+            UnreachablePoseError: The first coordinate outside its range (a
+                prismatic joint beyond its stroke), named.
+        """
+        m = self.model
+        lo, hi = m.lowerPositionLimit, m.upperPositionLimit
+        for i in limited_coordinates(lo, hi, self._revolute_indices):
+            if not lo[i] - LIMIT_TOL <= q[i] <= hi[i] + LIMIT_TOL:
+                j = next(
+                    j for j in range(1, m.njoints) if m.idx_qs[j] <= i < m.idx_qs[j] + m.nqs[j]
+                )
+                raise UnreachablePoseError(
+                    X,
+                    None,
+                    reason=f"inverse kinematics (Newton) puts joint {m.names[j]} at {q[i]:.6g}, "
+                    f"outside its range [{lo[i]:.6g}, {hi[i]:.6g}] (the URDF's limits)",
+                )
 
     def inverse_kinematics(
         self,
@@ -2407,6 +2427,77 @@ def _check_urdf_xml(text: str, source: str) -> None:
         raise UrdfError(source, f"not XML: {exc}") from None
     if root.tag != "robot":
         raise UrdfError(source, f"not a URDF: the root element is <{root.tag}>, not <robot>")
+    for link in root.iter("link"):  # what urdfdom takes without a word: a body of no physics
+        name = link.get("name")
+        mass = link.find("inertial/mass")
+        if mass is not None:
+            try:
+                m = float(mass.get("value", ""))
+            except ValueError:
+                continue  # not a number: urdfdom says so (build_model)
+            if not (math.isfinite(m) and m >= 0.0):
+                raise UrdfError(source, f"link {name}: mass {mass.get('value')} is not >= 0")
+        inertia = link.find("inertial/inertia")
+        if inertia is not None:
+            try:
+                v = [float(inertia.get(k, "")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")]
+            except ValueError:
+                continue
+            Ib = np.array([[v[0], v[1], v[2]], [v[1], v[3], v[4]], [v[2], v[4], v[5]]])
+            ev = np.linalg.eigvalsh(Ib) if np.isfinite(Ib).all() else np.full(3, np.nan)
+            if not (np.isfinite(ev).all() and ev[0] >= -1e-12 * max(1.0, abs(ev[-1]))):
+                raise UrdfError(
+                    source,
+                    f"link {name}: its inertia is not positive semi-definite "
+                    f"(eigenvalues {', '.join(f'{e:.3g}' for e in ev)} kg m^2)",
+                )
+
+
+def build_model(build: Callable[[], pin.Model], source: str) -> pin.Model:
+    """``build()`` (Pinocchio's URDF parser), with what the parser prints read.
+
+    urdfdom reports what it cannot read on file descriptor 2 (a mass that
+    is not a number, an origin of two numbers) and may still build a model
+    without it (the link then has no inertia): every ``Error:`` line it
+    prints makes a :class:`planar_pm.UrdfError` that quotes them, whether
+    the model builds or not; what else it prints passes through to stderr.
+
+    Args:
+        build: Builds the model (``pin.buildModelFromUrdf`` or ``...FromXML``).
+        source: The file (or ``"<text>"``) for the error.
+
+    Raises:
+        UrdfError: The parser reports an error, or Pinocchio cannot build a model.
+    """
+    failure: Exception | None = None
+    model = None
+    with tempfile.TemporaryFile() as tmp:
+        try:
+            saved: int | None = os.dup(2)
+        except OSError:  # no stderr to read
+            saved = None
+        if saved is not None:
+            sys.stderr.flush()
+            os.dup2(tmp.fileno(), 2)
+        try:
+            model = build()
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
+            failure = exc
+        finally:
+            if saved is not None:
+                os.dup2(saved, 2)
+                os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", "replace")
+    errors = [ln.split(":", 1)[1].strip() for ln in text.splitlines() if ln.startswith("Error:")]
+    if failure is not None or errors or model is None:
+        what = (
+            "Pinocchio cannot build a model" if failure is not None else "the URDF parser reports"
+        )
+        raise UrdfError(source, f"{what}: {'; '.join(errors) or failure}") from failure
+    if text:
+        sys.stderr.write(text)
+    return model
 
 
 #: The status of a compiled call whose chain another thread is using.

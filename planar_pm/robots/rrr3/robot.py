@@ -39,7 +39,7 @@ from planar_pm._io import read_text
 from planar_pm.core.defaults import KindDefaults
 from planar_pm.core.dynamics import ActiveDynamics
 from planar_pm.core.loops import LoopDeclaration
-from planar_pm.core.robot import ParallelRobot
+from planar_pm.core.robot import ParallelRobot, build_model
 from planar_pm.core.state import RobotData, SingularityMargins
 from planar_pm.errors import (
     AssemblyError,
@@ -245,10 +245,7 @@ class RRR3Robot(ParallelRobot):
             )
         path = Path(path).resolve()
         params = read_params(path)
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
-            raise UrdfError(str(path), f"Pinocchio cannot build a model: {exc}") from exc
+        model = build_model(lambda: pin.buildModelFromUrdf(str(path)), str(path))
         return cls(model, params, urdf_path=path)
 
     @classmethod

@@ -145,7 +145,7 @@ def test_a_tracking_lqr_needs_a_reference_and_bad_weights_are_clear(five_bar):
         pp.simulate(pp.Plant(five_bar), pp.LQR(five_bar), None, 0.1, X0=five_bar.home_pose)
     X = five_bar.home_pose
     for kwargs, pattern in (
-        ({"Q": [1.0, 2.0]}, "4 numbers or an \\(4, 4\\)"),
+        ({"Q": [1.0, 2.0]}, "4 numbers or a \\(4, 4\\)"),
         ({"Q": [[1.0, 2.0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}, "symmetric"),
         ({"Q": -1.0}, "positive semidefinite"),
         ({"R": 0.0}, "positive definite"),

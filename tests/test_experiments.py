@@ -138,6 +138,16 @@ def test_figure_panels_of_the_3rrr(short_runs, close_figures):
     fig = figures.figure8(results["asctc"])
     assert "25 per joint" in fig.axes[0].get_title()
     assert fig.axes[1].get_ylabel() == "theta_hat [rad/s^2]"
+    # W(0) is the controller's w0, not the first record (after the first update)
+    robot = pp.load_robot("3-RRR")
+    fast = pp.simulate(
+        pp.Plant(robot), pp.ASCTC(robot, mu=2000, eta=2000), robot.defaults.demo, 0.02
+    )
+    assert fast.signals["weights"][0, 0, 0] != 0.01
+    fig = figures.figure8(fast)
+    assert fig.axes[0].get_title().endswith("W(0) = 0.01"), fig.axes[0].get_title()
+    first = fig.axes[0].get_lines()[0].get_ydata()[0]
+    assert first == fast.signals["weights"][0, 0, 0] - 0.01
 
 
 @pytest.fixture(scope="module")

@@ -92,12 +92,20 @@ def test_divergence_keeps_the_partial_result(robot, plant):
             return np.array([np.nan, 0, 0]) if t >= 0.01 else np.zeros(3)
 
     with pytest.raises(
-        pp.SimulationError, match=r"stopped at t = 0.01 s: controller returned"
+        pp.SimulationError,
+        match=r"stopped at t = 0.01 s: controller returned .* expected 3 finite efforts",
     ) as info:
         pp.simulate(plant, Bad(), None, 1.0, X0=X0)
     res = info.value.result
     assert isinstance(res, pp.SimResult) and res.status == "failed"
     assert len(res) == 10 and np.isfinite(res.q_a).all()
+
+    class Short(pp.Controller):
+        def step(self, t, q_a, qd_a, ref):
+            return np.zeros(2)
+
+    with pytest.raises(pp.SimulationError, match=r"expected 3 finite efforts, shape \(3,\)"):
+        pp.simulate(plant, Short(), None, 0.1, X0=X0)
 
 
 def test_plant_coming_apart_is_reported(robot):

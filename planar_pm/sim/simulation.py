@@ -485,6 +485,15 @@ def _prepare(
     return _Run(plant, controller, table, info, n, sub, h, dt, times, progress)
 
 
+def _bad_effort(tau: object, n_a: int, t: float) -> SimulationError:
+    """The error of a controller's step that returned ``tau``, not ``n_a`` finite efforts."""
+    return SimulationError(
+        f"controller returned {tau!r} at t = {t:.6g} s: expected {n_a} finite efforts, "
+        f"shape ({n_a},)",
+        t=t,
+    )
+
+
 def _table_key(reference: JointReference, n: int, dt: float) -> Any:
     """What a reference table depends on, or ``None`` where a path is not known to be the same.
 
@@ -539,7 +548,7 @@ def _execute(run: _Run) -> SimResult:
             ref = table.sample(k) if table is not None else None
             tau = np.asarray(controller.step(t, q_a, qd_a, ref), dtype=float)
             if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
-                raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+                raise _bad_effort(tau, n_a, t)
             rec.k = k
             a["t"][k] = t
             a["q_a"][k] = q_a
@@ -788,7 +797,7 @@ def _run_compiled(
         ref = sample(k) if sample is not None else None
         tau = np.asarray(step(t, QA[k].copy(), QDA[k].copy(), ref), dtype=float)
         if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
-            raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+            raise _bad_effort(tau, n_a, t)
         if plant.q is not qk or plant.v is not vk:  # the controller moved the plant
             q[:] = plant.q
             v[:] = plant.v
@@ -899,7 +908,7 @@ class _BoundLaw:
             ref = table.sample(k) if table is not None else None
             tau = np.asarray(controller.step(t, QA[k].copy(), QDA[k].copy(), ref), dtype=float)
             if tau.shape != (n_a,) or not math.isfinite(sum(tau.tolist())):
-                raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+                raise _bad_effort(tau, n_a, t)
             TAU[k] = tau
             values = controller.signals()
             for name, _, c0, c1 in self.layout:
@@ -974,7 +983,7 @@ class _BoundLaw:
             k = rec.k
             t = float(self.run.times[k])
             tau = rec.a["tau"][k]
-            raise SimulationError(f"controller returned {tau!r} at t = {t:.6g} s", t=t)
+            raise _bad_effort(tau, len(tau), t)
         if code == 5 and self.error is not None:  # many runs: a callback's exception, kept
             raise self.error
         if code not in (0, 3, -1):

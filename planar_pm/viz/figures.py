@@ -251,7 +251,10 @@ def figure8(result: SimResult, title: str = "") -> Figure:
     n, L = W.shape[1], W.shape[2]
     fig, (ax_w, ax_c, ax_r) = plt.subplots(3, 1, sharex=True, figsize=(7.0, 8.0))
     colors = [JOINT_COLORS[i % len(JOINT_COLORS)] for i in range(n)]
-    dW = W - W[0]
+    # W(0): the controller's w0 (a record's first row is after the first period's update)
+    w0 = result.meta.get("controller_settings", {}).get("w0")
+    base = float(w0) if isinstance(w0, (int, float)) and not isinstance(w0, bool) else W[0]
+    dW = W - base
     for i in range(n):
         for j in range(L):
             ax_w.plot(
@@ -264,7 +267,9 @@ def figure8(result: SimResult, title: str = "") -> Figure:
             )
     ax_w.set_ylabel("W_ij - W_ij(0)")
     ax_w.set_title(
-        f"(a) weights of the RBF networks, {L} per joint, W(0) = {W[0, 0, 0]:g}", fontsize=9
+        f"(a) weights of the RBF networks, {L} per joint, W(0) = "
+        + (f"{base:g}" if isinstance(base, float) else f"{W[0, 0, 0]:g} (first record)"),
+        fontsize=9,
     )
     ax_w.legend(loc="upper left", ncol=n, fontsize=8)
     ax_w.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2), useOffset=False)

@@ -120,13 +120,17 @@ class Mechanism:
                     f"body (joint {model.names[body]}'s, fixed joints merged): a cut joins "
                     "two bodies",
                 )
-        off = PlanarChain.not_planar(model)
-        hint = (
-            f" (and the URDF's chain is not planar: {off}; the core expects revolute axes "
-            "along z and prismatic axes in the xy plane)"
-            if off
-            else ""
-        )
+
+        def hint() -> str:
+            """Why the chain is not planar, for an error (computed only then)."""
+            off = PlanarChain.not_planar(model)
+            if off is None:
+                return ""
+            return (
+                f" (and the URDF's chain is not planar: {off}; the core expects revolute axes "
+                "along z and prismatic axes in the xy plane)"
+            )
+
         rows, rank = independent_rows(model, loop_frames)
         mobility = model.nv - rank
         if mobility != n_active:
@@ -141,7 +145,7 @@ class Mechanism:
                     if mobility > n_active
                     else "declare fewer actuated joints, or check the loops (one too many?)"
                 )
-                + hint,
+                + hint(),
                 mobility=mobility,
                 n_actuated=n_active,
             )
@@ -155,7 +159,7 @@ class Mechanism:
             raise MechanismError(
                 src,
                 f"the actuated joints ({', '.join(loops.actuated)}) cannot drive this chain: "
-                f"{why}{hint}",
+                f"{why}{hint()}",
             )
         loop_frames_kept = [LoopFrames(lf.a, lf.b, lf.type, r) for lf, r in zip(loop_frames, rows)]
         closure = Closure(model, loop_frames_kept, active_index, dependent_index)

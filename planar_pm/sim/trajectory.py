@@ -606,8 +606,9 @@ def _states(
 
     A shipped trajectory's ``_states`` (all three at once: the same numbers
     with less work) where its class's three methods are the ones beside it
-    and it gives (N, m) arrays; otherwise, or where it raises, each method by
-    :func:`_evaluate` (with its errors).
+    and it gives (N, m) arrays (its own :class:`planar_pm.InvalidInputError`
+    raised as it is, not evaluated again); otherwise, or where it raises
+    another error, each method by :func:`_evaluate` (with its errors).
     """
     names = ("position", "velocity", "acceleration")
     owner = next((c for c in type(tr).__mro__ if "_states" in vars(c)), None)
@@ -617,6 +618,8 @@ def _states(
                 out = tuple(np.asarray(a, dtype=float) for a in tr._states(times))  # type: ignore[attr-defined]
             if len(out) == 3 and all(a.shape == (len(times), m) for a in out):
                 return out[0], out[1], out[2]
+        except InvalidInputError:  # the trajectory's own error (a FunctionTrajectory's f)
+            raise
         except Exception:  # the methods one by one below, with their errors
             pass
     X, Xd, Xdd = (_evaluate(tr, name, times, m, coords) for name in names)
